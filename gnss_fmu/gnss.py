@@ -37,8 +37,9 @@ plus 30 s acquisition (DESIGN §6).
 
 **Seeds**: ``seed`` (the master gives each component its own, :mod:`insfmu.seeding`) is
 split into four independent streams (position white, position Markov, velocity white,
-velocity Markov: :class:`numpy.random.SeedSequence` children), so that one term's
-parameters never change another's draws. Draws are made at every epoch, inside outages
+velocity Markov: :class:`insfmu.random_streams.RandomStreams`), so that one term's
+parameters never change another's draws; one seed per run gives run k the draws of a
+one-run block seeded alike (the batch engine's lanes). Draws are made at every epoch, inside outages
 too, so the draws do not depend on the outage windows.
 
 Public: :class:`GnssBlock`, :func:`parse_outages`, :func:`default_parameters`,
@@ -52,6 +53,7 @@ from typing import Mapping
 
 import numpy as np
 
+from insfmu.random_streams import RandomStreams
 from insfmu.ssv import read_parameter_set
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "gnss.ssv"
@@ -125,12 +127,10 @@ class GnssBlock:
         for name in ("position_markov_tau", "velocity_markov_tau"):
             if not float(p[name]) > 0:
                 raise ValueError(f"gnss parameter {name}={p[name]!r} s: a correlation time must be > 0")
-        seed = int(p["seed"])
-        if seed < 0:
-            raise ValueError(f"gnss parameter seed={seed}: give a non-negative integer")
+        if np.any(np.asarray(p["seed"]) < 0):
+            raise ValueError(f"gnss parameter seed={p['seed']}: give a non-negative integer (or one per run)")
+        self.streams = RandomStreams(p["seed"], n, STREAMS)
         self.outages = parse_outages(p["outages"])
-        children = np.random.SeedSequence(seed).spawn(len(STREAMS))
-        self.rng = {name: np.random.default_rng(c) for name, c in zip(STREAMS, children)}
         self.markov = {"position": None, "velocity": None}   # b_k (N, 3), drawn at the first fix
         self.last_epoch = None
         self.next_index = int(np.ceil(t_start / self.interval - TIME_TOLERANCE))
@@ -144,8 +144,8 @@ class GnssBlock:
         p = self.parameters
         sigma_m = float(p[f"{quantity}_markov_sigma"])
         tau = float(p[f"{quantity}_markov_tau"])
-        u = self.rng[f"{quantity}_markov"].standard_normal((self.n_runs, 3))
-        w = self.rng[f"{quantity}_white"].standard_normal((self.n_runs, 3))
+        u = self.streams.normal(f"{quantity}_markov", (3,))
+        w = self.streams.normal(f"{quantity}_white", (3,))
         b = self.markov[quantity]
         if b is None:
             b = sigma_m * u

@@ -1,8 +1,10 @@
 """The thin pythonfmu adapter that every insfmu FMU derives from.
 
-A block (trajectory, mount, sensor, ...) is plain numpy code with a leading run axis; its
-FMU is a :class:`BlockSlave` that declares variables, copies inputs into numpy buffers,
-calls the block and exposes its output buffers. No physics lives here.
+A block (trajectory, mount, sensor, ...) is plain numpy code with a leading run axis and
+an FMI-free interface, its :class:`insfmu.ports.Ports`; its FMU is a :class:`BlockSlave`
+that declares one FMI variable per element of that interface, copies inputs into numpy
+buffers, calls the ports with N = 1 run and exposes the output buffers. No physics lives
+here, and nothing the batch engine would not run too.
 
 Variable naming convention (one for all FMUs, see README "FMU variables"):
 
@@ -21,46 +23,35 @@ corrupts the interpreter (see :meth:`BlockSlave._guarded`).
 from __future__ import annotations
 
 import os
+import sys
 import traceback
 import uuid
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from .ports import Ports, element_names
+
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
+#: one reference to a slave script's namespace per definition of its slave class (see
+#: :meth:`BlockSlave.__init_subclass__`)
+_NAMESPACES: list[dict] = []
 _FMI_TYPE = {float: Real, int: Integer, bool: Boolean, str: String}
 
 
-def bundled_file(script: str, family: str, name: str) -> Path:
-    """A data file of an FMU family (e.g. its default ``.ssv``): beside the slave script in
-    the repository (``family/name``), in ``resources/family/name`` inside the built FMU,
-    where the script sits in ``resources/``."""
-    here = Path(script).resolve().parent
-    for path in (here / name, here / family / name):
-        if path.exists():
-            return path
-    raise FileNotFoundError(f"{name} of {family} not found beside {script} nor in {here / family}")
-
-
-def element_names(name: str, size: int | None) -> list[str]:
-    """FMI names of a variable: ``[name]`` for a scalar, ``name[1]`` … ``name[size]`` else."""
-    return [name] if size is None else [f"{name}[{k}]" for k in range(1, size + 1)]
-
-
 class BlockSlave(Fmi2Slave):
-    """Base class of the insfmu slaves.
-
-    Subclasses declare their interface in ``__init__`` with :meth:`parameter`,
-    :meth:`input` and :meth:`output`, and implement :meth:`initialise` (build the block
-    from ``self.parameters``; called when the master leaves initialisation mode) and
-    :meth:`step` (advance from ``t`` to ``t + h``).
-    """
+    """Base class of the insfmu slaves: a product FMU names its block's ``ports`` (a
+    :class:`~insfmu.ports.Ports` subclass) and its ``description``, nothing else; the
+    variables are declared in the order hollow, parameters, inputs, outputs. (The test
+    FMUs of ``tests/slaves`` have no ports: they declare variables with
+    :meth:`parameter`, :meth:`input`, :meth:`output` and override :meth:`initialise` and
+    :meth:`step`.)"""
 
     author = "insfmu"
+    ports: type[Ports] | None = None
 
     def __init_subclass__(cls, **kwargs):
         """Guard the subclass's ``__init__`` (run by pythonfmu at fmi2Instantiate) like the
@@ -68,6 +59,15 @@ class BlockSlave(Fmi2Slave):
         fmi2ExitInitializationMode, instead of reaching pythonfmu. While ``insfmu build``
         builds the FMU it propagates, so that a broken slave is never packaged."""
         super().__init_subclass__(**kwargs)
+        # pythonfmu 0.7 (PySlaveInstance.cpp, findClass) re-executes the slave script in
+        # its module's namespace at every fmi2Instantiate, then releases a reference to that
+        # namespace it never owned (Py_DECREF of PyModule_GetDict's borrowed reference).
+        # Each execution defines the slave class again, so one reference kept here per
+        # definition balances it. Without it the namespace is freed after a few instances
+        # (sooner the fewer functions the script defines) and the next instance crashes.
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _NAMESPACES.append(module.__dict__)
         declare = cls.__init__
 
         def __init__(self, **arguments):
@@ -92,6 +92,18 @@ class BlockSlave(Fmi2Slave):
             "hollow", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             description="benchmark only: doStep does no physics (the exchange floor of make bench)",
             getter=lambda: self.hollow, setter=lambda value: setattr(self, "hollow", bool(value))))
+        self.stop_time = None
+        self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
+        if self.ports is None:
+            return
+        for name, (value, text) in self.ports.parameters().items():
+            self.parameter(name, value, text)
+        for name, port in self.ports.inputs.items():
+            self.input(name, port.size, port.kind, port.description)
+        for name, port in self.ports.outputs.items():
+            self.output(name, port.size, port.kind, port.description)
+        #: the inputs as the ports take them, (1, size) or (1,) views of the buffers
+        self.input_views = {name: buffer[None] for name, buffer in self.inputs.items()}
 
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
@@ -162,17 +174,20 @@ class BlockSlave(Fmi2Slave):
             if name in outputs:
                 buffer[:] = outputs[name][0]
 
-    # -- what a block slave implements ----------------------------------------------
+    # -- the block through its ports ------------------------------------------------
     def initialise(self) -> None:
-        """Build the block from ``self.parameters`` and set the outputs at the start time."""
+        """Build the block from ``self.parameters``; the outputs at the start time."""
+        self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
+        self.publish(self.adapter.start(self.input_views))
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""
-        raise NotImplementedError
+        self.publish(self.adapter.step(t, h, self.input_views))
 
     # -- FMI entry points ------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start_time = start_time
+        self.stop_time = stop_time
 
     def exit_initialization_mode(self):
         if self.failure is not None:

@@ -118,7 +118,7 @@ SETTING_DESCRIPTIONS = {
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta_b": 3, "dv_b": 3, "omega_b": 3, "f_b": 3, "t": None, "converged": None, "iterations": None,
            "unit_failed_1": None, "unit_failed_2": None, "units_used": None}
-_KINDS = {"converged": bool, "unit_failed_1": bool, "unit_failed_2": bool, "iterations": int, "units_used": int}
+OUTPUT_KINDS = {"converged": bool, "unit_failed_1": bool, "unit_failed_2": bool, "iterations": int, "units_used": int}
 _AXES = np.arange(3)
 
 
@@ -212,12 +212,14 @@ def invert_output_models(gyro_c: np.ndarray, accel_c: np.ndarray, omega_m: np.nd
     alpha = domega(omega)
     r_a = f + accel_error(accel_c, f, omega, alpha, terms=accel_terms) - f_m
     for i in range(1, max_iterations + 1):
-        f = _newton_step(f, _accel_jacobian(accel_c, f, accel_terms), r_a)
-        r_g = omega + gyro_rate_error(gyro_c, omega, f, optical, terms=gyro_terms) - omega_m
-        omega = _newton_step(omega, _gyro_jacobian(gyro_c, omega, gyro_terms), r_g)
-        r_g = omega + gyro_rate_error(gyro_c, omega, f, optical, terms=gyro_terms) - omega_m
-        alpha = domega(omega)
-        r_a = f + accel_error(accel_c, f, omega, alpha, terms=accel_terms) - f_m
+        f_new = _newton_step(f, _accel_jacobian(accel_c, f, accel_terms), r_a)
+        r_g = omega + gyro_rate_error(gyro_c, omega, f_new, optical, terms=gyro_terms) - omega_m
+        omega_new = _newton_step(omega, _gyro_jacobian(gyro_c, omega, gyro_terms), r_g)
+        r_g = omega_new + gyro_rate_error(gyro_c, omega_new, f_new, optical, terms=gyro_terms) - omega_m
+        alpha = domega(omega_new)
+        r_a_new = f_new + accel_error(accel_c, f_new, omega_new, alpha, terms=accel_terms) - f_m
+        keep = converged[:, None]  # a converged run keeps its solution while others iterate
+        f, omega, r_a = np.where(keep, f, f_new), np.where(keep, omega, omega_new), np.where(keep, r_a, r_a_new)
         done = (np.abs(r_a).max(axis=-1) <= limit_a) & (np.abs(r_g).max(axis=-1) <= limit_g)
         iterations = np.where(done & ~converged, i, iterations)
         converged |= done
@@ -271,7 +273,7 @@ class SensorCorrectionBlock:
         self.roughness = np.zeros((self.n_units, n_runs))
         self.latched = np.zeros((self.n_units, n_runs), bool)
         self.time = math.nan
-        self.outputs = {name: np.zeros((n_runs,) if size is None else (n_runs, size), dtype=_KINDS.get(name, float))
+        self.outputs = {name: np.zeros((n_runs,) if size is None else (n_runs, size), dtype=OUTPUT_KINDS.get(name, float))
                         for name, size in OUTPUTS.items()}
         self._m = m
 

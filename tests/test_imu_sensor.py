@@ -412,7 +412,7 @@ def test_a_parameter_set_to_the_default_value_is_kept_over_the_preset():
         slave.setup_experiment(0.0, None, None)
         slave.exit_initialization_mode()
         assert slave.failure is None, slave.failure
-        return slave.block.parameters
+        return slave.adapter.block.parameters
 
     assert effective(assign_bias=True)["gyro_bias_deg_h"] == quasar["gyro_bias_deg_h"]
     assert effective(assign_bias=False)["gyro_bias_deg_h"] == mems["gyro_bias_deg_h"]

@@ -16,7 +16,8 @@ outputs. The motion is chosen by the String parameter ``motion``:
 Outputs (arrays with the run axis first, :data:`OUTPUTS`): r_i, v_i, a_i (ECI), q_bi,
 omega_ib_b, domega_ib_b, f_b = C_bi (a_i − g(r_i)) with the truth gravity of order
 ``gravity_order``, theta_b = ∫ω_ib_b dt and nu_b = ∫f_b dt from the start time
-(:mod:`trajectory_fmu.increments`). The quaternion's sign is kept continuous from one
+(:mod:`trajectory_fmu.increments`), dv_i = v_i(t) − v_i(t − h), the velocity change over
+the last step (zero at the start; the reference of the navigation's velocity increment). The quaternion's sign is kept continuous from one
 output to the next (q and −q are the same attitude).
 
 Parameters not given take their defaults from ``aldebaran.ssv`` beside this module
@@ -43,7 +44,7 @@ from trajectory_fmu.replay import Replay
 DEFAULTS_FILE = Path(__file__).resolve().parent / "aldebaran.ssv"
 #: output name → number of components
 OUTPUTS = {"r_i": 3, "v_i": 3, "a_i": 3, "q_bi": 4, "omega_ib_b": 3, "domega_ib_b": 3,
-           "f_b": 3, "theta_b": 3, "nu_b": 3}
+           "f_b": 3, "theta_b": 3, "nu_b": 3, "dv_i": 3}
 #: relative difference allowed between a step's start and the previous step's end
 STEP_TIME_TOLERANCE = 1e-9
 #: quadrature points integrated ahead in one evaluation of the motion (speed only: see
@@ -121,6 +122,7 @@ class TrajectoryBlock:
         self._set_state(kinematics, specific_force_b(kinematics, self.gravity_order))
         self.outputs["theta_b"][...] = 0.0
         self.outputs["nu_b"][...] = 0.0
+        self.outputs["dv_i"][...] = 0.0
         return self.outputs
 
     def step(self, t: float, h: float) -> dict[str, np.ndarray]:
@@ -137,9 +139,11 @@ class TrajectoryBlock:
                              f"steps must follow each other")
         d_theta, d_nu, kinematics, f_b = self._next(h)
         self.time = t + h
+        v_before = self.outputs["v_i"].copy()
         self.outputs["theta_b"] += d_theta
         self.outputs["nu_b"] += d_nu
         self._set_state(kinematics, f_b)
+        self.outputs["dv_i"][...] = self.outputs["v_i"] - v_before
         return self.outputs
 
     def _next(self, h: float):

@@ -22,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"
 INS_STEP = Fraction("0.005")
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
-RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
+RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
             "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
             "ImuSensor.saturated", "ImuSensor.temperature_measured", "Gnss.fix_count", "Gnss.fix_valid")
 

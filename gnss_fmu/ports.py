@@ -1,0 +1,41 @@
+"""The Gnss block's interface (:class:`insfmu.ports.Ports`): every parameter of
+``gnss.ssv`` with that file's value as its start value; inputs the truth ``r_i[3]``,
+``v_i[3]`` and its epoch ``t`` (connect the Trajectory's outputs of the same names);
+outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_count fix_valid``
+(:class:`gnss_fmu.gnss.GnssBlock`). Step it at the INS rate (or any divisor of
+``fix_interval``) so that the fix epochs and the latency fall on its steps."""
+from __future__ import annotations
+
+from gnss_fmu.gnss import OUTPUTS, TIME_TOLERANCE, GnssBlock, default_parameters
+from insfmu.ports import Port, Ports, check_not_lagging, epoch
+
+DESCRIPTIONS = {
+    "fix_r_i": "GNSS position fix, ECI [m]", "fix_v_i": "GNSS velocity fix, ECI [m/s]",
+    "fix_t": "epoch of the fix (the truth epoch it measured) [s]",
+    "fix_count": "fixes released so far (a new fix when it changes)",
+    "fix_valid": "the last released fix is valid (false in an outage)",
+}
+
+
+class GnssPorts(Ports):
+    model_name = "Gnss"
+    description = "GNSS receiver: fixes of the truth with white + Gauss-Markov errors, latency, outages (insfmu issue 5)"
+    inputs = {"r_i": Port(3, float, "true position, ECI [m]"), "v_i": Port(3, float, "true velocity, ECI [m/s]"),
+              "t": Port(None, float, "epoch of the truth inputs [s]")}
+    outputs = {name: Port(size, kind, DESCRIPTIONS[name]) for name, (size, kind) in OUTPUTS.items()}
+
+    @classmethod
+    def parameters(cls):
+        return {name: (value, "") for name, value in default_parameters().items()}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        self.block = GnssBlock(parameters, n_runs, start_time)
+
+    def start(self, inputs):
+        return self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"))
+
+    def step(self, t, h, inputs):
+        t_truth = epoch(inputs, "t")
+        check_not_lagging("t", t_truth, t, h, TIME_TOLERANCE,
+                          "connect it to the Trajectory's output t (the epoch of r_i and v_i)")
+        return self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h)

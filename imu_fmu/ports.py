@@ -1,0 +1,111 @@
+"""The interfaces (:class:`insfmu.ports.Ports`) of the Mount and ImuSensor blocks.
+
+**Mount** (:class:`imu_fmu.mount.MountBlock`): parameters ``seed`` (the vibration phases;
+set by the master) and every parameter of ``imu_fmu/presets/mount_rigid.ssv`` with that
+file's value as its start value (rigid, K = 1, no vibration: the outputs are the inputs
+bit for bit). Outputs ``f_b[3] omega_ib_b[3] domega_ib_b[3] theta_b[3] nu_b[3] t``: the
+signals as felt at the ISA, with the running integrals of the filtered signals and the
+epoch passed on; they carry the names the ImuSensor's inputs have. FMI names are unique
+within an FMU, so the inputs carry the suffix ``_in`` (connect
+``Trajectory.f_b -> Mount.f_b_in``, ``Mount.f_b -> ImuSensor.f_b``).
+
+**ImuSensor** (:class:`imu_fmu.imu_sensor.ImuSensorBlock`), one ISA: parameters
+``preset`` (the ISA preset the values start from, :mod:`imu_fmu.presets`), ``seed`` and
+every parameter of ``imu_fmu/presets/quasar3000.ssv``. A scenario selects an ISA with
+``preset`` or by binding a preset's ``.ssv`` file; parameters it sets override the preset.
+Bind the same ``.ssv`` (or ``preset``) to the SensorCorrection: it reads the calibrated
+values and "corrected" flags from the same names (:mod:`imu_fmu.calibration`). Inputs
+``theta_b[3] nu_b[3] omega_ib_b[3] domega_ib_b[3] f_b[3] t_in`` (``t_in``: the source's
+epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
+"""
+from __future__ import annotations
+
+from insfmu.ports import Port, Ports, epoch
+from imu_fmu.imu_sensor import ImuSensorBlock
+from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
+from imu_fmu.presets import DEFAULT_PRESET, default_parameters, parameter_descriptions, resolve_parameters
+
+SIGNALS = {"f_b": "specific force, body [m/s2]", "omega_ib_b": "body angular rate [rad/s]",
+           "domega_ib_b": "body angular acceleration [rad/s2]", "theta_b": "running integral of omega_ib_b [rad]",
+           "nu_b": "running integral of f_b [m/s]"}
+EPOCH_IN = Port(None, float, "epoch of the inputs [s] (the source's t output)")
+MOUNT_DESCRIPTIONS = {
+    "rigid": "true: G(s) = K, no dynamics (default)",
+    "linear_gain": "K of the specific-force channel", "linear_natural_frequency_hz": "wn/(2 pi) of the specific-force channel [Hz], > 0",
+    "linear_damping_ratio": "zeta of the specific-force channel, > 0",
+    "angular_gain": "K of the angular channel", "angular_natural_frequency_hz": "wn/(2 pi) of the angular channel [Hz], > 0",
+    "angular_damping_ratio": "zeta of the angular channel, > 0",
+    "vibration_sine_lines": "engine lines 'f_hz amplitude_g axis t_start_s t_end_s; ...' added to f_b",
+    "vibration_psd": "random vibration PSD break points 'f_hz psd_g2_hz; ...' (log-log), each axis",
+    "vibration_psd_start_s": "random vibration from [s]", "vibration_psd_end_s": "random vibration until [s]",
+    "vibration_psd_lines": "sinusoids of the random-phase multisine per axis",
+}
+
+
+class MountPorts(Ports):
+    model_name = "Mount"
+    description = "ISA mount: second-order transfer function per axis and vibration environment (insfmu issue 4)"
+    inputs = {**{name + "_in": Port(3, float, text + ", vehicle side") for name, text in SIGNALS.items()},
+              "t_in": EPOCH_IN}
+    outputs = {name: Port(size, float, SIGNALS[name] + ", at the ISA (filtered)" if name in SIGNALS
+                          else "epoch of the outputs [s] (t_in passed on)")
+               for name, size in MOUNT_OUTPUTS.items()}
+
+    @classmethod
+    def parameters(cls):
+        return {"seed": (0, "random seed of the vibration phases (set by the master)"),
+                **{name: (value, MOUNT_DESCRIPTIONS.get(name, "")) for name, value in mount_defaults().items()}}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        values = {name: value for name, value in parameters.items() if name != "seed"}
+        self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"])
+
+    @staticmethod
+    def _arguments(inputs):
+        return (epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"], inputs["domega_ib_b_in"],
+                inputs["theta_b_in"], inputs["nu_b_in"])
+
+    def start(self, inputs):
+        return self.block.start(*self._arguments(inputs))
+
+    def step(self, t, h, inputs):
+        return self.block.step(*self._arguments(inputs))
+
+
+SENSOR_OUTPUTS = {
+    "dtheta": Port(3, float, "angle increments of the last sample, body axes, all errors [rad]"),
+    "dv": Port(3, float, "velocity increments of the last sample, body axes, all errors [m/s]"),
+    "omega_meas": Port(3, float, "dtheta / sample interval [rad/s]"),
+    "f_meas": Port(3, float, "dv / sample interval [m/s2]"),
+    "temperature_measured": Port(None, float, "ISA temperature as measured, held between readings [degC]"),
+    "temperature_true": Port(None, float, "true ISA temperature [degC]"),
+    "saturated": Port(None, bool, "an axis was clamped to its range in the last sample"),
+    "valid": Port(None, bool, "the outputs are a new sample and not a dropout"),
+    "t": Port(None, float, "epoch of the end of the last sample [s]"),
+}
+
+
+class ImuSensorPorts(Ports):
+    model_name = "ImuSensor"
+    description = ("ISA sensor response: IEEE gyro and accelerometer output models, noise, range, "
+                   "quantisation (insfmu issue 4)")
+    inputs = {**{name: Port(3, float, SIGNALS[name]) for name in ("theta_b", "nu_b", "omega_ib_b", "domega_ib_b", "f_b")},
+              "t_in": EPOCH_IN}
+    outputs = SENSOR_OUTPUTS
+
+    @classmethod
+    def parameters(cls):
+        docs = parameter_descriptions()
+        return {"preset": (DEFAULT_PRESET, docs["preset"]), "seed": (0, docs["seed"]),
+                **{name: (value, docs.get(name, "")) for name, value in default_parameters().items()}}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        resolved = resolve_parameters({name: parameters[name] for name in assigned if name != "seed"})
+        resolved["preset"] = parameters["preset"]
+        self.block = ImuSensorBlock(resolved, n_runs=n_runs, seed=parameters["seed"])
+
+    def start(self, inputs):
+        return self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+
+    def step(self, t, h, inputs):
+        return self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])

@@ -1,0 +1,87 @@
+"""The interface of a block, FMI-free: its parameters, inputs and outputs, and how the
+input values reach the block's numpy code.
+
+One :class:`Ports` subclass per block (``trajectory_fmu/ports.py``, ``imu_fmu/ports.py``,
+``nav_fmu/ports.py``, ``gnss_fmu/ports.py``) is used by both engines:
+
+* the FMU (:class:`insfmu.fmu_slave.BlockSlave`) declares one FMI variable per element
+  from it and steps one instance with N = 1 run;
+* the batch engine (:mod:`insfmu.batch`) steps one instance with N runs, arrays with the
+  leading run axis, no FMI in between.
+
+So the two paths run the same lines from the input values on (the equality test of
+issue 7 checks it). Inputs and outputs are keyed by the FMU's variable names without the
+element index (``f_b_in`` for ``f_b_in[1..3]``); their values are arrays ``(N, size)``,
+or ``(N,)`` for a scalar. Time inputs (``t_in``, ``t_imu``, ...) are shared by the runs of a
+block: the block reads run 0.
+
+Public: :class:`Port`, :class:`Ports`, :func:`element_names`, :func:`epoch`,
+:func:`check_not_lagging`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Port:
+    """One input or output: ``size`` components (None: a scalar) of Python ``kind``."""
+
+    size: int | None = None
+    kind: type = float
+    description: str = ""
+
+
+class Ports:
+    """A block's interface (class attributes) and its adapter (instance methods).
+
+    Subclasses set ``model_name`` (the FMU's name), ``description``, ``inputs`` and
+    ``outputs`` (name → :class:`Port`, in FMU variable order), implement
+    :meth:`parameters` and the three instance methods.
+    """
+
+    model_name: str = ""
+    description: str = ""
+    inputs: dict[str, Port] = {}
+    outputs: dict[str, Port] = {}
+
+    @classmethod
+    def parameters(cls) -> dict[str, tuple[float | int | bool | str, str]]:
+        """Parameter name → (start value, description), in FMU variable order."""
+        raise NotImplementedError
+
+    def __init__(self, parameters: Mapping, assigned: set[str], n_runs: int,
+                 start_time: float, stop_time: float | None):
+        """Build the block. ``parameters``: every parameter's value (start values where
+        the importer set none); ``assigned``: the names the importer set (a preset must
+        not override them). A ``seed`` parameter is one integer, or one per run."""
+        raise NotImplementedError
+
+    def start(self, inputs: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+        """The outputs at the start time, from the inputs at the start time."""
+        raise NotImplementedError
+
+    def step(self, t: float, h: float, inputs: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+        """Advance from ``t`` to ``t + h`` with the inputs held over the step; the outputs
+        at ``t + h`` (arrays the block may update in place later: copy to keep)."""
+        raise NotImplementedError
+
+
+def element_names(name: str, size: int | None) -> list[str]:
+    """FMI names of a variable: ``[name]`` for a scalar, ``name[1]`` … ``name[size]`` else."""
+    return [name] if size is None else [f"{name}[{k}]" for k in range(1, size + 1)]
+
+
+def epoch(inputs: Mapping[str, np.ndarray], name: str) -> float:
+    """A time input, shared by the runs: run 0's value."""
+    return float(inputs[name].reshape(-1)[0])
+
+
+def check_not_lagging(name: str, value: float, t: float, h: float, tolerance: float, hint: str) -> None:
+    """A block's time input must not lag its step [t, t + h] (it would process stale
+    inputs); ``hint`` says what to connect."""
+    if value < t - tolerance * max(1.0, abs(t)):
+        raise ValueError(f"input {name}={value!r} s lags the step [{t!r}, {t + h!r}] s: {hint}")

@@ -1,0 +1,123 @@
+"""The interfaces (:class:`insfmu.ports.Ports`) of the SensorCorrection and Strapdown blocks.
+
+**SensorCorrection** (:class:`nav_fmu.sensor_correction.SensorCorrectionBlock`) corrects
+one or two ISAs (``n_units``). Parameters: the correction settings
+(:data:`nav_fmu.sensor_correction.SETTINGS`), ``preset`` and every parameter of
+``imu_fmu/presets/quasar3000.ssv`` — bind the same ``.ssv`` file (or ``preset``) as the
+ImuSensor(s): the calibrated values, temperature laws and "corrected" flags are read from
+the same names. Nothing is random: no ``seed``. Inputs, unit u = 1, 2 (from ImuSensor u):
+``dtheta_u[3] dv_u[3] temperature_u saturated_u valid_u``, and ``t_in`` (the ImuSensor's
+``t``); the unit-2 inputs are ignored when ``n_units`` = 1.
+
+**Strapdown** (:class:`nav_fmu.strapdown.StrapdownBlock`): every parameter of
+``strapdown.ssv`` (the Aldebaran release state and the settings, see
+:mod:`nav_fmu.handover`). Inputs ``dtheta_b[3] dv_b[3]`` (corrected increments over the
+INS interval that ends at ``t_imu``), ``t_imu``, and the GNSS fix ``fix_r_i[3] fix_v_i[3]
+fix_t fix_count fix_valid`` (a new fix when ``fix_count`` changes). It steps at the rate
+of its increments source; each step processes the increments on its inputs, which must
+end at the step's start (Jacobi master) or end (Gauss-Seidel).
+"""
+from __future__ import annotations
+
+from insfmu.ports import Port, Ports, check_not_lagging, epoch
+from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
+from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
+    SETTINGS, SensorCorrectionBlock
+from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, FIX_INPUTS, StrapdownBlock, \
+    default_parameters as strapdown_defaults
+
+UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]"),
+               "dv": Port(3, float, "raw velocity increments of ISA {u} [m/s]"),
+               "temperature": Port(None, float, "measured temperature of ISA {u} [degC]"),
+               "saturated": Port(None, bool, "ISA {u} clamped an axis in its last sample"),
+               "valid": Port(None, bool, "ISA {u}'s outputs are a new sample, not a dropout")}
+CORRECTION_DESCRIPTIONS = {
+    "dtheta_b": "corrected angle increments of the last sample, body axes [rad]",
+    "dv_b": "corrected velocity increments of the last sample, body axes [m/s]",
+    "omega_b": "dtheta_b / sample interval [rad/s]", "f_b": "dv_b / sample interval [m/s2]",
+    "t": "epoch of the end of the last sample [s]",
+    "converged": "the Newton-Raphson loop reached the tolerance for the units used",
+    "iterations": "iterations of the Newton-Raphson loop (worst unit used)",
+    "unit_failed_1": "ISA 1 is not used: failed (latched), saturated or not valid",
+    "unit_failed_2": "ISA 2 is not used: failed (latched), saturated or not valid",
+    "units_used": "ISAs averaged in the outputs"}
+
+
+class SensorCorrectionPorts(Ports):
+    model_name = "SensorCorrection"
+    description = ("Sensor correction: inversion of the ISA output models with the calibrated coefficients "
+                   "(Newton-Raphson), dual-ISA averaging and failure isolation (insfmu issue 5)")
+    inputs = {**{f"{name}_{u}": Port(port.size, port.kind, port.description.format(u=u))
+                 for u in (1, 2) for name, port in UNIT_INPUTS.items()},
+              "t_in": Port(None, float, "epoch of the inputs [s] (the ImuSensor's t output)")}
+    outputs = {name: Port(size, OUTPUT_KINDS.get(name, float), CORRECTION_DESCRIPTIONS[name])
+               for name, size in CORRECTION_OUTPUTS.items()}
+
+    @classmethod
+    def parameters(cls):
+        docs = parameter_descriptions()
+        return {**{name: (value, SETTING_DESCRIPTIONS[name]) for name, value in SETTINGS.items()},
+                "preset": (DEFAULT_PRESET, docs["preset"]),
+                **{name: (value, docs.get(name, "")) for name, value in isa_defaults().items()}}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs)
+        self.units = range(1, self.block.n_units + 1)
+
+    def start(self, inputs):
+        return self.block.start(epoch(inputs, "t_in"))
+
+    def step(self, t, h, inputs):
+        def units(name):
+            return [inputs[f"{name}_{u}"] for u in self.units]
+        return self.block.step(epoch(inputs, "t_in"), units("dtheta"), units("dv"), units("temperature"),
+                               units("saturated"), units("valid"))
+
+
+STRAPDOWN_DESCRIPTIONS = {
+    "r_i": "position, ECI [m]", "v_i": "velocity, ECI [m/s]",
+    "dv_i": "velocity increment over the last INS interval, ECI [m/s] (GNSS resets excluded)",
+    "a_i": "acceleration, ECI, mean over the last interval [m/s2]",
+    "q_bi": "attitude quaternion ECI to body, scalar first",
+    "euler": "roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]",
+    "omega_ib_b": "attitude rate, body axes, mean over the last interval [rad/s]",
+    "t": "epoch of the navigation outputs [s]",
+    "fixes_used": "GNSS fixes applied so far", "velocity_updates": "GNSS velocity updates so far",
+    "last_correction_r": "last position correction, ECI [m]",
+    "last_correction_v": "last velocity correction, ECI [m/s]",
+    "fix_latency": "arrival time minus epoch of the last fix used [s]",
+    "loop_iterations": "passes of the position-velocity-gravity loop in the last interval",
+}
+
+
+class StrapdownPorts(Ports):
+    model_name = "Strapdown"
+    description = ("Strapdown INS in ECI with coning/sculling compensation and GNSS hybridisation "
+                   "(insfmu issue 5)")
+    inputs = {"dtheta_b": Port(3, float, "angle increment over the INS interval, body [rad]"),
+              "dv_b": Port(3, float, "velocity increment over the INS interval, body [m/s]"),
+              "t_imu": Port(None, float, "end of the increments' interval [s]"),
+              "fix_r_i": Port(3, float, "GNSS position fix, ECI [m]"),
+              "fix_v_i": Port(3, float, "GNSS velocity fix, ECI [m/s]"),
+              "fix_t": Port(None, float, "GNSS fix epoch [s]"),
+              "fix_count": Port(None, int, "fixes released so far"),
+              "fix_valid": Port(None, bool, "the fix is valid")}
+    outputs = {name: Port(size, kind, STRAPDOWN_DESCRIPTIONS[name])
+               for name, (size, kind) in STRAPDOWN_OUTPUTS.items()}
+
+    @classmethod
+    def parameters(cls):
+        return {name: (value, "") for name, value in strapdown_defaults().items()}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        self.block = StrapdownBlock(parameters, n_runs, start_time, stop_time)
+
+    def start(self, inputs):
+        return self.block.outputs_at_start()
+
+    def step(self, t, h, inputs):
+        t_imu = epoch(inputs, "t_imu")
+        check_not_lagging("t_imu", t_imu, t, h, EPOCH_TOLERANCE,
+                          "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
+        return self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu,
+                               {name: inputs[name] for name in FIX_INPUTS})
