@@ -1,10 +1,9 @@
 """Navigation errors against the truth, their maxima per mission segment, and the
 requirement check of DESIGN §7.
 
-Works on a run's recorded table (``result.csv`` columns ``Component.variable``): the
-truth component (default ``Trajectory``) and the navigation component (default
-``Strapdown``) both output ``r_i``, ``v_i``, ``q_bi``, ``omega_ib_b`` with the same
-meaning, so the errors are differences of like columns:
+The truth component (default ``Trajectory``) and the navigation component (default
+``Strapdown``) both output ``r_i``, ``v_i``, ``q_bi``, ``omega_ib_b`` and ``dv_i`` with the
+same meaning, so the errors are differences of like outputs (hat: navigation):
 
 * position and velocity, ECI: δr_i = r̂_i − r_i, δv_i = v̂_i − v_i; and in the local
   orbital frame of the truth (radial R = r/|r|, cross-track W = r × v/|r × v|,
@@ -12,34 +11,55 @@ meaning, so the errors are differences of like columns:
 * attitude: the rotation from the true to the navigation body frame,
   δq = q̂_bi ⊗ q_bi* (both "to b from i"), as a rotation vector in body axes; its x, y, z
   components are the roll, pitch and yaw errors (small angles);
-* attitude rate: δω = ω̂_ib_b − ω_ib_b.
+* attitude rate: δω = ω̂_ib_b − ω_ib_b;
+* velocity increment, ECI: δΔv_i = Δv̂_i − Δv_i, the navigation's propagated velocity
+  change over its last interval (GNSS resets excluded) minus the true change
+  v_i(t) − v_i(t − h) over the truth's last step (issue 6; per interval when both step
+  at the INS rate, as in the default scenario).
 
-Public: :func:`errors`, :func:`segments`, :func:`segment_maxima`, :func:`requirements`,
-:data:`REQUIREMENTS`, :class:`Errors`, :class:`Requirement`.
+:func:`navigation_errors` computes them from arrays of any leading shape (T rows of one
+run, N runs at one instant, ...); :func:`errors` from a run's recorded table
+(``result.csv`` columns ``Component.variable``), adding the time.
+
+Public: :func:`navigation_errors`, :func:`errors`, :func:`rsw_frame`, :func:`segments`,
+:func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`OUTPUTS`,
+:class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .attitude import quat_conjugate, quat_multiply, quat_to_rotvec
+from .attitude import cross, quat_conjugate, quat_multiply, quat_to_rotvec
 
 DEG = math.pi / 180.0
 
 
+#: the outputs both components provide, name → components (last axis)
+OUTPUTS = {"r_i": 3, "v_i": 3, "q_bi": 4, "omega_ib_b": 3, "dv_i": 3}
+
+
 @dataclass(frozen=True)
-class Errors:
-    """Navigation minus truth at ``time`` (each array (T, 3))."""
+class NavigationErrors:
+    """Navigation minus truth, each array (..., 3) with the leading shape of the inputs."""
+
+    position_i: np.ndarray  #: δr_i, ECI [m]
+    velocity_i: np.ndarray  #: δv_i, ECI [m/s]
+    position_rsw: np.ndarray  #: δr_rsw: radial, along-track, cross-track [m]
+    velocity_rsw: np.ndarray  #: δv_rsw [m/s]
+    attitude_b: np.ndarray  #: roll, pitch, yaw errors, true body axes [rad]
+    rate_b: np.ndarray  #: attitude-rate errors δω_ib_b [rad/s]
+    velocity_increment_i: np.ndarray  #: δΔv_i, ECI [m/s]
+
+
+@dataclass(frozen=True)
+class Errors(NavigationErrors):
+    """The errors of a run at ``time`` (T,); each error array (T, 3)."""
 
     time: np.ndarray
-    position_i: np.ndarray
-    velocity_i: np.ndarray
-    position_rsw: np.ndarray
-    velocity_rsw: np.ndarray
-    attitude_b: np.ndarray  #: roll, pitch, yaw errors [rad]
-    rate_b: np.ndarray  #: attitude-rate errors [rad/s]
 
 
 def _vector(columns: list[str], table: np.ndarray, name: str, size: int = 3) -> np.ndarray:
@@ -50,25 +70,65 @@ def _vector(columns: list[str], table: np.ndarray, name: str, size: int = 3) -> 
 
 
 def rsw_frame(r_i: np.ndarray, v_i: np.ndarray) -> np.ndarray:
-    """C_rsw,i (T, 3, 3): rows R = r/|r|, S = W × R, W = (r × v)/|r × v|."""
+    """C_rsw,i (..., 3, 3) of r_i, v_i (..., 3): rows R = r/|r|, S = W × R, W = (r × v)/|r × v|.
+
+    Needs r × v ≠ 0 (not for a purely radial motion).
+    """
+    r_i, v_i = np.asarray(r_i, dtype=float), np.asarray(v_i, dtype=float)
     radial = r_i / np.linalg.norm(r_i, axis=-1, keepdims=True)
-    normal = np.cross(r_i, v_i)
-    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
-    return np.stack([radial, np.cross(normal, radial), normal], axis=-2)
+    normal = cross(r_i, v_i)
+    normal = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+    return np.stack(np.broadcast_arrays(radial, cross(normal, radial), normal), axis=-2)
+
+
+def _outputs(values: Mapping[str, np.ndarray], role: str) -> dict[str, np.ndarray]:
+    """The arrays of :data:`OUTPUTS` in ``values``, checked for presence and last axis."""
+    found = {}
+    for name, size in OUTPUTS.items():
+        if name not in values:
+            raise KeyError(f"the {role} has no {name!r} (navigation_errors needs {', '.join(OUTPUTS)})")
+        array = np.asarray(values[name], dtype=float)
+        if array.ndim == 0 or array.shape[-1] != size:
+            raise ValueError(f"{role} {name!r} has shape {array.shape}; expected (..., {size})")
+        found[name] = array
+    return found
+
+
+def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndarray]) -> NavigationErrors:
+    """The errors of ``nav`` against ``truth``, both keyed by the output names of
+    :data:`OUTPUTS` (``r_i``, ``v_i``, ``dv_i`` (..., 3) [m, m/s], ``q_bi`` (..., 4),
+    ``omega_ib_b`` (..., 3) [rad/s]) with any leading shape (the two broadcast):
+
+        δr_i = r̂_i − r_i,  δv_i = v̂_i − v_i,  δr_rsw = C_rsw,i(r_i, v_i) δr_i,
+        δv_rsw = C_rsw,i δv_i,  δθ_b = rotvec(q̂_bi ⊗ q_bi*),  δω_ib_b = ω̂_ib_b − ω_ib_b,
+        δΔv_i = Δv̂_i − Δv_i  (issue 6),
+
+    the RSW frame that of the truth (module docstring; C_rsw,i from :func:`rsw_frame`),
+    δθ_b the rotation from the true to the navigation body axes (DESIGN §3 "to b from i"
+    rule, :mod:`insfmu.attitude`). Vectorised over the leading axes (no loop over rows or
+    runs). A missing output is a KeyError naming it, a wrong last axis a ValueError.
+    """
+    t, n = _outputs(truth, "truth"), _outputs(nav, "navigation")
+    rsw = rsw_frame(t["r_i"], t["v_i"])
+    d_r, d_v = n["r_i"] - t["r_i"], n["v_i"] - t["v_i"]
+    return NavigationErrors(
+        position_i=d_r, velocity_i=d_v,
+        position_rsw=np.einsum("...ij,...j->...i", rsw, d_r), velocity_rsw=np.einsum("...ij,...j->...i", rsw, d_v),
+        attitude_b=quat_to_rotvec(quat_multiply(n["q_bi"], quat_conjugate(t["q_bi"]))),
+        rate_b=n["omega_ib_b"] - t["omega_ib_b"], velocity_increment_i=n["dv_i"] - t["dv_i"])
 
 
 def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav: str = "Strapdown") -> Errors:
-    """The errors of ``nav`` against ``truth`` in a result table (``columns`` name its columns)."""
-    def both(name, size=3):
-        return _vector(columns, table, f"{nav}.{name}", size), _vector(columns, table, f"{truth}.{name}", size)
+    """The errors of ``nav`` against ``truth`` in a result table (``columns`` name its
+    columns, ``Component.variable[k]``): :func:`navigation_errors` of the rows, with the
+    ``time`` column. A missing column is a KeyError naming it."""
+    def outputs(component):
+        return {name: _vector(columns, table, f"{component}.{name}", size) for name, size in OUTPUTS.items()}
 
-    (r_nav, r_true), (v_nav, v_true) = both("r_i"), both("v_i")
-    (q_nav, q_true), (w_nav, w_true) = both("q_bi", 4), both("omega_ib_b")
-    rsw = rsw_frame(r_true, v_true)
-    d_r, d_v = r_nav - r_true, v_nav - v_true
-    return Errors(time=table[:, columns.index("time")], position_i=d_r, velocity_i=d_v,
-                  position_rsw=np.einsum("tij,tj->ti", rsw, d_r), velocity_rsw=np.einsum("tij,tj->ti", rsw, d_v),
-                  attitude_b=quat_to_rotvec(quat_multiply(q_nav, quat_conjugate(q_true))), rate_b=w_nav - w_true)
+    if "time" not in columns:
+        raise KeyError("the result has no column time")
+    e = navigation_errors(outputs(truth), outputs(nav))
+    return Errors(time=table[:, columns.index("time")], **{f.name: getattr(e, f.name) for f in fields(e)})
 
 
 def segments(columns: list[str], table: np.ndarray, nav: str = "Strapdown") -> dict[str, tuple[float, float]]:
@@ -89,13 +149,15 @@ def segments(columns: list[str], table: np.ndarray, nav: str = "Strapdown") -> d
 
 
 def segment_maxima(e: Errors, spans: dict[str, tuple[float, float]]) -> dict[str, dict[str, float]]:
-    """max |δr|, |δv| [m, m/s], max |roll|, |pitch|, |yaw| [rad] over each segment."""
+    """max |δr|, |δv|, |δΔv| [m, m/s, m/s] (keys position, velocity,
+    velocity_increment), max |roll|, |pitch|, |yaw| [rad] over each segment."""
     table = {}
     for name, (start, end) in spans.items():
         inside = (e.time >= start) & (e.time <= end)
         table[name] = {"start": float(start), "end": float(end),
                        "position": float(np.linalg.norm(e.position_i[inside], axis=1).max()),
                        "velocity": float(np.linalg.norm(e.velocity_i[inside], axis=1).max()),
+                       "velocity_increment": float(np.linalg.norm(e.velocity_increment_i[inside], axis=1).max()),
                        **{axis: float(np.abs(e.attitude_b[inside, k]).max())
                           for k, axis in enumerate(("roll", "pitch", "yaw"))}}
     return table
@@ -136,12 +198,22 @@ def residual(isa: dict, name: str) -> float:
 
 
 def requirements(e: Errors | None, isa: dict | None) -> list[Requirement]:
-    """The DESIGN §7 table: attitude and rate maxima over the run, and the checks of the
-    configured ISA (``isa``: its effective parameters; None when the run has none)."""
+    """The DESIGN §7 table: attitude and rate maxima over the run (the rate from the
+    second row on: the first has no interval yet), and the checks of the configured ISA
+    (``isa``: its effective parameters; None when the run has none)."""
+    if e is None:
+        return requirements_of_maxima(None, None, isa)
+    return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0), np.abs(e.rate_b[1:]).max(axis=0), isa)
+
+
+def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None,
+                           isa: dict | None) -> list[Requirement]:
+    """The DESIGN §7 table from max |roll|, |pitch|, |yaw| [rad] and max |δω| per axis
+    [rad/s] (None: not measured) and the ISA's parameters."""
     values: dict[str, float | None] = {}
     for k, axis in enumerate(("roll", "pitch", "yaw")):
-        values[f"attitude {axis}"] = None if e is None else float(np.abs(e.attitude_b[:, k]).max() / DEG)
-        values[f"attitude rate {axis}"] = None if e is None else float(np.abs(e.rate_b[1:, k]).max() / DEG)
+        values[f"attitude {axis}"] = None if attitude is None else float(attitude[k] / DEG)
+        values[f"attitude rate {axis}"] = None if rate is None else float(rate[k] / DEG)
     if isa is not None:
         values["speed increment (accelerometer LSB)"] = isa.get("accel_lsb_m_s")
         values["attitude increment (gyro LSB)"] = isa.get("gyro_lsb_rad")

@@ -4,8 +4,9 @@
 ``insfmu run``), computes the errors of :mod:`insfmu.analysis`, and writes
 
 * ``errors_position.png``, ``errors_velocity.png``, ``errors_attitude.png``,
-  ``errors_rate.png``: |error| against time, log scale, the mission phases shaded
-  (in the style of the source's figures);
+  ``errors_rate.png``, ``errors_velocity_increment.png`` (δΔv_i, the error of the
+  velocity increment over the last INS interval): |error| against time, log scale, the
+  mission phases shaded (in the style of the source's figures);
 * ``report.json``: the segment maxima and the requirement table (also added to
   ``summary.json`` under ``report``);
 * ``report.html``: one self-contained page (plots embedded as data URIs, tables, the
@@ -104,6 +105,11 @@ def build(folder: Path, truth: str = "Trajectory", nav: str = "Strapdown", isa: 
                                        "attitude error [deg]", phases, "Attitude error (body axes)"),
         "errors_rate.png": _figure(e.time[1:], {a: e.rate_b[1:, k] * deg for k, a in enumerate(("roll", "pitch", "yaw"))},
                                    "attitude-rate error [deg/s]", phases, "Attitude-rate error"),
+        # row 0 is before the first interval (no increment yet), as for the rate
+        "errors_velocity_increment.png": _figure(
+            e.time[1:], {"|δΔv|": np.linalg.norm(e.velocity_increment_i[1:], axis=1),
+                         **{f"δΔv {a}": e.velocity_increment_i[1:, k] for k, a in enumerate("xyz")}},
+            "velocity-increment error [m/s]", phases, "Velocity-increment error over the last INS interval (ECI)"),
     }
     for name, png in plots.items():
         atomic_write(folder / name, lambda stream, png=png: stream.write(png), binary=True)
@@ -122,11 +128,11 @@ def build(folder: Path, truth: str = "Trajectory", nav: str = "Strapdown", isa: 
 def text_tables(figures: dict) -> str:
     """The segment maxima and the requirement table as plain text."""
     lines = [f"{'segment':34} {'from':>7} {'to':>7} {'max |δr| m':>11} {'max |δv| m/s':>13} "
-             f"{'roll °':>8} {'pitch °':>8} {'yaw °':>8}"]
+             f"{'max |δΔv| m/s':>14} {'roll °':>8} {'pitch °':>8} {'yaw °':>8}"]
     deg = 180 / np.pi
     for name, m in figures["segments"].items():
         lines.append(f"{name:34} {m['start']:7.0f} {m['end']:7.0f} {m['position']:11.4g} {m['velocity']:13.4g} "
-                     f"{m['roll'] * deg:8.3g} {m['pitch'] * deg:8.3g} {m['yaw'] * deg:8.3g}")
+                     f"{m['velocity_increment']:14.4g} {m['roll'] * deg:8.3g} {m['pitch'] * deg:8.3g} {m['yaw'] * deg:8.3g}")
     lines += ["", f"{'requirement (DESIGN §7)':38} {'limit':>10} {'value':>11} {'margin':>11}  result"]
     for r in figures["requirements"]:
         value = "—" if r["value"] is None else f"{r['value']:.4g}"
@@ -143,8 +149,10 @@ def _html(summary: dict, figures: dict, plots: dict[str, bytes]) -> str:
         return f"<table><tr>{head}</tr>{body}</table>"
 
     deg = 180 / np.pi
-    segments = table(["segment", "from [s]", "to [s]", "max |δr| [m]", "max |δv| [m/s]", "roll [°]", "pitch [°]", "yaw [°]"],
+    segments = table(["segment", "from [s]", "to [s]", "max |δr| [m]", "max |δv| [m/s]", "max |δΔv| [m/s]",
+                      "roll [°]", "pitch [°]", "yaw [°]"],
                      [[n, f"{m['start']:.0f}", f"{m['end']:.0f}", f"{m['position']:.4g}", f"{m['velocity']:.4g}",
+                       f"{m['velocity_increment']:.4g}",
                        f"{m['roll'] * deg:.3g}", f"{m['pitch'] * deg:.3g}", f"{m['yaw'] * deg:.3g}"]
                       for n, m in figures["segments"].items()])
     requirements = table(["requirement", "limit", "unit", "value", "margin", "result"],

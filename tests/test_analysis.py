@@ -1,5 +1,6 @@
 """Analysis and report: errors of a navigation that differs from the truth by known
-offsets are those offsets; segments, requirement verdicts; the report's files."""
+offsets (position, velocity, attitude, rate, velocity increment) are those offsets;
+segments, requirement verdicts; the report's files."""
 import json
 import math
 
@@ -14,6 +15,9 @@ from insfmu.report import build
 from trajectory_fmu.trajectory import TrajectoryBlock
 
 ATTITUDE_OFFSET_B = np.array([0.004, -0.002, 0.001])  # rotation from true to navigation body axes [rad]
+DV_OFFSET_I = np.array([0.003, 0.0, -0.004])   # injected velocity-increment error, |.| = 0.005 m/s
+DV_SPIKE_I = np.array([0.0, 0.012, 0.0])       # added at DV_SPIKE_T only, |offset + spike| = 0.013 m/s
+DV_SPIKE_T = 200.0
 
 
 def _truth(stop=400.0, h=2.0):
@@ -22,13 +26,16 @@ def _truth(stop=400.0, h=2.0):
     for k in range(int(stop / h)):
         rows.append({key: v[0].copy() for key, v in block.step(k * h, h).items()})
     time = np.arange(len(rows)) * h
-    return time, {key: np.array([r[key] for r in rows]) for key in rows[0]}
+    truth = {key: np.array([r[key] for r in rows]) for key in rows[0]}
+    # the true velocity change over the last step, from its definition (not the block's own output)
+    truth["dv_i"] = np.vstack([np.zeros((1, 3)), np.diff(truth["v_i"], axis=0)])
+    return time, truth
 
 
 def _table(time, truth, nav, extra=None):
     columns, data = ["time"], [time]
     for component, values in (("Trajectory", truth), ("Strapdown", nav)):
-        for name in ("r_i", "v_i", "q_bi", "omega_ib_b"):
+        for name in ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i"):
             for k in range(values[name].shape[1]):
                 columns.append(f"{component}.{name}[{k + 1}]")
                 data.append(values[name][:, k])
@@ -40,7 +47,8 @@ def _table(time, truth, nav, extra=None):
 
 @pytest.fixture(scope="module")
 def offset_run():
-    """A 'navigation' = truth + 10 m along-track, 0.2 m/s radial, a fixed body rotation."""
+    """A 'navigation' = truth + 10 m along-track, 0.2 m/s radial, a fixed body rotation, a
+    velocity-increment error DV_OFFSET_I on every row (DV_OFFSET_I + DV_SPIKE_I at DV_SPIKE_T)."""
     time, truth = _truth()
     rsw = analysis.rsw_frame(truth["r_i"], truth["v_i"])
     nav = dict(truth)
@@ -49,6 +57,7 @@ def offset_run():
     C_hat_b = Rotation.from_rotvec(ATTITUDE_OFFSET_B)  # navigation body from true body
     nav["q_bi"] = (C_hat_b * Rotation.from_quat(truth["q_bi"], scalar_first=True)).as_quat(scalar_first=True)
     nav["omega_ib_b"] = truth["omega_ib_b"] + np.array([0.0, 0.0, 0.001])
+    nav["dv_i"] = truth["dv_i"] + DV_OFFSET_I + np.where((time == DV_SPIKE_T)[:, None], DV_SPIKE_I, 0.0)
     fixes = (time >= 36).astype(float)
     return time, _table(time, truth, nav, {"Strapdown.fixes_used": fixes})
 
@@ -61,6 +70,69 @@ def test_known_offsets_are_found(offset_run):
     assert np.allclose(e.velocity_rsw, [0.2, 0.0, 0.0], rtol=0, atol=1e-9)
     assert np.allclose(e.attitude_b, ATTITUDE_OFFSET_B, rtol=0, atol=1e-12)
     assert np.allclose(e.rate_b, [0.0, 0.0, 0.001], rtol=0, atol=1e-15)
+    spike = e.time == DV_SPIKE_T
+    assert spike.sum() == 1
+    assert np.allclose(e.velocity_increment_i[~spike], [0.003, 0.0, -0.004], rtol=0, atol=1e-9)
+    assert np.allclose(e.velocity_increment_i[spike], [0.003, 0.012, -0.004], rtol=0, atol=1e-9)
+
+
+def test_velocity_increment_error_maxima_per_segment(offset_run):
+    _, (columns, table) = offset_run
+    maxima = analysis.segment_maxima(analysis.errors(columns, table), analysis.segments(columns, table))
+    assert maxima["release to first fix"]["velocity_increment"] == pytest.approx(0.005, abs=1e-9)   # 0–36 s
+    assert maxima["whole run"]["velocity_increment"] == pytest.approx(0.013, abs=1e-9)              # the spike
+    assert maxima["390–3345 s"]["velocity_increment"] == pytest.approx(0.005, abs=1e-9)
+
+
+def test_a_stale_increment_is_found():
+    """A navigation whose velocity is right but whose dv_i covers the last two steps from
+    row 2 on (an increment accumulator never reset): δΔv_i = the truth's previous increment
+    v_i(t − h) − v_i(t − 2h), computed here from v_i."""
+    time, truth = _truth(stop=40.0, h=2.0)
+    nav = dict(truth)
+    nav["dv_i"] = np.vstack([truth["dv_i"][:2], truth["v_i"][2:] - truth["v_i"][:-2]])   # stale from row 2 on
+    e = analysis.errors(*_table(time, truth, nav))
+    expected = np.vstack([np.zeros((2, 3)), truth["v_i"][1:-1] - truth["v_i"][:-2]])
+    assert np.linalg.norm(expected[2:], axis=1).min() > 1.0    # free fall: about g·h per step
+    assert np.allclose(e.velocity_increment_i, expected, rtol=0, atol=1e-9)
+
+
+def test_navigation_errors_on_any_leading_shape(offset_run):
+    """N runs at one instant, (N, 3) / (N, 4), and (2, T/2, ·) give the known offsets with
+    the inputs' leading shape."""
+    time, truth = _truth()
+    rsw = analysis.rsw_frame(truth["r_i"], truth["v_i"])
+    assert rsw.shape == (len(time), 3, 3)
+    nav = {"r_i": truth["r_i"] + 10.0 * rsw[:, 1], "v_i": truth["v_i"] + 0.2 * rsw[:, 0],
+           "q_bi": (Rotation.from_rotvec(ATTITUDE_OFFSET_B) * Rotation.from_quat(truth["q_bi"], scalar_first=True)
+                    ).as_quat(scalar_first=True),
+           "omega_ib_b": truth["omega_ib_b"] + [0.0, 0.0, 0.001], "dv_i": truth["dv_i"] + DV_OFFSET_I}
+    keys = ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i")
+    n = 2 * (len(time) // 2)
+    for lead, pick in (((7,), slice(0, 7)), ((2, n // 2), slice(0, n)), ((), 5)):
+        t = {k: truth[k][pick].reshape(*lead, -1) for k in keys}
+        m = {k: nav[k][pick].reshape(*lead, -1) for k in keys}
+        e = analysis.navigation_errors(t, m)
+        for name in ("position_i", "velocity_i", "position_rsw", "velocity_rsw", "attitude_b", "rate_b",
+                     "velocity_increment_i"):
+            assert getattr(e, name).shape == (*lead, 3), name
+        assert np.allclose(e.position_rsw, [0.0, 10.0, 0.0], rtol=0, atol=1e-6)
+        assert np.allclose(e.velocity_rsw, [0.2, 0.0, 0.0], rtol=0, atol=1e-9)
+        assert np.allclose(e.attitude_b, ATTITUDE_OFFSET_B, rtol=0, atol=1e-12)
+        assert np.allclose(e.rate_b, [0.0, 0.0, 0.001], rtol=0, atol=1e-15)
+        assert np.allclose(e.velocity_increment_i, DV_OFFSET_I, rtol=0, atol=1e-9)
+
+
+def test_missing_velocity_increment_is_named(offset_run):
+    _, (columns, table) = offset_run
+    keep = [k for k, c in enumerate(columns) if not c.startswith("Trajectory.dv_i")]
+    with pytest.raises(KeyError, match=r"no column Trajectory\.dv_i\[1\]"):
+        analysis.errors([columns[k] for k in keep], table[:, keep])
+    arrays = {"r_i": np.ones(3), "v_i": np.ones(3), "q_bi": np.array([1.0, 0, 0, 0]), "omega_ib_b": np.zeros(3)}
+    with pytest.raises(KeyError, match="navigation has no 'dv_i'"):
+        analysis.navigation_errors({**arrays, "dv_i": np.zeros(3)}, arrays)
+    with pytest.raises(ValueError, match=r"truth 'q_bi' has shape \(3,\)"):
+        analysis.navigation_errors({**arrays, "dv_i": np.zeros(3), "q_bi": np.ones(3)}, {**arrays, "dv_i": np.zeros(3)})
 
 
 def test_segments_and_requirement_verdicts(offset_run):
@@ -93,13 +165,16 @@ def test_report_writes_its_files_from_a_run_folder(offset_run, tmp_path, capsys)
     (tmp_path / "summary.json").write_text(json.dumps(summary))
     assert main(["report", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "attitude roll" in out and "release to first fix" in out
+    assert "attitude roll" in out and "release to first fix" in out and "max |δΔv| m/s" in out
     page = (tmp_path / "report.html").read_text()
-    assert page.count('src="data:image/png;base64,') == 4 and page.count("<table>") == 3
-    for name in ("errors_position.png", "errors_velocity.png", "errors_attitude.png", "errors_rate.png"):
+    assert page.count('src="data:image/png;base64,') == 5 and page.count("<table>") == 3
+    assert "max |δΔv| [m/s]" in page
+    for name in ("errors_position.png", "errors_velocity.png", "errors_attitude.png", "errors_rate.png",
+                 "errors_velocity_increment.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     figures = json.loads((tmp_path / "report.json").read_text())
     assert figures["final"]["position"] == pytest.approx(10.0, abs=1e-6)
+    assert figures["segments"]["whole run"]["velocity_increment"] == pytest.approx(0.013, abs=1e-9)
     assert json.loads((tmp_path / "summary.json").read_text())["report"] == figures
 
 
