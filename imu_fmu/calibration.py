@@ -36,7 +36,7 @@ Public: :class:`Coefficient`, :data:`COEFFICIENTS`, :data:`GYRO_LAYOUT`,
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Mapping
 
 import numpy as np
@@ -135,6 +135,7 @@ class CoefficientBank:
     value: np.ndarray
     temperature: np.ndarray | None
     corrected: dict[str, bool]
+    _last: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (ΔT, values)
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -145,9 +146,14 @@ class CoefficientBank:
         c(T) = c + c_t1·ΔT + c_t2·ΔT² + c_t3·ΔT³ (Horner)."""
         if self.temperature is None:
             return self.value
-        d = (np.zeros(self.value.shape[0]) + delta_t)[:, None, None]
+        d = np.zeros(self.value.shape[0]) + delta_t
+        if self._last is not None and np.array_equal(d, self._last[0]):
+            return self._last[1]  # a held temperature reading: the values of the last call
         t = self.temperature
-        return self.value + d * (t[..., 0] + d * (t[..., 1] + d * t[..., 2]))
+        c = d[:, None, None]
+        values = self.value + c * (t[..., 0] + c * (t[..., 1] + c * t[..., 2]))
+        self._last = (d, values)
+        return values
 
     def active_terms(self) -> frozenset[str]:
         """Keys of the coefficients that are not zero (value or temperature law) in some run."""

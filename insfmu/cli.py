@@ -15,7 +15,7 @@ from pathlib import Path
 EPILOG = "Scenarios are SSP 1.0: a folder with SystemStructure.ssd, a bare .ssd or a zipped .ssp."
 
 
-class _Progress:
+class Progress:
     """A progress bar with the time left, on standard error."""
 
     def __init__(self):
@@ -68,7 +68,7 @@ def cmd_run(args) -> int:
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
     out = Path(args.out) if args.out else Path("results") / scenario.name
     try:
-        result = run(scenario, jacobi=args.jacobi, progress=_Progress() if sys.stderr.isatty() else None)
+        result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None)
     except SimulationError as error:
         write_failure(out, str(error), error.partial)
         print(f"insfmu run: the simulation failed (details in {out / 'failure.txt'}):\n{error}", file=sys.stderr)
@@ -80,6 +80,34 @@ def cmd_run(args) -> int:
         print()
         print(text_tables(build(out)))
         print(f"\nreport in {out / 'report.html'} (plots errors_*.png, figures report.json)")
+    return 0
+
+
+def cmd_batch(args) -> int:
+    from .batch import BatchError
+    from .campaign import run_campaign
+    from .schedule import make_schedule
+    scenario = _load(args)
+    make_schedule(scenario)
+    for name, value in (("--runs", args.runs), ("--workers", args.workers)):
+        if value is not None and value < 1:
+            raise BatchError(f"{name} {value}: give at least 1")
+    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-batch"
+    campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out, progress=sys.stderr.isatty())
+    summary = campaign.summary()
+    print(f"{scenario.name}: {len(campaign.seeds)} runs (seeds {campaign.seeds[0]}…{campaign.seeds[-1]}), "
+          f"{float(scenario.start_time):g}–{float(scenario.stop_time):g} s, {campaign.wall_time:.1f} s wall, "
+          f"{campaign.imu_samples / campaign.wall_time:,.0f} IMU samples/s")
+    print(f"\n{'segment (over the runs: median / 95 % / max)':44} {'|δr| m':>24} {'|δv| m/s':>24}")
+    for name, spread in summary["segments"].items():
+        cells = ["/".join(f"{spread[q][k]:.3g}" for k in ("median", "p95", "max")) for q in ("position", "velocity")]
+        print(f"{name:44} {cells[0]:>24} {cells[1]:>24}")
+    print(f"\n{'requirement (DESIGN §7)':38} {'limit':>10} {'95 % of runs':>13}  runs passing")
+    for name, r in summary["requirements"].items():
+        value = "—" if r["value"] is None else f"{r['value']['p95']:.4g}"
+        passing = "not measured" if r["pass_fraction"] is None else f"{100 * r['pass_fraction']:.0f} %"
+        print(f"{name:38} {r['limit']:10.4g} {value:>13}  {passing} [{r['unit']}]")
+    print(f"\nresults in {out}/ (runs.csv: one row per run, envelopes.csv: percentiles over time, batch.json)")
     return 0
 
 
@@ -174,6 +202,18 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")
     run.set_defaults(func=cmd_run)
+    batch = commands.add_parser(
+        "batch", help="Monte Carlo: N runs on the batch engine (the FMUs' block code, in-process, all runs at once)",
+        epilog=EPILOG)
+    batch.add_argument("scenario")
+    batch.add_argument("--runs", type=int, required=True, help="number of runs N")
+    batch.add_argument("--seed", type=int, help="run seed of run 0 (run k: seed + k; default: the scenario's)")
+    batch.add_argument("--workers", type=int, help="processes (default: one per core)")
+    batch.add_argument("--out", help="output folder (default: results/<scenario name>-batch)")
+    batch.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
+    batch.add_argument("--set", action="append", metavar="Component.param=value",
+                       help="override a parameter (repeatable)")
+    batch.set_defaults(func=cmd_batch)
     validate = commands.add_parser("validate", help="check a scenario against the schemas and the FMUs",
                                    epilog=EPILOG)
     validate.add_argument("scenario")
@@ -197,13 +237,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .batch import BatchError
     from .build import BuildError
     from .schedule import ScheduleError
     from .ssp import SspError
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SspError, ScheduleError, BuildError) as error:
+    except (SspError, ScheduleError, BuildError, BatchError) as error:
         print(f"insfmu {args.command}: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): nothing to report

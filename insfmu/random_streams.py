@@ -24,6 +24,9 @@ from typing import Sequence
 
 import numpy as np
 
+#: draws per run fetched at once from a per-run generator (memory: N × BUFFER × 8 bytes per stream)
+BUFFER = 1024
+
 
 class RandomStreams:
     """Named random streams for ``n_runs`` runs.
@@ -57,11 +60,30 @@ class RandomStreams:
             self._per_run = {n: [np.random.default_rng(children[k]) for children in per_run]
                              for k, n in enumerate(self.names)}
             self._batch = None
+        self._buffers: dict[str, tuple[str, int, np.ndarray]] = {}  # name → (method, used, draws)
 
     def _draw(self, name: str, method: str, shape: tuple[int, ...]) -> np.ndarray:
         if self._batch is not None:
             return getattr(self._batch[name], method)((self.n_runs,) + tuple(shape))
-        return np.stack([getattr(g, method)(tuple(shape)) for g in self._per_run[name]])
+        return self._buffered(name, method, int(np.prod(shape, dtype=int))).reshape((self.n_runs,) + tuple(shape))
+
+    def _buffered(self, name: str, method: str, count: int) -> np.ndarray:
+        """The next ``count`` draws of every run's stream ``name``, (N, count).
+
+        A generator's values do not depend on how many are drawn per call (numpy draws
+        an array element by element), so drawing :data:`BUFFER` at a time gives each run
+        the numbers it draws alone, without one generator call per run and sample. A
+        stream must keep to one method (uniform/unit or normal): a buffer filled by one
+        method cannot serve the other."""
+        held, used, buffer = self._buffers.get(name, (method, 0, np.empty((self.n_runs, 0))))
+        if held != method and used < buffer.shape[1]:
+            raise RuntimeError(f"random stream {name!r} is drawn with both {held} and {method}; "
+                               f"give each method its own stream")
+        if used + count > buffer.shape[1]:
+            fresh = np.stack([getattr(g, method)(max(BUFFER, count)) for g in self._per_run[name]])
+            buffer, used = np.concatenate([buffer[:, used:], fresh], axis=1), 0
+        self._buffers[name] = (method, used + count, buffer)
+        return buffer[:, used:used + count]
 
     def uniform(self, name: str, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Uniform draws in [−1, 1), shape ``(N, *shape)``."""

@@ -211,17 +211,25 @@ class StrapdownBlock:
         return r, v, g
 
     def _translate(self, r0, v0, g0, dv_sf_i, dt):
+        """The loop, run by each run until its own r_k settles (a run that has settled keeps
+        its values while others iterate: each run gets the numbers it gets alone)."""
         v_free = v0 + dv_sf_i
         r = r0 + (v0 + 0.5 * (dv_sf_i + g0 * dt)) * dt        # first guess: g(r_k) = g(r_{k−1})
+        v = g = r
+        settled = np.zeros(len(r), bool)
+        passes = np.zeros(len(r), int)
         for iteration in range(1, self.max_iterations + 1):
-            g = self.gravity(r)
-            v = v_free + 0.5 * (g0 + g) * dt
-            r_new = r0 + 0.5 * (v0 + v) * dt
-            moved = np.abs(r_new - r).max()
-            r = r_new
-            if moved < self.tolerance:
+            g_new = self.gravity(r)
+            v_new = v_free + 0.5 * (g0 + g_new) * dt
+            r_new = r0 + 0.5 * (v0 + v_new) * dt
+            moved = np.abs(r_new - r).max(axis=-1)
+            keep = settled[:, None]
+            r, v, g = np.where(keep, r, r_new), np.where(keep, v, v_new), np.where(keep, g, g_new)
+            passes = np.where(settled, passes, iteration)
+            settled |= moved < self.tolerance
+            if settled.all():
                 break
-        return r, v, g, iteration
+        return r, v, g, passes
 
     # -- the block -----------------------------------------------------------------------
     def outputs_at_start(self) -> dict[str, np.ndarray]:

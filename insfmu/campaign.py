@@ -1,0 +1,286 @@
+"""Monte Carlo campaigns on the batch engine: one row of figures per run, percentile
+envelopes over time, memory bounded.
+
+:func:`run_campaign` splits the runs into contiguous groups of lanes, one process per
+group (``workers``, default the two cores), each stepping its lanes with
+:func:`insfmu.batch.run_lanes`. At every recorded tick a :class:`FigureReducer` turns
+the truth and navigation outputs of all lanes into the errors of
+:func:`insfmu.analysis.navigation_errors` and
+
+* folds them into each run's figures on the fly — the maxima per mission segment and the
+  requirement table of DESIGN §7, as :func:`insfmu.report.build` computes them from a
+  run's time series (``segments``, ``requirements``, ``final``; checked against it for a
+  run through the FMUs in ``tests/test_batch.py``);
+* writes the envelope quantities (:data:`ENVELOPE`) of every lane for that tick to a
+  float32 file on disk; when the workers are done, the percentiles over all runs are taken
+  tick block by tick block.
+
+So what stays in memory is the state of the lanes and a few numbers per run; the disk
+holds rows × runs × 14 float32 (the full mission at 1000 runs: 0.4 GB) until the
+envelopes are written, then it is deleted.
+
+Public: :func:`run_campaign`, :class:`Campaign`, :class:`FigureReducer`,
+:data:`ENVELOPE`, :data:`PERCENTILES`.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+import tempfile
+import time as wallclock
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from . import analysis
+from .batch import BatchError, Lanes, run_lanes, run_seeds
+from .results import atomic_write
+from .scenario import Scenario
+from .schedule import make_schedule
+
+#: quantities whose distribution over the runs is kept at every recorded tick
+ENVELOPE = ("position", "velocity", "velocity_increment", "attitude", "rate",
+            "position_R", "position_S", "position_W", "velocity_R", "velocity_S", "velocity_W",
+            "roll", "pitch", "yaw")
+#: percentiles of the envelopes
+PERCENTILES = (0.0, 5.0, 50.0, 95.0, 100.0)
+SEGMENT_QUANTITIES = ("position", "velocity", "velocity_increment", "roll", "pitch", "yaw")
+#: the segments of :func:`insfmu.analysis.segments`: fixed windows and event-ended ones
+EVENT_SEGMENTS = {"release to first fix": "fixes_used", "release to first velocity update": "velocity_updates"}
+WINDOW = ("390–3345 s", 390.0, 3345.0)
+
+
+class FigureReducer:
+    """The figures of every lane, folded row by row; envelope rows to ``envelope``
+    (an array (rows, lanes, len(ENVELOPE)), e.g. a memmap), if given."""
+
+    def __init__(self, n_lanes: int, t_start: float, t_end: float, truth: str = "Trajectory",
+                 nav: str = "Strapdown", envelope: np.ndarray | None = None):
+        self.truth, self.nav, self.envelope = truth, nav, envelope
+        self.t_start, self.t_end = t_start, t_end
+        self.spans = {"whole run": (t_start, t_end)}
+        if t_end > WINDOW[1]:
+            self.spans[WINDOW[0]] = (WINDOW[1], min(WINDOW[2], t_end))
+        empty = np.full((n_lanes, len(SEGMENT_QUANTITIES)), -np.inf)
+        self.maxima = {name: empty.copy() for name in [*self.spans, *EVENT_SEGMENTS]}
+        self.open = {name: np.ones(n_lanes, bool) for name in EVENT_SEGMENTS}
+        self.ends = {name: np.full(n_lanes, np.nan) for name in EVENT_SEGMENTS}
+        self.rate = np.full((n_lanes, 3), -np.inf)
+        self.final = None
+
+    def record(self, row: int, time: float, lanes: Lanes) -> None:
+        for component in (self.truth, self.nav):
+            if component not in lanes.blocks:
+                raise BatchError(f"the campaign figures need the components {self.truth!r} (truth) and "
+                                 f"{self.nav!r} (navigation); the scenario has {', '.join(lanes.blocks)}")
+        e = analysis.navigation_errors({n: lanes.output(self.truth, n) for n in analysis.OUTPUTS},
+                                       {n: lanes.output(self.nav, n) for n in analysis.OUTPUTS})
+        position = np.linalg.norm(e.position_i, axis=-1)
+        velocity = np.linalg.norm(e.velocity_i, axis=-1)
+        increment = np.linalg.norm(e.velocity_increment_i, axis=-1)
+        attitude = np.abs(e.attitude_b)
+        q = np.column_stack([position, velocity, increment, attitude])
+        for name, (start, end) in self.spans.items():
+            if start <= time <= end:
+                np.maximum(self.maxima[name], q, out=self.maxima[name])
+        for name, counter in EVENT_SEGMENTS.items():
+            inside = self.open[name]
+            self.maxima[name][inside] = np.maximum(self.maxima[name][inside], q[inside])
+            reached = inside & (lanes.output(self.nav, counter) > 0)
+            self.ends[name][reached] = time
+            self.open[name] &= ~reached
+        if row > 0:
+            np.maximum(self.rate, np.abs(e.rate_b), out=self.rate)
+        self.final = np.column_stack([position, velocity, np.linalg.norm(e.attitude_b, axis=-1)])
+        if self.envelope is not None:
+            self.envelope[row] = np.column_stack([
+                position, velocity, increment, np.linalg.norm(e.attitude_b, axis=-1),
+                np.linalg.norm(e.rate_b, axis=-1), e.position_rsw, e.velocity_rsw, e.attitude_b])
+
+    def figures(self, lane: int, isa: dict | None) -> dict:
+        """Lane ``lane``'s figures, in the layout of ``report.json`` (segments, requirements, final)."""
+        segments = {}
+        for name in self.maxima:
+            if name in EVENT_SEGMENTS:
+                if self.open[name][lane]:
+                    continue  # the run never reached the event: no such segment
+                start, end = self.t_start, float(self.ends[name][lane])
+            else:
+                start, end = self.spans[name]
+            segments[name] = {"start": float(start), "end": float(end),
+                              **{q: float(v) for q, v in zip(SEGMENT_QUANTITIES, self.maxima[name][lane])}}
+        whole = self.maxima["whole run"][lane]
+        rows = analysis.requirements_of_maxima(whole[3:6], self.rate[lane], isa)
+        return {"segments": dict(sorted(segments.items(), key=lambda s: _SEGMENT_ORDER.index(s[0]))),
+                "requirements": [{"name": r.name, "limit": r.limit, "unit": r.unit, "value": r.value,
+                                  "margin": r.margin, "passed": r.passed} for r in rows],
+                "final": dict(zip(("position", "velocity", "attitude"), map(float, self.final[lane])))}
+
+
+_SEGMENT_ORDER = ["whole run", *EVENT_SEGMENTS, WINDOW[0]]
+
+
+def _isa(scenario: Scenario, component: str = "ImuSensor") -> dict | None:
+    """The effective ISA parameters of ``component`` (as :func:`insfmu.report` reads them)."""
+    bound = next((c.parameters for c in scenario.components if c.name == component), None)
+    if bound is None:
+        return None
+    from imu_fmu.presets import resolve_parameters
+    return resolve_parameters(bound)
+
+
+def _rows(schedule) -> int:
+    return schedule.n_ticks // schedule.record_every + 1 + (schedule.n_ticks % schedule.record_every > 0)
+
+
+def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, show_progress: bool) -> dict:
+    """One worker: its lanes' figures, envelope rows written to ``envelope_path``."""
+    schedule = make_schedule(scenario)
+    envelope = np.lib.format.open_memmap(envelope_path, mode="w+", dtype=np.float32,
+                                         shape=(_rows(schedule), len(seeds), len(ENVELOPE)))
+    reducer = FigureReducer(len(seeds), float(scenario.start_time), float(scenario.stop_time), envelope=envelope)
+    progress = None
+    if show_progress:
+        from .cli import Progress
+        progress = Progress()
+    timings = run_lanes(scenario, seeds, [reducer], progress=progress)
+    envelope.flush()
+    isa = _isa(scenario)
+    return {"figures": [reducer.figures(k, isa) for k in range(len(seeds))], "timings": timings}
+
+
+@dataclass
+class Campaign:
+    """What :func:`run_campaign` returns (and writes to its ``out`` folder)."""
+
+    seeds: list[int]
+    figures: list[dict]                  #: per run, the layout of report.json
+    envelope_time: np.ndarray            #: (rows,)
+    envelopes: np.ndarray                #: (rows, len(ENVELOPE), len(PERCENTILES))
+    wall_time: float
+    worker_wall_times: list[float]
+    imu_samples: int                     #: IMU samples stepped over all runs
+
+    def summary(self) -> dict:
+        """Distributions over the runs of the figures (max, 95th percentile, median) and
+        the fraction of runs passing each requirement."""
+        out = {}
+        for name in self.figures[0]["segments"]:
+            values = {q: [f["segments"][name][q] for f in self.figures if name in f["segments"]]
+                      for q in SEGMENT_QUANTITIES}
+            out[name] = {q: _spread(v) for q, v in values.items() if v}
+        passed = {}
+        for k, requirement in enumerate(self.figures[0]["requirements"]):
+            verdicts = [f["requirements"][k]["passed"] for f in self.figures]
+            values = [f["requirements"][k]["value"] for f in self.figures]
+            passed[requirement["name"]] = {
+                "limit": requirement["limit"], "unit": requirement["unit"],
+                "value": None if values[0] is None else _spread(values),
+                "pass_fraction": None if verdicts[0] is None else float(np.mean(verdicts))}
+        return {"segments": out, "requirements": passed}
+
+
+def _spread(values) -> dict:
+    v = np.asarray(values, float)
+    return {"max": float(v.max()), "p95": float(np.percentile(v, 95)), "median": float(np.median(v))}
+
+
+def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers: int | None = None,
+                 out: Path | None = None, progress: bool = False,
+                 scratch: Path | None = None) -> Campaign:
+    """Run ``runs`` lanes of ``scenario`` (run seeds ``seed``, ``seed`` + 1, …; default the
+    scenario's seed) on ``workers`` processes; write the results to ``out`` if given."""
+    seeds = run_seeds(scenario.seed if seed is None else seed, runs)
+    workers = min(runs, workers or os.cpu_count() or 1)
+    if workers < 1:
+        raise BatchError(f"workers={workers}: give at least one")
+    started = wallclock.perf_counter()
+    schedule = make_schedule(scenario)
+    groups = [list(g) for g in np.array_split(np.array(seeds), workers)]
+    folder = Path(tempfile.mkdtemp(prefix="insfmu_campaign_", dir=scratch))
+    try:
+        paths = [str(folder / f"envelope_{k}.npy") for k in range(workers)]
+        if workers == 1:
+            parts = [_run_group(scenario, [int(s) for s in groups[0]], paths[0], progress)]
+        else:
+            context = multiprocessing.get_context("spawn")
+            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+                futures = [pool.submit(_run_group, scenario, [int(s) for s in g], p, progress and k == 0)
+                           for k, (g, p) in enumerate(zip(groups, paths))]
+                parts = [f.result() for f in futures]
+        envelopes = _percentiles([np.load(p, mmap_mode="r") for p in paths])
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    campaign = Campaign(seeds, [f for part in parts for f in part["figures"]],
+                        schedule.times()[::schedule.record_every] if schedule.n_ticks % schedule.record_every == 0
+                        else np.append(schedule.times()[::schedule.record_every], schedule.times()[-1]),
+                        envelopes, wallclock.perf_counter() - started,
+                        [part["timings"]["wall_time"] for part in parts],
+                        runs * schedule.step_count(_imu_component(scenario, schedule)))
+    if out is not None:
+        write_campaign(Path(out), scenario, campaign)
+    return campaign
+
+
+def _imu_component(scenario: Scenario, schedule) -> str:
+    """The component whose steps count as IMU samples: the ImuSensor, else the fastest."""
+    names = [c.name for c in scenario.components]
+    return "ImuSensor" if "ImuSensor" in names else min(names, key=lambda n: schedule.periods[n])
+
+
+def _percentiles(parts: list[np.ndarray], block: int = 256) -> np.ndarray:
+    """Percentiles over all runs (the lanes of every part), tick block by tick block."""
+    rows = parts[0].shape[0]
+    result = np.empty((rows, len(ENVELOPE), len(PERCENTILES)))
+    for start in range(0, rows, block):
+        chunk = np.concatenate([np.asarray(p[start:start + block], dtype=float) for p in parts], axis=1)
+        result[start:start + block] = np.moveaxis(np.percentile(chunk, PERCENTILES, axis=1), 0, -1)
+    return result
+
+
+def write_campaign(out: Path, scenario: Scenario, campaign: Campaign) -> None:
+    """``runs.csv`` (one row per run), ``envelopes.csv`` (time, quantity@percentile) and
+    ``batch.json`` (the scenario, the spread of the figures, timings), each atomically."""
+    out.mkdir(parents=True, exist_ok=True)
+    names, rows = _flatten(campaign)
+    atomic_write(out / "runs.csv", lambda s: _write_table(s, ["run", "seed", *names], [
+        [k, seed, *row] for k, (seed, row) in enumerate(zip(campaign.seeds, rows))]))
+    header = ["time", *(f"{q}@p{p:g}" for q in ENVELOPE for p in PERCENTILES)]
+    table = np.column_stack([campaign.envelope_time, campaign.envelopes.reshape(len(campaign.envelope_time), -1)])
+    atomic_write(out / "envelopes.csv", lambda s: _write_table(s, header, table.tolist()))
+    info = {"scenario": scenario.name, "origin": str(scenario.origin) if scenario.origin else None,
+            "runs": len(campaign.seeds), "seeds": [campaign.seeds[0], campaign.seeds[-1]],
+            "start_time": float(scenario.start_time), "stop_time": float(scenario.stop_time),
+            "wall_time_s": campaign.wall_time, "worker_wall_times_s": campaign.worker_wall_times,
+            "imu_samples": campaign.imu_samples,
+            "imu_samples_per_s": campaign.imu_samples / campaign.wall_time,
+            "envelope_quantities": list(ENVELOPE), "percentiles": list(PERCENTILES),
+            "spread": campaign.summary()}
+    atomic_write(out / "batch.json", lambda s: json.dump(info, s, indent=2))
+
+
+def _flatten(campaign: Campaign) -> tuple[list[str], list[list]]:
+    """Column names and per-run values of runs.csv (a segment a run never reached: empty)."""
+    segments = list(dict.fromkeys(s for f in campaign.figures for s in f["segments"]))
+    names = [f"{s}:{q}" for s in segments for q in ("end", *SEGMENT_QUANTITIES)]
+    names += [f"requirement:{r['name']}" for r in campaign.figures[0]["requirements"]]
+    names += [f"final:{q}" for q in ("position", "velocity", "attitude")]
+    rows = []
+    for f in campaign.figures:
+        row = [f["segments"].get(s, {}).get(q, "") for s in segments for q in ("end", *SEGMENT_QUANTITIES)]
+        row += ["" if r["value"] is None else r["value"] for r in f["requirements"]]
+        row += [f["final"][q] for q in ("position", "velocity", "attitude")]
+        rows.append(row)
+    return names, rows
+
+
+def _write_table(stream, header: list[str], rows) -> None:
+    stream.write(",".join(f'"{h}"' if "," in h else h for h in header) + "\n")
+    for row in rows:
+        stream.write(",".join(v if isinstance(v, str) else f"{v:.17g}" for v in row) + "\n")
+

@@ -1,0 +1,130 @@
+"""The batch engine against the FMU path (issue 7): lane k of a batch and an FMU run with
+the same run seed give the same numbers, bit for bit; the campaign's on-the-fly figures
+agree with the report's figures of that FMU run; the lanes do not depend on how the runs
+are grouped; bad input is a clear error.
+
+The window is the default scenario's 0–40 s, with the velocity updates from 35 s on so
+that every mission segment but 390–3345 s occurs in it (first GNSS fix at 35 s).
+"""
+import dataclasses
+import json
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from insfmu import analysis, ssp
+from insfmu.batch import BatchError, LaneRecorder, run_lanes, run_seeds
+from insfmu.campaign import ENVELOPE, FigureReducer, run_campaign
+from insfmu.cli import main
+from insfmu.master import run
+from insfmu.random_streams import BUFFER, RandomStreams
+from insfmu.report import build
+from insfmu.results import write_run
+
+from conftest import SLAVES, component, scenario
+
+ALDEBARAN = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
+STOP = Fraction(40)
+
+
+def window(fmus: Path, stop=STOP):
+    """The default scenario over 0–stop s, its FMUs taken from ``fmus``."""
+    sc = ssp.load(ALDEBARAN).with_parameters({"Strapdown": {"t_velocity_update": 35.0}})
+    return dataclasses.replace(sc, stop_time=stop, components=tuple(
+        dataclasses.replace(c, source=Path(fmus) / c.source.name) for c in sc.components))
+
+
+@pytest.fixture(scope="module")
+def fmu_runs(product_fmus, tmp_path_factory):
+    """FMU runs of run seeds s0 and s0 + 2, each written and reported like `insfmu run --report`."""
+    sc = window(product_fmus)
+    runs = {}
+    for k in (0, 2):
+        result = run(dataclasses.replace(sc, seed=sc.seed + k))
+        folder = tmp_path_factory.mktemp(f"fmu_run_{k}")
+        write_run(folder, result)
+        runs[k] = (result, build(folder))
+    return sc, runs
+
+
+@pytest.fixture(scope="module")
+def batch(fmu_runs):
+    sc, _ = fmu_runs
+    recorder = LaneRecorder(sc, [0, 2])
+    reducer = FigureReducer(4, 0.0, float(STOP))
+    timings = run_lanes(sc, run_seeds(sc.seed, 4), [recorder, reducer])
+    return recorder, reducer, timings
+
+
+def test_lane_k_is_the_fmu_run_of_seed_k_bit_for_bit(fmu_runs, batch):
+    _, runs = fmu_runs
+    recorder, _, timings = batch
+    assert timings["lanes_stepped"]["Trajectory"] == 1            # alike in every lane: stepped once
+    assert timings["lanes_stepped"]["ImuSensor"] == 4
+    for k, (result, _) in runs.items():
+        lane = recorder.result(k, timings)
+        assert lane.columns == result.columns
+        assert np.array_equal(lane.time, result.time)
+        differ = [c for j, c in enumerate(result.columns) if not np.array_equal(lane.values[:, j], result.values[:, j])]
+        assert differ == [], f"lane {k} differs from the FMU run in {differ[:5]}"
+    # the lanes are different runs: the noise differs from lane 0 to lane 2
+    j = result.columns.index("Strapdown.r_i[1]")
+    assert not np.array_equal(recorder.values[0][:, j], recorder.values[1][:, j])
+
+
+def test_campaign_figures_are_the_report_figures_of_the_fmu_run(fmu_runs, batch):
+    sc, runs = fmu_runs
+    _, reducer, _ = batch
+    from insfmu.campaign import _isa
+    for k, (_, report) in runs.items():
+        figures = reducer.figures(k, _isa(sc))
+        assert list(figures["segments"]) == list(report["segments"])
+        assert set(figures["segments"]) >= {"whole run", "release to first fix", "release to first velocity update"}
+        for name, expected in report["segments"].items():
+            assert figures["segments"][name] == pytest.approx(expected, rel=1e-12, abs=0), name
+        assert figures["requirements"] == report["requirements"]
+        assert figures["final"] == pytest.approx(report["final"], rel=1e-12)
+
+
+def test_runs_do_not_depend_on_the_grouping_into_workers(fmu_runs, tmp_path):
+    sc, runs = fmu_runs
+    short = dataclasses.replace(sc, stop_time=Fraction(2)).with_parameters({"Strapdown": {"velocity_update": False}})
+    one = run_campaign(short, 3, workers=1, out=tmp_path / "one")
+    two = run_campaign(short, 3, workers=2, out=tmp_path / "two")
+    assert (tmp_path / "one" / "runs.csv").read_text() == (tmp_path / "two" / "runs.csv").read_text()
+    assert np.array_equal(one.envelopes, two.envelopes)
+    assert one.envelopes.shape == (len(one.envelope_time), len(ENVELOPE), 5)
+    # envelopes bracket the runs: the 0th percentile of |δr| at the end is the least final |δr|
+    finals = [f["final"]["position"] for f in one.figures]
+    assert one.envelopes[-1, 0, 0] == pytest.approx(min(finals), rel=1e-6)
+    assert one.envelopes[-1, 0, -1] == pytest.approx(max(finals), rel=1e-6)
+    info = json.loads((tmp_path / "one" / "batch.json").read_text())
+    assert info["runs"] == 3 and info["imu_samples"] == 3 * 400
+
+
+def test_buffered_per_run_streams_draw_what_one_generator_draws_alone():
+    """numpy's generators give the same values whatever the number drawn per call: the
+    buffer (refilled every BUFFER draws) must reproduce one-at-a-time draws."""
+    streams = RandomStreams([11, 12], 2, ("a", "b"))
+    alone = [np.random.default_rng(np.random.SeedSequence(s).spawn(2)[1]) for s in (11, 12)]
+    got = np.concatenate([streams.normal("b", (3,)) for _ in range(BUFFER)], axis=1)  # crosses refills
+    expected = np.stack([np.concatenate([g.standard_normal(3) for _ in range(BUFFER)]) for g in alone])
+    assert np.array_equal(got, expected)
+    streams.unit("a")
+    with pytest.raises(RuntimeError, match="random stream 'a' is drawn with both random and standard_normal"):
+        streams.normal("a")
+
+
+def test_a_scenario_with_a_foreign_fmu_is_refused_by_name(test_fmus):
+    sc = scenario([component(test_fmus, "G", "Gain", "0.1")])
+    with pytest.raises(BatchError, match=r"component 'G': .*Gain.fmu is the FMU 'Gain', not an insfmu block"):
+        run_lanes(sc, [1])
+
+
+def test_batch_cli_errors_name_the_option(capsys):
+    assert main(["batch", str(ALDEBARAN), "--runs", "0"]) == 2
+    assert "--runs 0: give at least 1" in capsys.readouterr().err
+    assert main(["batch", str(ALDEBARAN), "--runs", "2", "--seed", "-1"]) == 2
+    assert "seed=-1" in capsys.readouterr().err
