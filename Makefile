@@ -35,6 +35,7 @@ validate: fmus
 bench: fmus
 	$(PY) benchmarks/bench_master.py
 	$(PY) benchmarks/bench_chain.py
+	$(PY) benchmarks/bench_batch.py
 
 clean:
 	rm -rf fmus results $(VENV) *.egg-info .pytest_cache

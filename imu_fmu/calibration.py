@@ -136,6 +136,7 @@ class CoefficientBank:
     temperature: np.ndarray | None
     corrected: dict[str, bool]
     _last: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (ΔT, values)
+    _thermal: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -149,9 +150,13 @@ class CoefficientBank:
         d = np.zeros(self.value.shape[0]) + delta_t
         if self._last is not None and np.array_equal(d, self._last[0]):
             return self._last[1]  # a held temperature reading: the values of the last call
-        t = self.temperature
+        if self._thermal is None:  # the elements with a temperature law in some run and axis
+            self._thermal = np.flatnonzero(np.any(self.temperature, axis=(0, 1, 3)))
+        e = self._thermal
+        t = self.temperature[:, :, e]
         c = d[:, None, None]
-        values = self.value + c * (t[..., 0] + c * (t[..., 1] + c * t[..., 2]))
+        values = self.value.copy()
+        values[:, :, e] += c * (t[..., 0] + c * (t[..., 1] + c * t[..., 2]))
         self._last = (d, values)
         return values
 

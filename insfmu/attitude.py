@@ -27,11 +27,27 @@ from scipy.spatial.transform import Rotation
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (as :func:`numpy.cross`, without its axis handling cost)."""
+    """a × b over the last axis, any leading shape: the products and differences of
+    :func:`numpy.cross`, cheaper. Few vectors (one FMU run): the components cycled by one
+    concatenation, then sliced; many (a batch): component by component."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size <= 48 and b.size <= 48:
+        a2 = np.concatenate((a, a[..., :2]), -1)
+        b2 = np.concatenate((b, b[..., :2]), -1)
+        return a2[..., 1:4] * b2[..., 2:5] - a2[..., 2:5] * b2[..., 1:4]
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
+def max_abs(x: np.ndarray) -> np.ndarray:
+    """max |x_k| over the last axis of 3-vectors (the ∞-norm; numpy's reduction along a
+    short last axis costs several times more for many vectors)."""
+    return np.maximum(np.maximum(np.abs(x[..., 0]), np.abs(x[..., 1])), np.abs(x[..., 2]))
 
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:

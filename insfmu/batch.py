@@ -99,13 +99,15 @@ def _as_columns(array: np.ndarray) -> np.ndarray:
 
 @dataclass
 class _Gather:
-    """Copy of source outputs into a block's input: ``inputs[name][:, to] = out[source][:, of]``."""
+    """Copy of source outputs into a block's input: ``inputs[name][:, to] = out[source][:, of]``
+    (``into``: the destination, a view of the input when ``to`` is every component)."""
 
     name: str
     source: "_Block"
     output: str
     to: np.ndarray | slice
     of: np.ndarray | slice
+    into: np.ndarray | None = None
 
 
 @dataclass
@@ -126,7 +128,10 @@ class _Block:
 
     def gather(self) -> None:
         for g in self.gathers:
-            self.columns[g.name][:, g.to] = _as_columns(g.source.out[g.output])[:, g.of]
+            if g.into is not None:  # the whole vector, in order: one copy (broadcast from a block stepped once)
+                np.copyto(g.into, g.source.out[g.output])
+            else:
+                self.columns[g.name][:, g.to] = _as_columns(g.source.out[g.output])[:, g.of]
 
     def call(self, what: str, t: float, function: Callable, *args):
         try:
@@ -213,8 +218,8 @@ def _plan(scenario: Scenario, runs: int) -> dict[str, _Block]:
         to, of = (np.array(x) for x in zip(*sorted(pairs)))
         size = blocks[target].columns[to_name].shape[1]
         full = len(pairs) == size and np.array_equal(to, np.arange(size)) and np.array_equal(of, to)
-        blocks[target].gathers.append(_Gather(to_name, blocks[source], of_name,
-                                              slice(None) if full else to, slice(None) if full else of))
+        blocks[target].gathers.append(_Gather(to_name, blocks[source], of_name, to, of,
+                                              blocks[target].inputs[to_name] if full else None))
     return blocks
 
 

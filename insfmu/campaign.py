@@ -25,12 +25,14 @@ Public: :func:`run_campaign`, :class:`Campaign`, :class:`FigureReducer`,
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
+import pickle
+import resource
 import shutil
+import subprocess
+import sys
 import tempfile
 import time as wallclock
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -151,6 +153,7 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
     timings = run_lanes(scenario, seeds, [reducer], progress=progress)
     envelope.flush()
     isa = _isa(scenario)
+    timings["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"figures": [reducer.figures(k, isa) for k in range(len(seeds))], "timings": timings}
 
 
@@ -163,7 +166,7 @@ class Campaign:
     envelope_time: np.ndarray            #: (rows,)
     envelopes: np.ndarray                #: (rows, len(ENVELOPE), len(PERCENTILES))
     wall_time: float
-    worker_wall_times: list[float]
+    worker_timings: list[dict]           #: per worker: wall_time, startup_time, peak_memory_mib, ...
     imu_samples: int                     #: IMU samples stepped over all runs
 
     def summary(self) -> dict:
@@ -208,11 +211,7 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
         if workers == 1:
             parts = [_run_group(scenario, [int(s) for s in groups[0]], paths[0], progress)]
         else:
-            context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=context) as pool:
-                futures = [pool.submit(_run_group, scenario, [int(s) for s in g], p, progress and k == 0)
-                           for k, (g, p) in enumerate(zip(groups, paths))]
-                parts = [f.result() for f in futures]
+            parts = _in_processes(scenario, groups, paths, folder, progress)
         envelopes = _percentiles([np.load(p, mmap_mode="r") for p in paths])
     finally:
         shutil.rmtree(folder, ignore_errors=True)
@@ -220,11 +219,44 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
                         schedule.times()[::schedule.record_every] if schedule.n_ticks % schedule.record_every == 0
                         else np.append(schedule.times()[::schedule.record_every], schedule.times()[-1]),
                         envelopes, wallclock.perf_counter() - started,
-                        [part["timings"]["wall_time"] for part in parts],
+                        [part["timings"] for part in parts],
                         runs * schedule.step_count(_imu_component(scenario, schedule)))
     if out is not None:
         write_campaign(Path(out), scenario, campaign)
     return campaign
+
+
+def _in_processes(scenario: Scenario, groups, paths, folder: Path, progress: bool) -> list[dict]:
+    """Each group of lanes in its own ``python -m insfmu.campaign`` process (a fresh
+    interpreter: no re-import of the caller's main module, as multiprocessing's spawn
+    needs, and no copy of a parent that may hold FMUs, as fork would make)."""
+    jobs = []
+    for k, (group, path) in enumerate(zip(groups, paths)):
+        spec = folder / f"group_{k}.pickle"
+        spec.write_bytes(pickle.dumps((scenario, [int(s) for s in group], path, progress and k == 0)))
+        jobs.append((spec, subprocess.Popen([sys.executable, "-m", "insfmu.campaign", str(spec)],
+                                            stderr=None if progress and k == 0 else subprocess.PIPE)))
+    parts = []
+    for spec, job in jobs:
+        _, error = job.communicate()
+        if job.returncode != 0:
+            tail = (error or b"").decode("utf-8", "replace").strip().splitlines()[-5:]
+            raise BatchError(f"campaign worker {spec.stem} ended with exit code {job.returncode}: "
+                             + " | ".join(tail))
+        parts.append(pickle.loads(spec.with_suffix(".result").read_bytes()))
+    return parts
+
+
+def _worker(spec: Path) -> None:
+    """The body of a worker process: the lanes of ``spec``, the result beside it."""
+    scenario, seeds, path, progress = pickle.loads(spec.read_bytes())
+    try:
+        result = _run_group(scenario, seeds, path, progress)
+    except BatchError as error:
+        sys.stderr.write(f"{error}\n")
+        sys.stderr.flush()
+        os._exit(1)
+    spec.with_suffix(".result").write_bytes(pickle.dumps(result))
 
 
 def _imu_component(scenario: Scenario, schedule) -> str:
@@ -256,7 +288,9 @@ def write_campaign(out: Path, scenario: Scenario, campaign: Campaign) -> None:
     info = {"scenario": scenario.name, "origin": str(scenario.origin) if scenario.origin else None,
             "runs": len(campaign.seeds), "seeds": [campaign.seeds[0], campaign.seeds[-1]],
             "start_time": float(scenario.start_time), "stop_time": float(scenario.stop_time),
-            "wall_time_s": campaign.wall_time, "worker_wall_times_s": campaign.worker_wall_times,
+            "wall_time_s": campaign.wall_time,
+            "workers": [{k: t[k] for k in ("wall_time", "startup_time", "peak_memory_mib")}
+                        for t in campaign.worker_timings],
             "imu_samples": campaign.imu_samples,
             "imu_samples_per_s": campaign.imu_samples / campaign.wall_time,
             "envelope_quantities": list(ENVELOPE), "percentiles": list(PERCENTILES),
@@ -284,3 +318,6 @@ def _write_table(stream, header: list[str], rows) -> None:
     for row in rows:
         stream.write(",".join(v if isinstance(v, str) else f"{v:.17g}" for v in row) + "\n")
 
+
+if __name__ == "__main__":
+    _worker(Path(sys.argv[1]))

@@ -77,7 +77,7 @@ def element_names(name: str, size: int | None) -> list[str]:
 
 def epoch(inputs: Mapping[str, np.ndarray], name: str) -> float:
     """A time input, shared by the runs: run 0's value."""
-    return float(inputs[name].reshape(-1)[0])
+    return float(inputs[name].flat[0])
 
 
 def check_not_lagging(name: str, value: float, t: float, h: float, tolerance: float, hint: str) -> None:

@@ -61,24 +61,13 @@ increment is extrapolated for a linear rate, 2 Δθ_{k−1} − Δθ_k (``3-samp
 reduces to ``2-sample``).
 
 Public: :data:`CONING_ORDERS`, :data:`COEFFICIENTS`, :class:`ConingSculling`,
-:func:`coning_drift_rate`, :func:`sculling_drift_rate`, :func:`check_order`, :func:`cross`.
+:func:`coning_drift_rate`, :func:`sculling_drift_rate`, :func:`check_order`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis, for any leading shape; the same products and differences
-    as :func:`numpy.cross`, cheaper. Few vectors (one FMU run): the components are cycled
-    by one concatenation, then sliced; many (a batch): component by component."""
-    if a.size <= 48:
-        a2 = np.concatenate((a, a[..., :2]), -1)
-        b2 = np.concatenate((b, b[..., :2]), -1)
-        return a2[..., 1:4] * b2[..., 2:5] - a2[..., 2:5] * b2[..., 1:4]
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+from insfmu.attitude import cross
 
 
 #: coning orders → coefficients c_j of Δθ_{k−j} × Δθ_k, by lag j = 1, 2

@@ -94,6 +94,7 @@ from typing import Mapping
 import numpy as np
 
 from imu_fmu.accelerometer_model import ALL_TERMS as ACCEL_TERMS, HINGE, PENDULUM, accel_error
+from insfmu.attitude import max_abs
 from imu_fmu.calibration import CoefficientBank, calibrated_banks, real_parameter
 from imu_fmu.gyro_model import ALL_TERMS as GYRO_TERMS, NEXT, OTHER, gyro_rate_error
 from imu_fmu.presets import resolve_parameters
@@ -205,8 +206,8 @@ def invert_output_models(gyro_c: np.ndarray, accel_c: np.ndarray, omega_m: np.nd
     converged iteration, ``max_iterations`` where it did not converge.
     """
     omega, f = omega_m.copy(), f_m.copy()
-    limit_a = tolerance * (1.0 + np.abs(f_m).max(axis=-1))
-    limit_g = tolerance * (1.0 + np.abs(omega_m).max(axis=-1))
+    limit_a = tolerance * (1.0 + max_abs(f_m))
+    limit_g = tolerance * (1.0 + max_abs(omega_m))
     converged = np.zeros(omega.shape[0], bool)
     iterations = np.full(omega.shape[0], max_iterations, dtype=int)
     alpha = domega(omega)
@@ -220,7 +221,7 @@ def invert_output_models(gyro_c: np.ndarray, accel_c: np.ndarray, omega_m: np.nd
         r_a_new = f_new + accel_error(accel_c, f_new, omega_new, alpha, terms=accel_terms) - f_m
         keep = converged[:, None]  # a converged run keeps its solution while others iterate
         f, omega, r_a = np.where(keep, f, f_new), np.where(keep, omega, omega_new), np.where(keep, r_a, r_a_new)
-        done = (np.abs(r_a).max(axis=-1) <= limit_a) & (np.abs(r_g).max(axis=-1) <= limit_g)
+        done = (max_abs(r_a) <= limit_a) & (max_abs(r_g) <= limit_g)
         iterations = np.where(done & ~converged, i, iterations)
         converged |= done
         if converged.all():

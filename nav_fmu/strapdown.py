@@ -62,10 +62,10 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu.attitude import quat_multiply
+from insfmu.attitude import cross, max_abs, quat_multiply
 from insfmu.earth import GRAVITY_ORDERS, gravity_i
 from insfmu.ssv import read_parameter_set
-from nav_fmu.coning import ConingSculling, check_order, cross
+from nav_fmu.coning import ConingSculling, check_order
 from nav_fmu.euler import euler_zyx
 from nav_fmu.hybridisation import EPOCH_TOLERANCE, Fix, History, Hybridisation
 
@@ -222,7 +222,7 @@ class StrapdownBlock:
             g_new = self.gravity(r)
             v_new = v_free + 0.5 * (g0 + g_new) * dt
             r_new = r0 + 0.5 * (v0 + v_new) * dt
-            moved = np.abs(r_new - r).max(axis=-1)
+            moved = max_abs(r_new - r)
             keep = settled[:, None]
             r, v, g = np.where(keep, r, r_new), np.where(keep, v, v_new), np.where(keep, g, g_new)
             passes = np.where(settled, passes, iteration)

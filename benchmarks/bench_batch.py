@@ -1,0 +1,71 @@
+"""Batch-engine benchmark: the default scenario for N runs at once, N = 1, 10, 100, 1000.
+
+Runs ``scenarios/aldebaran`` over a window (``--seconds``, default 0–40 s with velocity
+updates from 35 s on, so that the GNSS fixes and the hybridisation are stepped too) as a
+campaign (:func:`insfmu.campaign.run_campaign`: per-run figures and envelopes reduced on
+the fly) on one process for N = 1 and 10 and on both cores for N = 100 and 1000. Prints
+wall time (process start to results written), the stepping time of the slowest worker,
+aggregated IMU samples per second (one sample = one 200 Hz tick of one run), µs per tick,
+peak memory per worker, and the whole mission (678,000 ticks) extrapolated from the
+stepping rate — stated as such. ``--full`` also runs the whole mission at N = 1000.
+Asserts nothing: figures, not tests.
+
+    make bench             # or: python benchmarks/bench_batch.py [--seconds S] [--runs 1 10 ...] [--full]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import platform
+import subprocess
+from fractions import Fraction
+from pathlib import Path
+
+from insfmu import ssp
+from insfmu.campaign import run_campaign
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = Fraction(3390)
+
+
+def scenario(seconds: Fraction):
+    sc = ssp.load(ROOT / "scenarios" / "aldebaran")
+    if seconds < 137:  # the default velocity updates start at 137 s: bring them into the window
+        sc = sc.with_parameters({"Strapdown": {"t_velocity_update": min(35.0, float(seconds) / 2)}})
+    return dataclasses.replace(sc, stop_time=seconds)
+
+
+def row(label: str, runs: int, workers: int, seconds: Fraction) -> None:
+    campaign = run_campaign(scenario(seconds), runs, workers=workers)
+    ticks = int(seconds * 200)
+    stepping = max(t["wall_time"] - t["startup_time"] for t in campaign.worker_timings)
+    rate = runs * ticks / stepping
+    memory = max(t["peak_memory_mib"] for t in campaign.worker_timings)
+    mission = float(MISSION * 200) * runs / rate
+    print(f"{label:>6} {workers:>7} {campaign.wall_time:9.2f} {stepping:11.2f} {rate:12,.0f} "
+          f"{1e6 * stepping / ticks:9.0f} {memory:9.0f} {mission / 60:12.1f}", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=Fraction, default=Fraction(40), help="mission window [s]")
+    parser.add_argument("--runs", type=int, nargs="+", default=[1, 10, 100, 1000])
+    parser.add_argument("--full", action="store_true", help="also the whole mission at N = 1000")
+    args = parser.parse_args()
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    print(f"batch benchmark — {platform.node()}, Python {platform.python_version()}, commit {commit}, "
+          f"scenarios/aldebaran 0–{float(args.seconds):g} s")
+    print(f"\n{'N':>6} {'workers':>7} {'wall [s]':>9} {'stepping [s]':>11} {'samples/s':>12} "
+          f"{'µs/tick':>9} {'peak MiB':>9} {'mission [min]':>12}")
+    for runs in args.runs:
+        row(str(runs), runs, 1 if runs < 100 else 2, args.seconds)
+    print("samples/s: IMU samples of all runs per second of the slowest worker's stepping; µs/tick: per "
+          "tick of the mission (all runs); mission: 0–3390 s extrapolated from that rate")
+    if args.full:
+        print("\nthe whole mission, N = 1000, two workers:")
+        row("1000", 1000, 2, MISSION)
+
+
+if __name__ == "__main__":
+    main()
