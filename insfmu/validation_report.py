@@ -1,5 +1,7 @@
-"""Runs the validation scenarios (``scenarios/validation/``, issue 6 item 4) through the FMU
-master and writes ONE comparison report with the source's findings (DESIGN §8) beside ours.
+"""Runs the validation scenarios (``scenarios/validation/``, issue 6 item 4) on the batch
+engine — the FMUs' block code, all draws of a case as lanes of one batch (lane k is the FMU
+run of seed + k bit for bit: ``tests/test_batch.py``) — and writes ONE comparison report
+with the source's findings (DESIGN §8) beside ours.
 
     python -m insfmu.validation_report [--stop-time T] [--out DIR] [--cases NAME|FAMILY ...]
                                        [--fmus DIR] [--draws N] [--set Component.param=value ...]
@@ -25,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from insfmu import analysis, master, ssp
+from insfmu import ssp
+from insfmu.batch import run_lanes, run_seeds
+from insfmu.campaign import FigureReducer
 from insfmu.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -86,38 +90,41 @@ def prepare(name: str, stop_time: float | None = None, fmus: Path | None = None,
     return scenario
 
 
-def figures(result) -> dict:
-    """Segment maxima, final errors and |δv| at 145 s of one run."""
-    columns = ["time", *result.columns]
-    table = np.column_stack([result.time, result.values])
-    e = analysis.errors(columns, table)
-    spans = analysis.segments(columns, table)
-    dv = np.linalg.norm(e.velocity_i, axis=1)
-    out = {"segments": analysis.segment_maxima(e, spans),
-           "final": {"time": float(e.time[-1]), "position": float(np.linalg.norm(e.position_i[-1])),
-                     "velocity": float(dv[-1]), "attitude": float(np.linalg.norm(e.attitude_b[-1]))},
-           "wall_time": float(result.wall_time)}
-    if e.time[-1] >= 145.0:
-        k = int(np.argmin(np.abs(e.time - 145.0)))
-        out["v_error_i_145s"] = e.velocity_i[k].tolist()
-    return out
+class _VelocityErrorAt:
+    """δv_i of every lane at the recorded row nearest ``time`` (the J2-vs-J4 check at 145 s)."""
+
+    def __init__(self, time: float):
+        self.time, self.best, self.value = time, np.inf, None
+
+    def record(self, row: int, time: float, lanes) -> None:
+        if abs(time - self.time) < self.best:
+            self.best = abs(time - self.time)
+            self.value = lanes.output("Strapdown", "v_i") - lanes.output("Trajectory", "v_i")
 
 
 def run_case(name: str, draws: int = 1, progress=None, **kwargs) -> dict:
-    """Run one case ``draws`` times (seed, seed+1, …); the figures of each draw and, over
-    the draws, the largest of each segment maximum."""
+    """Run one case's ``draws`` draws (run seeds seed, seed+1, …) as one batch; the figures
+    of each draw (segment maxima and final errors, as ``insfmu report`` computes them) and,
+    over the draws, the largest of each segment maximum."""
     base = prepare(name, **kwargs)
+    started = wallclock.perf_counter()
+    stop = float(base.stop_time)
+    reducer = FigureReducer(draws, float(base.start_time), stop)
+    at_145 = _VelocityErrorAt(145.0)
+    run_lanes(base, run_seeds(base.seed, draws), [reducer, at_145])
+    wall = wallclock.perf_counter() - started
     runs = []
     for k in range(draws):
-        scenario = dataclasses.replace(base, seed=base.seed + k)
-        started = wallclock.perf_counter()
-        runs.append(figures(master.run(scenario)))
-        if progress:
-            progress(f"{name} draw {k + 1}/{draws}: {wallclock.perf_counter() - started:.1f} s, "
-                     f"final ‖δr‖ {runs[-1]['final']['position']:.3g} m")
+        figures = reducer.figures(k, None)
+        runs.append({"segments": figures["segments"], "final": {"time": stop, **figures["final"]},
+                     "wall_time": wall / draws})
+        if stop >= 145.0:
+            runs[-1]["v_error_i_145s"] = at_145.value[k].tolist()
+    if progress:
+        progress(f"{name}: {draws} draw(s) in {wall:.1f} s, final ‖δr‖ {runs[0]['final']['position']:.3g} m")
     worst = {seg: {key: max(r["segments"][seg][key] for r in runs) for key in runs[0]["segments"][seg]}
              for seg in runs[0]["segments"] if all(seg in r["segments"] for r in runs)}
-    return {"stop_time": float(base.stop_time), "seeds": [base.seed + k for k in range(draws)],
+    return {"stop_time": stop, "seeds": [base.seed + k for k in range(draws)],
             "draws": runs, "segments": worst, "final": runs[0]["final"],
             **({"v_error_i_145s": runs[0]["v_error_i_145s"]} if "v_error_i_145s" in runs[0] else {})}
 

@@ -39,6 +39,8 @@ SETTINGS: tuple[tuple[str, float | int | bool | str, str], ...] = (
     ("initial_attitude_error_b[2]", 0.0, ""),
     ("initial_attitude_error_b[3]", 0.0, ""),
     ("coning", "savage", "none | 2-sample | 3-sample | savage (nav_fmu/coning.py)"),
+    ("rate_window", 10, "attitude-rate output omega_ib_b: mean over the last rate_window INS intervals "
+                        "(1: the last Δθ/Δt; quantisation error LSB/(rate_window·Δt), lag rate_window·Δt/2)"),
     ("gravity_order", 2, "navigation gravity: 2 = J2 (the requirement), 4 = J2..J4 (insfmu.earth.gravity_i)"),
     ("loop_tolerance", 1e-09, "position-velocity-gravity loop: stop when the position moves less [m]"),
     ("loop_max_iterations", 5, "position-velocity-gravity loop: at most this many passes"),

@@ -80,7 +80,7 @@ STRAPDOWN_DESCRIPTIONS = {
     "a_i": "acceleration, ECI, mean over the last interval [m/s2]",
     "q_bi": "attitude quaternion ECI to body, scalar first",
     "euler": "roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]",
-    "omega_ib_b": "attitude rate, body axes, mean over the last interval [rad/s]",
+    "omega_ib_b": "attitude rate, body axes, mean over the last rate_window INS intervals [rad/s]",
     "t": "epoch of the navigation outputs [s]",
     "fixes_used": "GNSS fixes applied so far", "velocity_updates": "GNSS velocity updates so far",
     "last_correction_r": "last position correction, ECI [m]",

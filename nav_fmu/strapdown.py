@@ -42,8 +42,11 @@ q_b′i = q(−δφ) ⊗ q_bi.
 
 Outputs (ECI, Cartesian): r_i, v_i, dv_i (the propagated velocity change over the last
 interval, Δv_sf,i + gravity; GNSS resets excluded), a_i = dv_i/Δt (mean over the
-interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b = Δθ/Δt
-(mean over the interval), t, and the hybridisation diagnostics fixes_used,
+interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b = ΣΔθ/ΣΔt
+over the last ``rate_window`` intervals (the mean rate: with quantised increments one
+interval's Δθ/Δt is off by up to one LSB/Δt — π·2⁻¹⁵ rad at 200 Hz is 1.1 °/s — while
+the quantiser's carry bounds the error of the sum by one LSB, so M intervals give
+LSB/(M Δt), for a lag of about M Δt/2), t, and the hybridisation diagnostics fixes_used,
 velocity_updates, last_correction_r, last_correction_v, fix_latency; loop_iterations
 (passes of the last interval's loop). Before the first interval dv_i, a_i and omega_ib_b
 are zero.
@@ -180,6 +183,12 @@ class StrapdownBlock:
         self.hybridisation = Hybridisation(mode, velocity_update, t_v, int(p["velocity_update_fixes"]), n,
                                            float(t_start), self.translate, self.gravity)
         self.history_duration = history_duration
+        self.rate_window = int(p["rate_window"])
+        if self.rate_window < 1:
+            raise ValueError(f"strapdown parameter rate_window={self.rate_window}: give at least 1 interval")
+        self._window_dtheta = np.zeros((self.rate_window, n, 3))  # the last Δθ_k, ring buffer
+        self._window_dt = np.zeros(self.rate_window)
+        self._window_count = 0
         self.history: History | None = None   # sized at the first interval, from Δt
 
         r0 = vector_parameter(p, "initial_r_i", 3, n) + vector_parameter(p, "initial_r_error_i", 3, n)
@@ -275,7 +284,10 @@ class StrapdownBlock:
             out = self.outputs
             out["dv_i"][...] = self.v_i - v_before
             out["a_i"][...] = out["dv_i"] / dt
-            out["omega_ib_b"][...] = d_theta_b / dt
+            slot = self._window_count % self.rate_window
+            self._window_dtheta[slot], self._window_dt[slot] = d_theta_b, dt
+            self._window_count += 1
+            out["omega_ib_b"][...] = self._window_dtheta.sum(axis=0) / self._window_dt.sum()
         if fix is not None:
             self._receive(fix)
         if self.history is not None and self.hybridisation.update(self.history, self.t):

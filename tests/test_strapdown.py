@@ -258,6 +258,7 @@ def test_j2_versus_j4_velocity_difference_at_145_s_is_of_the_order_of_mm_per_s()
     ({"velocity_update_fixes": 0}, r"velocity_update_fixes=0"),
     ({"loop_tolerance": 0.0}, r"loop_tolerance=0.0 m: give a positive value"),
     ({"history_duration": -1.0}, r"history_duration=-1.0 s"),
+    ({"rate_window": 0}, r"rate_window=0: give at least 1 interval"),
     ({"initial_q_bi[1]": 0.0, "initial_q_bi[4]": 0.0}, r"initial_q_bi\[1..4\] are all zero"),
     ({"gyro_bias": 1.0}, r"unknown strapdown parameter\(s\) gyro_bias"),
 ])
@@ -268,3 +269,22 @@ def test_bad_configuration_is_a_clear_error(parameters, message):
 
 def test_velocity_update_time_is_not_checked_in_free_mode():
     StrapdownBlock({"hybridisation": "free", "t_velocity_update": 1e6}, 1, 0.0, 10.0)
+
+
+@pytest.mark.parametrize("window", [1, 10])
+def test_rate_output_of_quantised_increments_is_within_one_lsb_over_the_window(window):
+    """A constant body rate sensed through a quantiser with carry (each increment the
+    change of LSB·round(θ(t)/LSB)): one interval's Δθ/Δt is off by up to one LSB/Δt, the
+    mean over M intervals by at most LSB/(M Δt), since the summed increments telescope to
+    one rounding error (DESIGN §7: LSB π·2⁻¹⁵ rad at 200 Hz)."""
+    lsb, dt, omega = math.pi * 2 ** -15, 0.005, np.array([0.0123, -0.0071, 0.0049])  # rad/s
+    block = StrapdownBlock({"hybridisation": "free", "rate_window": window})
+    theta = lambda k: lsb * np.round(omega * k * dt / lsb)    # the quantised angle, ideal carry
+    worst = np.zeros(3)
+    for k in range(1, 400):
+        out = block.step((theta(k) - theta(k - 1))[None], np.zeros((1, 3)), k * dt)
+        if k >= window:
+            worst = np.maximum(worst, np.abs(out["omega_ib_b"][0] - omega))
+    bound = lsb / (window * dt)
+    assert np.all(worst <= bound * (1 + 1e-9))
+    assert worst.max() > 0.3 * bound             # the bound is the size of the error, not loose
