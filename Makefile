@@ -4,6 +4,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 SCENARIO ?= scenarios/aldebaran
 STOP ?=
+JOBS ?= 2
+DRAWS ?=
 SOURCES := $(wildcard insfmu/*.py trajectory_fmu/* imu_fmu/* nav_fmu/* gnss_fmu/*)
 
 .PHONY: install fmus run test validate bench clean
@@ -30,7 +32,7 @@ test: fmus
 	$(PY) -m pytest -q
 
 validate: fmus
-	$(PY) -m insfmu.validation_report $(if $(STOP),--stop-time $(STOP)) $(if $(CASES),--cases $(CASES))
+	$(PY) -m insfmu.validation_report --jobs $(JOBS) $(if $(STOP),--stop-time $(STOP)) $(if $(CASES),--cases $(CASES)) $(if $(DRAWS),--draws $(DRAWS))
 
 bench: fmus
 	$(PY) benchmarks/bench_master.py

@@ -4,7 +4,7 @@ run of seed + k bit for bit: ``tests/test_batch.py``) — and writes ONE compari
 with the source's findings (DESIGN §8) beside ours.
 
     python -m insfmu.validation_report [--stop-time T] [--out DIR] [--cases NAME|FAMILY ...]
-                                       [--fmus DIR] [--draws N] [--set Component.param=value ...]
+                                       [--fmus DIR] [--draws N] [--jobs J] [--set Component.param=value ...]
     python -m insfmu.validation_report --rerender --out DIR   (findings again, from DIR's JSON)
 
 For every case: the maxima of |δr| and |δv| over the segments the source uses (release to
@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
+import subprocess
 import sys
 import time as wallclock
 from fractions import Fraction
@@ -435,6 +437,34 @@ def run_cases(names: list[str] | None = None, stop_time: float | None = None, ou
     return report
 
 
+def run_in_jobs(names: list[str], jobs: int, argv: list[str], out: Path, folder: Path = CASES) -> dict:
+    """The cases split over ``jobs`` processes (``python -m insfmu.validation_report`` with
+    the same options ``argv`` on a share of the cases, balanced by INS rate), then ONE
+    report of all of them in ``out``."""
+    table = load_cases(folder)
+    groups: list[list[str]] = [[] for _ in range(jobs)]
+    load = [0.0] * jobs
+    for name in sorted(names, key=lambda n: -(table[n].get("rate_hz") or 200)):
+        k = load.index(min(load))
+        groups[k].append(name)
+        load[k] += table[name].get("rate_hz") or 200
+    parts = [Path(out) / f"part_{k}" for k in range(jobs)]
+    children = [subprocess.Popen([sys.executable, "-m", "insfmu.validation_report", *argv, "--jobs", "1",
+                                  "--out", str(part), "--cases", *group])
+                for group, part in zip(groups, parts) if group]
+    codes = [child.wait() for child in children]
+    if any(codes):
+        raise RuntimeError(f"validation worker(s) failed with exit codes {codes}; their output is above")
+    reports = [json.loads((part / "validation.json").read_text()) for part, g in zip(parts, groups) if g]
+    cases = {n: c for r in reports for n, c in r["cases"].items()}
+    report = {**reports[0], "cases": {n: cases[n] for n in names}}
+    report["findings"] = compare(report["cases"], table, report["stop_time"])
+    write(report, out)
+    for part in parts:
+        shutil.rmtree(part, ignore_errors=True)
+    return report
+
+
 def write(report: dict, out: Path) -> None:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -467,6 +497,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--draws", type=int, default=1, help="runs per case with seeds seed, seed+1, …")
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="Component.param=value",
                         help="extra parameter for every case")
+    parser.add_argument("--jobs", type=int, default=1, help="processes to share the cases (default 1)")
     parser.add_argument("--rerender", action="store_true",
                         help="run nothing: recompute the findings of OUT/validation.json and rewrite the report")
     args = parser.parse_args(argv)
@@ -489,12 +520,30 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return 2
             overrides.setdefault(component, {})[parameter] = value
-    report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
-                       progress=lambda text: print(text, flush=True))
+    if args.jobs < 1:
+        print(f"error: --jobs {args.jobs}: give at least 1", file=sys.stderr)
+        return 2
+    if args.jobs > 1:
+        report = run_in_jobs(chosen, args.jobs, argv_of(args), args.out)
+    else:
+        report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
+                           progress=lambda text: print(text, flush=True))
     for f in report["findings"]:
         print(f"{f['name']}: trend {_fmt(f['trend_agrees'])}, magnitude {_fmt(f['magnitude_agrees'])}")
     print(f"wrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
     return 0
+
+
+def argv_of(args) -> list[str]:
+    """The options of ``args`` a worker of :func:`run_in_jobs` repeats (not the cases, out, jobs)."""
+    argv = ["--draws", str(args.draws)]
+    if args.stop_time is not None:
+        argv += ["--stop-time", repr(args.stop_time)]
+    if args.fmus is not None:
+        argv += ["--fmus", str(args.fmus)]
+    for text in args.sets:
+        argv += ["--set", text]
+    return argv
 
 
 def entry() -> None:

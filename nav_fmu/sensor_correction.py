@@ -219,8 +219,11 @@ def invert_output_models(gyro_c: np.ndarray, accel_c: np.ndarray, omega_m: np.nd
         r_g = omega_new + gyro_rate_error(gyro_c, omega_new, f_new, optical, terms=gyro_terms) - omega_m
         alpha = domega(omega_new)
         r_a_new = f_new + accel_error(accel_c, f_new, omega_new, alpha, terms=accel_terms) - f_m
-        keep = converged[:, None]  # a converged run keeps its solution while others iterate
-        f, omega, r_a = np.where(keep, f, f_new), np.where(keep, omega, omega_new), np.where(keep, r_a, r_a_new)
+        if converged.any():  # a converged run keeps its solution while others iterate
+            keep = converged[:, None]
+            f, omega, r_a = np.where(keep, f, f_new), np.where(keep, omega, omega_new), np.where(keep, r_a, r_a_new)
+        else:
+            f, omega, r_a = f_new, omega_new, r_a_new
         done = (max_abs(r_a) <= limit_a) & (max_abs(r_g) <= limit_g)
         iterations = np.where(done & ~converged, i, iterations)
         converged |= done

@@ -232,8 +232,11 @@ class StrapdownBlock:
             v_new = v_free + 0.5 * (g0 + g_new) * dt
             r_new = r0 + 0.5 * (v0 + v_new) * dt
             moved = max_abs(r_new - r)
-            keep = settled[:, None]
-            r, v, g = np.where(keep, r, r_new), np.where(keep, v, v_new), np.where(keep, g, g_new)
+            if settled.any():
+                keep = settled[:, None]
+                r, v, g = np.where(keep, r, r_new), np.where(keep, v, v_new), np.where(keep, g, g_new)
+            else:
+                r, v, g = r_new, v_new, g_new
             passes = np.where(settled, passes, iteration)
             settled |= moved < self.tolerance
             if settled.all():

@@ -128,3 +128,15 @@ def test_batch_cli_errors_name_the_option(capsys):
     assert "--runs 0: give at least 1" in capsys.readouterr().err
     assert main(["batch", str(ALDEBARAN), "--runs", "2", "--seed", "-1"]) == 2
     assert "seed=-1" in capsys.readouterr().err
+
+
+def test_batch_cli_writes_one_row_per_run_and_prints_the_spread(tmp_path, capsys):
+    seed = ssp.load(ALDEBARAN).seed
+    code = main(["batch", str(ALDEBARAN), "--runs", "3", "--workers", "1", "--stop-time", "1",
+                 "--set", "Strapdown.velocity_update=false", "--out", str(tmp_path)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert f"3 runs (seeds {seed}…{seed + 2})" in out and "runs passing" in out
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    assert [r.split(",")[:2] for r in rows[1:]] == [[str(k), str(seed + k)] for k in range(3)]
+    assert (tmp_path / "envelopes.csv").read_text().count("\n") == 1 + 3  # header, rows at 0, 0.5, 1 s

@@ -146,3 +146,17 @@ def test_runner_writes_its_report_on_a_short_window(product_fmus, tmp_path):
     assert "table 11" in text and "velocity_error_1" in text and "stopped at 2 s" in text
     # the findings can be recomputed from the JSON alone, to the same result
     assert validation_report.rerender(tmp_path)["findings"] == written["findings"]
+
+
+def test_jobs_share_the_cases_and_write_one_report_equal_to_one_process(product_fmus, tmp_path):
+    names = ["velocity_error_0", "velocity_error_1", "ideal_rate_50hz"]
+    common = ["--stop-time", "2", "--fmus", str(product_fmus), "--set", "Strapdown.velocity_update=false",
+              "--cases", *names]
+    assert validation_report.main([*common, "--jobs", "2", "--out", str(tmp_path / "two")]) == 0
+    assert validation_report.main([*common, "--out", str(tmp_path / "one")]) == 0
+    two, one = (json.loads((tmp_path / d / "validation.json").read_text()) for d in ("two", "one"))
+    assert list(two["cases"]) == list(one["cases"]) and set(names) == set(one["cases"])
+    strip = lambda r: {n: {k: v for k, v in c.items() if k != "draws"} for n, c in r["cases"].items()}
+    assert strip(two) == strip(one) and two["findings"] == one["findings"]
+    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == ["validation.json", "validation.md"]
+    assert validation_report.main(["--jobs", "0"]) == 2
