@@ -30,6 +30,7 @@ import importlib
 import re
 import time as wallclock
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable, Protocol, Sequence
 
 import numpy as np
@@ -38,7 +39,7 @@ from fmpy import read_model_description
 from .master import Result
 from .ports import Ports, element_names
 from .scenario import Component, Scenario
-from .schedule import Schedule, make_schedule
+from .schedule import make_schedule
 from .seeding import component_seed
 
 #: FMU model name → its block's ports (module:class)
@@ -66,6 +67,9 @@ def run_seeds(seed: int, runs: int) -> list[int]:
 def block_ports(component: Component) -> type[Ports]:
     """The ports of ``component``'s FMU, checked against the FMU's variables (an FMU built
     from other code than this insfmu would run other numbers)."""
+    if not Path(component.source).is_file():
+        raise BatchError(f"component {component.name!r}: its FMU {component.source} does not exist; "
+                         f"build the FMUs first (make fmus)")
     try:
         model = read_model_description(str(component.source))
     except Exception as error:

@@ -10,7 +10,6 @@ from scipy.spatial.transform import Rotation
 
 from insfmu import analysis
 from insfmu.cli import main
-from insfmu.report import build
 
 from trajectory_fmu.trajectory import TrajectoryBlock
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu import analysis, ssp
+from insfmu import ssp
 from insfmu.batch import BatchError, LaneRecorder, run_lanes, run_seeds
 from insfmu.campaign import ENVELOPE, FigureReducer, run_campaign
 from insfmu.cli import main
@@ -23,7 +23,7 @@ from insfmu.random_streams import BUFFER, RandomStreams
 from insfmu.report import build
 from insfmu.results import write_run
 
-from conftest import SLAVES, component, scenario
+from conftest import component, scenario
 
 ALDEBARAN = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
 STOP = Fraction(40)

@@ -5,7 +5,7 @@ import pytest
 
 from insfmu.schedule import ScheduleError, gauss_seidel_order, make_schedule
 
-from conftest import component, link, scenario
+from conftest import component, scenario
 
 
 def _scenario(tmp_path, steps, links=(), stop="1", **kwargs):
