@@ -9,6 +9,10 @@ What the reader understands (everything else the schema allows is refused by nam
 * ``<ssd:Connectors>`` and ``<ssd:Connections>`` between them;
 * ``<ssd:ParameterBindings>``: inline ``<ssd:ParameterValues>`` or an ``.ssv`` file
   (``source``, relative to the ``.ssd``), with an optional ``prefix``; later bindings win;
+  a String parameter whose name ends in ``_file`` (e.g. the Trajectory's ``replay_file``)
+  is a path relative to the ``.ssd``, made absolute on loading and relative again (or
+  copied into ``resources/`` of an ``.ssp``) on saving, so a scenario runs from any
+  working directory;
 * the step of a component in the annotation libcosim reads
   (``com.opensimulationplatform`` / ``<osp:StepSizeHint value=…>``), the base step in
   the DefaultExperiment's ``<osp:FixedStepAlgorithm baseStepSize=…>``, so one file runs
@@ -21,6 +25,7 @@ Public: :func:`load`, :func:`save`, :func:`check`, :func:`parse_override`, :clas
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import os
 import shutil
 import tempfile
@@ -161,6 +166,24 @@ def _bindings(path: Path, component, name: str) -> dict[str, Value]:
     return values
 
 
+def is_file_parameter(name: str, value: Value) -> bool:
+    """A String parameter naming a file (its name ends in ``_file``), not empty."""
+    return name.endswith("_file") and isinstance(value, str) and bool(value)
+
+
+def _files_resolved(parameters: dict[str, Value], base: Path) -> dict[str, Value]:
+    return {name: str((base / value).resolve()) if is_file_parameter(name, value) else value
+            for name, value in parameters.items()}
+
+
+def _files_rewritten(scenario: Scenario, rewrite) -> Scenario:
+    """``scenario`` with every file parameter's path passed through ``rewrite``."""
+    return dataclasses.replace(scenario, components=tuple(
+        dataclasses.replace(c, parameters={n: rewrite(v) if is_file_parameter(n, v) else v
+                                           for n, v in c.parameters.items()})
+        for c in scenario.components))
+
+
 def load(path: str | Path) -> Scenario:
     """Read and check the scenario at ``path`` (folder, ``.ssd`` or ``.ssp``)."""
     ssd = _locate(Path(path))
@@ -192,7 +215,7 @@ def load(path: str | Path) -> Scenario:
         step_element = None if hint is None else hint.find(f"{OSP}StepSizeHint")
         step = None if step_element is None else _time(step_element.get("value"), where, "StepSizeHint")
         components.append(Component(name=name, source=(ssd.parent / source).resolve(), source_text=source,
-                                    step=step, parameters=_bindings(ssd, element, name),
+                                    step=step, parameters=_files_resolved(_bindings(ssd, element, name), ssd.parent),
                                     connectors=tuple(connectors), line=element.sourceline))
     connections = tuple(
         Connection(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"),
@@ -402,11 +425,14 @@ def save(scenario: Scenario, path: str | Path) -> Path:
     path = Path(path)
     if path.suffix == ".ssp":
         sources = {c.name: f"resources/{c.source.name}" for c in scenario.components}
+        files = sorted({Path(v) for c in scenario.components for n, v in c.parameters.items()
+                        if is_file_parameter(n, v)})
+        packed = _files_rewritten(scenario, lambda value: f"resources/{Path(value).name}")
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
         try:
             with open(fd, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr("SystemStructure.ssd", _text(to_xml(scenario, sources)))
-                for source in sorted({c.source for c in scenario.components}):
+                archive.writestr("SystemStructure.ssd", _text(to_xml(packed, sources)))
+                for source in sorted({c.source for c in scenario.components}) + files:
                     archive.write(source, f"resources/{source.name}")
             Path(tmp).replace(path)
         except BaseException:
@@ -417,9 +443,10 @@ def save(scenario: Scenario, path: str | Path) -> Path:
     ssd.parent.mkdir(parents=True, exist_ok=True)
     base = ssd.parent.resolve()
     sources = {c.name: _relative(c.source, base) for c in scenario.components}
+    relative = _files_rewritten(scenario, lambda value: _relative(Path(value), base))
     fd, tmp = tempfile.mkstemp(dir=ssd.parent, prefix=ssd.name, suffix=".tmp")
     with open(fd, "wb") as stream:
-        stream.write(_text(to_xml(scenario, sources)))
+        stream.write(_text(to_xml(relative, sources)))
     Path(tmp).replace(ssd)
     return ssd
 

@@ -77,7 +77,7 @@ def select(names: list[str] | None, table: dict[str, dict]) -> list[str]:
 
 def prepare(name: str, stop_time: float | None = None, fmus: Path | None = None,
             overrides: dict | None = None, seed: int | None = None, folder: Path = CASES) -> Scenario:
-    """The case's scenario, optionally cut to ``stop_time``, with FMUs from ``fmus``, extra
+    """The case's scenario, optionally cut to ``stop_time`` (at most its own stop time), with FMUs from ``fmus``, extra
     parameter ``overrides`` ({component: {parameter: value}}) and another run ``seed``."""
     scenario = ssp.load(Path(folder) / name)
     if overrides:
@@ -85,8 +85,8 @@ def prepare(name: str, stop_time: float | None = None, fmus: Path | None = None,
     if fmus is not None:
         scenario = dataclasses.replace(scenario, components=tuple(
             dataclasses.replace(c, source=Path(fmus).resolve() / c.source.name) for c in scenario.components))
-    if stop_time is not None:
-        scenario = dataclasses.replace(scenario, stop_time=Fraction(str(stop_time)))
+    if stop_time is not None:  # a window, never past the case's own end (a replay's data)
+        scenario = dataclasses.replace(scenario, stop_time=min(Fraction(str(stop_time)), scenario.stop_time))
     if seed is not None:
         scenario = dataclasses.replace(scenario, seed=seed)
     return scenario
@@ -373,6 +373,48 @@ def compare(results: dict, table: dict, window: float | None) -> list[dict]:
                               ("ours only, nothing to compare with"
                                + ("" if trend is None else f"; our attitude error {'grows' if trend else 'does not grow'}"
                                   f" with the {label}") + ("; " + window_note if window_note else "") + "."), rows))
+
+    for name, case, r in _family(results, table, "replay"):
+        rows = [{"case": name, "segment": seg, "start_s": m["start"], "end_s": m["end"], "position_m": m["position"],
+                 "velocity_m_s": m["velocity"], "attitude_rad": max(m[a] for a in ("roll", "pitch", "yaw"))}
+                for seg, m in r["segments"].items()]
+        whole = r["segments"].get(WHOLE, {})
+        end = r["final"]["time"]
+        bounds = case.get("spline_error_bounds", {})
+        why = ("DESIGN §4/§8 give no figure: the source only says that it validated the INS on 10 Hz recorded "
+               "flight data of a high-inclination (i ≈ 79°), low-eccentricity orbit, replayed with cubic "
+               "splines. Ours replays a recorded orbit of our own making (scenarios/validation/generate.py: "
+               "i = 79°, e = 0.01, perigee 600 km, J2..J4, solve_ivp DOP853 — independent of the chain) "
+               "through the whole chain: the Trajectory's position and velocity are the splines of the CSV, "
+               "its acceleration (hence the specific force the ISA measures, ≈ 0 in orbit) the velocity "
+               "spline's derivative, its attitude the velocity frame. With ideal sensors and free "
+               "navigation with J4 in the algorithm nothing else enters, so the errors are the INS "
+               "algorithm's own on replayed truth: a spline or time-tag fault, or a gravity model that "
+               "differs from the recording's, would show far above them.")
+        if bounds:
+            why += (f" The splines' truncation bound (trajectory_fmu/replay.py, h = {bounds['h_s']:g} s) is "
+                    f"{bounds['position_m']:.1g} m, {bounds['velocity_m_s']:.1g} m/s and "
+                    f"{bounds['acceleration_m_s2']:.1g} m/s² in the acceleration; the CSV's rounding "
+                    f"(±{bounds['rounding_position_m']:g} m, ±{bounds['rounding_velocity_m_s']:g} m/s) "
+                    "dominates it")
+            if whole:
+                ratio_r = whole["position"] / (3 ** 0.5 * bounds["rounding_position_m"])
+                ratio_v = whole["velocity"] / (3 ** 0.5 * bounds["rounding_velocity_m_s"])
+                why += (f"; our max ‖δr‖, ‖δv‖ are {ratio_r:.3g} and {ratio_v:.3g} times the rounding's norm"
+                        + ("" if min(ratio_r, ratio_v) > 3 else " (in a short window the INS errors have not "
+                           "grown above it yet)"))
+            why += "."
+        why += (" The INS errors grow with the algorithm's second-order (trapezoidal) integration of gravity and "
+                "velocity, ∝ 1/f² (at 60 s: 4.4e-6, 1.1e-6, 3.2e-7 m at 100, 200, 400 Hz). The default GNSS "
+                "outage and velocity-update epochs do not act (free navigation).")
+        if case.get("stop_time") is not None and end < case["stop_time"]:
+            why += f" The run stopped at {end:g} s, not at the end of the recording ({case['stop_time']:g} s)."
+        found.append(_finding("replay of a recorded orbit (i ≈ 79°)",
+                              "validated on 10 Hz recorded flight data of an i ≈ 79°, low-eccentricity orbit "
+                              "(cubic splines); no figure in DESIGN §8",
+                              (f"max ‖δr‖ {whole['position']:.3g} m, max ‖δv‖ {whole['velocity']:.3g} m/s over "
+                               f"0–{end:g} s" if whole else "not run"),
+                              None, None, why, rows))
     return found
 
 

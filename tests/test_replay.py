@@ -152,3 +152,29 @@ def test_missing_file_is_refused(tmp_path):
 def test_replay_motion_needs_a_file():
     with pytest.raises(ValueError, match="needs the parameter replay_file"):
         TrajectoryBlock({"motion": "replay"})
+
+
+def test_recorded_orbit_of_the_validation_set_between_its_samples():
+    """scenarios/validation/data/orbit_i79.csv (10 Hz, rounded to 1e-7 m and 1e-10 m/s)
+    replayed halfway between samples against a fresh propagation (tighter tolerances): the
+    spline's truncation (≈ 1e-11 m, 1e-14 m/s, 4e-13 m/s²) is far below, what is left is the
+    rounding and the two propagations' difference; the acceleration a = dv/dt is the zonal
+    gravity at the position within ~1e-9 m/s² (the specific force the ISA sees in orbit)."""
+    import importlib.util
+    from pathlib import Path
+
+    from insfmu.earth import gravity_i
+    folder = Path(__file__).resolve().parent.parent / "scenarios" / "validation"
+    spec = importlib.util.spec_from_file_location("validation_generate", folder / "generate.py")
+    generator = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(generator)
+    replay = Replay(generator.ORBIT_CSV, 1)
+    probe = np.arange(END_INTERVALS, 6000 - END_INTERVALS) / 10 + 0.05
+    k = replay.evaluate(probe[None])
+    truth = generator.propagate_orbit(np.concatenate([[0.0], probe]), rtol=3e-14,
+                                      atol=(1e-9,) * 3 + (1e-12,) * 3, max_step=np.inf)[1:]
+    assert np.abs(k.r_i[0] - truth[:, :3]).max() < 1e-6
+    assert np.abs(k.v_i[0] - truth[:, 3:]).max() < 1e-9
+    assert np.abs(k.a_i[0] - gravity_i(truth[:, :3], 4)).max() < 1e-8
+    bounds = generator.spline_error_bounds()
+    assert bounds["position_m"] < 1e-9 and bounds["velocity_m_s"] < 1e-12 and bounds["acceleration_m_s2"] < 1e-11

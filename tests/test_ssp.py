@@ -1,6 +1,7 @@
 """SSP 1.0 scenarios: round trip, hand-written .ssd + .ssv, libcosim's multi-rate example,
 and one message per kind of bad input."""
 import dataclasses
+import re
 import shutil
 import zipfile
 from fractions import Fraction
@@ -145,3 +146,21 @@ def test_connector_missing_from_fmu_reported_with_kind(test_fmus):
         s.components[0], connectors=(Connector("y", "parameter", "Real"),)),))
     with pytest.raises(SspError, match="connector 'y' has kind 'parameter'"):
         ssp.check(bad)
+
+
+def test_file_parameters_are_relative_to_the_scenario_and_travel_with_an_ssp(tmp_path):
+    """A ``*_file`` String parameter is resolved against the .ssd on loading, written back
+    relative to wherever the scenario is saved, and packed into an .ssp's resources/."""
+    replay = Path(__file__).resolve().parent.parent / "scenarios" / "validation" / "replay_orbit_i79"
+    original = ssp.load(replay)
+    data = Path(original.component("Trajectory").parameters["replay_file"])
+    assert data.is_absolute() and data.is_file()
+    moved = ssp.save(original, tmp_path / "deeper" / "copy")
+    written = re.search(r'name="replay_file">\s*<ssv:String value="([^"]+)"', moved.read_text())[1]
+    assert not Path(written).is_absolute() and (moved.parent / written).resolve() == data
+    assert ssp.load(moved.parent).component("Trajectory").parameters["replay_file"] == str(data)
+    packed = ssp.save(original, tmp_path / "replay.ssp")
+    with zipfile.ZipFile(packed) as archive:
+        assert archive.read(f"resources/{data.name}") == data.read_bytes()
+    unpacked = Path(ssp.load(packed).component("Trajectory").parameters["replay_file"])
+    assert unpacked != data and unpacked.read_bytes() == data.read_bytes()

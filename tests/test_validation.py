@@ -83,15 +83,19 @@ def test_each_case_differs_from_the_default_only_by_what_it_claims(product_fmus)
     for name, case in CASES.items():
         scenario = ssp.load(FOLDER / name)
         assert scenario.connections == default.connections, name
-        for field in ("start_time", "stop_time", "seed", "recorded", "output_interval", "base_step"):
+        for field in ("start_time", "seed", "recorded", "output_interval", "base_step"):
             assert getattr(scenario, field) == getattr(default, field), (name, field)
+        own_stop = case.get("stop_time")
+        assert scenario.stop_time == (default.stop_time if own_stop is None else Fraction(str(own_stop))), name
         step = Fraction(1, case["rate_hz"]) if case["rate_hz"] else None
         for c in scenario.components:
             d = default.component(c.name)
             assert c.connectors == d.connectors and c.source == d.source, (name, c.name)
             assert c.step == (step or d.step), (name, c.name)
             # exactly the claimed parameters are bound, with the claimed values
-            assert c.parameters == {**d.parameters, **case["overrides"].get(c.name, {})}, (name, c.name)
+            claimed = {p: str((FOLDER / name / v).resolve()) if ssp.is_file_parameter(p, v) else v
+                       for p, v in case["overrides"].get(c.name, {}).items()}  # files: relative to the .ssd
+            assert c.parameters == {**d.parameters, **claimed}, (name, c.name)
             for parameter in c.parameters:
                 assert parameter in fmu_defaults[c.name], (name, c.name, parameter)
         for isa in ISA:  # the sensor's rate follows the INS step, and both ISA blocks agree
@@ -160,3 +164,120 @@ def test_jobs_share_the_cases_and_write_one_report_equal_to_one_process(product_
     assert strip(two) == strip(one) and two["findings"] == one["findings"]
     assert sorted(p.name for p in (tmp_path / "two").iterdir()) == ["validation.json", "validation.md"]
     assert validation_report.main(["--jobs", "0"]) == 2
+
+
+# -- the replay of a recorded orbit (family "replay") ------------------------------------
+import numpy as np  # noqa: E402  (appended section)
+
+REPLAY = "replay_orbit_i79"
+
+
+def _orbit_columns():
+    from trajectory_fmu.replay import read_replay_csv
+    columns = read_replay_csv(_generator().ORBIT_CSV)
+    return columns["time"], np.stack([columns[k] for k in ("x", "y", "z")], -1), \
+        np.stack([columns[k] for k in ("vx", "vy", "vz")], -1)
+
+
+def _zonal_potential(r_i):
+    """U = μ/r [1 − Σ J_n (a/r)^n P_n(z/r)], n = 2..4 (the potential of insfmu.earth.gravity_i)."""
+    from insfmu.earth import A_WGS84, J_ZONAL, MU_EARTH
+    r = np.linalg.norm(r_i, axis=-1)
+    u = r_i[..., 2] / r
+    legendre = {2: (3 * u**2 - 1) / 2, 3: (5 * u**3 - 3 * u) / 2, 4: (35 * u**4 - 30 * u**2 + 3) / 8}
+    return MU_EARTH / r * (1 - sum(J_ZONAL[n] * (A_WGS84 / r) ** n * legendre[n] for n in (2, 3, 4)))
+
+
+def test_recorded_orbit_in_the_repo_is_what_the_generator_writes(tmp_path):
+    generator = _generator()
+    first, second = generator.write_orbit(tmp_path / "a.csv"), generator.write_orbit(tmp_path / "b.csv")
+    committed = generator.ORBIT_CSV.read_bytes()
+    assert first.read_bytes() == second.read_bytes() == committed
+    assert len(committed) < 700_000
+    lines = committed.decode("ascii").splitlines()
+    assert lines[0] == "time,x,y,z,vx,vy,vz" and len(lines) == 1 + 6001
+    t, _, _ = _orbit_columns()
+    assert np.array_equal(t, np.arange(6001) / 10)
+    # the case names the file relative to its .ssd; the loader makes it absolute
+    assert CASES[REPLAY]["overrides"]["Trajectory"] == {"motion": "replay", "replay_file": generator.ORBIT_REPLAY_FILE}
+    loaded = ssp.load(FOLDER / REPLAY).components[0].parameters["replay_file"]
+    assert Path(loaded) == generator.ORBIT_CSV.resolve()
+
+
+def test_recorded_orbit_has_the_claimed_elements_and_conserves_what_zonal_gravity_conserves():
+    from insfmu.earth import A_WGS84, MU_EARTH, gravity_i
+    t, r, v = _orbit_columns()
+    # osculating elements of the first row: i = 79°, e = 0.01, perigee altitude 600 km
+    h = np.cross(r, v)
+    e_vec = np.cross(v[0], h[0]) / MU_EARTH - r[0] / np.linalg.norm(r[0])
+    energy_kepler = 0.5 * np.sum(v**2, -1) - MU_EARTH / np.linalg.norm(r, axis=-1)
+    a = -MU_EARTH / (2 * energy_kepler[0])
+    assert np.degrees(np.arccos(h[0, 2] / np.linalg.norm(h[0]))) == pytest.approx(79.0, abs=1e-6)
+    assert np.linalg.norm(e_vec) == pytest.approx(0.01, abs=1e-6)
+    assert a * (1 - np.linalg.norm(e_vec)) - A_WGS84 == pytest.approx(600e3, abs=0.1)
+    # the test's potential is the one of gravity_i (central differences, 1 m)
+    point = r[3000]
+    gradient = [(_zonal_potential(point + d) - _zonal_potential(point - d)) / 2 for d in np.eye(3)]
+    assert np.abs(np.array(gradient) - gravity_i(point, 4)).max() < 1e-7
+    # the zonal field is static and axisymmetric: energy v²/2 − U and h_z are constants;
+    # what changes is only rounding (1e-7 m, 1e-10 m/s) and propagation error
+    energy = 0.5 * np.sum(v**2, -1) - _zonal_potential(r)
+    assert np.ptp(energy) < 1e-4                       # J/kg, of |E| ≈ 2.8e7
+    assert np.ptp(h[:, 2]) < 0.05                      # m²/s, of |h| ≈ 5.3e10
+    # ... while J2 shows in what it does not conserve (two-body energy, the plane's other components)
+    assert np.ptp(energy_kepler) > 1e3 and np.ptp(h[:, 0]) > 1e6
+
+
+def test_recorded_orbit_agrees_with_a_propagation_at_other_tolerances():
+    generator = _generator()
+    t, r, v = _orbit_columns()
+    rows = np.arange(0, 6001, 250)
+    other = generator.propagate_orbit(t, rtol=3e-14, atol=(1e-9,) * 3 + (1e-12,) * 3, max_step=np.inf)
+    assert np.abs(other[rows, :3] - r[rows]).max() < 1e-6
+    assert np.abs(other[rows, 3:] - v[rows]).max() < 1e-9
+
+
+def test_replay_case_short_window(product_fmus, tmp_path, monkeypatch):
+    """The case runs from any working directory (replay_file is relative to the case's
+    .ssd), its errors are the algorithm's and the CSV's rounding (< 1 µm in 2 s), and the
+    truth starts on the CSV's first row, where the Strapdown starts too."""
+    from insfmu.batch import run_lanes, run_seeds
+    monkeypatch.chdir(tmp_path)
+    assert ssp.load(FOLDER / REPLAY).stop_time == 600
+    report = validation_report.run_cases([REPLAY], stop_time=2, out=tmp_path, fmus=product_fmus)
+    case = report["cases"][REPLAY]
+    whole = case["segments"]["whole run"]
+    assert list(case["segments"]) == ["whole run"]  # free navigation: no fix, no velocity update
+    assert 0 < whole["position"] < 1e-6 and 0 < whole["velocity"] < 1e-9
+    assert max(whole[a] for a in ("roll", "pitch", "yaw")) < 1e-10
+    finding = {f["name"]: f for f in report["findings"]}["replay of a recorded orbit (i ≈ 79°)"]
+    assert finding["trend_agrees"] is None and finding["magnitude_agrees"] is None
+    assert "only says" in finding["why"] and "rounding" in finding["why"] and "stopped at 2 s" in finding["why"]
+    assert [row["segment"] for row in finding["rows"]] == ["whole run"]
+
+    class First:
+        rows = []
+
+        def record(self, row, time, lanes):
+            self.rows.append((time, *(lanes.output(c, x)[0].copy() for c in ("Trajectory", "Strapdown")
+                                      for x in ("r_i", "v_i", "q_bi"))))
+
+    first = First()
+    scenario = validation_report.prepare(REPLAY, stop_time=0.5, fmus=product_fmus)
+    run_lanes(scenario, run_seeds(scenario.seed, 1), [first])
+    time, r_true, v_true, q_true, r_nav, v_nav, q_nav = first.rows[0]
+    _, r, v = _orbit_columns()
+    assert time == 0.0
+    assert np.array_equal(r_true, r[0]) and np.array_equal(v_true, v[0])
+    assert np.array_equal(r_nav, r_true) and np.array_equal(v_nav, v_true)
+    assert np.abs(np.abs(np.dot(q_nav, q_true)) - 1) < 1e-15
+
+
+def test_replay_case_stops_at_the_end_of_its_data_and_starts_the_strapdown_on_the_truth():
+    case, scenario = CASES[REPLAY], ssp.load(FOLDER / REPLAY)
+    assert scenario.stop_time == Fraction(str(case["stop_time"])) == 600
+    # the Strapdown starts on the truth at t = 0 (nav_fmu.handover.release_state of the replay)
+    from nav_fmu.handover import release_state
+    trajectory = {**case["overrides"]["Trajectory"], "replay_file": str(_generator().ORBIT_CSV)}
+    start = release_state(trajectory, 0.0)
+    assert {k: scenario.component("Strapdown").parameters[k] for k in start} == start
