@@ -276,8 +276,9 @@ def _percentiles(parts: list[np.ndarray], block: int = 256) -> np.ndarray:
 
 
 def write_campaign(out: Path, scenario: Scenario, campaign: Campaign) -> None:
-    """``runs.csv`` (one row per run), ``envelopes.csv`` (time, quantity@percentile) and
-    ``batch.json`` (the scenario, the spread of the figures, timings), each atomically."""
+    """``runs.csv`` (one row per run), ``envelopes.csv`` (time, quantity@percentile),
+    ``batch.json`` (the scenario, the spread of the figures, timings) and the envelope plots
+    :data:`ENVELOPE_PLOTS`, each atomically."""
     out.mkdir(parents=True, exist_ok=True)
     names, rows = _flatten(campaign)
     atomic_write(out / "runs.csv", lambda s: _write_table(s, ["run", "seed", *names], [
@@ -296,6 +297,25 @@ def write_campaign(out: Path, scenario: Scenario, campaign: Campaign) -> None:
             "envelope_quantities": list(ENVELOPE), "percentiles": list(PERCENTILES),
             "spread": campaign.summary()}
     atomic_write(out / "batch.json", lambda s: json.dump(info, s, indent=2))
+    _write_envelope_plots(out, scenario, campaign)
+
+
+#: the envelope plots of a campaign: file → (quantity, unit scale, y label, title)
+ENVELOPE_PLOTS = {"envelope_position.png": ("position", 1.0, "|δr| [m]", "Position error over the runs"),
+                  "envelope_velocity.png": ("velocity", 1.0, "|δv| [m/s]", "Velocity error over the runs"),
+                  "envelope_attitude.png": ("attitude", 180 / np.pi, "|δθ| [deg]", "Attitude error over the runs")}
+
+
+def _write_envelope_plots(out: Path, scenario: Scenario, campaign: Campaign) -> None:
+    from .report import envelope_figure, mission_phases
+    trajectory = next((c.parameters for c in scenario.components if c.name == "Trajectory"), {})
+    phases = mission_phases(trajectory)
+    at = {p: PERCENTILES.index(p) for p in (5.0, 50.0, 95.0, 100.0)}
+    for name, (quantity, scale, ylabel, title) in ENVELOPE_PLOTS.items():
+        e = campaign.envelopes[:, ENVELOPE.index(quantity)] * scale
+        png = envelope_figure(campaign.envelope_time, e[:, at[5.0]], e[:, at[50.0]], e[:, at[95.0]],
+                              e[:, at[100.0]], ylabel, phases, f"{title} ({len(campaign.seeds)} runs)")
+        atomic_write(out / name, lambda stream, png=png: stream.write(png), binary=True)
 
 
 def _flatten(campaign: Campaign) -> tuple[list[str], list[list]]:

@@ -44,7 +44,8 @@ def mission_phases(parameters: dict) -> list[tuple[str, float, float]]:
             for label, start, end in PHASES]
 
 
-def _figure(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str) -> bytes:
+def _axes(time, phases):
+    """A figure and axes with the mission phases shaded."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -59,8 +60,12 @@ def _figure(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str
         wide = end - start > 0.12 * span
         axes.text((start + end) / 2, 0.98, label, transform=axes.get_xaxis_transform(), ha="center", va="top",
                   fontsize=7, rotation=0 if wide else 90, color="#555555")
-    for label, values in series.items():
-        axes.semilogy(time, np.maximum(np.abs(values), 1e-12), label=label, linewidth=0.9)
+    return figure, axes
+
+
+def _png(figure, axes, time, ylabel: str, title: str) -> bytes:
+    import matplotlib.pyplot as plt
+
     axes.set_xlabel("time since release [s]")
     axes.set_ylabel(ylabel)
     axes.set_title(title, fontsize=10)
@@ -71,6 +76,25 @@ def _figure(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str
     figure.savefig(buffer, format="png")
     plt.close(figure)
     return buffer.getvalue()
+
+
+def _figure(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str) -> bytes:
+    figure, axes = _axes(time, phases)
+    for label, values in series.items():
+        axes.semilogy(time, np.maximum(np.abs(values), 1e-12), label=label, linewidth=0.9)
+    return _png(figure, axes, time, ylabel, title)
+
+
+def envelope_figure(time, low, median, high, largest, ylabel: str, phases, title: str) -> bytes:
+    """A quantity's distribution over the runs of a campaign against time: the band between
+    two percentiles (``low``, ``high``), the median and the largest value, log scale."""
+    figure, axes = _axes(time, phases)
+    floor = 1e-12
+    axes.fill_between(time, np.maximum(low, floor), np.maximum(high, floor), alpha=0.35, color="#1f77b4",
+                      linewidth=0, label="5–95 % of the runs")
+    axes.semilogy(time, np.maximum(median, floor), color="#1f77b4", linewidth=0.9, label="median")
+    axes.semilogy(time, np.maximum(largest, floor), color="#d62728", linewidth=0.7, linestyle="--", label="largest")
+    return _png(figure, axes, time, ylabel, title)
 
 
 def _isa_parameters(summary: dict, component: str) -> dict | None:

@@ -16,7 +16,7 @@ import pytest
 
 from insfmu import ssp
 from insfmu.batch import BatchError, LaneRecorder, run_lanes, run_seeds
-from insfmu.campaign import ENVELOPE, FigureReducer, run_campaign
+from insfmu.campaign import ENVELOPE, ENVELOPE_PLOTS, FigureReducer, run_campaign
 from insfmu.cli import main
 from insfmu.master import run
 from insfmu.random_streams import BUFFER, RandomStreams
@@ -140,3 +140,5 @@ def test_batch_cli_writes_one_row_per_run_and_prints_the_spread(tmp_path, capsys
     rows = (tmp_path / "runs.csv").read_text().splitlines()
     assert [r.split(",")[:2] for r in rows[1:]] == [[str(k), str(seed + k)] for k in range(3)]
     assert (tmp_path / "envelopes.csv").read_text().count("\n") == 1 + 3  # header, rows at 0, 0.5, 1 s
+    for name in ENVELOPE_PLOTS:
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
