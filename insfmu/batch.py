@@ -306,7 +306,7 @@ class LaneRecorder:
     def __init__(self, scenario: Scenario, lanes: Sequence[int]):
         schedule = make_schedule(scenario)
         self.scenario, self.schedule, self.lanes = scenario, schedule, list(lanes)
-        self.n_rows = schedule.n_ticks // schedule.record_every + 1 + (schedule.n_ticks % schedule.record_every > 0)
+        self.n_rows = len(schedule.record_ticks())
         self.time = np.empty(self.n_rows)
         self.values = None
         self.columns = None

@@ -136,15 +136,11 @@ def _isa(scenario: Scenario, component: str = "ImuSensor") -> dict | None:
     return resolve_parameters(bound)
 
 
-def _rows(schedule) -> int:
-    return schedule.n_ticks // schedule.record_every + 1 + (schedule.n_ticks % schedule.record_every > 0)
-
-
 def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, show_progress: bool) -> dict:
     """One worker: its lanes' figures, envelope rows written to ``envelope_path``."""
     schedule = make_schedule(scenario)
     envelope = np.lib.format.open_memmap(envelope_path, mode="w+", dtype=np.float32,
-                                         shape=(_rows(schedule), len(seeds), len(ENVELOPE)))
+                                         shape=(len(schedule.record_ticks()), len(seeds), len(ENVELOPE)))
     reducer = FigureReducer(len(seeds), float(scenario.start_time), float(scenario.stop_time), envelope=envelope)
     progress = None
     if show_progress:
@@ -216,8 +212,7 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
     finally:
         shutil.rmtree(folder, ignore_errors=True)
     campaign = Campaign(seeds, [f for part in parts for f in part["figures"]],
-                        schedule.times()[::schedule.record_every] if schedule.n_ticks % schedule.record_every == 0
-                        else np.append(schedule.times()[::schedule.record_every], schedule.times()[-1]),
+                        schedule.times()[schedule.record_ticks()],
                         envelopes, wallclock.perf_counter() - started,
                         [part["timings"] for part in parts],
                         runs * schedule.step_count(_imu_component(scenario, schedule)))

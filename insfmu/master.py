@@ -391,7 +391,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     recorded = _recorded_columns(scenario, instances)
     _wire(scenario, instances, recorded)
     plan = _record_plan(recorded, instances)
-    n_rows = schedule.n_ticks // schedule.record_every + 1 + (schedule.n_ticks % schedule.record_every > 0)
+    n_rows = len(schedule.record_ticks())
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))
     rows = 0

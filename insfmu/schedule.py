@@ -53,6 +53,11 @@ class Schedule:
             return numerators / float(denominator)  # exact integers: one correctly rounded division
         return np.array([self.time(n) for n in range(self.n_ticks + 1)])
 
+    def record_ticks(self) -> np.ndarray:
+        """The ticks at which a row is recorded: every ``record_every``-th, and the last."""
+        ticks = np.arange(0, self.n_ticks + 1, self.record_every)
+        return ticks if ticks[-1] == self.n_ticks else np.append(ticks, self.n_ticks)
+
     def due_cycle(self) -> list[list[str]]:
         """``due(n)`` for n in one cycle of the pattern (the least common multiple of the
         periods, at most the run): ``due(n) == due_cycle()[n % len(due_cycle())]``."""

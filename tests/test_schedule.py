@@ -20,6 +20,13 @@ def test_base_step_is_the_gcd_of_the_steps(tmp_path):
     assert schedule.step_count("gnss") == 10 and schedule.step_count("temp") == 5
 
 
+def test_recorded_ticks_are_every_output_interval_and_the_stop(tmp_path):
+    cut = make_schedule(_scenario(tmp_path, {"a": "0.1"}, stop="1", output_interval=Fraction(4, 10)))
+    assert cut.record_ticks().tolist() == [0, 4, 8, 10]           # the stop is recorded off the interval
+    even = make_schedule(_scenario(tmp_path, {"a": "0.1"}, stop="0.8", output_interval=Fraction(4, 10)))
+    assert even.record_ticks().tolist() == [0, 4, 8]
+
+
 def test_time_is_not_accumulated(tmp_path):
     schedule = make_schedule(_scenario(tmp_path, {"a": "0.1"}, stop="1000"))
     assert schedule.time(10000) == 1000.0  # summing 0.1 ten thousand times gives 1000.0000000001588
