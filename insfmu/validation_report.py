@@ -32,6 +32,7 @@ import numpy as np
 from insfmu import ssp
 from insfmu.batch import run_lanes, run_seeds
 from insfmu.campaign import FigureReducer
+from insfmu.results import atomic_write
 from insfmu.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -92,16 +93,18 @@ def prepare(name: str, stop_time: float | None = None, fmus: Path | None = None,
     return scenario
 
 
-class _VelocityErrorAt:
-    """δv_i of every lane at the recorded row nearest ``time`` (the J2-vs-J4 check at 145 s)."""
+class _ErrorsAt:
+    """δr_i and δv_i of every lane at the recorded row nearest ``time`` (the J2-vs-J4
+    check at 145 s; the end of the run, to compare cases as vectors)."""
 
     def __init__(self, time: float):
-        self.time, self.best, self.value = time, np.inf, None
+        self.time, self.best, self.position, self.velocity = time, np.inf, None, None
 
     def record(self, row: int, time: float, lanes) -> None:
-        if abs(time - self.time) < self.best:
+        if abs(time - self.time) <= self.best:
             self.best = abs(time - self.time)
-            self.value = lanes.output("Strapdown", "v_i") - lanes.output("Trajectory", "v_i")
+            self.position = lanes.output("Strapdown", "r_i") - lanes.output("Trajectory", "r_i")
+            self.velocity = lanes.output("Strapdown", "v_i") - lanes.output("Trajectory", "v_i")
 
 
 def run_case(name: str, draws: int = 1, progress=None, **kwargs) -> dict:
@@ -112,16 +115,18 @@ def run_case(name: str, draws: int = 1, progress=None, **kwargs) -> dict:
     started = wallclock.perf_counter()
     stop = float(base.stop_time)
     reducer = FigureReducer(draws, float(base.start_time), stop)
-    at_145 = _VelocityErrorAt(145.0)
-    run_lanes(base, run_seeds(base.seed, draws), [reducer, at_145])
+    at_145, at_end = _ErrorsAt(145.0), _ErrorsAt(stop)
+    run_lanes(base, run_seeds(base.seed, draws), [reducer, at_145, at_end])
     wall = wallclock.perf_counter() - started
     runs = []
     for k in range(draws):
         figures = reducer.figures(k, None)
-        runs.append({"segments": figures["segments"], "final": {"time": stop, **figures["final"]},
+        runs.append({"segments": figures["segments"],
+                     "final": {"time": stop, **figures["final"], "position_i": at_end.position[k].tolist(),
+                               "velocity_i": at_end.velocity[k].tolist()},
                      "wall_time": wall / draws})
         if stop >= 145.0:
-            runs[-1]["v_error_i_145s"] = at_145.value[k].tolist()
+            runs[-1]["v_error_i_145s"] = at_145.velocity[k].tolist()
     if progress:
         progress(f"{name}: {draws} draw(s) in {wall:.1f} s, final ‖δr‖ {runs[0]['final']['position']:.3g} m")
     worst = {seg: {key: max(r["segments"][seg][key] for r in runs) for key in runs[0]["segments"][seg]}
@@ -212,6 +217,63 @@ def compare(results: dict, table: dict, window: float | None) -> list[dict]:
         found.append(_finding("ideal sensors: E(f) = a/f^b", "E(f) = a/f^b; 200 Hz is a good rate "
                               "(lower degrades, higher barely helps)", ours,
                               trend if knee is None else (trend and knee), None, why, rows))
+
+    rows = []
+    for name, case, r in _family(results, table, "attitude_function"):
+        law = case["value"]
+        rows.append({"case": name, "law": law["law"], "axis": law.get("axis"),
+                     "window_s": None if law["law"] == "none" else f"{law['start']:g}–{law['end']:g}",
+                     "final_position_m": r["final"]["position"], "final_velocity_m_s": r["final"]["velocity"],
+                     "max_velocity_m_s": _seg(r, WHOLE, "velocity"), "max_position_m": _seg(r, WHOLE, "position")})
+    if rows:
+        end = min(results[x["case"]]["final"]["time"] for x in rows)
+        reference = [x for x in rows if x["law"] == "none"]
+        law_of = {x["case"]: table[x["case"]]["value"] for x in rows}
+        early = [x for x in rows if x["law"] != "none" and law_of[x["case"]]["start"] < 100.0]  # stage 1
+        orthogonal = [x["final_position_m"] for x in early if x["axis"] in (2, 3)]
+        along = [x["final_position_m"] for x in early if x["axis"] == 1]
+        late = [x for x in rows if x["law"] != "none" and x not in early and x["axis"] in (2, 3)]
+        late_reached = [x for x in late if law_of[x["case"]]["end"] <= end]
+        checks = []
+        if orthogonal and along:
+            checks.append(min(orthogonal) > max(along))
+        if orthogonal and late_reached:
+            checks.append(min(orthogonal) > max(x["final_position_m"] for x in late_reached))
+        if reference and len(rows) > 1 and checks:
+            smallest = min(x["final_position_m"] for x in rows if x["law"] != "none")
+            checks.append(reference[0]["final_position_m"] <= 1.01 * smallest)  # smallest, or within 1 %
+        trend = all(checks) if checks else None
+        ours = "; ".join(f"{x['case'].removeprefix('attitude_function_')} {x['final_position_m']:.4g} m / "
+                         f"{x['max_velocity_m_s']:.3g} m/s" for x in rows)
+        why = ("Ours: final ‖δr‖ / max ‖δv‖ per case at t = " f"{end:g} s. " "The source (§7.1.2, 200 Hz, ideal "
+               "sensors, the same trajectory with other turn-rate equations) gives no number: runs with high turn rates "
+               "orthogonal to the acceleration early on end with more error, because early errors grow quadratically "
+               "with time. Our cases add a 0.05 rad/s, 10 s sine (Hann window) about body y or z (orthogonal to body x, "
+               "the velocity and, nearly, the thrust) or x early (0–60 s, stage 1), or about y late (285–345 s, stage 3). "
+               "'Trend agrees' needs both orthogonal-early cases above the along-x-early one and above the late one (when "
+               "the run reaches the late law's end) and the reference no more than 1 % above the smallest. With ideal "
+               "sensors the only error is the algorithm's: the law adds the residual of the rotation and sculling "
+               "compensation, which grows with ω × f and ω² (measured apart, as vectors ‖δr(case) − δr(reference)‖, "
+               "at 60 s: 5.4e-5 m about y, 6.2e-5 m about z, 2.8e-5 m about x; at 400 s: 7.6e-4, 8.7e-4, 3.6e-4 m and "
+               "6.1e-5 m for the late law about y — the source's order; about x it is not zero because the profile's "
+               "f_b is 17–36° off body x in stage 1: at zero angle of attack the ≈ 8 m/s² normal to the velocity lies "
+               "along body y). But the algorithm's floor of the reference itself, mostly the position jump of the "
+               "step at the stage-1 ignition (f ~ τ^(−1/2): 2.8 mm at 6 s) and at the 55 s shock, and the velocity "
+               "error they leave (5.3e-5 m/s, 46 mm at 400 s), is 50–100 times larger, and the law's error adds to it "
+               "as a vector: the norms compared "
+               "here move by ≈ 1 % either way (the law cases can even end below the reference), so their order says "
+               "little about the law. In the source's runs the law's term must have dominated; §7.1.2 gives neither "
+               "its turn-rate equations nor its numbers, so whether through larger rates or a less exact algorithm "
+               "is not known to us.")
+        if late and not late_reached:
+            why += (f" The late law ({late[0]['window_s']} s) lies beyond the run's end: that case is the reference "
+                    "and is left out of the trend.")
+        if window_note:
+            why += " " + window_note + "."
+        found.append(_finding("sensitivity to attitude functions",
+                              "high turn rates orthogonal to the acceleration early on give more final error than "
+                              "along it or later (early errors grow quadratically with time); no figure", ours,
+                              trend, None, why, rows))
 
     j4 = results.get("ideal_rate_200hz")
     j2 = results.get("gravity_j2_200hz")
@@ -460,15 +522,35 @@ def markdown(report: dict) -> str:
 
 def run_cases(names: list[str] | None = None, stop_time: float | None = None, out: Path | None = None,
               fmus: Path | None = None, overrides: dict | None = None, draws: int = 1,
-              folder: Path = CASES, progress=None) -> dict:
+              folder: Path = CASES, progress=None, checkpoints: Path | None = None) -> dict:
     """Run the cases (names or families; None → all) and write ``validation.md`` and
-    ``validation.json`` into ``out`` (if given); returns the report."""
+    ``validation.json`` into ``out`` (if given); returns the report.
+
+    Each case's result is also written to ``checkpoints`` (default ``out/cases``) as soon
+    as it is done, and a case found there with the same window, draws and parameters is
+    not run again: a run that was stopped resumes where it was (delete the folder after
+    changing the code)."""
     table = load_cases(folder)
     chosen = select(names, table)
+    if checkpoints is None and out is not None:
+        checkpoints = Path(out) / "cases"
+    settings = {"stop_time": stop_time, "draws": draws, "overrides": overrides or {}}
     results = {}
     for name in chosen:
+        saved = None if checkpoints is None else Path(checkpoints) / f"{name}.json"
+        if saved is not None and saved.is_file():
+            kept = json.loads(saved.read_text())
+            if kept["settings"] == json.loads(json.dumps(settings, default=_json)):
+                results[name] = kept["result"]
+                if progress:
+                    progress(f"{name}: kept from {saved}")
+                continue
         results[name] = run_case(name, draws=draws, progress=progress, stop_time=stop_time, fmus=fmus,
                                  overrides=overrides, folder=folder)
+        if saved is not None:
+            saved.parent.mkdir(parents=True, exist_ok=True)
+            record = {"settings": settings, "result": results[name]}
+            atomic_write(saved, lambda stream, record=record: json.dump(record, stream, indent=1, default=_json))
     window = None if stop_time is None else float(stop_time)
     report = {"stop_time": window, "draws": draws, "overrides": overrides or {},
               "cases": {n: {"claim": table[n]["claim"], "family": table[n]["family"], **results[n]}
@@ -492,7 +574,7 @@ def run_in_jobs(names: list[str], jobs: int, argv: list[str], out: Path, folder:
         load[k] += table[name].get("rate_hz") or 200
     parts = [Path(out) / f"part_{k}" for k in range(jobs)]
     children = [subprocess.Popen([sys.executable, "-m", "insfmu.validation_report", *argv, "--jobs", "1",
-                                  "--out", str(part), "--cases", *group])
+                                  "--out", str(part), "--checkpoints", str(Path(out) / "cases"), "--cases", *group])
                 for group, part in zip(groups, parts) if group]
     codes = [child.wait() for child in children]
     if any(codes):
@@ -510,8 +592,8 @@ def run_in_jobs(names: list[str], jobs: int, argv: list[str], out: Path, folder:
 def write(report: dict, out: Path) -> None:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "validation.json").write_text(json.dumps(report, indent=1, default=_json))
-    (out / "validation.md").write_text(markdown(report))
+    atomic_write(out / "validation.json", lambda stream: json.dump(report, stream, indent=1, default=_json))
+    atomic_write(out / "validation.md", lambda stream: stream.write(markdown(report)))
 
 
 def rerender(out: Path, folder: Path = CASES) -> dict:
@@ -540,6 +622,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="Component.param=value",
                         help="extra parameter for every case")
     parser.add_argument("--jobs", type=int, default=1, help="processes to share the cases (default 1)")
+    parser.add_argument("--checkpoints", type=Path, default=None,
+                        help="folder of the finished cases' results (default OUT/cases): kept cases are not rerun")
     parser.add_argument("--rerender", action="store_true",
                         help="run nothing: recompute the findings of OUT/validation.json and rewrite the report")
     args = parser.parse_args(argv)
@@ -569,7 +653,7 @@ def main(argv: list[str] | None = None) -> int:
         report = run_in_jobs(chosen, args.jobs, argv_of(args), args.out)
     else:
         report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
-                           progress=lambda text: print(text, flush=True))
+                           progress=lambda text: print(text, flush=True), checkpoints=args.checkpoints)
     for f in report["findings"]:
         print(f"{f['name']}: trend {_fmt(f['trend_agrees'])}, magnitude {_fmt(f['magnitude_agrees'])}")
     print(f"wrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")

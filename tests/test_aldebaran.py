@@ -280,3 +280,140 @@ def test_integrals_across_an_ignition_reached_by_inexact_epochs():
         return block.outputs["nu_b"][0].copy()
 
     assert np.abs(nu_b(0.0025) - nu_b(0.1)).max() < 1e-6
+
+
+# -- the optional attitude law (source §7.1.2, sensitivity to attitude functions) ---------
+# Independent of trajectory_fmu.aldebaran.attitude_law_rate: the laws written again here,
+# α by scipy.integrate.quad of the rate, the turn by scipy's Rotation.
+LAW = {"attitude_law_rate": 0.05, "attitude_law_period": 10.0, "attitude_law_start": 0.0,
+       "attitude_law_end": 60.0}
+# α: quad to 1e-14 of a rate ≤ 0.05 rad/s; the closed form's round-off is a few ulp of α ≤ 2.5 rad
+LAW_ANGLE = 1e-12                   # rad
+# C_bi composed in double precision (a few ulp), compared element by element
+LAW_ATTITUDE = 1e-13
+LAW_RATE = 1e-14                    # rad/s: ω of ≤ 0.3 rad/s rotated, a few ulp
+# θ_b: 8-point Gauss-Legendre on 10 ms pieces of a smooth integrand (exact to degree 15;
+# the law's ends are knots) against quad at epsabs 1e-14; round-off of ~800 terms ≤ 1e-3 rad
+# is ~1e-16. Across an ignition the profile's own ω_z ~ τ^(−1/2) (ω_z = a·y/|v|) is
+# integrated with the graded nodes, as f_b is (time_resolution_floor below).
+LAW_THETA = 1e-12                   # rad
+
+
+def law_rate(law, t, rate=0.05, period=10.0, start=0.0, end=60.0):
+    """ω_e of the law at the scalar t, from its definition (see aldebaran.py's docstring)."""
+    tau, duration = t - start, end - start
+    if not 0 < tau < duration:
+        return 0.0
+    if law == "sine":
+        return rate * np.sin(2 * np.pi * tau / period) * np.sin(np.pi * tau / duration) ** 2
+    smooth = lambda u: u - np.sin(2 * np.pi * u) / (2 * np.pi)   # noqa: E731
+    return rate * min(smooth(min(tau / period, 1.0)), smooth(min((duration - tau) / period, 1.0)))
+
+
+def law_angle(law, t, **kwargs):
+    start, end = kwargs.get("start", 0.0), kwargs.get("end", 60.0)
+    period = kwargs.get("period", 10.0)
+    corners = [c for c in (start + period, end - period) if start < c < min(t, end)]
+    return quad(lambda s: law_rate(law, s, **kwargs), start, min(max(t, start), end), points=corners or None,
+                epsabs=1e-14, epsrel=1e-13, limit=400)[0]
+
+
+def expected_pitch(t0, t1):
+    """∫ of the profile's pitch rate (0 before the turn) plus the law's: the law's alone."""
+    return law_angle("sine", t1) - law_angle("sine", t0)
+
+
+def law_parameters(law, axis, **extra):
+    return dict(default_parameters(), attitude_law=law, attitude_law_axis=axis, **LAW, **extra)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")   # α → 0 after whole periods
+@pytest.mark.parametrize("law, axis", [("sine", 2), ("sine", 3), ("sine", 1), ("ramp", 2)])
+def test_attitude_law_turns_the_profile_body_about_its_axis(profile, law, axis):
+    """q_bi = q_axis(α) ⊗ q_profile with α = ∫ω_e, ω_ib_b = C_axis ω_profile + ω_e e_axis."""
+    moved = AldebaranProfile(law_parameters(law, axis), 1)
+    times = np.array([0.0, 3.7, 5.0, 12.25, 30.0, 47.5, 59.9, 60.0, 75.0, 400.0])
+    k, k0 = moved.evaluate(times[None]), profile.evaluate(times[None])
+    e = np.eye(3)[axis - 1]
+    for j, t in enumerate(times):
+        alpha = law_angle(law, t)
+        c_axis = Rotation.from_rotvec(-alpha * e).as_matrix()   # passive turn by α about the axis
+        c_expected = c_axis @ Rotation.from_quat(k0.q_bi[0, j], scalar_first=True).as_matrix()
+        c_found = Rotation.from_quat(k.q_bi[0, j], scalar_first=True).as_matrix()
+        assert np.abs(c_found - c_expected).max() < LAW_ATTITUDE, (t, alpha)
+        omega = c_axis @ k0.omega_ib_b[0, j] + law_rate(law, t) * e
+        assert np.abs(k.omega_ib_b[0, j] - omega).max() < LAW_RATE, t
+    assert np.array_equal(k.r_i, k0.r_i) and np.array_equal(k.a_i, k0.a_i)
+    # a whole number of sine periods brings the body back onto the profile; a ramp turns it for good
+    after = law_angle(law, 400.0)
+    assert abs(after - (0.0 if law == "sine" else 0.05 * 50.0)) < LAW_ANGLE
+
+
+def test_attitude_law_rates_are_derivatives():
+    moved = AldebaranProfile(law_parameters("sine", 2), 1)
+    t = np.linspace(0.5, 59.5, 200)
+    t = t[np.min(np.abs(t[:, None] - moved.knots[None]), axis=1) > 1.0][None]
+    h = 1e-3
+    k, plus, minus = moved.evaluate(t), moved.evaluate(t + h), moved.evaluate(t - h)
+    rate = -quat_to_rotvec(quat_multiply(plus.q_bi, quat_conjugate(minus.q_bi))) / (2 * h)
+    assert np.abs(rate - k.omega_ib_b).max() < RATE_IS_DERIVATIVE
+    assert np.abs((plus.omega_ib_b - minus.omega_ib_b) / (2 * h) - k.domega_ib_b).max() \
+        < ANGULAR_ACCELERATION_IS_DERIVATIVE
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")   # round-off limit reached
+@pytest.mark.parametrize("t0, t1, graded", [(20.0, 21.0, False), (59.5, 60.5, False), (5.0, 5.01, True)])
+def test_attitude_law_running_integrals_against_adaptive_quadrature(t0, t1, graded):
+    """θ_b = ∫ω_ib_b dt and ν_b = ∫f_b dt over [t0, t1] with the pitch law on, against quad
+    (in u with τ = u^10 after the stage-1 ignition, as above): the law starting at 0 keeps
+    the graded nodes of the ignition at 5 s, and f_b turns with the body."""
+    parameters = law_parameters("sine", 2)
+    moved = AldebaranProfile(parameters, 1)
+    block = TrajectoryBlock({k: parameters[k] for k in ("attitude_law", "attitude_law_axis", *LAW)}, 1)
+    m = 10 if graded else 1
+
+    def integrand(u, axis, name):
+        kinematics = moved.evaluate(np.array([t0 + u**m]))
+        value = kinematics.omega_ib_b if name == "theta" else specific_force_b(kinematics, 4)
+        return value[0, axis] * m * u ** (m - 1)
+
+    floor = 4 * time_resolution_floor(21.2509, 0.5, 5.0) if graded else 0.0
+    d_theta, d_nu, _, _ = block.integrals.step(t0, t1)
+    # ω_z = a·y/|v| carries the thrust's τ^(−1/2) divided by |v| (≈ 150 m/s at 5 s): floor/100
+    for name, found, tolerance in (("theta", d_theta, LAW_THETA + floor / 100),
+                                   ("nu", d_nu, SMOOTH_PIECE + floor)):
+        expected = [quad(integrand, 0, (t1 - t0) ** (1 / m), args=(axis, name), epsabs=1e-14, epsrel=1e-14,
+                         limit=200)[0] for axis in range(3)]
+        assert np.abs(found[0] - expected).max() < tolerance, name
+    if t0 == 20.0:   # mid-law: the pitch rate is there (0.05 rad/s times the window, ≈ 0.04 rad)
+        assert np.abs(d_theta[0, 1] - expected_pitch(t0, t1)) < LAW_ANGLE and abs(d_theta[0, 1]) > 1e-2
+
+
+def test_attitude_law_none_is_bit_identical_to_the_default():
+    other = {"attitude_law": "none", "attitude_law_axis": 1, "attitude_law_rate": 0.3,
+             "attitude_law_period": 3.0, "attitude_law_start": 1.0, "attitude_law_end": 400.0}
+    base, off = AldebaranProfile(default_parameters(), 1), AldebaranProfile(dict(default_parameters(), **other), 1)
+    assert np.array_equal(base.knots, off.knots)
+    assert np.array_equal(base.singular_knots, off.singular_knots)
+    t = np.linspace(0.0, 3390.0, 5001)[None]
+    for got, expected in zip(off.evaluate(t), base.evaluate(t)):
+        assert np.array_equal(got, expected)
+    blocks = TrajectoryBlock({}, 1), TrajectoryBlock(other, 1)
+    for block in blocks:
+        block.outputs_at_start(0.0)
+        for k in range(300):
+            block.step(k * 0.05, 0.05)
+    for name in blocks[0].outputs:
+        assert np.array_equal(blocks[0].outputs[name], blocks[1].outputs[name]), name
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"attitude_law": "wobble"}, "attitude_law='wobble': valid laws are none, sine, ramp"),
+    ({"attitude_law_axis": 4}, "attitude_law_axis=4: give 1, 2 or 3"),
+    ({"attitude_law_end": 0.0}, "attitude_law_end must be after attitude_law_start"),
+    ({"attitude_law_period": 0.0}, "attitude_law_period must be positive"),
+    ({"attitude_law": "ramp", "attitude_law_period": 31.0}, "ramp length"),
+])
+def test_attitude_law_bad_parameters_are_refused(change, message):
+    with pytest.raises(ValueError, match=message):
+        AldebaranProfile({**law_parameters("sine", 2), **change}, 1)

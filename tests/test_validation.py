@@ -116,7 +116,9 @@ def test_a_family_varies_one_thing():
             assert varying, family
             assert {p for _, p in varying} <= {"initial_v_error_i[1]", "sample_rate_hz", "temperature_max_error_c",
                                              "gyro_random_max_deg_h", "fix_interval",
-                                             *(f"initial_attitude_error_b[{k}]" for k in (1, 2, 3))}, family
+                                             *(f"initial_attitude_error_b[{k}]" for k in (1, 2, 3)),
+                                             *(f"attitude_law{k}" for k in ("", "_axis", "_rate", "_period",
+                                                                             "_start", "_end"))}, family
 
 
 def test_unknown_case_is_refused():
@@ -162,7 +164,7 @@ def test_jobs_share_the_cases_and_write_one_report_equal_to_one_process(product_
     assert list(two["cases"]) == list(one["cases"]) and set(names) == set(one["cases"])
     strip = lambda r: {n: {k: v for k, v in c.items() if k != "draws"} for n, c in r["cases"].items()}
     assert strip(two) == strip(one) and two["findings"] == one["findings"]
-    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == ["validation.json", "validation.md"]
+    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == ["cases", "validation.json", "validation.md"]
     assert validation_report.main(["--jobs", "0"]) == 2
 
 
@@ -281,3 +283,80 @@ def test_replay_case_stops_at_the_end_of_its_data_and_starts_the_strapdown_on_th
     trajectory = {**case["overrides"]["Trajectory"], "replay_file": str(_generator().ORBIT_CSV)}
     start = release_state(trajectory, 0.0)
     assert {k: scenario.component("Strapdown").parameters[k] for k in start} == start
+
+
+# -- the sensitivity to attitude functions (family "attitude_function", source §7.1.2) ---
+ATTITUDE = ["attitude_function_none", "attitude_function_y_early", "attitude_function_z_early",
+            "attitude_function_x_early", "attitude_function_y_late"]
+
+
+def test_attitude_function_family_varies_only_the_attitude_law():
+    members = {n: c for n, c in CASES.items() if c["family"] == "attitude_function"}
+    assert list(members) == ATTITUDE
+    reference = CASES["ideal_rate_200hz"]["overrides"]
+    for name, case in members.items():
+        assert case["rate_hz"] == 200
+        assert {k: v for k, v in case["overrides"].items() if k != "Trajectory"} == reference, name
+        law = case["overrides"]["Trajectory"]
+        assert set(law) <= {"attitude_law", "attitude_law_axis", "attitude_law_rate", "attitude_law_period",
+                            "attitude_law_start", "attitude_law_end"}, name
+    assert CASES["attitude_function_none"]["overrides"]["Trajectory"] == {"attitude_law": "none"}
+    axes = {n: c["overrides"]["Trajectory"].get("attitude_law_axis") for n, c in members.items()}
+    assert axes == dict(zip(ATTITUDE, [None, 2, 3, 1, 2]))
+
+
+def test_attitude_functions_on_a_short_window(product_fmus, tmp_path):
+    """0–60 s (the early laws' window): the five cases through the runner, and the error each
+    law adds to the reference's, δr(case) − δr(reference) as vectors: larger for the rates
+    orthogonal to the thrust (body y, z) than along it (body x), and none for the late law,
+    whose window (285–345 s) is not reached (bit for bit the reference)."""
+    from insfmu.batch import run_lanes, run_seeds
+    stop = 60.0
+    report = validation_report.run_cases(ATTITUDE, stop_time=stop, out=tmp_path, fmus=product_fmus)
+    final = {n: report["cases"][n]["final"] for n in ATTITUDE}
+    print({n.removeprefix("attitude_function_"): (f["position"], f["velocity"]) for n, f in final.items()})
+    assert final["attitude_function_y_late"] == final["attitude_function_none"]
+    # ideal sensors, free navigation: the algorithm's floor (mostly the stage-1 ignition's step,
+    # ≈ 2.8 mm), which each early law moves by about 1 % only
+    reference = final["attitude_function_none"]["position"]
+    assert 1e-3 < reference < 1e-2
+    for name in ATTITUDE[1:4]:
+        assert final[name]["position"] != reference and abs(final[name]["position"] / reference - 1) < 0.03
+    finding = {f["name"]: f for f in report["findings"]}["sensitivity to attitude functions"]
+    assert [row["case"] for row in finding["rows"]] == ATTITUDE
+    assert finding["magnitude_agrees"] is None and finding["trend_agrees"] in (True, False)
+    assert "left out of the trend" in finding["why"] and "stopped at 60 s" in finding["why"]
+
+    class Last:
+        error = None
+
+        def record(self, row, time, lanes):
+            self.error = lanes.output("Strapdown", "r_i")[0] - lanes.output("Trajectory", "r_i")[0]
+
+    errors = {}
+    for name in ATTITUDE[:4]:
+        scenario = validation_report.prepare(name, stop_time=stop, fmus=product_fmus)
+        last = Last()
+        run_lanes(scenario, run_seeds(scenario.seed, 1), [last])
+        errors[name] = last.error.copy()
+    assert np.linalg.norm(errors["attitude_function_none"]) == pytest.approx(reference, rel=1e-12)
+    added = {n.removeprefix("attitude_function_"): float(np.linalg.norm(errors[n] - errors[ATTITUDE[0]]))
+             for n in ATTITUDE[1:4]}
+    print("added by the law:", added)
+    # about x the law is not error-free: the profile's f_b is 17–36° off body x in stage 1
+    assert min(added["y_early"], added["z_early"]) > 1.5 * added["x_early"] > 0
+
+
+def test_a_stopped_run_resumes_from_the_finished_cases(product_fmus, tmp_path, monkeypatch):
+    names = ["velocity_error_0", "velocity_error_1"]
+    options = dict(stop_time=1.0, out=tmp_path, fmus=product_fmus, overrides={"Strapdown": {"velocity_update": False}})
+    first = validation_report.run_cases(names, **options)
+    assert sorted(p.name for p in (tmp_path / "cases").iterdir()) == [f"{n}.json" for n in names]
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("a finished case was run again")
+    monkeypatch.setattr(validation_report, "run_case", must_not_run)
+    again = validation_report.run_cases(names, **options)
+    assert json.dumps(again["cases"], default=str) == json.dumps(first["cases"], default=str)
+    with pytest.raises(AssertionError, match="run again"):  # other settings: the case runs
+        validation_report.run_cases(names, **{**options, "stop_time": 0.5})

@@ -44,6 +44,27 @@ raised-cosine ramp up to ``turn_rate_peak``, hold, ramp down, over
 [``t_turn_start``, ``t_turn_end``], the ramp length set so that the turn is
 ``turn_angle``: τ_ramp = T − angle/peak, which needs angle/T ≤ peak ≤ 2 angle/T.
 
+Optional attitude law (``attitude_law``, default ``"none"``; the source's §7.1.2 test of
+the sensitivity to attitude functions): a body rate ω_e(t) about the fixed body axis
+``attitude_law_axis`` (1, 2, 3 = body x, y, z) superposed on the attitude above. The body
+frame is the profile's turned by α(t) = ∫ω_e dt about that axis,
+q_bi = q_axis(α) ⊗ q_bi,profile, so ω_ib_b = ω_e e_axis + C_axis(α) ω_profile and
+dω_ib_b/dt follow by :func:`insfmu.attitude.compose_rates` (the translation, hence a_i,
+is unchanged and f_b = C_bi (a_i − g) turns with the body). With τ = t − t_s over
+[t_s, t_e] = [``attitude_law_start``, ``attitude_law_end``], T = t_e − t_s,
+A = ``attitude_law_rate``, P = ``attitude_law_period`` (:func:`attitude_law_rate`):
+
+* ``"sine"``: ω_e = A sin(2π τ/P) · sin²(π τ/T), a sine under a Hann window; ω_e and its
+  first two derivatives vanish at both ends (C², ω_e ~ τ³), α is closed form and returns
+  to 0 at t_e when T is a whole number of periods;
+* ``"ramp"``: ω_e rises from 0 to A over [t_s, t_s + P] as A s(τ/P),
+  s(u) = u − sin(2πu)/(2π) (s′ = 1 − cos 2πu and s″ vanish at both ends: C²), holds A,
+  and falls back to 0 over [t_e − P, t_e]: a lasting turn by α = A (T − P).
+
+The law's ends (and the ramp's corners) are knots of the quadrature; outside [t_s, t_e]
+ω_e = 0 and α holds its end value. The default ``"none"`` leaves the profile's outputs
+bit for bit as they are (the composition is not even evaluated).
+
 Where this departs from DESIGN §4's table, and why:
 
 * the orbit's half period is π/n = 2854 s, so the apogee is passed at 3199.0 s, not in
@@ -63,7 +84,8 @@ Where this departs from DESIGN §4's table, and why:
   stage-3 ignitions (r̈ ~ τ^(x−1) with x = 0.5, y = 0.9): these knots are ``singular``.
 
 Public: :class:`AldebaranProfile`, :class:`Polar`, :class:`KeplerOrbit`,
-:func:`fit_power_law`, :func:`polar_to_eci`, :func:`raised_cosine_step`.
+:func:`fit_power_law`, :func:`polar_to_eci`, :func:`raised_cosine_step`,
+:func:`attitude_law_rate`, :data:`ATTITUDE_LAWS`.
 """
 from __future__ import annotations
 
@@ -351,6 +373,61 @@ def raised_cosine_step(t, t_start, duration):
     return value, integral, 0.5 * np.pi / duration * np.sin(np.pi * u)
 
 
+#: values of the String parameter ``attitude_law``
+ATTITUDE_LAWS = ("none", "sine", "ramp")
+
+
+def _one_minus_cos_over(c, tau):
+    """(1 − cos cτ)/c = 2 sin²(cτ/2)/c, and 0 for c = 0 (∫_0^τ sin(c s) ds)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(c == 0, 0.0, 2 * np.sin(0.5 * c * tau) ** 2 / np.where(c == 0, 1.0, c))
+
+
+def attitude_law_rate(law: str, t, start, end, rate, period):
+    """α, ω_e, dω_e/dt of the attitude law ``law`` ("sine" or "ramp", see the module) at
+    ``t``; the parameters are arrays broadcasting against ``t``.
+
+    sine, a = 2π/P, b = 2π/T: ω_e = A sin(aτ)(1 − cos bτ)/2,
+    dω_e/dt = A [a cos(aτ)(1 − cos bτ)/2 + (b/2) sin(aτ) sin(bτ)],
+    α = (A/2) [g(a) − (g(a + b) + g(a − b))/2] with g(c) = (1 − cos cτ)/c (0 for c = 0),
+    from sin(aτ) cos(bτ) = [sin((a + b)τ) + sin((a − b)τ)]/2.
+
+    ramp, u = τ/P, v = (T − τ)/P, S(u) = ∫_0^u s = u²/2 + (cos 2πu − 1)/(4π²):
+    rising α = A P S(u), ω_e = A s(u), dω_e/dt = A s′(u)/P; holding α = A (τ − P/2),
+    ω_e = A; falling α = A (T − P − P S(v)), ω_e = A s(v), dω_e/dt = −A s′(v)/P.
+    """
+    duration = end - start
+    tau = np.clip(t - start, 0.0, duration)
+    inside = (t > start) & (t < end)
+    if law == "sine":
+        a, b = 2 * np.pi / period, 2 * np.pi / duration
+        window = 0.5 * (1 - np.cos(b * tau))
+        omega = rate * np.sin(a * tau) * window
+        domega = rate * (a * np.cos(a * tau) * window + 0.5 * b * np.sin(a * tau) * np.sin(b * tau))
+        alpha = 0.5 * rate * (_one_minus_cos_over(a, tau)
+                              - 0.5 * (_one_minus_cos_over(a + b, tau) + _one_minus_cos_over(a - b, tau)))
+    elif law == "ramp":
+        u = np.clip(tau / period, 0.0, 1.0)
+        v = np.clip((duration - tau) / period, 0.0, 1.0)
+
+        def s(x):
+            return x - np.sin(2 * np.pi * x) / (2 * np.pi)
+
+        def s_integral(x):
+            return 0.5 * x**2 + (np.cos(2 * np.pi * x) - 1) / (4 * np.pi**2)
+
+        rising, falling = tau < period, tau > duration - period
+        alpha = rate * np.where(rising, period * s_integral(u),
+                                np.where(falling, duration - period - period * s_integral(v),
+                                         tau - 0.5 * period))
+        omega = rate * np.where(rising, s(u), np.where(falling, s(v), 1.0))
+        domega = rate / period * np.where(rising, 1 - np.cos(2 * np.pi * u),
+                                          np.where(falling, np.cos(2 * np.pi * v) - 1, 0.0))
+    else:
+        raise ValueError(f"attitude_law={law!r}: valid laws are {', '.join(ATTITUDE_LAWS)}")
+    return alpha, np.where(inside, omega, 0.0), np.where(inside, domega, 0.0)
+
+
 class AldebaranProfile(Motion):
     """The Aldebaran mission for N runs (parameters: see ``aldebaran.ssv``)."""
 
@@ -456,6 +533,29 @@ class AldebaranProfile(Motion):
         self.singular_knots = np.unique(np.concatenate(
             [phase.t0 for phase in self.phases if phase.powered_singular]))
 
+        law = parameters.get("attitude_law", "none")
+        if law not in ATTITUDE_LAWS:
+            raise ValueError(f"attitude_law={law!r}: valid laws are {', '.join(ATTITUDE_LAWS)}")
+        self.attitude_law = None
+        if law != "none":
+            axis = int(parameters["attitude_law_axis"])
+            if axis not in (1, 2, 3):
+                raise ValueError(f"attitude_law_axis={axis}: give 1, 2 or 3 (body x, y, z)")
+            start, end = value("attitude_law_start"), value("attitude_law_end")
+            rate, period = value("attitude_law_rate"), value("attitude_law_period")
+            if np.any(end <= start):
+                raise ValueError("attitude_law_end must be after attitude_law_start")
+            if np.any(period <= 0):
+                raise ValueError("attitude_law_period must be positive")
+            corners = [start, end]
+            if law == "ramp":
+                if np.any(2 * period > end - start):
+                    raise ValueError("attitude_law ramp: attitude_law_period (the ramp length) must be at most "
+                                     "half of attitude_law_end − attitude_law_start")
+                corners += [start + period, end - period]
+            self.attitude_law = (law, axis - 1, start, end, rate, period)
+            self.knots = np.unique(np.concatenate([self.knots, *corners]))
+
     def polar(self, t: np.ndarray | float) -> Polar:
         """Polar state of the translation at times ``t`` (scalar, (N,) or (N, K))."""
         t = run_times(t, self.n_runs)
@@ -487,6 +587,21 @@ class AldebaranProfile(Motion):
                 peak * (u_int - d_int), peak * (u - d), peak * (u_rate - d_rate))
 
     def evaluate(self, t):
+        kinematics = self._profile(t)
+        if self.attitude_law is None:
+            return kinematics
+        t = run_times(t, self.n_runs)
+        law, axis, *values = self.attitude_law
+        alpha, rate, d_rate = attitude_law_rate(law, t, *(p.reshape((-1,) + (1,) * (t.ndim - 1))
+                                                          for p in values))
+        omega_e, domega_e = np.zeros(t.shape + (3,)), np.zeros(t.shape + (3,))
+        omega_e[..., axis], domega_e[..., axis] = rate, d_rate
+        q_bi, omega, domega = compose_rates(quat_about_axis(axis, alpha), omega_e, domega_e,
+                                            kinematics.q_bi, kinematics.omega_ib_b, kinematics.domega_ib_b)
+        return kinematics._replace(q_bi=q_bi, omega_ib_b=omega, domega_ib_b=domega)
+
+    def _profile(self, t):
+        """The kinematics of the profile without the attitude law."""
         t = run_times(t, self.n_runs)
         r_i, v_i, a_i, j_i = polar_to_eci(self.polar(t))
         q_vi, omega_iv_v, domega_iv_v = velocity_frame(r_i, v_i, a_i, j_i)

@@ -22,6 +22,19 @@ Conventions (the source gives magnitudes, not directions):
   that the two sensitivities can be compared; the draws are the run seed's (the runner's
   ``--draws`` repeats a case with other seeds);
 - the ISA parameters are bound identically on ImuSensor and SensorCorrection (README);
+- attitude-function cases (the source's §7.1.2, "sensitivity to attitude functions": 200 Hz,
+  ideal sensors, the same trajectory with other turn-rate equations): the ideal-sensor setting
+  of ``ideal_rate_200hz`` and the Trajectory's ``attitude_law`` (trajectory_fmu/aldebaran.py):
+  none (the reference), or a sine of :data:`LAW_RATE` rad/s and period :data:`LAW_PERIOD` s
+  under a Hann window about one body axis — y or z, orthogonal to the thrust (body x, the
+  velocity), or x, along it — early (:data:`LAW_EARLY`, stage 1) or, about y, late
+  (:data:`LAW_LATE`, the last 60 s of the stage-3 burn, so that the law acts under thrust over
+  its whole window as the early one does). Why 0.05 rad/s and 10 s: a few deg/s (2.9°/s), the
+  size of the profile's own early turn rate (0.036–0.046 rad/s in the free fall: the source
+  chose "similar functions"); 6 whole periods in 60 s bring the body back onto the profile
+  (α = 0 after the window) and the largest angle, 2A P/2π = 0.16 rad, keeps it near the
+  velocity; 2.5e-4 rad per 5 ms step keeps the algorithm's coning and sculling terms in their
+  small-angle regime, so what differs between the cases is ω × f, not a saturation;
 - replay case (DESIGN §4: the source's 10 Hz flight data of an i ≈ 79° orbit, replayed with
   cubic splines): :func:`write_orbit` propagates an orbit of its own (i = 79°, e = 0.01,
   perigee altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.earth.gravity_i`, DOP853)
@@ -180,6 +193,12 @@ def write_orbit(path: Path = ORBIT_CSV) -> Path:
     return path
 
 
+#: the attitude-function family's sine law: amplitude [rad/s], period [s], windows [s]
+LAW_RATE, LAW_PERIOD = 0.05, 10.0
+LAW_EARLY, LAW_LATE = (0.0, 60.0), (285.0, 345.0)
+LAW_AXES = {1: "x (along the thrust)", 2: "y (orthogonal to the thrust)", 3: "z (orthogonal to the thrust)"}
+
+
 def _isa(**values) -> dict:
     return {name: dict(values) for name in ISA}
 
@@ -250,6 +269,21 @@ def cases() -> dict[str, dict]:
         found[f"gnss_interval_{interval:g}s"] = _case(
             "gnss_interval", interval, {"Gnss": {"fix_interval": interval}},
             f"GNSS fix every {interval:g} s ({1 / interval:.2g} Hz)")
+    ideal_200 = {**_isa(preset="ideal", sample_rate_hz=200.0),
+                 "Strapdown": {"hybridisation": "free", "gravity_order": 4}}
+    setting = "ideal sensors, free navigation, J4 in the algorithm, 200 Hz"
+    found["attitude_function_none"] = _case(
+        "attitude_function", {"law": "none"}, {"Trajectory": {"attitude_law": "none"}, **ideal_200},
+        f"{setting}; the profile's attitude alone (reference; as ideal_rate_200hz)", rate_hz=200)
+    for label, axis, (start, end) in (("y_early", 2, LAW_EARLY), ("z_early", 3, LAW_EARLY),
+                                      ("x_early", 1, LAW_EARLY), ("y_late", 2, LAW_LATE)):
+        law = {"attitude_law": "sine", "attitude_law_axis": axis, "attitude_law_rate": LAW_RATE,
+               "attitude_law_period": LAW_PERIOD, "attitude_law_start": start, "attitude_law_end": end}
+        found[f"attitude_function_{label}"] = _case(
+            "attitude_function", {"law": "sine", "axis": axis, "start": start, "end": end},
+            {"Trajectory": law, **ideal_200},
+            f"{setting}; plus a body rate {LAW_RATE:g} rad/s sin(2π t/{LAW_PERIOD:g} s) under a Hann window "
+            f"about body {LAW_AXES[axis]} over {start:g}–{end:g} s", rate_hz=200)
     found["replay_orbit_i79"] = replay_case()
     return found
 
