@@ -219,55 +219,47 @@ def compare(results: dict, table: dict, window: float | None) -> list[dict]:
                               trend if knee is None else (trend and knee), None, why, rows))
 
     rows = []
-    for name, case, r in _family(results, table, "attitude_function"):
+    family = _family(results, table, "attitude_function")
+    base = next((r for _, case, r in family if case["value"]["law"] == "none"), None)
+    for name, case, r in family:
         law = case["value"]
+        added = None  # the error the law adds: ‖δr(case) − δr(reference)‖ at the end, as vectors
+        if base is not None and "position_i" in r["final"] and "position_i" in base["final"]:
+            added = float(np.linalg.norm(np.subtract(r["final"]["position_i"], base["final"]["position_i"])))
         rows.append({"case": name, "law": law["law"], "axis": law.get("axis"),
                      "window_s": None if law["law"] == "none" else f"{law['start']:g}–{law['end']:g}",
                      "final_position_m": r["final"]["position"], "final_velocity_m_s": r["final"]["velocity"],
+                     "added_position_m": added,
                      "max_velocity_m_s": _seg(r, WHOLE, "velocity"), "max_position_m": _seg(r, WHOLE, "position")})
     if rows:
         end = min(results[x["case"]]["final"]["time"] for x in rows)
-        reference = [x for x in rows if x["law"] == "none"]
         law_of = {x["case"]: table[x["case"]]["value"] for x in rows}
-        early = [x for x in rows if x["law"] != "none" and law_of[x["case"]]["start"] < 100.0]  # stage 1
-        orthogonal = [x["final_position_m"] for x in early if x["axis"] in (2, 3)]
-        along = [x["final_position_m"] for x in early if x["axis"] == 1]
-        late = [x for x in rows if x["law"] != "none" and x not in early and x["axis"] in (2, 3)]
+        laws = [x for x in rows if x["law"] != "none" and x["added_position_m"] is not None]
+        early = [x for x in laws if law_of[x["case"]]["start"] < 100.0]  # stage 1
+        orthogonal = [x["added_position_m"] for x in early if x["axis"] in (2, 3)]
+        along = [x["added_position_m"] for x in early if x["axis"] == 1]
+        late = [x for x in laws if x not in early and x["axis"] in (2, 3)]
         late_reached = [x for x in late if law_of[x["case"]]["end"] <= end]
         checks = []
         if orthogonal and along:
             checks.append(min(orthogonal) > max(along))
         if orthogonal and late_reached:
-            checks.append(min(orthogonal) > max(x["final_position_m"] for x in late_reached))
-        if reference and len(rows) > 1 and checks:
-            smallest = min(x["final_position_m"] for x in rows if x["law"] != "none")
-            checks.append(reference[0]["final_position_m"] <= 1.01 * smallest)  # smallest, or within 1 %
+            checks.append(min(orthogonal) > max(x["added_position_m"] for x in late_reached))
         trend = all(checks) if checks else None
-        ours = "; ".join(f"{x['case'].removeprefix('attitude_function_')} {x['final_position_m']:.4g} m / "
-                         f"{x['max_velocity_m_s']:.3g} m/s" for x in rows)
-        why = ("Ours: final ‖δr‖ / max ‖δv‖ per case at t = " f"{end:g} s. " "The source (§7.1.2, 200 Hz, ideal "
-               "sensors, the same trajectory with other turn-rate equations) gives no number: runs with high turn rates "
-               "orthogonal to the acceleration early on end with more error, because early errors grow quadratically "
-               "with time. Our cases add a 0.05 rad/s, 10 s sine (Hann window) about body y or z (orthogonal to body x, "
-               "the velocity and, nearly, the thrust) or x early (0–60 s, stage 1), or about y late (285–345 s, stage 3). "
-               "'Trend agrees' needs both orthogonal-early cases above the along-x-early one and above the late one (when "
-               "the run reaches the late law's end) and the reference no more than 1 % above the smallest. With ideal "
-               "sensors the only error is the algorithm's: the law adds the residual of the rotation and sculling "
-               "compensation, which grows with ω × f and ω² (measured apart, as vectors ‖δr(case) − δr(reference)‖, "
-               "at 60 s: 5.4e-5 m about y, 6.2e-5 m about z, 2.8e-5 m about x; at 400 s: 7.6e-4, 8.7e-4, 3.6e-4 m and "
-               "6.1e-5 m for the late law about y — the source's order; about x it is not zero because the profile's "
-               "f_b is 17–36° off body x in stage 1: at zero angle of attack the ≈ 8 m/s² normal to the velocity lies "
-               "along body y). But the algorithm's floor of the reference itself, mostly the position jump of the "
-               "step at the stage-1 ignition (f ~ τ^(−1/2): 2.8 mm at 6 s) and at the 55 s shock, and the velocity "
-               "error they leave (5.3e-5 m/s, 46 mm at 400 s), is 50–100 times larger, and the law's error adds to it "
-               "as a vector: the norms compared "
-               "here move by ≈ 1 % either way (the law cases can even end below the reference), so their order says "
-               "little about the law. In the source's runs the law's term must have dominated; §7.1.2 gives neither "
-               "its turn-rate equations nor its numbers, so whether through larger rates or a less exact algorithm "
-               "is not known to us.")
+        ours = "; ".join(f"{x['case'].removeprefix('attitude_function_')}: adds {_fmt(x['added_position_m'])} m "
+                         f"(final ‖δr‖ {x['final_position_m']:.4g} m)" for x in rows if x["law"] != "none")
+        why = (f"Ours at t = {end:g} s: the error each law adds, ‖δr(case) − δr(reference)‖ as vectors. The source "
+               "(§7.1.2, 200 Hz, ideal sensors, other turn-rate equations) gives no number. Our cases add a 0.05 "
+               "rad/s, 10 s sine (Hann window) about body y or z (orthogonal to body x, the velocity and, nearly, the "
+               "thrust) or about x early (0–60 s, stage 1), or about y late (285–345 s, stage 3); 'trend agrees' "
+               "needs both orthogonal-early laws to add more than the along-x one and than the late one (when the "
+               "run reaches its end). With ideal sensors the law adds the residual of the rotation and sculling "
+               "compensation, which grows with ω × f and ω²; about x it is not zero because the profile's f_b is "
+               "17–36° off body x in stage 1. The final norms themselves hardly move (the reference's own algorithm "
+               "error, mostly the step at the stage-1 ignition and at the 55 s shock, is 50–100 times larger and "
+               "adds as a vector), which is why the comparison is made on the added error.")
         if late and not late_reached:
-            why += (f" The late law ({late[0]['window_s']} s) lies beyond the run's end: that case is the reference "
-                    "and is left out of the trend.")
+            why += (f" The late law ({late[0]['window_s']} s) lies beyond the run's end: left out of the trend.")
         if window_note:
             why += " " + window_note + "."
         found.append(_finding("sensitivity to attitude functions",

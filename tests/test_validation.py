@@ -324,7 +324,7 @@ def test_attitude_functions_on_a_short_window(product_fmus, tmp_path):
         assert final[name]["position"] != reference and abs(final[name]["position"] / reference - 1) < 0.03
     finding = {f["name"]: f for f in report["findings"]}["sensitivity to attitude functions"]
     assert [row["case"] for row in finding["rows"]] == ATTITUDE
-    assert finding["magnitude_agrees"] is None and finding["trend_agrees"] in (True, False)
+    assert finding["magnitude_agrees"] is None and finding["trend_agrees"] is True
     assert "left out of the trend" in finding["why"] and "stopped at 60 s" in finding["why"]
 
     class Last:
@@ -345,6 +345,9 @@ def test_attitude_functions_on_a_short_window(product_fmus, tmp_path):
     print("added by the law:", added)
     # about x the law is not error-free: the profile's f_b is 17–36° off body x in stage 1
     assert min(added["y_early"], added["z_early"]) > 1.5 * added["x_early"] > 0
+    # the finding's added errors (from the runner's final error vectors) are these
+    rows = {row["case"].removeprefix("attitude_function_"): row["added_position_m"] for row in finding["rows"]}
+    assert {k: rows[k] for k in added} == pytest.approx(added, rel=1e-12) and rows["y_late"] == 0.0
 
 
 def test_a_stopped_run_resumes_from_the_finished_cases(product_fmus, tmp_path, monkeypatch):
