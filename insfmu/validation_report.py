@@ -377,14 +377,17 @@ def compare(results: dict, table: dict, window: float | None) -> list[dict]:
         ours = "see rows"
         if ("gyro", 10000.0) in by and ("accel", 10000.0) in by:
             g, a = by[("gyro", 10000.0)], by[("accel", 10000.0)]
-            trend = g["position_m"] > a["position_m"]
-            ours = (f"1 % scale-factor uncertainty: gyro max ‖δr‖ {g['position_m']:.3g} m, accelerometer "
-                    f"{a['position_m']:.3g} m")
+            trend = g["attitude_rad"] > a["attitude_rad"]
+            ours = (f"1 % scale-factor uncertainty, worst of the draws: attitude error gyro {g['attitude_rad']:.3g} "
+                    f"rad, accelerometer {a['attitude_rad']:.3g} rad; max ‖δr‖ gyro {g['position_m']:.3g} m, "
+                    f"accelerometer {a['position_m']:.3g} m")
         why = ("the source: accelerometer parameters matter less than gyro parameters because the attitude is "
-               "never corrected while position and velocity are, by the GNSS. Over a short window a 1 % "
-               "accelerometer scale factor on several g of thrust dominates before the first fix; the gyro's "
-               "effect builds up over the mission (and at the final spin and turn). The draws are uniform "
-               "inside the uncertainty (one per seed: --draws N).")
+               "never corrected while position and velocity are, by the GNSS; the trend is therefore judged on "
+               "the attitude error, which the gyro scale factor drives (the spin and turn at the end of the "
+               "mission turn it into an angle error). On the position the order is the other way round: a 1 % "
+               "accelerometer scale factor on several g of thrust dominates before the first fix, after which "
+               "the GNSS holds both near its noise. The draws are uniform inside the uncertainty (one per seed: "
+               "--draws N).")
         if window_note:
             why += " " + window_note + "."
         found.append(_finding("calibration: gyro vs accelerometer scale factor (1 % and 10 ppm)",
