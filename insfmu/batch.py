@@ -143,7 +143,7 @@ class _Block:
         except Exception as error:
             raise BatchError(f"component {self.name!r}: {what} at t = {t:.9g} s failed: "
                              f"{type(error).__name__}: {error}") from error
-        self.out = dict(result)
+        self.out = result  # the block's own output arrays: read only, no copy per step
         return result
 
 

@@ -129,11 +129,8 @@ _SEGMENT_ORDER = ["whole run", *EVENT_SEGMENTS, WINDOW[0]]
 
 def _isa(scenario: Scenario, component: str = "ImuSensor") -> dict | None:
     """The effective ISA parameters of ``component`` (as :func:`insfmu.report` reads them)."""
-    bound = next((c.parameters for c in scenario.components if c.name == component), None)
-    if bound is None:
-        return None
-    from imu_fmu.presets import resolve_parameters
-    return resolve_parameters(bound)
+    from .report import isa_parameters
+    return isa_parameters(next((c.parameters for c in scenario.components if c.name == component), None))
 
 
 def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, show_progress: bool) -> dict:

@@ -97,12 +97,17 @@ def envelope_figure(time, low, median, high, largest, ylabel: str, phases, title
     return _png(figure, axes, time, ylabel, title)
 
 
-def _isa_parameters(summary: dict, component: str) -> dict | None:
-    """The effective ISA parameters of ``component`` (its preset and bindings)."""
-    if component not in summary["components"]:
+def isa_parameters(bound: dict | None) -> dict | None:
+    """The effective ISA parameters of a component bound with ``bound`` (its preset and
+    bindings; None: the run has no such component)."""
+    if bound is None:
         return None
     from imu_fmu.presets import resolve_parameters
-    return resolve_parameters(summary["components"][component]["parameters"])
+    return resolve_parameters(bound)
+
+
+def _isa_parameters(summary: dict, component: str) -> dict | None:
+    return isa_parameters(summary["components"].get(component, {}).get("parameters"))
 
 
 def build(folder: Path, truth: str = "Trajectory", nav: str = "Strapdown", isa: str = "ImuSensor") -> dict:
