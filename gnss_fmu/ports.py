@@ -7,7 +7,7 @@ outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_count fix_valid``
 from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, TIME_TOLERANCE, GnssBlock, default_parameters
-from insfmu.ports import Port, Ports, check_not_lagging, epoch
+from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
 
 DESCRIPTIONS = {
     "fix_r_i": "GNSS position fix, ECI [m]", "fix_v_i": "GNSS velocity fix, ECI [m/s]",
@@ -30,12 +30,13 @@ class GnssPorts(Ports):
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.block = GnssBlock(parameters, n_runs, start_time)
+        self.out = PortArrays(self.outputs, n_runs)
 
     def start(self, inputs):
-        return self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"))
+        return self.out.copy_from(self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t")))
 
     def step(self, t, h, inputs):
         t_truth = epoch(inputs, "t")
         check_not_lagging("t", t_truth, t, h, TIME_TOLERANCE,
                           "connect it to the Trajectory's output t (the epoch of r_i and v_i)")
-        return self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h)
+        return self.out.copy_from(self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h))

@@ -20,7 +20,7 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
-from insfmu.ports import Port, Ports, epoch
+from insfmu.ports import Port, PortArrays, Ports, epoch
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters, parameter_descriptions, resolve_parameters
@@ -59,6 +59,7 @@ class MountPorts(Ports):
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         values = {name: value for name, value in parameters.items() if name != "seed"}
         self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"])
+        self.out = PortArrays(self.outputs, n_runs)
 
     @staticmethod
     def _arguments(inputs):
@@ -66,10 +67,10 @@ class MountPorts(Ports):
                 inputs["theta_b_in"], inputs["nu_b_in"])
 
     def start(self, inputs):
-        return self.block.start(*self._arguments(inputs))
+        return self.out.copy_from(self.block.start(*self._arguments(inputs)))
 
     def step(self, t, h, inputs):
-        return self.block.step(*self._arguments(inputs))
+        return self.out.copy_from(self.block.step(*self._arguments(inputs)))
 
 
 SENSOR_OUTPUTS = {
@@ -103,9 +104,12 @@ class ImuSensorPorts(Ports):
         resolved = resolve_parameters({name: parameters[name] for name in assigned if name != "seed"})
         resolved["preset"] = parameters["preset"]
         self.block = ImuSensorBlock(resolved, n_runs=n_runs, seed=parameters["seed"])
+        self.out = PortArrays(self.outputs, n_runs)
 
     def start(self, inputs):
-        return self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+        return self.out.copy_from(self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"],
+                                                   inputs["omega_ib_b"]))
 
     def step(self, t, h, inputs):
-        return self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+        return self.out.copy_from(self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"],
+                                                  inputs["omega_ib_b"]))

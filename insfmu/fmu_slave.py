@@ -32,7 +32,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .ports import Ports, element_names
+from .ports import Port, PortArrays, Ports, element_names
 
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
@@ -94,16 +94,21 @@ class BlockSlave(Fmi2Slave):
             getter=lambda: self.hollow, setter=lambda value: setattr(self, "hollow", bool(value))))
         self.stop_time = None
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
+        #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
+        self.element_slots: dict[int, tuple[str, type, int]] = {}
+        self.plans: dict[tuple[int, ...], np.ndarray | None] = {}  # value references → columns
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
             self.parameter(name, value, text)
-        for name, port in self.ports.inputs.items():
-            self.input(name, port.size, port.kind, port.description)
-        for name, port in self.ports.outputs.items():
-            self.output(name, port.size, port.kind, port.description)
-        #: the inputs as the ports take them, (1, size) or (1,) views of the buffers
-        self.input_views = {name: buffer[None] for name, buffer in self.inputs.items()}
+        #: the inputs as the ports take them, one run: (1, size) or (1,) views of flat arrays
+        self.port_inputs = PortArrays(self.ports.inputs, 1)
+        #: the outputs: the slave's own until the block exists, then the block's
+        self.port_outputs = PortArrays(self.ports.outputs, 1)
+        for side, arrays, ports in (("in", self.port_inputs, self.ports.inputs),
+                                    ("out", self.port_outputs, self.ports.outputs)):
+            for name, port in ports.items():
+                self._register_slots(side, name, port, *arrays.column[name])
 
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
@@ -153,6 +158,73 @@ class BlockSlave(Fmi2Slave):
         self._register_elements(name, size, kind, buffer, Fmi2Causality.output, description)
         return buffer
 
+    def _register_slots(self, side: str, name: str, port: Port, kind: type, first: int) -> None:
+        """FMI variables of a port's elements, read from and written to the flat arrays of
+        ``self.port_inputs`` or ``self.port_outputs`` (``side``: "in" or "out")."""
+        convert: Callable = {float: float, int: int, bool: bool}[kind]
+        causality = Fmi2Causality.input if side == "in" else Fmi2Causality.output
+        variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
+        initial = Fmi2Initial.exact if side == "out" else None
+        flat = (lambda: self.port_inputs.flat[kind]) if side == "in" else (lambda: self.port_outputs.flat[kind])
+        for k, element in enumerate(element_names(name, port.size)):
+            column = first + k
+
+            def getter(column=column):
+                return convert(flat()[0, column])
+
+            def setter(value, column=column):
+                flat()[0, column] = value
+
+            variable = _FMI_TYPE[kind](element, causality=causality, variability=variability, initial=initial,
+                                       description=port.description or None, getter=getter, setter=setter)
+            self.register_variable(variable, nested=False)
+            self.element_slots[variable.value_reference] = (side, kind, column)
+
+    # -- FMI get/set: one copy per call ------------------------------------------------
+    def _plan(self, vrs, kind: type, side: str | None) -> np.ndarray | None:
+        """The columns of ``vrs`` in the flat arrays when they all are elements of ports of
+        ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path)."""
+        key = (kind, side, *vrs)
+        if key not in self.plans:
+            slots = [self.element_slots.get(vr) for vr in vrs]
+            sides = {slot[0] for slot in slots if slot is not None}
+            fits = all(slot is not None and slot[1] is kind for slot in slots) and len(sides) == 1 \
+                and (side is None or sides == {side})
+            self.plans[key] = (sides.pop(), np.array([slot[2] for slot in slots])) if fits and vrs else None
+        return self.plans[key]
+
+    def _get(self, vrs, kind: type, default: Callable):
+        plan = self._plan(vrs, kind, None)
+        if plan is None:
+            return default(vrs)
+        side, columns = plan
+        arrays = self.port_inputs if side == "in" else self.port_outputs
+        return arrays.flat[kind][0, columns].tolist()
+
+    def _set(self, vrs, values, kind: type, default: Callable):
+        plan = self._plan(vrs, kind, "in")
+        if plan is None:
+            return default(vrs, values)
+        self.port_inputs.flat[kind][0, plan[1]] = values
+
+    def get_real(self, vrs):
+        return self._get(vrs, float, super().get_real)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, int, super().get_integer)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, bool, super().get_boolean)
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, float, super().set_real)
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, int, super().set_integer)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, bool, super().set_boolean)
+
     def _register_elements(self, name, size, kind, buffer, causality, description):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
         initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
@@ -168,21 +240,16 @@ class BlockSlave(Fmi2Slave):
                 element, causality=causality, variability=variability, initial=initial,
                 description=description or None, getter=getter, setter=setter), nested=False)
 
-    def publish(self, outputs: dict[str, np.ndarray]) -> None:
-        """Copy run 0 of a block's outputs into the output buffers of the same names."""
-        for name, buffer in self.outputs.items():
-            if name in outputs:
-                buffer[:] = outputs[name][0]
-
     # -- the block through its ports ------------------------------------------------
     def initialise(self) -> None:
         """Build the block from ``self.parameters``; the outputs at the start time."""
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
-        self.publish(self.adapter.start(self.input_views))
+        self.adapter.start(self.port_inputs.views)
+        self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""
-        self.publish(self.adapter.step(t, h, self.input_views))
+        self.adapter.step(t, h, self.port_inputs.views)
 
     # -- FMI entry points ------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -200,7 +267,9 @@ class BlockSlave(Fmi2Slave):
         if self.failure is not None:
             self.log(f"{self.instance_name}: cannot step after the failure: {self.failure}", Fmi2Status.error)
             return False
-        if self.hollow:
+        if self.hollow:  # no physics, but the real outputs change as a block's would: they cross as often
+            if self.ports is not None and float in self.port_outputs.flat:
+                self.port_outputs.flat[float][...] = current_time + step_size
             return True
         return self._guarded("fmi2DoStep", self.step, current_time, step_size)
 

@@ -15,8 +15,13 @@ element index (``f_b_in`` for ``f_b_in[1..3]``); their values are arrays ``(N, s
 or ``(N,)`` for a scalar. Time inputs (``t_in``, ``t_imu``, ...) are shared by the runs of a
 block: the block reads run 0.
 
-Public: :class:`Port`, :class:`Ports`, :func:`element_names`, :func:`epoch`,
-:func:`check_not_lagging`.
+Outputs live in :class:`PortArrays`: one (N, n) array per kind (float, int, bool) with a
+named view per output, which the block updates in place and ``start``/``step`` return; the
+FMU hands FMI getters slices of the flat arrays (one copy per call, not one Python getter
+per variable).
+
+Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :func:`element_names`,
+:func:`epoch`, :func:`check_not_lagging`.
 """
 from __future__ import annotations
 
@@ -35,13 +40,42 @@ class Port:
     description: str = ""
 
 
+class PortArrays:
+    """A block's outputs for N runs: ``flat[kind]`` is an (N, n) array holding every
+    output of that kind, element by element in FMU variable order; ``views[name]`` is the
+    output's (N, size) — or (N,) for a scalar — view of it; ``column[name]`` is
+    ``(kind, first column)``."""
+
+    def __init__(self, ports: Mapping[str, Port], n_runs: int):
+        widths: dict[type, int] = {}
+        self.column: dict[str, tuple[type, int]] = {}
+        for name, port in ports.items():
+            self.column[name] = (port.kind, widths.get(port.kind, 0))
+            widths[port.kind] = widths.get(port.kind, 0) + (port.size or 1)
+        self.flat = {kind: np.zeros((n_runs, width), dtype=kind) for kind, width in widths.items()}
+        self.views: dict[str, np.ndarray] = {}
+        for name, port in ports.items():
+            kind, first = self.column[name]
+            block = self.flat[kind][:, first:first + (port.size or 1)]
+            self.views[name] = block[:, 0] if port.size is None else block
+
+    def copy_from(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Copy a block's outputs of the same names in; the views."""
+        for name, view in self.views.items():
+            view[...] = values[name]
+        return self.views
+
+
 class Ports:
     """A block's interface (class attributes) and its adapter (instance methods).
 
     Subclasses set ``model_name`` (the FMU's name), ``description``, ``inputs`` and
     ``outputs`` (name → :class:`Port`, in FMU variable order), implement
-    :meth:`parameters` and the three instance methods.
+    :meth:`parameters` and the three instance methods; ``__init__`` sets ``self.out``,
+    the :class:`PortArrays` that ``start`` and ``step`` return the views of.
     """
+
+    out: PortArrays
 
     model_name: str = ""
     description: str = ""

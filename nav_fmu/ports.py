@@ -19,7 +19,7 @@ end at the step's start (Jacobi master) or end (Gauss-Seidel).
 """
 from __future__ import annotations
 
-from insfmu.ports import Port, Ports, check_not_lagging, epoch
+from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
 from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
     SETTINGS, SensorCorrectionBlock
@@ -62,16 +62,17 @@ class SensorCorrectionPorts(Ports):
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs)
+        self.out = PortArrays(self.outputs, n_runs)
         self.units = range(1, self.block.n_units + 1)
 
     def start(self, inputs):
-        return self.block.start(epoch(inputs, "t_in"))
+        return self.out.copy_from(self.block.start(epoch(inputs, "t_in")))
 
     def step(self, t, h, inputs):
         def units(name):
             return [inputs[f"{name}_{u}"] for u in self.units]
-        return self.block.step(epoch(inputs, "t_in"), units("dtheta"), units("dv"), units("temperature"),
-                               units("saturated"), units("valid"))
+        return self.out.copy_from(self.block.step(epoch(inputs, "t_in"), units("dtheta"), units("dv"),
+                                                  units("temperature"), units("saturated"), units("valid")))
 
 
 STRAPDOWN_DESCRIPTIONS = {
@@ -111,13 +112,14 @@ class StrapdownPorts(Ports):
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.block = StrapdownBlock(parameters, n_runs, start_time, stop_time)
+        self.out = PortArrays(self.outputs, n_runs)
 
     def start(self, inputs):
-        return self.block.outputs_at_start()
+        return self.out.copy_from(self.block.outputs_at_start())
 
     def step(self, t, h, inputs):
         t_imu = epoch(inputs, "t_imu")
         check_not_lagging("t_imu", t_imu, t, h, EPOCH_TOLERANCE,
                           "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
-        return self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu,
-                               {name: inputs[name] for name in FIX_INPUTS})
+        return self.out.copy_from(self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu,
+                                                  {name: inputs[name] for name in FIX_INPUTS}))

@@ -4,9 +4,7 @@
 which downstream blocks tag their samples with."""
 from __future__ import annotations
 
-import numpy as np
-
-from insfmu.ports import Port, Ports
+from insfmu.ports import Port, PortArrays, Ports
 from trajectory_fmu.trajectory import OUTPUTS, TrajectoryBlock, default_parameters
 
 DESCRIPTIONS = {
@@ -33,14 +31,12 @@ class TrajectoryPorts(Ports):
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.block = TrajectoryBlock(parameters, n_runs=n_runs)
         self.start_time = start_time
-        self.outputs = {**self.block.outputs, "t": np.zeros(n_runs)}
+        self.out = PortArrays(self.outputs, n_runs)
 
     def start(self, inputs):
         self.block.outputs_at_start(self.start_time)
-        self.outputs["t"][...] = self.block.time
-        return self.outputs
+        return self.out.copy_from({**self.block.outputs, "t": self.block.time})
 
     def step(self, t, h, inputs):
         self.block.step(t, h)
-        self.outputs["t"][...] = self.block.time
-        return self.outputs
+        return self.out.copy_from({**self.block.outputs, "t": self.block.time})

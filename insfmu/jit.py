@@ -1,0 +1,68 @@
+"""Compiled kernels: :func:`kernel`, numba's ``@njit`` as insfmu uses it.
+
+A block's per-step arithmetic on 3-vectors costs about 1 µs per numpy call at one run,
+some 300 calls per tick for the chain (BENCHMARKS.md); a kernel that loops over the run
+axis does the same arithmetic in a few µs for one run and keeps numpy's speed for a
+thousand. Every block runs its kernels for any number of runs, so an FMU (one run) and a
+batch lane run the same machine code.
+
+* ``error_model="numpy"``: a division by zero gives inf/nan as in numpy, not an exception;
+* no ``fastmath``: IEEE arithmetic, no reassociation or contraction, so a lane's numbers
+  do not depend on how many lanes the loop vectorises over;
+* ``cache=True`` with a cache keyed on the **content** of the source file
+  (:class:`ContentCacheLocator`), in ``$INSFMU_CACHE`` or the user's cache folder
+  (``~/.cache/insfmu/numba``): numba's own in-tree cache is keyed on the file's folder,
+  and an FMU's sources are extracted to a new temporary folder by every importer (fmpy,
+  libcosim, our master), so it would compile the kernels again in every process. With
+  the content key every copy of the same source shares one compilation: the first
+  process compiles (the start-up cost ``make bench`` reports), later ones load.
+
+Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+#: where compiled kernels are kept (one folder per source file content)
+CACHE = Path(os.environ.get("INSFMU_CACHE") or
+             Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "insfmu") / "numba"
+
+
+class ContentCacheLocator(caching.InTreeCacheLocator):
+    """numba cache locator: ``CACHE/<module>-<sha256>``, whatever folder the source file
+    is in. The digest covers the function's source file and the files of every kernel it
+    calls (found in its globals, recursively): numba compiles a callee into its caller, and
+    its own cache check looks at the caller's file only."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        digest = hashlib.sha256()
+        for source in sorted(_kernel_sources(py_func, {py_file})):
+            digest.update(Path(source).read_bytes())
+        self._cache_path = str(CACHE / f"{Path(py_file).stem}-{digest.hexdigest()[:20]}")
+
+
+def _kernel_sources(py_func, found: set[str]) -> set[str]:
+    """The source files of the kernels ``py_func`` refers to by global name, and theirs."""
+    for value in py_func.__globals__.values():
+        callee = getattr(value, "py_func", None)
+        if isinstance(value, numba.core.registry.CPUDispatcher) and callee is not None:
+            source = callee.__code__.co_filename
+            if source not in found:
+                found.add(source)
+                _kernel_sources(callee, found)
+    return found
+
+
+if ContentCacheLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
+
+
+def kernel(function):
+    """``@kernel``: compile ``function`` with numba (see the module docstring)."""
+    return numba.njit(cache=True, error_model="numpy")(function)
