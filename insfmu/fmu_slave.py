@@ -96,7 +96,9 @@ class BlockSlave(Fmi2Slave):
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
         #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
         self.element_slots: dict[int, tuple[str, type, int]] = {}
-        self.plans: dict[tuple[int, ...], np.ndarray | None] = {}  # value references → columns
+        #: (kind, *value references) → (flat row, columns) or None, for fmi2Get and fmi2Set
+        self.get_plans: dict[tuple, tuple | None] = {}
+        self.set_plans: dict[tuple, tuple | None] = {}
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
@@ -181,31 +183,38 @@ class BlockSlave(Fmi2Slave):
             self.element_slots[variable.value_reference] = (side, kind, column)
 
     # -- FMI get/set: one copy per call ------------------------------------------------
-    def _plan(self, vrs, kind: type, side: str | None) -> np.ndarray | None:
-        """The columns of ``vrs`` in the flat arrays when they all are elements of ports of
-        ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path)."""
-        key = (kind, side, *vrs)
-        if key not in self.plans:
-            slots = [self.element_slots.get(vr) for vr in vrs]
-            sides = {slot[0] for slot in slots if slot is not None}
-            fits = all(slot is not None and slot[1] is kind for slot in slots) and len(sides) == 1 \
-                and (side is None or sides == {side})
-            self.plans[key] = (sides.pop(), np.array([slot[2] for slot in slots])) if fits and vrs else None
-        return self.plans[key]
+    def _plan(self, vrs, kind: type, side: str | None):
+        """``(flat row, columns)`` of ``vrs`` when they all are elements of ports of
+        ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path);
+        ``columns`` is a slice where they are contiguous."""
+        slots = [self.element_slots.get(vr) for vr in vrs]
+        sides = {slot[0] for slot in slots if slot is not None}
+        if not vrs or len(sides) != 1 or (side is not None and sides != {side}) \
+                or not all(slot is not None and slot[1] is kind for slot in slots):
+            return None
+        arrays = self.port_inputs if sides.pop() == "in" else self.port_outputs
+        columns = [slot[2] for slot in slots]
+        if columns == list(range(columns[0], columns[0] + len(columns))):
+            return arrays.flat[kind][0], slice(columns[0], columns[0] + len(columns))
+        return arrays.flat[kind][0], np.array(columns)
 
     def _get(self, vrs, kind: type, default: Callable):
-        plan = self._plan(vrs, kind, None)
+        key = (kind, *vrs)
+        plan = self.get_plans.get(key, False)
+        if plan is False:
+            plan = self.get_plans[key] = self._plan(vrs, kind, None)
         if plan is None:
             return default(vrs)
-        side, columns = plan
-        arrays = self.port_inputs if side == "in" else self.port_outputs
-        return arrays.flat[kind][0, columns].tolist()
+        return plan[0][plan[1]].tolist()
 
     def _set(self, vrs, values, kind: type, default: Callable):
-        plan = self._plan(vrs, kind, "in")
+        key = (kind, *vrs)
+        plan = self.set_plans.get(key, False)
+        if plan is False:
+            plan = self.set_plans[key] = self._plan(vrs, kind, "in")
         if plan is None:
             return default(vrs, values)
-        self.port_inputs.flat[kind][0, plan[1]] = values
+        plan[0][plan[1]] = values
 
     def get_real(self, vrs):
         return self._get(vrs, float, super().get_real)
@@ -246,6 +255,7 @@ class BlockSlave(Fmi2Slave):
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
         self.adapter.start(self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
+        self.get_plans.clear()
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""

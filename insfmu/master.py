@@ -10,8 +10,12 @@ module only carries values between the FMUs:
   its inputs just before its own step — the outputs of a component that stepped earlier
   in the same tick are already at t + h;
 * **Jacobi**: every due component reads its inputs from the values at the tick's start;
-* values cross the FMI boundary through preallocated ctypes buffers: after each step a
-  component's connected and recorded outputs are read once into its output buffer;
+* values cross the FMI boundary through preallocated ctypes buffers, by fmpy's raw ctypes
+  functions: after each step a component's connected outputs are read into its output
+  buffer, laid out destination by destination in the order of the destinations' input
+  buffers, so that carrying them is one ``memmove`` per (source, destination, type); an
+  input buffer is set only when its bytes changed; outputs that are only recorded are read
+  at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
   (a step the FMU refused) ends the run the same way, never as a traceback.
@@ -110,8 +114,10 @@ class _Buffer:
         self.n = len(vrs)
         self.vr = (fmi2ValueReference * self.n)(*vrs)
         self.raw = (element * self.n)()
+        self.address = ctypes.addressof(self.raw)
+        self.item = ctypes.sizeof(element)
         self.values = np.ctypeslib.as_array(self.raw) if self.n else np.zeros(0)
-        self.sent = np.full(self.n, np.nan)  # inputs: the values last set in the FMU
+        self.sent = b""  # inputs: the bytes last set in the FMU (none yet)
 
 
 class _Instance:
@@ -136,8 +142,13 @@ class _Instance:
         self.outputs: dict[str, _Buffer] = {}  # connected outputs, read after every step
         self.recorded_only: dict[str, _Buffer] = {}  # read only when a row is recorded
         self.inputs: dict[str, _Buffer] = {}
-        # (input values, their indices, source output values, their indices)
-        self.gathers: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.transfers: list[tuple[int, int, int]] = []  # memmove (to, from, bytes) of the inputs
+        functions = self.fmu._functions
+        # the hot calls, fmpy's ctypes functions without its Python wrapper: (buffer, function)
+        self.reads: list[tuple[_Buffer, Callable]] = []
+        self.writes: list[tuple[_Buffer, Callable]] = []
+        self.fmi2DoStep = functions["fmi2DoStep"]
+        self.functions = functions
         self.steps = 0
         self.clock: dict[str, float] | None = None  # {"do_step", "exchange"} when measured
 
@@ -153,11 +164,18 @@ class _Instance:
         """``function(*args)``; a status above warning, returned or logged during the call,
         raises :class:`SimulationError`."""
         self.logged_status = 0
+        result = None
         try:
             result = function(*args)
             returned = 0
         except FMICallException as error:
             returned = error.status
+        self._checked(what, time, returned)
+        return result
+
+    def _checked(self, what: str, time: float, returned: int) -> None:
+        """Raise :class:`SimulationError` if the call returned, or logged during the call,
+        a status above warning."""
         if max(returned, self.logged_status) > 1:
             outcome = f"returned fmi2{_label(returned)}"
             if self.logged_status > max(returned, 1):
@@ -167,7 +185,6 @@ class _Instance:
             last = "\n  ".join(self.messages) or "(none)"
             raise SimulationError(f"component {self.name!r}: {what} at t = {time:.9g} s {outcome}; "
                                   f"its last log messages:\n  {last}")
-        return result
 
     def free(self) -> None:
         """fmi2FreeInstance, leaving the shared library loaded. fmpy's ``freeInstance`` also
@@ -192,7 +209,10 @@ class _Instance:
         self._read(self.recorded_only.values(), time)
 
     def _read_outputs(self, time: float):
-        self._read(self.outputs.values(), time)
+        component = self.fmu.component
+        for buffer, function in self.reads:
+            self.logged_status = 0
+            self._checked(buffer.get_name, time, function(component, buffer.vr, buffer.n, buffer.raw))
 
     def _read(self, buffers, time: float):
         for buffer in buffers:
@@ -211,21 +231,27 @@ class _Instance:
     def do_step(self, t: float, h: float):
         if self.clock is not None:
             started = wallclock.perf_counter()
-            self.call("fmi2DoStep", t, self.fmu.fmi2DoStep, self.fmu.component, t, h, 1)
+            self._do_step(t, h)
             self.clock["do_step"] += wallclock.perf_counter() - started
         else:
-            self.call("fmi2DoStep", t, self.fmu.fmi2DoStep, self.fmu.component, t, h, 1)
+            self._do_step(t, h)
         self.steps += 1
 
+    def _do_step(self, t: float, h: float):
+        self.logged_status = 0
+        self._checked("fmi2DoStep", t, self.fmi2DoStep(self.fmu.component, t, h, 1))
+
     def _write_inputs(self, time: float):
-        for destination, slots, source, index in self.gathers:
-            destination[slots] = source[index]
-        for buffer in self.inputs.values():
-            # an FMU keeps its inputs: a value set already need not cross again
-            if buffer.n and not np.array_equal(buffer.values, buffer.sent):
-                self.call(buffer.set_name, time, getattr(self.fmu, buffer.set_name),
-                          self.fmu.component, buffer.vr, buffer.n, buffer.raw)
-                buffer.sent[:] = buffer.values
+        for to, of, size in self.transfers:
+            ctypes.memmove(to, of, size)
+        component = self.fmu.component
+        for buffer, function in self.writes:
+            # an FMU keeps its inputs: values set already need not cross again
+            now = bytes(buffer.raw)
+            if now != buffer.sent:
+                self.logged_status = 0
+                self._checked(buffer.set_name, time, function(component, buffer.vr, buffer.n, buffer.raw))
+                buffer.sent = now
 
 
 def _slave_module(source: Path) -> str | None:
@@ -345,33 +371,48 @@ def run(scenario: Scenario, jacobi: bool = False,
 
 
 def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tuple[str, str]]):
-    """Allocate every instance's output and input buffers and its gather plan."""
-    wanted: dict[str, dict[str, list[str]]] = {n: {kind: [] for kind in _TYPES} for n in instances}
-    for component, variable in recorded:
-        wanted[component][instances[component].variables[variable].type].append(variable)
-    for c in scenario.connections:
-        names = wanted[c.start_element][instances[c.start_element].variables[c.start_connector].type]
-        if c.start_connector not in names:
-            names.append(c.start_connector)
+    """Allocate every instance's buffers and its input transfers. An input buffer lists a
+    component's connected inputs of one type in value-reference order (the FMU's own
+    order, so that its setter copies one contiguous block); a source's connected output
+    buffer lists, destination by destination, the outputs each destination takes, in that
+    destination's order; so each run of inputs from one source is one ``memmove``."""
+    def kind(component: str, variable: str) -> str:
+        return instances[component].variables[variable].type
+
+    def vr(component: str, variable: str) -> int:
+        return instances[component].variables[variable].valueReference
+
+    # destination → type → its incoming connections in value-reference order
+    incoming = {name: {k: sorted((c for c in scenario.connections
+                                  if c.end_element == name and kind(name, c.end_connector) == k),
+                                 key=lambda c: vr(name, c.end_connector)) for k in _TYPES} for name in instances}
     connected = {(c.start_element, c.start_connector) for c in scenario.connections}
     for name, instance in instances.items():
-        for kind, names in wanted[name].items():
-            now = [v for v in names if (name, v) in connected]
-            later = [v for v in names if (name, v) not in connected]
-            instance.outputs[kind] = _Buffer(kind, [instance.variables[v].valueReference for v in now], now)
-            instance.recorded_only[kind] = _Buffer(kind, [instance.variables[v].valueReference for v in later], later)
+        for k in _TYPES:
+            now = [c.start_connector for destination in instances for c in incoming[destination][k]
+                   if c.start_element == name]
+            later = list(dict.fromkeys(v for c, v in recorded if c == name and kind(c, v) == k
+                                       and (c, v) not in connected))
+            instance.outputs[k] = _Buffer(k, [vr(name, v) for v in now], now)
+            instance.recorded_only[k] = _Buffer(k, [vr(name, v) for v in later], later)
+    taken = {(name, k): 0 for name in instances for k in _TYPES}  # outputs handed out so far
     for name, instance in instances.items():
-        incoming = [c for c in scenario.connections if c.end_element == name]
-        for kind in _TYPES:
-            mine = [c for c in incoming if instance.variables[c.end_connector].type == kind]
-            buffer = _Buffer(kind, [instance.variables[c.end_connector].valueReference for c in mine])
-            instance.inputs[kind] = buffer
-            for source in dict.fromkeys(c.start_element for c in mine):
-                out = instances[source].outputs[kind]
-                pairs = [(i, out.names.index(c.start_connector))
-                         for i, c in enumerate(mine) if c.start_element == source]
-                instance.gathers.append((buffer.values, np.array([i for i, _ in pairs]),
-                                         out.values, np.array([j for _, j in pairs])))
+        for k in _TYPES:
+            mine = incoming[name][k]
+            buffer = instance.inputs[k] = _Buffer(k, [vr(name, c.end_connector) for c in mine])
+            for i, c in enumerate(mine):
+                out = instances[c.start_element].outputs[k]
+                j = taken[c.start_element, k]
+                taken[c.start_element, k] += 1
+                to, of = buffer.address + i * buffer.item, out.address + j * out.item
+                last = instance.transfers[-1] if instance.transfers else None
+                if last is not None and last[0] + last[2] == to and last[1] + last[2] == of:
+                    instance.transfers[-1] = (last[0], last[1], last[2] + buffer.item)  # one run
+                else:
+                    instance.transfers.append((to, of, buffer.item))
+    for instance in instances.values():
+        instance.reads = [(b, instance.functions[b.get_name]) for b in instance.outputs.values() if b.n]
+        instance.writes = [(b, instance.functions[b.set_name]) for b in instance.inputs.values() if b.n]
 
 
 def _record_plan(recorded, instances):
