@@ -2,11 +2,14 @@
 
 Runs ``scenarios/aldebaran`` for a window (``--seconds``, default 30 s of mission; the
 whole mission with ``--full``) twice: as is, and with every component ``hollow`` (the
-same FMUs, variables and schedule, but doStep does no physics: what the co-simulation
-machinery alone costs). Prints wall time after start-up, IMU samples per second (one
-sample = one 200 Hz tick of the chain), the ratio to the floor, start-up time, µs per
-tick per component split into doStep and exchange (get/set), the master's own share,
-and peak memory. Asserts nothing: figures, not tests.
+same FMUs, variables and schedule, but doStep does no physics, only sets the real
+outputs to the step's end time so that values cross as often as in the chain: what the
+co-simulation machinery alone costs). Prints wall time after start-up, IMU samples per
+second (one sample = one 200 Hz tick of the chain), the ratio to the floor, start-up
+time, the kernels' JIT compilation (a fresh process with an empty kernel cache against
+one with it filled), then — from two more runs with a timer around every FMI call — µs
+per tick per component split into doStep and exchange (get/set) and the master's own
+share, and peak memory. Asserts nothing: figures, not tests.
 
     make bench             # or: python benchmarks/bench_chain.py [--seconds S | --full]
 """
@@ -14,9 +17,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import platform
 import resource
 import subprocess
+import sys
+import tempfile
 from fractions import Fraction
 from pathlib import Path
 
@@ -26,7 +32,7 @@ from insfmu.master import run
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def measure(seconds: Fraction, hollow: bool, fmus: Path | None):
+def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool):
     scenario = ssp.load(ROOT / "scenarios" / "aldebaran")
     if fmus is not None:
         scenario = dataclasses.replace(scenario, components=tuple(
@@ -36,7 +42,19 @@ def measure(seconds: Fraction, hollow: bool, fmus: Path | None):
     # velocity updates from 137 s need a run that reaches them
     if seconds < 137:
         scenario = scenario.with_parameters({"Strapdown": {"velocity_update": False}})
-    return run(dataclasses.replace(scenario, stop_time=seconds), measure=True)
+    return run(dataclasses.replace(scenario, stop_time=seconds), measure=timed)
+
+
+def start_up(fmus: Path | None, cache: str) -> float:
+    """Wall time of a fresh process that runs the chain for one second with the kernel
+    cache ``cache`` (an empty folder: every kernel is compiled)."""
+    code = ("import sys, time; from fractions import Fraction; from pathlib import Path; "
+            "sys.path.insert(0, sys.argv[1]); import bench_chain; started = time.perf_counter(); "
+            "bench_chain.measure(Fraction(1), False, None if sys.argv[2] == '-' else Path(sys.argv[2]), False); "
+            "print(time.perf_counter() - started)")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(fmus or "-")],
+                         env={**os.environ, "INSFMU_CACHE": cache}, capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
 
 
 def main() -> None:
@@ -50,7 +68,12 @@ def main() -> None:
                             text=True).stdout.strip()
     print(f"chain benchmark — {platform.node()}, Python {platform.python_version()}, commit {commit}, "
           f"scenarios/aldebaran 0–{float(seconds):g} s, one process, one core")
-    results = {kind: measure(seconds, kind == "floor", args.fmus) for kind in ("chain", "floor")}
+    with tempfile.TemporaryDirectory() as empty:
+        cold = start_up(args.fmus, empty)
+        warm = start_up(args.fmus, empty)
+    print(f"a fresh process running 0–1 s: {cold:.2f} s with an empty kernel cache (every kernel compiled), "
+          f"{warm:.2f} s with it filled: JIT compilation ≈ {cold - warm:.2f} s, once per machine")
+    results = {kind: measure(seconds, kind == "floor", args.fmus, False) for kind in ("chain", "floor")}
     ticks = results["chain"].schedule.n_ticks
     print(f"\n{'path':8} {'wall [s]':>9} {'start-up [s]':>13} {'samples/s':>10} {'µs/tick':>8}")
     for kind, result in results.items():
@@ -58,12 +81,14 @@ def main() -> None:
         print(f"{kind:8} {loop:9.2f} {result.startup_time:13.2f} {ticks / loop:10.0f} {1e6 * loop / ticks:8.1f}")
     chain, floor = (r.wall_time - r.startup_time for r in results.values())
     print(f"ratio to the exchange floor: {chain / floor:.2f} (goal ≤ 1.5); goal ≥ 12,000 samples/s")
-    print(f"\n{'µs per tick':18} {'doStep':>9} {'exchange':>9} {'floor doStep':>13} {'floor exch.':>12}")
-    for name, timing in results["chain"].timings.items():
-        hollow = results["floor"].timings[name]
+    timed = {kind: measure(seconds, kind == "floor", args.fmus, True) for kind in ("chain", "floor")}
+    print(f"\nsplit by component (runs with a timer around every call, which adds its own cost):")
+    print(f"{'µs per tick':18} {'doStep':>9} {'exchange':>9} {'floor doStep':>13} {'floor exch.':>12}")
+    for name, timing in timed["chain"].timings.items():
+        hollow = timed["floor"].timings[name]
         print(f"{name:18} {1e6 * timing['do_step'] / ticks:9.1f} {1e6 * timing['exchange'] / ticks:9.1f} "
               f"{1e6 * hollow['do_step'] / ticks:13.1f} {1e6 * hollow['exchange'] / ticks:12.1f}")
-    for kind, result in results.items():
+    for kind, result in timed.items():
         spent = sum(t["do_step"] + t["exchange"] for t in result.timings.values())
         loop = result.wall_time - result.startup_time
         print(f"master's own share ({kind}): {1e6 * (loop - spent) / ticks:.1f} µs/tick")

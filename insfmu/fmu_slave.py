@@ -40,6 +40,9 @@ BUILDING = "INSFMU_BUILDING"
 #: :meth:`BlockSlave.__init_subclass__`)
 _NAMESPACES: list[dict] = []
 _FMI_TYPE = {float: Real, int: Integer, bool: Boolean, str: String}
+_FMI_NAME = {float: "real", int: "integer", bool: "boolean"}
+#: a get/set plan: the values go through pythonfmu's per-variable getters and setters
+_PYTHONFMU = "pythonfmu"
 
 
 class BlockSlave(Fmi2Slave):
@@ -96,9 +99,9 @@ class BlockSlave(Fmi2Slave):
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
         #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
         self.element_slots: dict[int, tuple[str, type, int]] = {}
-        #: (kind, *value references) → (flat row, columns) or None, for fmi2Get and fmi2Set
-        self.get_plans: dict[tuple, tuple | None] = {}
-        self.set_plans: dict[tuple, tuple | None] = {}
+        #: kind → value references → (flat row, columns), or _PYTHONFMU: pythonfmu's own path
+        self.get_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
+        self.set_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
@@ -198,41 +201,39 @@ class BlockSlave(Fmi2Slave):
             return arrays.flat[kind][0], slice(columns[0], columns[0] + len(columns))
         return arrays.flat[kind][0], np.array(columns)
 
-    def _get(self, vrs, kind: type, default: Callable):
-        key = (kind, *vrs)
-        plan = self.get_plans.get(key, False)
-        if plan is False:
-            plan = self.get_plans[key] = self._plan(vrs, kind, None)
+    def _get(self, vrs, kind: type):
+        plan = self.get_plans[kind].get(tuple(vrs))
         if plan is None:
-            return default(vrs)
+            plan = self.get_plans[kind][tuple(vrs)] = self._plan(vrs, kind, None) or _PYTHONFMU
+        if plan is _PYTHONFMU:
+            return getattr(Fmi2Slave, f"get_{_FMI_NAME[kind]}")(self, vrs)
         return plan[0][plan[1]].tolist()
 
-    def _set(self, vrs, values, kind: type, default: Callable):
-        key = (kind, *vrs)
-        plan = self.set_plans.get(key, False)
-        if plan is False:
-            plan = self.set_plans[key] = self._plan(vrs, kind, "in")
+    def _set(self, vrs, values, kind: type):
+        plan = self.set_plans[kind].get(tuple(vrs))
         if plan is None:
-            return default(vrs, values)
+            plan = self.set_plans[kind][tuple(vrs)] = self._plan(vrs, kind, "in") or _PYTHONFMU
+        if plan is _PYTHONFMU:
+            return getattr(Fmi2Slave, f"set_{_FMI_NAME[kind]}")(self, vrs, values)
         plan[0][plan[1]] = values
 
     def get_real(self, vrs):
-        return self._get(vrs, float, super().get_real)
+        return self._get(vrs, float)
 
     def get_integer(self, vrs):
-        return self._get(vrs, int, super().get_integer)
+        return self._get(vrs, int)
 
     def get_boolean(self, vrs):
-        return self._get(vrs, bool, super().get_boolean)
+        return self._get(vrs, bool)
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, float, super().set_real)
+        self._set(vrs, values, float)
 
     def set_integer(self, vrs, values):
-        self._set(vrs, values, int, super().set_integer)
+        self._set(vrs, values, int)
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, bool, super().set_boolean)
+        self._set(vrs, values, bool)
 
     def _register_elements(self, name, size, kind, buffer, causality, description):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
@@ -255,7 +256,8 @@ class BlockSlave(Fmi2Slave):
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
         self.adapter.start(self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
-        self.get_plans.clear()
+        for plans in self.get_plans.values():
+            plans.clear()
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""

@@ -175,7 +175,8 @@ class _Instance:
 
     def _checked(self, what: str, time: float, returned: int) -> None:
         """Raise :class:`SimulationError` if the call returned, or logged during the call,
-        a status above warning."""
+        a status above warning. (The hot calls of the loop do not reset ``logged_status``:
+        it only rises above warning in a call that then fails the run.)"""
         if max(returned, self.logged_status) > 1:
             outcome = f"returned fmi2{_label(returned)}"
             if self.logged_status > max(returned, 1):
@@ -196,23 +197,26 @@ class _Instance:
             self.fmu.component = None
         _LOG_ROUTES.pop(id(self), None)
 
-    def read_outputs(self, time: float):
-        if self.clock is not None:
-            started = wallclock.perf_counter()
-            self._read_outputs(time)
-            self.clock["exchange"] += wallclock.perf_counter() - started
-        else:
-            self._read_outputs(time)
+    def measure(self) -> None:
+        """From now on, add the wall time of every doStep and exchange to ``self.clock``."""
+        self.clock = {"do_step": 0.0, "exchange": 0.0}
+        for method, key in (("write_inputs", "exchange"), ("do_step", "do_step"), ("read_outputs", "exchange")):
+            def timed(*args, call=getattr(self, method), key=key):
+                started = wallclock.perf_counter()
+                call(*args)
+                self.clock[key] += wallclock.perf_counter() - started
+            setattr(self, method, timed)
 
     def read_recorded(self, time: float):
         """The outputs that are recorded but drive nothing, before a row is recorded."""
         self._read(self.recorded_only.values(), time)
 
-    def _read_outputs(self, time: float):
+    def read_outputs(self, time: float):
         component = self.fmu.component
         for buffer, function in self.reads:
-            self.logged_status = 0
-            self._checked(buffer.get_name, time, function(component, buffer.vr, buffer.n, buffer.raw))
+            status = function(component, buffer.vr, buffer.n, buffer.raw)
+            if status > 1 or self.logged_status > 1:
+                self._checked(buffer.get_name, time, status)
 
     def _read(self, buffers, time: float):
         for buffer in buffers:
@@ -220,28 +224,13 @@ class _Instance:
                 self.call(buffer.get_name, time, getattr(self.fmu, buffer.get_name),
                           self.fmu.component, buffer.vr, buffer.n, buffer.raw)
 
-    def write_inputs(self, time: float):
-        if self.clock is not None:
-            started = wallclock.perf_counter()
-            self._write_inputs(time)
-            self.clock["exchange"] += wallclock.perf_counter() - started
-        else:
-            self._write_inputs(time)
-
     def do_step(self, t: float, h: float):
-        if self.clock is not None:
-            started = wallclock.perf_counter()
-            self._do_step(t, h)
-            self.clock["do_step"] += wallclock.perf_counter() - started
-        else:
-            self._do_step(t, h)
+        status = self.fmi2DoStep(self.fmu.component, t, h, 1)
+        if status > 1 or self.logged_status > 1:
+            self._checked("fmi2DoStep", t, status)
         self.steps += 1
 
-    def _do_step(self, t: float, h: float):
-        self.logged_status = 0
-        self._checked("fmi2DoStep", t, self.fmi2DoStep(self.fmu.component, t, h, 1))
-
-    def _write_inputs(self, time: float):
+    def write_inputs(self, time: float):
         for to, of, size in self.transfers:
             ctypes.memmove(to, of, size)
         component = self.fmu.component
@@ -249,8 +238,9 @@ class _Instance:
             # an FMU keeps its inputs: values set already need not cross again
             now = bytes(buffer.raw)
             if now != buffer.sent:
-                self.logged_status = 0
-                self._checked(buffer.set_name, time, function(component, buffer.vr, buffer.n, buffer.raw))
+                status = function(component, buffer.vr, buffer.n, buffer.raw)
+                if status > 1 or self.logged_status > 1:
+                    self._checked(buffer.set_name, time, status)
                 buffer.sent = now
 
 
@@ -363,7 +353,7 @@ def run(scenario: Scenario, jacobi: bool = False,
             instances[c.name] = _Instance(c.name, unzipped[c.source], models[c.source])
         if measure:
             for instance in instances.values():
-                instance.clock = {"do_step": 0.0, "exchange": 0.0}
+                instance.measure()
         return _simulate(scenario, schedule, instances, jacobi, progress, started)
     finally:
         for instance in instances.values():
