@@ -63,6 +63,10 @@ if ContentCacheLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
 
 
-def kernel(function):
-    """``@kernel``: compile ``function`` with numba (see the module docstring)."""
-    return numba.njit(cache=True, error_model="numpy")(function)
+def kernel(function=None, *, inline: str = "never"):
+    """``@kernel`` or ``@kernel(inline="always")``: compile ``function`` with numba (see
+    the module docstring). ``inline="always"`` compiles a small helper into each caller at
+    numba's IR level: no call, and array views it takes or makes need no reference
+    counting (atomic, about 16 ns each: it dominated a per-run loop at N = 1000)."""
+    compile = numba.njit(cache=True, error_model="numpy", inline=inline)
+    return compile if function is None else compile(function)
