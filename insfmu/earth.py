@@ -18,13 +18,18 @@ normalised C̄20 = −4.84165371736e-4, C̄30 = 9.57254173792e-7, C̄40 = 5.3987
 through J_n = −√(2n+1)·C̄n0: J2 = 1.08263e-3 (as DESIGN §3 states; 1.0826267e-3
 unrounded), J3 = −2.53266e-6, J4 = −1.61962e-6.
 
-Public functions: :func:`gravity_i`, :func:`earth_rotation_angle`, :func:`dcm_ie`,
+Public functions: :func:`gravity_i` (kernels :func:`gravity_point`, :func:`gravity_kernel`),
+:func:`earth_rotation_angle`, :func:`dcm_ie`,
 :func:`ecef_to_eci`, :func:`eci_to_ecef`, :func:`geodetic_to_ecef`,
 :func:`dcm_ne`.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from insfmu.jit import kernel
 
 A_WGS84 = 6378137.0
 F_WGS84 = 1.0 / 298.257223563
@@ -35,6 +40,8 @@ OMEGA_EARTH = 7.292115e-5
 J_ZONAL = {2: 1.08263e-3, 3: -2.53266e-6, 4: -1.61962e-6}
 #: orders :func:`gravity_i` accepts: 0 is the point mass, n adds J2..Jn
 GRAVITY_ORDERS = (0, 2, 3, 4)
+#: J_ZONAL by degree as a tuple for the kernels (index n: J_n; 0 below degree 2)
+_J = (0.0, 0.0, J_ZONAL[2], J_ZONAL[3], J_ZONAL[4])
 
 
 def gravity_i(r_i: np.ndarray, order: int = 4) -> np.ndarray:
@@ -50,7 +57,9 @@ def gravity_i(r_i: np.ndarray, order: int = 4) -> np.ndarray:
         g = −μ/r² r̂ + Σ_n μ/r² J_n (a/r)^n [((n+1) P_n + u P_n') r̂ − P_n' ẑ].
 
     P_n and P_n' come from Bonnet's recursion (n+1) P_{n+1} = (2n+1) u P_n − n P_{n−1}
-    and P'_{n+1} = P'_{n−1} + (2n+1) P_n, regular at the poles.
+    and P'_{n+1} = P'_{n−1} + (2n+1) P_n, regular at the poles. The arithmetic is the
+    kernel :func:`gravity_point` (one position), run over the positions by
+    :func:`gravity_kernel`.
 
     Parameters
     ----------
@@ -67,20 +76,43 @@ def gravity_i(r_i: np.ndarray, order: int = 4) -> np.ndarray:
     if order not in GRAVITY_ORDERS:
         raise ValueError(f"gravity order {order!r} is not one of {GRAVITY_ORDERS}")
     r_i = np.asarray(r_i, dtype=float)
-    r = np.linalg.norm(r_i, axis=-1, keepdims=True)
-    r_hat = r_i / r
-    u = r_hat[..., 2:3]
-    g = -MU_EARTH / r**2 * r_hat
-    p_prev, p = np.ones_like(u), u            # P_0, P_1
-    dp_prev, dp = np.zeros_like(u), np.ones_like(u)   # P_0', P_1'
-    z_hat = np.array([0.0, 0.0, 1.0])
+    flat = r_i.reshape(-1, 3)
+    g = np.empty(flat.shape)
+    gravity_kernel(flat, int(order), g)
+    return g.reshape(r_i.shape)
+
+
+@kernel
+def gravity_point(x: float, y: float, z: float, order: int) -> tuple[float, float, float]:
+    """:func:`gravity_i` of one position (x, y, z) [m]: (g_x, g_y, g_z) [m/s²] (``order``
+    valid). The operations of the formula in its order; (a/r)^n is a product for n = 2
+    and ``pow`` (the C library's) for n = 3, 4."""
+    r = np.sqrt((x * x + y * y) + z * z)
+    hx, hy, hz = x / r, y / r, z / r
+    u = hz
+    central = -MU_EARTH / (r * r)
+    gx, gy, gz = central * hx, central * hy, central * hz
+    p_prev, p = 1.0, u                 # P_0, P_1
+    dp_prev, dp = 0.0, 1.0             # P_0', P_1'
     for n in range(1, order):
         p_prev, p = p, ((2 * n + 1) * u * p - n * p_prev) / (n + 1)
         dp_prev, dp = dp, dp_prev + (2 * n + 1) * p_prev
         degree = n + 1
-        scale = MU_EARTH / r**2 * J_ZONAL[degree] * (A_WGS84 / r) ** degree
-        g = g + scale * (((degree + 1) * p + u * dp) * r_hat - dp * z_hat)
-    return g
+        ratio = A_WGS84 / r
+        power = ratio * ratio if degree == 2 else math.pow(ratio, float(degree))
+        scale = MU_EARTH / (r * r) * _J[degree] * power
+        radial = (degree + 1) * p + u * dp
+        gx = gx + scale * (radial * hx - dp * 0.0)     # − P_n' ẑ, component by component
+        gy = gy + scale * (radial * hy - dp * 0.0)
+        gz = gz + scale * (radial * hz - dp * 1.0)
+    return gx, gy, gz
+
+
+@kernel
+def gravity_kernel(r_i: np.ndarray, order: int, g_i: np.ndarray) -> None:
+    """g_i[m] = :func:`gravity_point` (r_i[m]) for (M, 3) arrays (any layout)."""
+    for m in range(r_i.shape[0]):
+        g_i[m, 0], g_i[m, 1], g_i[m, 2] = gravity_point(r_i[m, 0], r_i[m, 1], r_i[m, 2], order)
 
 
 def earth_rotation_angle(t: np.ndarray | float, angle0: np.ndarray | float = 0.0) -> np.ndarray:

@@ -60,14 +60,18 @@ ones (a constant rate: every cross term vanishes); at the second, the missing la
 increment is extrapolated for a linear rate, 2 Δθ_{k−1} − Δθ_k (``3-sample`` then
 reduces to ``2-sample``).
 
-Public: :data:`CONING_ORDERS`, :data:`COEFFICIENTS`, :class:`ConingSculling`,
-:func:`coning_drift_rate`, :func:`sculling_drift_rate`, :func:`check_order`.
+The arithmetic of one run and one interval is the kernel :func:`compensate_run` (called
+by the Strapdown's step kernel); :class:`ConingSculling` runs it over the runs.
+
+Public: :data:`CONING_ORDERS`, :data:`COEFFICIENTS`, :data:`ORDER_CODES`,
+:class:`ConingSculling`, :func:`compensate_run`, :func:`coning_drift_rate`,
+:func:`sculling_drift_rate`, :func:`check_order`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from insfmu.attitude import cross
+from insfmu.jit import kernel
 
 
 #: coning orders → coefficients c_j of Δθ_{k−j} × Δθ_k, by lag j = 1, 2
@@ -78,6 +82,12 @@ COEFFICIENTS = {
     "savage": (1.0 / 12.0,),
 }
 CONING_ORDERS = tuple(COEFFICIENTS)
+#: coning order → the integer the kernels take
+ORDER_CODES = {order: code for code, order in enumerate(CONING_ORDERS)}
+SAVAGE = ORDER_CODES["savage"]
+#: columns of the previous increments in a run's row of the state: Δθ_{k−1}, Δθ_{k−2}, Δν_{k−1}, Δν_{k−2}
+THETA_1, THETA_2, NU_1, NU_2 = 0, 3, 6, 9
+STATE_WIDTH = 12
 
 
 def check_order(order: str) -> str:
@@ -88,25 +98,107 @@ def check_order(order: str) -> str:
     return order
 
 
+@kernel
+def _cross(a0, a1, a2, b0, b1, b2):
+    """a × b of 3-vectors given by components (the products of :func:`insfmu.attitude.cross`)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@kernel
+def compensate_run(code: int, c1: float, c2: float, stored: int, d_theta: np.ndarray, d_nu: np.ndarray,
+                   previous: np.ndarray, n: int):
+    """φ_k and Δv_b of run ``n`` (6 floats: φ then Δv_b) for the increments ``d_theta[n]``,
+    ``d_nu[n]``; stores them in ``previous[n]`` (columns :data:`THETA_1` …) as the lag-1
+    increments, the lag-1 ones as lag 2.
+
+    ``code``: :data:`ORDER_CODES`; ``c1``, ``c2``: its coefficients (0 where absent);
+    ``stored``: intervals seen before this one (0, 1, 2 or more).
+    """
+    d0, d1, d2 = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
+    n0, n1, n2 = d_nu[n, 0], d_nu[n, 1], d_nu[n, 2]
+    row = previous[n]
+    if stored == 0:                      # the first interval: a constant rate
+        t10, t11, t12, u10, u11, u12 = d0, d1, d2, n0, n1, n2
+    else:
+        t10, t11, t12 = row[THETA_1], row[THETA_1 + 1], row[THETA_1 + 2]
+        u10, u11, u12 = row[NU_1], row[NU_1 + 1], row[NU_1 + 2]
+    if stored < 2:                       # not there yet: the linear-rate extrapolation
+        t20, t21, t22 = 2.0 * t10 - d0, 2.0 * t11 - d1, 2.0 * t12 - d2
+        u20, u21, u22 = 2.0 * u10 - n0, 2.0 * u11 - n1, 2.0 * u12 - n2
+    else:
+        t20, t21, t22 = row[THETA_2], row[THETA_2 + 1], row[THETA_2 + 2]
+        u20, u21, u22 = row[NU_2], row[NU_2 + 1], row[NU_2 + 2]
+    x0, x1, x2 = _cross(d0, d1, d2, n0, n1, n2)
+    p0, p1, p2 = d0, d1, d2
+    v0, v1, v2 = n0 + 0.5 * x0, n1 + 0.5 * x1, n2 + 0.5 * x2
+    lags = 0 if code == 0 else (2 if code == 2 else 1)
+    if lags >= 1:
+        a0, a1, a2 = _cross(t10, t11, t12, d0, d1, d2)
+        b0, b1, b2 = _cross(t10, t11, t12, n0, n1, n2)
+        e0, e1, e2 = _cross(u10, u11, u12, d0, d1, d2)
+        p0, p1, p2 = p0 + c1 * a0, p1 + c1 * a1, p2 + c1 * a2
+        v0, v1, v2 = v0 + c1 * (b0 + e0), v1 + c1 * (b1 + e1), v2 + c1 * (b2 + e2)
+    if lags >= 2:
+        a0, a1, a2 = _cross(t20, t21, t22, d0, d1, d2)
+        b0, b1, b2 = _cross(t20, t21, t22, n0, n1, n2)
+        e0, e1, e2 = _cross(u20, u21, u22, d0, d1, d2)
+        p0, p1, p2 = p0 + c2 * a0, p1 + c2 * a1, p2 + c2 * a2
+        v0, v1, v2 = v0 + c2 * (b0 + e0), v1 + c2 * (b1 + e1), v2 + c2 * (b2 + e2)
+    if code == SAVAGE and stored > 0:   # −(1/240) B × (A × B)
+        a0, a1, a2 = 0.5 * (d0 + t10), 0.5 * (d1 + t11), 0.5 * (d2 + t12)
+        b0, b1, b2 = d0 - t10, d1 - t11, d2 - t12
+        e0, e1, e2 = _cross(a0, a1, a2, b0, b1, b2)
+        f0, f1, f2 = _cross(b0, b1, b2, e0, e1, e2)
+        p0, p1, p2 = p0 - f0 / 240.0, p1 - f1 / 240.0, p2 - f2 / 240.0
+    if stored > 0:
+        row[THETA_2], row[THETA_2 + 1], row[THETA_2 + 2] = t10, t11, t12
+        row[NU_2], row[NU_2 + 1], row[NU_2 + 2] = u10, u11, u12
+    row[THETA_1], row[THETA_1 + 1], row[THETA_1 + 2] = d0, d1, d2
+    row[NU_1], row[NU_1 + 1], row[NU_1 + 2] = n0, n1, n2
+    return p0, p1, p2, v0, v1, v2
+
+
+@kernel
+def _compensate_kernel(code, c1, c2, stored, d_theta, d_nu, previous, phi, dv_b):
+    for n in range(d_theta.shape[0]):
+        phi[n, 0], phi[n, 1], phi[n, 2], dv_b[n, 0], dv_b[n, 1], dv_b[n, 2] = compensate_run(
+            code, c1, c2, stored, d_theta, d_nu, previous, n)
+
+
 class ConingSculling:
     """Rotation vector and body velocity increment of each interval, for N runs.
 
     Keeps the increments of the two previous intervals (the state of the previous-cycle
-    algorithms). :meth:`compensate` is called once per interval, in order.
+    algorithms: ``previous``, (N, :data:`STATE_WIDTH`), and :attr:`stored`, the number
+    of intervals seen). :meth:`compensate` is called once per interval, in order. (The
+    Strapdown's step kernel runs :func:`compensate_run` on ``previous`` itself.)
 
     Parameters
     ----------
     order : str
         One of :data:`CONING_ORDERS`.
     n_runs : int
+    previous : array (N, STATE_WIDTH), optional
+        Where to keep the previous increments (a view of the caller's state); new zeros
+        by default.
+    counter : int array (1,), optional
+        Where to keep ``stored`` (likewise).
     """
 
-    def __init__(self, order: str, n_runs: int):
+    def __init__(self, order: str, n_runs: int, previous: np.ndarray | None = None,
+                 counter: np.ndarray | None = None):
         self.order = check_order(order)
         self.coefficients = COEFFICIENTS[order]
-        self.previous_theta: list[np.ndarray | None] = [None, None]   # lag 1, lag 2
-        self.previous_nu: list[np.ndarray | None] = [None, None]
+        self.code = ORDER_CODES[order]
+        self.c1, self.c2 = (tuple(self.coefficients) + (0.0, 0.0))[:2]
+        self.previous = np.zeros((n_runs, STATE_WIDTH)) if previous is None else previous
+        self.counter = np.zeros(1, dtype=np.int64) if counter is None else counter
         self.n_runs = n_runs
+
+    @property
+    def stored(self) -> int:
+        """Intervals seen so far, up to 2 (``counter[0]``)."""
+        return int(self.counter[0])
 
     def compensate(self, d_theta: np.ndarray, d_nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """φ_k (N, 3) [rad] and Δv_b (N, 3) [m/s] of the interval ending now.
@@ -124,26 +216,11 @@ class ConingSculling:
             Specific-force velocity increment in b(t_{k−1}) axes (rotation and sculling
             compensated).
         """
-        first = self.previous_theta[0] is None
-        theta_1, nu_1 = (d_theta, d_nu) if first else (self.previous_theta[0], self.previous_nu[0])
-        theta_2, nu_2 = self.previous_theta[1], self.previous_nu[1]
-        if theta_2 is None:                  # not there yet: the linear-rate extrapolation
-            theta_2, nu_2 = 2 * theta_1 - d_theta, 2 * nu_1 - d_nu
-        lags = list(zip(self.coefficients, (theta_1, theta_2), (nu_1, nu_2)))
-        left = [d_theta] + [x for _, theta_j, nu_j in lags for x in (theta_j, theta_j, nu_j)]
-        right = [d_nu] + [x for _ in lags for x in (d_theta, d_nu, d_theta)]
-        products = cross(np.array(left), np.array(right))
-        phi = d_theta.copy()
-        dv_b = d_nu + 0.5 * products[0]
-        for j, (c, _, _) in enumerate(lags):
-            phi += c * products[1 + 3 * j]
-            dv_b += c * (products[2 + 3 * j] + products[3 + 3 * j])
-        if self.order == "savage" and not first:
-            a = 0.5 * (d_theta + self.previous_theta[0])
-            b = d_theta - self.previous_theta[0]
-            phi -= cross(b, cross(a, b)) / 240.0
-        self.previous_theta = [d_theta.copy(), self.previous_theta[0]]
-        self.previous_nu = [d_nu.copy(), self.previous_nu[0]]
+        d_theta = np.asarray(d_theta, dtype=float).reshape(self.n_runs, 3)
+        d_nu = np.asarray(d_nu, dtype=float).reshape(self.n_runs, 3)
+        phi, dv_b = np.empty((self.n_runs, 3)), np.empty((self.n_runs, 3))
+        _compensate_kernel(self.code, self.c1, self.c2, self.stored, d_theta, d_nu, self.previous, phi, dv_b)
+        self.counter[0] = min(self.stored + 1, 2)
         return phi, dv_b
 
 

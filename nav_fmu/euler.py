@@ -25,24 +25,58 @@ The roll is then held at the value given as ``roll_hint`` (the previous output, 
 the angles stay continuous through the singularity) and the yaw follows from the
 defined combination.
 
-Public: :func:`euler_zyx`, :data:`GIMBAL_LOCK_COS`.
+The arithmetic is the kernel :func:`euler_of_quaternion` (one attitude, called by the
+Strapdown's step kernel), run over an array of attitudes by :func:`euler_zyx`.
+
+Public: :func:`euler_zyx`, :func:`euler_of_quaternion`, :data:`GIMBAL_LOCK_COS`.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from insfmu.jit import kernel
 
 #: cos θ below which the pitch is taken as ±90° (θ within 2e-8 rad, 4 mas, of ±90°)
 GIMBAL_LOCK_COS = 2e-8
 
 
-def _elements(q_bi: np.ndarray) -> tuple[np.ndarray, ...]:
-    """C₀₀, C₀₁, C₀₂, C₁₀, C₁₁, C₁₂, C₂₂ of C_bi = :func:`insfmu.attitude.quat_to_dcm` (q_bi), by
-    the quaternion formula (Hamilton, v_b = q ⊗ v_i ⊗ q*)."""
-    q0, q1, q2, q3 = q_bi[..., 0], q_bi[..., 1], q_bi[..., 2], q_bi[..., 3]
+@kernel
+def euler_of_quaternion(q0: float, q1: float, q2: float, q3: float,
+                        roll_hint: float) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) [rad] of the unit quaternion q_bi = (q0, q1, q2, q3), the roll
+    held at ``roll_hint`` at pitch ±90° (module docstring).
+
+    C₀₀, C₀₁, C₀₂, C₁₀, C₁₁, C₁₂, C₂₂ of C_bi = :func:`insfmu.attitude.quat_to_dcm` (q_bi)
+    by the quaternion formula (Hamilton, v_b = q ⊗ v_i ⊗ q*); the yaw at pitch ±90° is
+    wrapped to (−π, π] as the argument of e^{iψ}.
+    """
     q00, q11, q22, q33 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
-    return (q00 + q11 - q22 - q33, 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2),
-            2 * (q1 * q2 + q0 * q3), q00 - q11 + q22 - q33, 2 * (q2 * q3 - q0 * q1),
-            q00 - q11 - q22 + q33)
+    c00 = q00 + q11 - q22 - q33
+    c01 = 2.0 * (q1 * q2 - q0 * q3)
+    c02 = 2.0 * (q1 * q3 + q0 * q2)
+    c10 = 2.0 * (q1 * q2 + q0 * q3)
+    c11 = q00 - q11 + q22 - q33
+    c12 = 2.0 * (q2 * q3 - q0 * q1)
+    c22 = q00 - q11 - q22 + q33
+    horizontal = math.hypot(c00, c01)
+    if horizontal < GIMBAL_LOCK_COS:
+        if c02 < 0:                     # sin θ = −C₀₂ > 0: θ = +90°
+            combination = roll_hint - math.atan2(c10, c11)
+            pitch = math.pi / 2
+        else:
+            combination = math.atan2(-c10, c11) - roll_hint
+            pitch = -math.pi / 2
+        return roll_hint, pitch, math.atan2(math.sin(combination), math.cos(combination))
+    return math.atan2(c12, c22), math.atan2(-c02, horizontal), math.atan2(c01, c00)
+
+
+@kernel
+def _euler_kernel(q_bi: np.ndarray, roll_hint: np.ndarray, angles: np.ndarray) -> None:
+    for m in range(q_bi.shape[0]):
+        angles[m, 0], angles[m, 1], angles[m, 2] = euler_of_quaternion(
+            q_bi[m, 0], q_bi[m, 1], q_bi[m, 2], q_bi[m, 3], roll_hint[m])
 
 
 def euler_zyx(q_bi: np.ndarray, roll_hint: np.ndarray | None = None) -> np.ndarray:
@@ -56,21 +90,8 @@ def euler_zyx(q_bi: np.ndarray, roll_hint: np.ndarray | None = None) -> np.ndarr
         Roll to keep where the pitch is ±90° (default 0).
     """
     q_bi = np.asarray(q_bi, dtype=float)
-    c00, c01, c02, c10, c11, c12, c22 = _elements(q_bi)
-    horizontal = np.hypot(c00, c01)
-    pitch = np.arctan2(-c02, horizontal)
-    roll = np.arctan2(c12, c22)
-    yaw = np.arctan2(c01, c00)
-    locked = horizontal < GIMBAL_LOCK_COS
-    if locked.any():
-        hint = np.zeros(pitch.shape) if roll_hint is None else np.broadcast_to(roll_hint, pitch.shape)
-        up = c02 < 0                    # sin θ = −C₀₂ > 0: θ = +90°
-        yaw_up = hint - np.arctan2(c10, c11)
-        yaw_down = np.arctan2(-c10, c11) - hint
-        wrapped = np.angle(np.exp(1j * np.where(up, yaw_up, yaw_down)))
-        roll = np.where(locked, hint, roll)
-        yaw = np.where(locked, wrapped, yaw)
-        pitch = np.where(locked, np.where(up, np.pi / 2, -np.pi / 2), pitch)
-    angles = np.empty(pitch.shape + (3,))
-    angles[..., 0], angles[..., 1], angles[..., 2] = roll, pitch, yaw
+    lead = q_bi.shape[:-1]
+    hint = np.zeros(lead) if roll_hint is None else np.broadcast_to(np.asarray(roll_hint, dtype=float), lead)
+    angles = np.empty(lead + (3,))
+    _euler_kernel(q_bi.reshape(-1, 4), np.ascontiguousarray(hint).reshape(-1), angles.reshape(-1, 3))
     return angles

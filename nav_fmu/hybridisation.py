@@ -77,27 +77,46 @@ class History:
     """The last ``capacity`` INS epochs of N runs, in a ring buffer.
 
     Entry k holds the epoch t_k, the state r_k, v_k, the gravity g_k = g(r_k) and the
-    ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k].
+    ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k]: the
+    views ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3) of one array ``data`` (capacity, N,
+    12), so that the Strapdown's step kernel pushes an entry in place (into ``t``,
+    ``data`` and ``index`` = [head, count]; :meth:`push` is the same from Python).
+
+    Parameters
+    ----------
+    capacity, n_runs : int
+    index : int array (2,), optional
+        Where to keep [head, count] (a view of the caller's counters); new by default.
     """
 
-    def __init__(self, capacity: int, n_runs: int):
+    #: columns of an entry in ``data``
+    R, V, G, DV, WIDTH = 0, 3, 6, 9, 12
+
+    def __init__(self, capacity: int, n_runs: int, index: np.ndarray | None = None):
         self.capacity = int(capacity)
         self.t = np.full(self.capacity, np.nan)
-        self.r = np.zeros((self.capacity, n_runs, 3))
-        self.v = np.zeros((self.capacity, n_runs, 3))
-        self.g = np.zeros((self.capacity, n_runs, 3))
-        self.dv = np.zeros((self.capacity, n_runs, 3))
-        self.head = -1      # slot of the newest entry
-        self.count = 0
+        self.data = np.zeros((self.capacity, n_runs, self.WIDTH))
+        self.r, self.v, self.g, self.dv = (self.data[..., k:k + 3] for k in (self.R, self.V, self.G, self.DV))
+        self.index = np.zeros(2, dtype=np.int64) if index is None else index
+        self.index[:] = (-1, 0)
+
+    @property
+    def head(self) -> int:
+        """Slot of the newest entry (−1 before the first)."""
+        return int(self.index[0])
+
+    @property
+    def count(self) -> int:
+        return int(self.index[1])
 
     def push(self, t: float, r: np.ndarray, v: np.ndarray, g: np.ndarray, dv: np.ndarray) -> None:
-        self.head = (self.head + 1) % self.capacity
-        self.t[self.head] = t
-        self.r[self.head] = r
-        self.v[self.head] = v
-        self.g[self.head] = g
-        self.dv[self.head] = dv
-        self.count = min(self.count + 1, self.capacity)
+        head = (self.head + 1) % self.capacity
+        self.t[head] = t
+        self.r[head] = r
+        self.v[head] = v
+        self.g[head] = g
+        self.dv[head] = dv
+        self.index[:] = (head, min(self.count + 1, self.capacity))
 
     def slots(self) -> np.ndarray:
         """Slots from the oldest entry to the newest."""

@@ -23,7 +23,7 @@ from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
 from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
     SETTINGS, SensorCorrectionBlock
-from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, FIX_INPUTS, StrapdownBlock, \
+from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
     default_parameters as strapdown_defaults
 
 UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]"),
@@ -111,15 +111,14 @@ class StrapdownPorts(Ports):
         return {name: (value, "") for name, value in strapdown_defaults().items()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
-        self.block = StrapdownBlock(parameters, n_runs, start_time, stop_time)
         self.out = PortArrays(self.outputs, n_runs)
+        self.block = StrapdownBlock(parameters, n_runs, start_time, stop_time, self.out)   # writes self.out
 
     def start(self, inputs):
-        return self.out.copy_from(self.block.outputs_at_start())
+        return self.block.outputs_at_start()
 
     def step(self, t, h, inputs):
         t_imu = epoch(inputs, "t_imu")
         check_not_lagging("t_imu", t_imu, t, h, EPOCH_TOLERANCE,
                           "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
-        return self.out.copy_from(self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu,
-                                                  {name: inputs[name] for name in FIX_INPUTS}))
+        return self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu, inputs)   # the fix inputs by name

@@ -1,6 +1,9 @@
 """The Strapdown block: ECI strapdown navigation with GNSS hybridisation, for N runs.
 
-Plain numpy, free of FMI (DESIGN §10); ``strapdown_slave.py`` only copies values. The
+Free of FMI (DESIGN §10); ``strapdown_slave.py`` only copies values. One interval of
+all runs is one call of the kernel :func:`step_kernel` (numba, :mod:`insfmu.jit`: a loop
+over the runs with scalar arithmetic, the same machine code for an FMU's one run and a
+batch's thousand); the GNSS fixes (1 Hz) are applied in numpy. The
 algorithm follows Savage 1998 ("Strapdown inertial navigation integration algorithm
 design", *J. Guidance* 21(1) part 1 attitude, 21(2) part 2 velocity and position) in the
 inertial frame, with one update per INS interval [t_{k−1}, t_k] from that interval's
@@ -56,20 +59,24 @@ unknown name is an error. Vector parameters are FMI-style elements ``name[1]`` �
 scalar or one value per run each).
 
 Public: :class:`StrapdownBlock`, :func:`default_parameters`, :func:`vector_parameter`,
-:func:`quat_of_rotation_vector`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
+:func:`quat_of_rotation_vector`, the kernels :func:`step_kernel`, :func:`translate_run`,
+:func:`rotation_quaternion`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
-from insfmu.attitude import cross, max_abs, quat_multiply
-from insfmu.earth import GRAVITY_ORDERS, gravity_i
+from insfmu.attitude import quat_multiply
+from insfmu.earth import GRAVITY_ORDERS, gravity_i, gravity_point
+from insfmu.jit import kernel
+from insfmu.ports import Port, PortArrays
 from insfmu.ssv import read_parameter_set
-from nav_fmu.coning import ConingSculling, check_order
-from nav_fmu.euler import euler_zyx
+from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, _cross, check_order, compensate_run
+from nav_fmu.euler import euler_of_quaternion, euler_zyx
 from nav_fmu.hybridisation import EPOCH_TOLERANCE, Fix, History, Hybridisation
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
@@ -83,6 +90,17 @@ OUTPUTS = {
 }
 #: the fix inputs, as the Gnss block outputs them
 FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_count", "fix_valid")
+
+# The step kernel's arrays (StrapdownBlock): ``state`` (N, STATE + 3 M), a row per run: r, v, g,
+# q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
+R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
+# ``shared`` floats: the coning coefficients, the loop tolerance, then the window's M Δt;
+C1, C2, TOLERANCE, WINDOW_DT = 0, 1, 2, 3
+# ``counters`` ints: the settings, the counters, the history's [head, count], the output columns
+(CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, STORED, WINDOW_COUNT, HEAD, COUNT,
+ OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, N_COUNTERS) = range(18)
+# ``runs`` ints (N, 2): the last fix_count seen, and whether this step brought a new fix
+LAST_COUNT, NEW = 0, 1
 
 
 def default_parameters() -> dict:
@@ -103,33 +121,234 @@ def vector_parameter(parameters: Mapping, name: str, size: int, n_runs: int) -> 
     return np.stack(columns, -1)
 
 
-def quat_of_rotation_vector(phi: np.ndarray) -> np.ndarray:
-    """q(φ) = (cos |φ|/2, sin(|φ|/2) φ/|φ|), (N, 4); series below |φ| = 1e-4 rad.
+@kernel
+def rotation_quaternion(p0: float, p1: float, p2: float) -> tuple[float, float, float, float]:
+    """q(φ) = (cos |φ|/2, sin(|φ|/2) φ/|φ|) of φ = (p0, p1, p2); series below |φ| = 1e-4 rad.
 
     The series sin(x/2)/x = ½ − x²/48 (next term x⁴/3840 < 1e-19 there) keeps full
     precision for tiny rotations.
     """
-    angle2 = (phi * phi).sum(axis=-1, keepdims=True)
-    angle = np.sqrt(angle2)
-    small = angle < 1e-4
-    scale = np.where(small, 0.5 - angle2 / 48.0, np.sin(0.5 * angle) / np.where(small, 1.0, angle))
-    return np.concatenate([np.cos(0.5 * angle), scale * phi], axis=-1)
+    angle2 = (p0 * p0 + p1 * p1) + p2 * p2
+    angle = math.sqrt(angle2)
+    scale = 0.5 - angle2 / 48.0 if angle < 1e-4 else math.sin(0.5 * angle) / angle
+    return math.cos(0.5 * angle), scale * p0, scale * p1, scale * p2
 
 
-def _product(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """p ⊗ q for (N, 4) arrays (the formula of :func:`insfmu.attitude.quat_multiply`, leaner)."""
-    p0, pv, q0, qv = p[:, :1], p[:, 1:], q[:, :1], q[:, 1:]
-    out = np.empty_like(q)
-    out[:, :1] = p0 * q0 - (pv * qv).sum(axis=1, keepdims=True)
-    out[:, 1:] = p0 * qv + q0 * pv + cross(pv, qv)
-    return out
+@kernel
+def _rotation_quaternions(phi: np.ndarray, q: np.ndarray) -> None:
+    for m in range(phi.shape[0]):
+        q[m, 0], q[m, 1], q[m, 2], q[m, 3] = rotation_quaternion(phi[m, 0], phi[m, 1], phi[m, 2])
 
 
-def _body_to_inertial(q_bi: np.ndarray, v_b: np.ndarray) -> np.ndarray:
-    """C_ib v_b = q_ib ⊗ v_b ⊗ q_ib*, q_ib = q_bi* (as :func:`insfmu.attitude.rotate`)."""
-    q0, qv = q_bi[:, :1], -q_bi[:, 1:]
-    t = 2.0 * cross(qv, v_b)
-    return v_b + q0 * t + cross(qv, t)
+def quat_of_rotation_vector(phi: np.ndarray) -> np.ndarray:
+    """:func:`rotation_quaternion` of (..., 3) rotation vectors: (..., 4)."""
+    phi = np.asarray(phi, dtype=float)
+    q = np.empty(phi.shape[:-1] + (4,))
+    _rotation_quaternions(phi.reshape(-1, 3), q.reshape(-1, 4))
+    return q
+
+
+@kernel
+def translate_run(r0, r1, r2, v0, v1, v2, g0, g1, g2, f0, f1, f2, dt, order, tolerance, max_iterations):
+    """One interval of the position-velocity-gravity loop of one run (module docstring,
+    step 3) from r, v, g at t_{k−1} and Δv_sf,i = (f0, f1, f2): r, v, g at t_k (9 floats)
+    and the passes made. The loop stops when no component of r_k moved by ``tolerance``
+    or more (the ∞-norm; NaN never settles)."""
+    w0, w1, w2 = v0 + f0, v1 + f1, v2 + f2                      # v_{k−1} + Δv_sf,i
+    x0 = r0 + (v0 + 0.5 * (f0 + g0 * dt)) * dt                  # first guess: g(r_k) = g(r_{k−1})
+    x1 = r1 + (v1 + 0.5 * (f1 + g1 * dt)) * dt
+    x2 = r2 + (v2 + 0.5 * (f2 + g2 * dt)) * dt
+    u0, u1, u2 = x0, x1, x2
+    h0, h1, h2 = x0, x1, x2
+    passes = 0
+    for iteration in range(1, max_iterations + 1):
+        h0, h1, h2 = gravity_point(x0, x1, x2, order)
+        u0 = w0 + 0.5 * (g0 + h0) * dt
+        u1 = w1 + 0.5 * (g1 + h1) * dt
+        u2 = w2 + 0.5 * (g2 + h2) * dt
+        y0 = r0 + 0.5 * (v0 + u0) * dt
+        y1 = r1 + 0.5 * (v1 + u1) * dt
+        y2 = r2 + 0.5 * (v2 + u2) * dt
+        settled = abs(y0 - x0) < tolerance and abs(y1 - x1) < tolerance and abs(y2 - x2) < tolerance
+        x0, x1, x2 = y0, y1, y2
+        passes = iteration
+        if settled:
+            break
+    return x0, x1, x2, u0, u1, u2, h0, h1, h2, passes
+
+
+@kernel
+def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations, r, v, g):
+    for n in range(r0.shape[0]):
+        (r[n, 0], r[n, 1], r[n, 2], v[n, 0], v[n, 1], v[n, 2], g[n, 0], g[n, 1], g[n, 2], _) = translate_run(
+            r0[n, 0], r0[n, 1], r0[n, 2], v0[n, 0], v0[n, 1], v0[n, 2], g0[n, 0], g0[n, 1], g0[n, 2],
+            dv_sf_i[n, 0], dv_sf_i[n, 1], dv_sf_i[n, 2], dt, order, tolerance, max_iterations)
+
+
+@kernel
+def _block_sum(a, start, n):
+    """a[start] + … + a[start + n − 1], n ≤ 128, in numpy's order (below 8 in turn, else
+    8 partial sums combined pairwise, then the remainder)."""
+    if n < 8:
+        total = 0.0
+        for i in range(start, start + n):
+            total += a[i]
+        return total
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        j = start + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        total += a[start + i]
+        i += 1
+    return total
+
+
+@kernel
+def _pairwise_sum(a, start, n):
+    """a[start] + … + a[start + n − 1] as numpy's ``sum`` adds them, to the bit: its
+    pairwise summation (:func:`_block_sum` up to 128 elements, else the sum of the two
+    halves split at a multiple of 8), the recursion unrolled into a stack (numba's cache
+    cannot load a recursive function)."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    starts, sizes = np.empty(64, np.int64), np.empty(64, np.int64)
+    stages, partial = np.zeros(64, np.int64), np.empty(64)
+    depth = 0
+    starts[0], sizes[0] = start, n
+    value = 0.0
+    while True:
+        first, size, stage = starts[depth], sizes[depth], stages[depth]
+        half = size // 2
+        half -= half % 8
+        if size <= 128:
+            value = _block_sum(a, first, size)
+            depth -= 1
+        elif stage == 0:                 # the left half first
+            stages[depth] = 1
+            depth += 1
+            starts[depth], sizes[depth], stages[depth] = first, half, 0
+            continue
+        elif stage == 1:                 # left done (value): the right half
+            partial[depth] = value
+            stages[depth] = 2
+            depth += 1
+            starts[depth], sizes[depth], stages[depth] = first + half, size - half, 0
+            continue
+        else:                            # both done
+            value = partial[depth] + value
+            depth -= 1
+        if depth < 0:
+            return value
+
+
+@kernel
+def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, history_t, history, out_f, out_i,
+                runs):
+    """One INS interval of every run (module docstring, steps 1-3), in place; the number of
+    runs whose ``fix_count`` brought a new fix (marked in ``runs[:, NEW]``).
+
+    Per run: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
+    Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
+    :func:`insfmu.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
+    loop (:func:`translate_run`), the history entry, the rate window, the outputs (columns
+    in ``counters``; the Euler angles by :func:`nav_fmu.euler.euler_of_quaternion` with the
+    previous roll as the hint). Array layouts: the module's constants (R … LAST_COUNT).
+    """
+    code, order, max_iterations, window = counters[CODE], counters[GRAVITY], counters[MAX_ITERATIONS], \
+        counters[WINDOW_SIZE]
+    stored = counters[STORED]
+    c1, c2, tolerance = shared[C1], shared[C2], shared[TOLERANCE]
+    slot = counters[WINDOW_COUNT] % window
+    shared[WINDOW_DT + slot] = dt
+    window_dt = _pairwise_sum(shared, WINDOW_DT, window)
+    capacity = history_t.shape[0]
+    head = (counters[HEAD] + 1) % capacity
+    history_t[head] = t_imu
+    coning = state[:, CONING:CONING + CONING_WIDTH]
+    o_r, o_v, o_dv, o_a = counters[OUT_R], counters[OUT_V], counters[OUT_DV], counters[OUT_A]
+    o_q, o_euler, o_omega = counters[OUT_Q], counters[OUT_EULER], counters[OUT_OMEGA]
+    new_fixes = 0
+    for n in range(state.shape[0]):
+        s = state[n]
+        p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
+        # velocity: C_ib(t_{k−1}) Δv_b
+        q0, q1, q2, q3 = s[Q], s[Q + 1], s[Q + 2], s[Q + 3]
+        w1, w2, w3 = -q1, -q2, -q3
+        t0, t1, t2 = _cross(w1, w2, w3, b0, b1, b2)
+        t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
+        e0, e1, e2 = _cross(w1, w2, w3, t0, t1, t2)
+        f0, f1, f2 = b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
+        # attitude: q(−φ) ⊗ q_bi, normalised
+        m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
+        x1, x2, x3 = _cross(m1, m2, m3, q1, q2, q3)
+        a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
+        a1 = m0 * q1 + q0 * m1 + x1
+        a2 = m0 * q2 + q0 * m2 + x2
+        a3 = m0 * q3 + q0 * m3 + x3
+        norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
+        a0, a1, a2, a3 = a0 / norm, a1 / norm, a2 / norm, a3 / norm
+        s[Q], s[Q + 1], s[Q + 2], s[Q + 3] = a0, a1, a2, a3
+        # position, velocity, gravity
+        v0, v1, v2 = s[V], s[V + 1], s[V + 2]
+        (r0, r1, r2, u0, u1, u2, g0, g1, g2, passes) = translate_run(
+            s[R], s[R + 1], s[R + 2], v0, v1, v2, s[G], s[G + 1], s[G + 2], f0, f1, f2,
+            dt, order, tolerance, max_iterations)
+        s[R], s[R + 1], s[R + 2] = r0, r1, r2
+        s[V], s[V + 1], s[V + 2] = u0, u1, u2
+        s[G], s[G + 1], s[G + 2] = g0, g1, g2
+        entry = history[head, n]
+        entry[0], entry[1], entry[2], entry[3], entry[4], entry[5] = r0, r1, r2, u0, u1, u2
+        entry[6], entry[7], entry[8], entry[9], entry[10], entry[11] = g0, g1, g2, f0, f1, f2
+        # rate window: Σ Δθ over the last M intervals / Σ Δt
+        base = WINDOW + 3 * slot
+        s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
+        out = out_f[n]
+        for k in range(3):
+            total = s[WINDOW + k]
+            for j in range(1, window):
+                total = total + s[WINDOW + 3 * j + k]
+            out[o_omega + k] = total / window_dt
+        # outputs
+        out[o_r], out[o_r + 1], out[o_r + 2] = r0, r1, r2
+        out[o_v], out[o_v + 1], out[o_v + 2] = u0, u1, u2
+        d0, d1, d2 = u0 - v0, u1 - v1, u2 - v2
+        out[o_dv], out[o_dv + 1], out[o_dv + 2] = d0, d1, d2
+        out[o_a], out[o_a + 1], out[o_a + 2] = d0 / dt, d1 / dt, d2 / dt
+        out[o_q], out[o_q + 1], out[o_q + 2], out[o_q + 3] = a0, a1, a2, a3
+        out[o_euler], out[o_euler + 1], out[o_euler + 2] = euler_of_quaternion(a0, a1, a2, a3, out[o_euler])
+        out[counters[OUT_T]] = t_imu
+        out_i[n, counters[OUT_ITERATIONS]] = passes
+        # GNSS: a new fix when fix_count changed and is positive
+        count = fix_count[n]
+        new = count != runs[n, LAST_COUNT] and count > 0
+        runs[n, LAST_COUNT] = count
+        runs[n, NEW] = new
+        new_fixes += new
+    counters[STORED] = min(stored + 1, 2)
+    counters[WINDOW_COUNT] += 1
+    counters[HEAD] = head
+    counters[COUNT] = min(counters[COUNT] + 1, capacity)
+    return new_fixes
+
+
+def _runs_of(values, n_runs: int, size: int | None, dtype) -> np.ndarray:
+    """``values`` as an (N, size) or (N,) array of ``dtype``, without a copy if it is one."""
+    shape = (n_runs,) if size is None else (n_runs, size)
+    if type(values) is np.ndarray and values.dtype == dtype and values.shape == shape:
+        return values
+    return np.asarray(values).reshape(shape).astype(dtype)
 
 
 class StrapdownBlock:
@@ -144,10 +363,13 @@ class StrapdownBlock:
         Epoch of the initial state [s] (the master's start time).
     t_stop : float, optional
         End of the run [s], to check ``t_velocity_update`` against.
+    outputs : PortArrays, optional
+        Where to write the outputs (:data:`OUTPUTS`, in place; the Ports' arrays); new by
+        default.
     """
 
     def __init__(self, parameters: Mapping, n_runs: int = 1, t_start: float = 0.0,
-                 t_stop: float | None = None):
+                 t_stop: float | None = None, outputs: PortArrays | None = None):
         defaults = default_parameters()
         unknown = sorted(set(parameters) - set(defaults))
         if unknown:
@@ -179,17 +401,35 @@ class StrapdownBlock:
                 raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s is outside the run "
                                  f"[{t_start:.9g}, {stop}] s: give a time inside it, or set "
                                  f"velocity_update=false")
-        self.coning = ConingSculling(check_order(str(p["coning"])), n)
+        order = check_order(str(p["coning"]))
         self.hybridisation = Hybridisation(mode, velocity_update, t_v, int(p["velocity_update_fixes"]), n,
                                            float(t_start), self.translate, self.gravity)
         self.history_duration = history_duration
-        self.rate_window = int(p["rate_window"])
+        self.rate_window = window = int(p["rate_window"])
         if self.rate_window < 1:
             raise ValueError(f"strapdown parameter rate_window={self.rate_window}: give at least 1 interval")
-        self._window_dtheta = np.zeros((self.rate_window, n, 3))  # the last Δθ_k, ring buffer
-        self._window_dt = np.zeros(self.rate_window)
-        self._window_count = 0
+
+        # the step kernel's arrays (layouts: the module's constants)
+        self.state = np.zeros((n, WINDOW + 3 * window))
+        self.r_i, self.v_i, self.g_i = self.state[:, R:R + 3], self.state[:, V:V + 3], self.state[:, G:G + 3]
+        self.q_bi = self.state[:, Q:Q + 4]
+        self.counters = np.zeros(N_COUNTERS, dtype=np.int64)
+        self.coning = ConingSculling(order, n, self.state[:, CONING:CONING + CONING_WIDTH],
+                                     self.counters[STORED:STORED + 1])
+        self.shared = np.zeros(WINDOW_DT + window)
+        self.shared[[C1, C2, TOLERANCE]] = self.coning.c1, self.coning.c2, self.tolerance
+        self.counters[[CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE]] = (self.coning.code, self.gravity_order,
+                                                                       self.max_iterations, window)
+        self.runs = np.zeros((n, 2), dtype=np.int64)
         self.history: History | None = None   # sized at the first interval, from Δt
+        self.out = outputs if outputs is not None else PortArrays(
+            {name: Port(size, kind) for name, (size, kind) in OUTPUTS.items()}, n)
+        self.outputs = self.out.views
+        self.out_f, self.out_i = self.out.flat[float], self.out.flat[int]
+        for name, column in (("r_i", OUT_R), ("v_i", OUT_V), ("dv_i", OUT_DV), ("a_i", OUT_A), ("q_bi", OUT_Q),
+                             ("euler", OUT_EULER), ("omega_ib_b", OUT_OMEGA), ("t", OUT_T),
+                             ("loop_iterations", OUT_ITERATIONS)):
+            self.counters[column] = self.out.column[name][1]
 
         r0 = vector_parameter(p, "initial_r_i", 3, n) + vector_parameter(p, "initial_r_error_i", 3, n)
         v0 = vector_parameter(p, "initial_v_i", 3, n) + vector_parameter(p, "initial_v_error_i", 3, n)
@@ -198,15 +438,16 @@ class StrapdownBlock:
         if np.any(norm == 0):
             raise ValueError("strapdown parameters initial_q_bi[1..4] are all zero: give a unit quaternion")
         attitude_error = vector_parameter(p, "initial_attitude_error_b", 3, n)
-        self.q_bi = quat_multiply(quat_of_rotation_vector(-attitude_error), q0 / norm)
-        self.r_i, self.v_i = r0, v0
-        self.g_i = self.gravity(r0)
+        self.q_bi[...] = quat_multiply(quat_of_rotation_vector(-attitude_error), q0 / norm)
+        self.r_i[...], self.v_i[...] = r0, v0
+        self.g_i[...] = self.gravity(r0)
         self.t = float(t_start)
-        self.last_count = np.zeros(n, dtype=int)
-        self.outputs = {name: np.zeros((n,) if size is None else (n, size), dtype=kind)
-                        for name, (size, kind) in OUTPUTS.items()}
         self._start_history_entry = (self.t, r0.copy(), v0.copy(), self.g_i.copy())
-        self._set_outputs(0)
+        out = self.outputs
+        out["q_bi"][...] = self.q_bi
+        out["euler"][...] = euler_zyx(self.q_bi, out["euler"][:, 0])
+        out["t"][...] = self.t
+        self._set_state_outputs()
 
     # -- mechanisation -----------------------------------------------------------------
     def gravity(self, r_i: np.ndarray) -> np.ndarray:
@@ -215,33 +456,12 @@ class StrapdownBlock:
 
     def translate(self, r0: np.ndarray, v0: np.ndarray, g0: np.ndarray, dv_sf_i: np.ndarray,
                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One interval of the position-velocity-gravity loop (module docstring, step 3)."""
-        r, v, g, _ = self._translate(r0, v0, g0, dv_sf_i, dt)
+        """One interval of the position-velocity-gravity loop (module docstring, step 3), each
+        run until its own r_k settles (:func:`translate_run`)."""
+        r, v, g = np.empty((self.n_runs, 3)), np.empty((self.n_runs, 3)), np.empty((self.n_runs, 3))
+        _translate_kernel(r0, v0, g0, dv_sf_i, float(dt), self.gravity_order, self.tolerance, self.max_iterations,
+                          r, v, g)
         return r, v, g
-
-    def _translate(self, r0, v0, g0, dv_sf_i, dt):
-        """The loop, run by each run until its own r_k settles (a run that has settled keeps
-        its values while others iterate: each run gets the numbers it gets alone)."""
-        v_free = v0 + dv_sf_i
-        r = r0 + (v0 + 0.5 * (dv_sf_i + g0 * dt)) * dt        # first guess: g(r_k) = g(r_{k−1})
-        v = g = r
-        settled = np.zeros(len(r), bool)
-        passes = np.zeros(len(r), int)
-        for iteration in range(1, self.max_iterations + 1):
-            g_new = self.gravity(r)
-            v_new = v_free + 0.5 * (g0 + g_new) * dt
-            r_new = r0 + 0.5 * (v0 + v_new) * dt
-            moved = max_abs(r_new - r)
-            if settled.any():
-                keep = settled[:, None]
-                r, v, g = np.where(keep, r, r_new), np.where(keep, v, v_new), np.where(keep, g, g_new)
-            else:
-                r, v, g = r_new, v_new, g_new
-            passes = np.where(settled, passes, iteration)
-            settled |= moved < self.tolerance
-            if settled.all():
-                break
-        return r, v, g, passes
 
     # -- the block -----------------------------------------------------------------------
     def outputs_at_start(self) -> dict[str, np.ndarray]:
@@ -269,50 +489,44 @@ class StrapdownBlock:
         """
         t_imu = float(t_imu)
         dt = t_imu - self.t
-        iterations = 0
+        n = self.n_runs
         if dt > EPOCH_TOLERANCE:
-            d_theta_b = np.asarray(d_theta_b, dtype=float).reshape(self.n_runs, 3)
-            d_nu_b = np.asarray(d_nu_b, dtype=float).reshape(self.n_runs, 3)
             if self.history is None:
                 self._make_history(dt)
-            phi, dv_b = self.coning.compensate(d_theta_b, d_nu_b)
-            dv_sf_i = _body_to_inertial(self.q_bi, dv_b)                 # C_ib(t_{k−1}) Δv_b
-            q = _product(quat_of_rotation_vector(-phi), self.q_bi)
-            self.q_bi = q / np.sqrt((q * q).sum(axis=-1, keepdims=True))
-            v_before = self.v_i
-            self.r_i, self.v_i, self.g_i, iterations = self._translate(self.r_i, self.v_i, self.g_i,
-                                                                     dv_sf_i, dt)
+            count = self.runs[:, LAST_COUNT] if fix is None else _runs_of(fix["fix_count"], n, None, np.int64)
+            history = self.history
+            new = step_kernel(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64), count,
+                              dt, t_imu, self.state, self.shared, self.counters, history.t, history.data,
+                              self.out_f, self.out_i, self.runs)
             self.t = t_imu
-            self.history.push(self.t, self.r_i, self.v_i, self.g_i, dv_sf_i)
-            out = self.outputs
-            out["dv_i"][...] = self.v_i - v_before
-            out["a_i"][...] = out["dv_i"] / dt
-            slot = self._window_count % self.rate_window
-            self._window_dtheta[slot], self._window_dt[slot] = d_theta_b, dt
-            self._window_count += 1
-            out["omega_ib_b"][...] = self._window_dtheta.sum(axis=0) / self._window_dt.sum()
-        if fix is not None:
-            self._receive(fix)
-        if self.history is not None and self.hybridisation.update(self.history, self.t):
+            if new:
+                self._receive(fix)
+        else:
+            self.outputs["loop_iterations"][...] = 0
+            if fix is not None:
+                count = _runs_of(fix["fix_count"], n, None, np.int64)
+                self.runs[:, NEW] = (count != self.runs[:, LAST_COUNT]) & (count > 0)
+                self.runs[:, LAST_COUNT] = count
+                if self.runs[:, NEW].any():
+                    self._receive(fix)
+        if self.hybridisation.pending and self.history is not None and \
+                self.hybridisation.update(self.history, self.t):
             newest = self.history.newest
-            self.r_i = self.history.r[newest].copy()
-            self.v_i = self.history.v[newest].copy()
-            self.g_i = self.history.g[newest].copy()
-        self._set_outputs(iterations)
+            self.r_i[...] = self.history.r[newest]
+            self.v_i[...] = self.history.v[newest]
+            self.g_i[...] = self.history.g[newest]
+            self._set_state_outputs()
         return self.outputs
 
     def _make_history(self, dt: float) -> None:
         capacity = int(np.ceil(self.history_duration / dt)) + 2
-        self.history = History(capacity, self.n_runs)
+        self.history = History(capacity, self.n_runs, self.counters[HEAD:COUNT + 1])
         t0, r0, v0, g0 = self._start_history_entry
         self.history.push(t0, r0, v0, g0, np.zeros_like(r0))
 
     def _receive(self, fix: Mapping[str, np.ndarray]) -> None:
-        count = np.asarray(fix["fix_count"]).reshape(self.n_runs).astype(int)
-        new = (count != self.last_count) & (count > 0)
-        self.last_count = count
-        if not new.any():
-            return
+        """Queue the new fixes (``runs[:, NEW]``) with the hybridisation."""
+        new = self.runs[:, NEW].astype(bool)
         epochs = np.asarray(fix["fix_t"], dtype=float).reshape(self.n_runs)[new]
         if np.ptp(epochs) > EPOCH_TOLERANCE:
             raise ValueError(f"new GNSS fixes of different epochs {sorted(set(epochs))} in one step: the runs "
@@ -323,18 +537,15 @@ class StrapdownBlock:
                                        np.asarray(fix["fix_v_i"], dtype=float).reshape(self.n_runs, 3).copy(),
                                        valid))
 
-    def _set_outputs(self, iterations: int) -> None:
-        """Copy the state and the diagnostics (dv_i, a_i, omega_ib_b are set by :meth:`step`)."""
+    def _set_state_outputs(self) -> None:
+        """Copy the position, velocity and the hybridisation diagnostics (at the start and
+        after a GNSS update; the step kernel writes the rest)."""
         out = self.outputs
         out["r_i"][...] = self.r_i
         out["v_i"][...] = self.v_i
-        out["q_bi"][...] = self.q_bi
-        out["euler"][...] = euler_zyx(self.q_bi, out["euler"][:, 0])
-        out["t"][...] = self.t
         h = self.hybridisation
         out["fixes_used"][...] = h.fixes_used
         out["velocity_updates"][...] = h.velocity_updates
         out["last_correction_r"][...] = h.last_correction_r
         out["last_correction_v"][...] = h.last_correction_v
         out["fix_latency"][...] = h.last_latency
-        out["loop_iterations"][...] = iterations
