@@ -139,11 +139,13 @@ import sys
 sys.path.insert(0, {str(Path(__file__).parent)!r})
 from pathlib import Path
 from conftest import component, scenario
+from insfmu.cli import leave
 from insfmu.master import run
 fmus = Path({str(product_fmus)!r})
 for _ in range(3):
     result = run(scenario([component(fmus, "Trajectory", "Trajectory", "0.5")], stop="5"))
 print(result.column("Trajectory.t")[-1])
+leave(0)  # as the CLI leaves: pythonfmu's library may corrupt the heap at finalisation
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
