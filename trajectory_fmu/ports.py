@@ -1,7 +1,8 @@
 """The Trajectory block's interface (:class:`insfmu.ports.Ports`): every parameter of
 ``aldebaran.ssv`` with that file's value as its start value, no inputs, the outputs of
 :class:`trajectory_fmu.trajectory.TrajectoryBlock` and the epoch ``t`` of the outputs,
-which downstream blocks tag their samples with."""
+which downstream blocks tag their samples with. The block writes its outputs straight
+into the ports' flat output array (one row copy per step, no copy per output)."""
 from __future__ import annotations
 
 from insfmu.ports import Port, PortArrays, Ports
@@ -29,14 +30,16 @@ class TrajectoryPorts(Ports):
         return {name: (value, "") for name, value in default_parameters().items()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
-        self.block = TrajectoryBlock(parameters, n_runs=n_runs)
-        self.start_time = start_time
         self.out = PortArrays(self.outputs, n_runs)
+        # the block writes its rows (outputs in this order, then t) into the flat array
+        self.block = TrajectoryBlock(parameters, n_runs=n_runs, row=self.out.flat[float])
+        self.start_time = start_time
+        self.views = self.out.views
 
     def start(self, inputs):
         self.block.outputs_at_start(self.start_time)
-        return self.out.copy_from({**self.block.outputs, "t": self.block.time})
+        return self.views
 
     def step(self, t, h, inputs):
         self.block.step(t, h)
-        return self.out.copy_from({**self.block.outputs, "t": self.block.time})
+        return self.views

@@ -23,8 +23,15 @@ output to the next (q and −q are the same attitude).
 Parameters not given take their defaults from ``aldebaran.ssv`` beside this module
 (:func:`default_parameters`); an unknown name is an error.
 
+Speed: the truth has no inputs, so the block integrates the next steps ahead
+(:meth:`~trajectory_fmu.increments.RunningIntegrals.steps`, about
+:data:`LOOKAHEAD_POINTS` quadrature points in one evaluation of the motion) and
+tabulates their output rows (the kernel :func:`tabulate_steps`); a step copies one row
+into the output array the ports hand it.
+
 Public: :class:`TrajectoryBlock`, :func:`default_parameters`, :func:`make_motion`,
-:data:`OUTPUTS`, :data:`DEFAULTS_FILE`, :data:`MOTIONS`.
+:func:`tabulate_steps`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
+:data:`DEFAULTS_FILE`, :data:`MOTIONS`.
 """
 from __future__ import annotations
 
@@ -34,6 +41,7 @@ from typing import Mapping
 import numpy as np
 
 from insfmu.earth import GRAVITY_ORDERS
+from insfmu.jit import kernel
 from insfmu.ssv import read_parameter_set
 from trajectory_fmu.aldebaran import AldebaranProfile
 from trajectory_fmu.increments import RunningIntegrals
@@ -45,6 +53,11 @@ DEFAULTS_FILE = Path(__file__).resolve().parent / "aldebaran.ssv"
 #: output name → number of components
 OUTPUTS = {"r_i": 3, "v_i": 3, "a_i": 3, "q_bi": 4, "omega_ib_b": 3, "domega_ib_b": 3,
            "f_b": 3, "theta_b": 3, "nu_b": 3, "dv_i": 3}
+#: first column of each output in a row of outputs (:class:`TrajectoryBlock`)
+COLUMNS = {name: sum(list(OUTPUTS.values())[:k]) for k, name in enumerate(OUTPUTS)}
+#: a row: the outputs, then the epoch t
+ROW_WIDTH = sum(OUTPUTS.values()) + 1
+R_I, V_I, A_I, Q_BI, OMEGA, DOMEGA, F_B, THETA, NU, DV = COLUMNS.values()
 #: relative difference allowed between a step's start and the previous step's end
 STEP_TIME_TOLERANCE = 1e-9
 #: quadrature points integrated ahead in one evaluation of the motion (speed only: see
@@ -85,9 +98,16 @@ class TrajectoryBlock:
         Parameter values by name (scalars shared by all runs, or Real arrays of shape
         (n_runs,)); missing names take the defaults of ``aldebaran.ssv``.
     n_runs : int
+    row : array (n_runs, :data:`ROW_WIDTH`), optional
+        Where the block keeps its outputs (the ports hand their flat output array): the
+        outputs in :data:`OUTPUTS` order, element by element, then the epoch ``t``; the
+        block allocates its own when it is not given. ``outputs`` holds the named views.
+
+    Steps are served from a table of the steps integrated ahead (:meth:`_integrate_ahead`):
+    a step checks its times and copies one row of the table into ``row``.
     """
 
-    def __init__(self, parameters: Mapping, n_runs: int = 1):
+    def __init__(self, parameters: Mapping, n_runs: int = 1, row: np.ndarray | None = None):
         defaults = default_parameters()
         unknown = sorted(set(parameters) - set(defaults))
         if unknown:
@@ -102,27 +122,29 @@ class TrajectoryBlock:
         self.motion = make_motion(self.parameters, n_runs)
         self.integrals = RunningIntegrals(self.motion, order, int(self.parameters["quadrature_nodes"]),
                                           float(self.parameters["quadrature_max_interval"]))
-        self.outputs = {name: np.zeros((n_runs, size)) for name, size in OUTPUTS.items()}
+        if row is None:
+            row = np.zeros((n_runs, ROW_WIDTH))
+        if row.shape != (n_runs, ROW_WIDTH):
+            raise ValueError(f"trajectory: the output row has shape {row.shape}, not {(n_runs, ROW_WIDTH)}")
+        self.row = row
+        self.outputs = {name: row[:, first:first + OUTPUTS[name]] for name, first in COLUMNS.items()}
         self.time = np.nan  #: end of the last step (set by outputs_at_start)
-        self._ahead = None  # (t0, h, index, steps' results) integrated ahead
-
-    def _set_state(self, kinematics: Kinematics, f_b: np.ndarray) -> None:
-        q_previous = self.outputs["q_bi"].copy()
-        for name, value in kinematics._asdict().items():
-            self.outputs[name][...] = value
-        flip = np.sum(self.outputs["q_bi"] * q_previous, axis=-1) < 0
-        self.outputs["q_bi"][flip] *= -1
-        self.outputs["f_b"][...] = f_b
+        # the steps integrated ahead: the first one's start, their length, how many, the
+        # next one's index and their output rows (N, m, ROW_WIDTH)
+        self._t0, self._h, self._m, self._k, self._table = np.nan, np.nan, 0, 0, None
 
     def outputs_at_start(self, t_start: float = 0.0) -> dict[str, np.ndarray]:
         """Outputs at ``t_start``, where the running integrals are zero."""
         kinematics = self.motion.evaluate(t_start)
         self.time = float(t_start)
-        self.outputs["q_bi"][...] = 0.0
-        self._set_state(kinematics, specific_force_b(kinematics, self.gravity_order))
+        for name, value in kinematics._asdict().items():
+            self.outputs[name][...] = value
+        self.outputs["f_b"][...] = specific_force_b(kinematics, self.gravity_order)
         self.outputs["theta_b"][...] = 0.0
         self.outputs["nu_b"][...] = 0.0
         self.outputs["dv_i"][...] = 0.0
+        self.row[:, ROW_WIDTH - 1] = self.time
+        self._m = 0
         return self.outputs
 
     def step(self, t: float, h: float) -> dict[str, np.ndarray]:
@@ -132,34 +154,69 @@ class TrajectoryBlock:
         nor leave gaps when ``t`` differs from the previous ``t + h`` by a rounding error;
         a larger difference is an error.
         """
-        if np.isnan(self.time):
+        time = self.time
+        if time != time:
             raise ValueError("trajectory: call outputs_at_start before the first step")
-        if abs(t - self.time) > STEP_TIME_TOLERANCE * max(1.0, abs(t)):
-            raise ValueError(f"trajectory step starts at t={t!r} but the block is at {self.time!r}; "
+        if abs(t - time) > STEP_TIME_TOLERANCE * max(1.0, abs(t)):
+            raise ValueError(f"trajectory step starts at t={t!r} but the block is at {time!r}; "
                              f"steps must follow each other")
-        d_theta, d_nu, kinematics, f_b = self._next(h)
+        k = self._k
+        start = self._t0 + self._h * k
+        if not (k < self._m and h == self._h and abs(time - start) <= STEP_TIME_TOLERANCE * max(1.0, abs(start))):
+            self._integrate_ahead(h)
+            k = 0
+        self._k = k + 1
         self.time = t + h
-        v_before = self.outputs["v_i"].copy()
-        self.outputs["theta_b"] += d_theta
-        self.outputs["nu_b"] += d_nu
-        self._set_state(kinematics, f_b)
-        self.outputs["dv_i"][...] = self.outputs["v_i"] - v_before
+        table = self._table
+        table[:, k, ROW_WIDTH - 1] = self.time
+        self.row[...] = table[:, k]
         return self.outputs
 
-    def _next(self, h: float):
-        """The increments and end state of the step of length ``h`` from ``self.time``,
-        from the steps integrated ahead when it is the next of them."""
-        ahead = self._ahead
-        if ahead is not None:
-            t0, h0, k, results = ahead
-            start = t0 + h0 * k
-            if k < results[0].shape[1] and h == h0 and abs(self.time - start) <= STEP_TIME_TOLERANCE * max(1.0, abs(start)):
-                self._ahead = (t0, h0, k + 1, results)
-                return (results[0][:, k], results[1][:, k], Kinematics(*(x[:, k] for x in results[2])),
-                        results[3][:, k])
+    def _integrate_ahead(self, h: float) -> None:
+        """Integrate the next m steps of length ``h`` from ``self.time`` (m as many as
+        :data:`LOOKAHEAD_POINTS` quadrature points allow, at least one, at most up to the
+        end of the motion) and tabulate their outputs (:func:`tabulate_steps`)."""
         points_per_step = self.integrals.points_per_step(h)
         m = int(min(max(LOOKAHEAD_POINTS // points_per_step, 1), np.floor((self.motion.t_end - self.time) / h + 1e-9)))
         if m < 1:
-            return self.integrals.step(self.time, self.time + h)
-        self._ahead = (self.time, h, 0, self.integrals.steps(self.time, h, m))
-        return self._next(h)
+            d_theta, d_nu, kinematics, f_b = self.integrals.step(self.time, self.time + h)
+            d_theta, d_nu, f_b = d_theta[:, None], d_nu[:, None], f_b[:, None]
+            kinematics = Kinematics(*(x[:, None] for x in kinematics))
+            m = 1
+        else:
+            d_theta, d_nu, kinematics, f_b = self.integrals.steps(self.time, h, m)
+        self._table = np.empty((self.n_runs, m, ROW_WIDTH))
+        tabulate_steps(self._table, self.row, d_theta, d_nu, *kinematics, f_b)
+        self._t0, self._h, self._m, self._k = self.time, h, m, 0
+
+
+@kernel
+def tabulate_steps(table, row, d_theta, d_nu, r_i, v_i, a_i, q_bi, omega_ib_b, domega_ib_b, f_b):
+    """The output rows (N, m, :data:`ROW_WIDTH`) of m consecutive steps from the outputs
+    ``row`` (N, ROW_WIDTH) before them, given each step's increments (Δθ_b, Δν_b) and
+    end state (N, m, ...): θ_b and ν_b accumulate the increments one step after the
+    other (θ ← θ + Δθ); dv_i = v_i − v_i of the step before; the quaternion's sign is
+    flipped where it would turn against the step before (q·q_previous < 0), so that it
+    stays continuous. The epoch column is left to the step."""
+    n_runs, m = table.shape[0], table.shape[1]
+    previous = np.empty(ROW_WIDTH)
+    for n in range(n_runs):
+        for j in range(ROW_WIDTH):
+            previous[j] = row[n, j]
+        for k in range(m):
+            for j in range(3):
+                table[n, k, R_I + j] = r_i[n, k, j]
+                table[n, k, V_I + j] = v_i[n, k, j]
+                table[n, k, A_I + j] = a_i[n, k, j]
+                table[n, k, OMEGA + j] = omega_ib_b[n, k, j]
+                table[n, k, DOMEGA + j] = domega_ib_b[n, k, j]
+                table[n, k, F_B + j] = f_b[n, k, j]
+                table[n, k, THETA + j] = previous[THETA + j] + d_theta[n, k, j]
+                table[n, k, NU + j] = previous[NU + j] + d_nu[n, k, j]
+                table[n, k, DV + j] = v_i[n, k, j] - previous[V_I + j]
+            dot = ((q_bi[n, k, 0] * previous[Q_BI] + q_bi[n, k, 1] * previous[Q_BI + 1])
+                   + q_bi[n, k, 2] * previous[Q_BI + 2]) + q_bi[n, k, 3] * previous[Q_BI + 3]
+            for j in range(4):
+                table[n, k, Q_BI + j] = -q_bi[n, k, j] if dot < 0 else q_bi[n, k, j]
+            for j in range(ROW_WIDTH):
+                previous[j] = table[n, k, j]
