@@ -36,8 +36,12 @@ Parameters (``presets/mount_rigid.ssv`` holds the defaults): ``rigid``; ``linear
 broadcasting to (N, 3): per run and axis); the vibration parameters of
 :mod:`imu_fmu.vibration`.
 
-Public: :class:`MountBlock`, :func:`augmented_state_space`, :func:`discretise`,
-:func:`step_response`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
+The step is one call of the kernel :func:`mount_kernel` (a loop over runs and axes; the
+vibration's value and integral, when there is vibration, are numpy's); the block writes
+its outputs into the array it is given (the ports' flat output array).
+
+Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`augmented_state_space`,
+:func:`discretise`, :func:`step_response`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
 
@@ -47,6 +51,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from insfmu.jit import kernel
 from insfmu.ssv import read_parameter_set
 from insfmu.random_streams import RandomStreams
 from imu_fmu.vibration import VibrationEnvironment
@@ -107,36 +112,81 @@ def _per_axis(parameters: Mapping, name: str, n_runs: int) -> np.ndarray:
     return value
 
 
-class _Filter:
-    """The augmented second-order filters of one channel, (N, 3) of them, with a step cache."""
+#: the block's state row: the inputs θ_b, ν_b of the last step, the vibration's running
+#: integral (rigid mount), then the filter states (y, ẏ, z) of the linear channel's three
+#: axes and of the angular channel's
+THETA_IN, NU_IN, VIB_INTEGRAL, FILTERS = 0, 3, 6, 9
+STATE_WIDTH = FILTERS + 2 * 3 * 3
+#: first column of each output in the output row (OUTPUTS order)
+F_B, OMEGA, DOMEGA, THETA, NU, T = 0, 3, 6, 9, 12, 15
+OUTPUT_WIDTH = 16
+#: how a step computes the outputs (:func:`mount_kernel`)
+RIGID_UNIT_GAIN, RIGID_GAIN, FILTERED = 0, 1, 2
+#: discretisations kept, one per distinct step (:meth:`MountBlock._matrices`)
+DISCRETE_CACHE = 64
 
-    def __init__(self, gain: np.ndarray, frequency_hz: np.ndarray, damping: np.ndarray):
-        self.gain, self.omega_n, self.damping = gain, 2 * np.pi * frequency_hz, damping
-        self.dt = None
-        self.state = None
 
-    def _matrices(self, dt: float) -> None:
-        n = self.gain.shape[0]
-        self.ad, self.bd = np.empty((n, 3, 3, 3)), np.empty((n, 3, 3))
-        cache = {}
-        for i in range(n):
-            for k in range(3):
-                key = (self.gain[i, k], self.omega_n[i, k], self.damping[i, k])
-                if key not in cache:
-                    cache[key] = discretise(*key, dt)
-                self.ad[i, k], self.bd[i, k] = cache[key]
-        self.dt = dt
+@kernel
+def mount_kernel(out, state, discrete, gain, mode, vibrating, vibration, f_b, omega, domega, theta, nu, t, dt):
+    """One step of the mount for N runs (``dt`` = 0: the start), outputs into ``out``
+    (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N, :data:`STATE_WIDTH`) updated.
 
-    def start(self, u0: np.ndarray, integral0: np.ndarray) -> None:
-        """Steady state on u0: y = K u0, ẏ = 0; integral K·integral0."""
-        self.state = np.stack([self.gain * u0, np.zeros_like(u0), self.gain * integral0], axis=-1)
+    ``discrete`` (N, 2, 3, 3, 4): per channel (linear, angular) and axis the rows
+    [A_d | B_d] of the zero-order-hold discretisation; ``gain`` (N, 2, 3): K;
+    ``vibration`` (N, 6): the vibration's value at ``t`` and its integral over the step
+    (zero when ``vibrating`` is false, as the module docstring's u uses them).
 
-    def step(self, u: np.ndarray, dt: float) -> np.ndarray:
-        """x ← A_d x + B_d u with u held over ``dt``; returns the state (N, 3, 3)."""
-        if dt != self.dt:
-            self._matrices(dt)
-        self.state = np.einsum("nkij,nkj->nki", self.ad, self.state) + self.bd * u[..., None]
-        return self.state
+    * rigid (``mode`` RIGID_UNIT_GAIN or RIGID_GAIN): f_b + vibration, ν_b + its running
+      integral, times K unless K = 1 (then the inputs pass bit for bit);
+    * filtered: x ← A_d x + B_d u per axis, u the mean input over the step,
+      (ν − ν_prev + ∫vib)/Δt and (θ − θ_prev)/Δt; at the start the steady state
+      y = K u0, ẏ = 0, z = K·(input integral).
+    """
+    starting = dt == 0.0
+    for n in range(out.shape[0]):
+        for k in range(3):
+            f, w, dw, th, v = f_b[n, k], omega[n, k], domega[n, k], theta[n, k], nu[n, k]
+            if mode == FILTERED:
+                lin, ang = FILTERS + 3 * k, FILTERS + 9 + 3 * k
+                if starting:
+                    state[n, lin] = gain[n, 0, k] * (f + vibration[n, k])
+                    state[n, lin + 1] = 0.0
+                    state[n, lin + 2] = gain[n, 0, k] * v
+                    state[n, ang] = gain[n, 1, k] * w
+                    state[n, ang + 1] = 0.0
+                    state[n, ang + 2] = gain[n, 1, k] * th
+                else:
+                    d_nu = v - state[n, NU_IN + k]
+                    if vibrating:
+                        d_nu = d_nu + vibration[n, 3 + k]
+                    for channel, first, u in ((0, lin, d_nu / dt), (1, ang, (th - state[n, THETA_IN + k]) / dt)):
+                        m = discrete[n, channel, k]
+                        x0, x1, x2 = state[n, first], state[n, first + 1], state[n, first + 2]
+                        for i in range(3):  # the order numpy's einsum summed in (bit for bit)
+                            state[n, first + i] = ((m[i, 0] * x0 + m[i, 2] * x2) + m[i, 1] * x1) + m[i, 3] * u
+                out[n, F_B + k] = state[n, lin]
+                out[n, NU + k] = state[n, lin + 2]
+                out[n, OMEGA + k] = state[n, ang]
+                out[n, DOMEGA + k] = state[n, ang + 1]
+                out[n, THETA + k] = state[n, ang + 2]
+            else:
+                f_out, nu_out = f, v
+                if vibrating:
+                    if not starting:
+                        state[n, VIB_INTEGRAL + k] = state[n, VIB_INTEGRAL + k] + vibration[n, 3 + k]
+                    f_out = f + vibration[n, k]
+                    nu_out = v + state[n, VIB_INTEGRAL + k]
+                if mode == RIGID_GAIN:
+                    lin_gain, ang_gain = gain[n, 0, k], gain[n, 1, k]
+                    out[n, F_B + k], out[n, NU + k] = lin_gain * f_out, lin_gain * nu_out
+                    out[n, OMEGA + k], out[n, DOMEGA + k] = ang_gain * w, ang_gain * dw
+                    out[n, THETA + k] = ang_gain * th
+                else:
+                    out[n, F_B + k], out[n, NU + k] = f_out, nu_out
+                    out[n, OMEGA + k], out[n, DOMEGA + k], out[n, THETA + k] = w, dw, th
+            state[n, THETA_IN + k] = th
+            state[n, NU_IN + k] = v
+        out[n, T] = t
 
 
 class MountBlock:
@@ -149,9 +199,14 @@ class MountBlock:
         an unknown name is an error.
     n_runs : int
     seed : int or sequence of ints (:mod:`insfmu.random_streams`): vibration phases
+    out : array (n_runs, :data:`OUTPUT_WIDTH`), optional
+        Where the block writes its outputs (the ports hand their flat output array): the
+        :data:`OUTPUTS` in order, element by element; allocated when not given.
+        ``outputs`` holds the named views.
     """
 
-    def __init__(self, parameters: Mapping, n_runs: int = 1, seed: int | Sequence[int] = 0):
+    def __init__(self, parameters: Mapping, n_runs: int = 1, seed: int | Sequence[int] = 0,
+                 out: np.ndarray | None = None):
         defaults = default_parameters()
         unknown = sorted(set(parameters) - set(defaults) - {"seed"})
         if unknown:
@@ -162,9 +217,10 @@ class MountBlock:
         if not isinstance(p["rigid"], (bool, np.bool_)):
             raise ValueError(f"mount parameter rigid={p['rigid']!r} must be a Boolean")
         self.rigid = bool(p["rigid"])
-        self.gain, self.filters = {}, {}
-        self.unit_gain = True
-        for channel in CHANNELS:
+        self.gain = np.empty((n_runs, 2, 3))              # K per channel and axis
+        self.omega_n = np.empty((n_runs, 2, 3))           # ωn [rad/s]
+        self.damping = np.empty((n_runs, 2, 3))
+        for c, channel in enumerate(CHANNELS):
             gain = _per_axis(p, f"{channel}_gain", n_runs)
             frequency = _per_axis(p, f"{channel}_natural_frequency_hz", n_runs)
             damping = _per_axis(p, f"{channel}_damping_ratio", n_runs)
@@ -174,55 +230,58 @@ class MountBlock:
             if np.any(frequency <= 0):
                 raise ValueError(f"mount parameter {channel}_natural_frequency_hz="
                                  f"{p[f'{channel}_natural_frequency_hz']!r} must be > 0")
-            self.gain[channel] = gain
-            self.unit_gain = self.unit_gain and bool(np.all(gain == 1.0))
-            if not self.rigid:
-                self.filters[channel] = _Filter(gain, frequency, damping)
+            self.gain[:, c], self.omega_n[:, c], self.damping[:, c] = gain, 2 * np.pi * frequency, damping
+        self.unit_gain = bool(np.all(self.gain == 1.0))
+        self.mode = FILTERED if not self.rigid else RIGID_UNIT_GAIN if self.unit_gain else RIGID_GAIN
+        self.discrete = np.zeros((n_runs, 2, 3, 3, 4))   # [A_d | B_d] per channel and axis
+        self.dt = None                                   # the step of ``discrete``
+        self._discrete_cache: dict[float, np.ndarray] = {}
         streams = RandomStreams(seed, n_runs, ("vibration",))
         lines = int(p["vibration_psd_lines"])
         self.vibration = VibrationEnvironment(str(p["vibration_sine_lines"]), str(p["vibration_psd"]),
                                               float(p["vibration_psd_start_s"]), float(p["vibration_psd_end_s"]),
                                               lines, n_runs, streams)
-        self.outputs = {name: np.zeros((n_runs,) if size is None else (n_runs, size)) for name, size in OUTPUTS.items()}
+        self._vibration = np.zeros((n_runs, 6))          # value at t, integral over the step
+        self.state = np.zeros((n_runs, STATE_WIDTH))
+        if out is None:
+            out = np.zeros((n_runs, OUTPUT_WIDTH))
+        if out.shape != (n_runs, OUTPUT_WIDTH):
+            raise ValueError(f"Mount: the output array has shape {out.shape}, not {(n_runs, OUTPUT_WIDTH)}")
+        self.out = out
+        self.outputs = {name: out[:, first] if name == "t" else out[:, first:first + 3]
+                        for name, first in zip(OUTPUTS, (F_B, OMEGA, DOMEGA, THETA, NU, T))}
         self.time = math.nan
 
-    def _shape(self, x) -> np.ndarray:
-        """A copy, (N, 3): the caller's buffers (an FMU's inputs) change in place later."""
-        return np.array(x, dtype=float).reshape(self.n_runs, 3)
+    def _matrices(self, dt: float) -> None:
+        """[A_d | B_d] of every channel and axis for the step ``dt``: one discretisation per
+        distinct (K, ωn, ζ), kept for the last :data:`DISCRETE_CACHE` distinct steps (the
+        epochs' differences vary by a rounding error from step to step, over a few values)."""
+        if dt not in self._discrete_cache:
+            keys = np.stack([self.gain, self.omega_n, self.damping], axis=-1).reshape(-1, 3)
+            unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+            matrices = np.empty((len(unique), 3, 4))
+            for j, key in enumerate(unique):
+                matrices[j, :, :3], matrices[j, :, 3] = discretise(*key, dt)
+            if len(self._discrete_cache) >= DISCRETE_CACHE:
+                del self._discrete_cache[next(iter(self._discrete_cache))]
+            self._discrete_cache[dt] = matrices[inverse.ravel()].reshape(self.discrete.shape)
+        self.discrete = self._discrete_cache[dt]
+        self.dt = dt
 
-    def _rigid(self, t, f_b, omega, domega, theta, nu) -> None:
-        o = self.outputs
-        if self.vibration.active:
-            f_b = f_b + self.vibration.value(t)
-            nu = nu + self.vibration_integral
-        if self.unit_gain:
-            o["f_b"][:], o["nu_b"][:] = f_b, nu
-            o["omega_ib_b"][:], o["domega_ib_b"][:], o["theta_b"][:] = omega, domega, theta
-        else:
-            k, q = self.gain["linear"], self.gain["angular"]
-            o["f_b"][:], o["nu_b"][:] = k * f_b, k * nu
-            o["omega_ib_b"][:], o["domega_ib_b"][:], o["theta_b"][:] = q * omega, q * domega, q * theta
+    def _shape(self, x) -> np.ndarray:
+        """(N, 3) floats (the kernel reads the caller's arrays; it keeps what it needs)."""
+        return np.asarray(x, dtype=float).reshape(self.n_runs, 3)
 
     def start(self, t0: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
         """Take the inputs at the start time t0; the outputs there."""
         self.time = float(t0)
-        self.vibration_integral = np.zeros((self.n_runs, 3))
-        f_b, omega, domega, theta, nu = (self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b))
-        self.theta_in, self.nu_in = theta, nu
-        if self.rigid:
-            self._rigid(self.time, f_b, omega, domega, theta, nu)
-        else:
-            self.filters["linear"].start(f_b + self.vibration.value(self.time), nu)
-            self.filters["angular"].start(omega, theta)
-            self._filtered()
-        self.outputs["t"][:] = self.time
+        self.state[...] = 0.0
+        if self.vibration.active:
+            self._vibration[:, :3] = self.vibration.value(self.time)
+        mount_kernel(self.out, self.state, self.discrete, self.gain, self.mode, self.vibration.active,
+                     self._vibration, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
+                     self.time, 0.0)
         return self.outputs
-
-    def _filtered(self) -> None:
-        o = self.outputs
-        lin, ang = self.filters["linear"].state, self.filters["angular"].state
-        o["f_b"][:], o["nu_b"][:] = lin[..., 0], lin[..., 2]
-        o["omega_ib_b"][:], o["domega_ib_b"][:], o["theta_b"][:] = ang[..., 0], ang[..., 1], ang[..., 2]
 
     def step(self, t: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
         """Advance to the source epoch ``t`` (outputs updated in place and returned).
@@ -230,25 +289,27 @@ class MountBlock:
         An epoch equal to the previous one (the source has not moved) leaves the outputs
         unchanged; an earlier one is an error.
         """
-        if math.isnan(self.time):
-            raise ValueError("Mount: call start() before step()")
-        t = float(t)
+        return self.advance(float(t), *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)))
+
+    def advance(self, t: float, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
+                theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
+        """:meth:`step` with the inputs already (N, 3) float arrays (the ports' path)."""
         dt = t - self.time
         if dt == 0.0:
             return self.outputs
-        if dt < 0:
-            raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one {self.time!r}")
-        f_b, omega, domega, theta, nu = (self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b))
-        vib = self.vibration.integral(self.time, t) if self.vibration.active else None
-        if self.rigid:
-            if vib is not None:
-                self.vibration_integral = self.vibration_integral + vib
-            self._rigid(t, f_b, omega, domega, theta, nu)
-        else:
-            d_nu = nu - self.nu_in if vib is None else nu - self.nu_in + vib
-            self.filters["linear"].step(d_nu / dt, dt)
-            self.filters["angular"].step((theta - self.theta_in) / dt, dt)
-            self._filtered()
-        self.theta_in, self.nu_in, self.time = theta, nu, t
-        self.outputs["t"][:] = t
+        if not dt > 0:
+            if math.isnan(self.time):
+                raise ValueError("Mount: call start() before step()")
+            if dt < 0:
+                raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one {self.time!r}")
+        if self.mode == FILTERED and dt != self.dt:
+            self._matrices(dt)
+        vibration = self.vibration
+        if vibration.active:
+            self._vibration[:, 3:] = vibration.integral(self.time, t)
+            if self.rigid:
+                self._vibration[:, :3] = vibration.value(t)
+        mount_kernel(self.out, self.state, self.discrete, self.gain, self.mode, vibration.active,
+                     self._vibration, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, t, dt)
+        self.time = t
         return self.outputs

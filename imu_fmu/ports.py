@@ -58,19 +58,19 @@ class MountPorts(Ports):
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         values = {name: value for name, value in parameters.items() if name != "seed"}
-        self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"])
         self.out = PortArrays(self.outputs, n_runs)
-
-    @staticmethod
-    def _arguments(inputs):
-        return (epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"], inputs["domega_ib_b_in"],
-                inputs["theta_b_in"], inputs["nu_b_in"])
+        self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"], out=self.out.flat[float])
+        self.views = self.out.views
 
     def start(self, inputs):
-        return self.out.copy_from(self.block.start(*self._arguments(inputs)))
+        self.block.start(epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"], inputs["domega_ib_b_in"],
+                         inputs["theta_b_in"], inputs["nu_b_in"])
+        return self.views
 
     def step(self, t, h, inputs):
-        return self.out.copy_from(self.block.step(*self._arguments(inputs)))
+        self.block.advance(epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"],
+                           inputs["domega_ib_b_in"], inputs["theta_b_in"], inputs["nu_b_in"])
+        return self.views
 
 
 SENSOR_OUTPUTS = {
