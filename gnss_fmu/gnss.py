@@ -98,9 +98,13 @@ class GnssBlock:
     n_runs : int
     t_start : float
         Start of the run [s]: the first epoch is the first k·interval ≥ t_start.
+    outputs : mapping, optional
+        The arrays to write the outputs into, by name (:data:`OUTPUTS`; the ports hand
+        the views of their output arrays); allocated when not given.
     """
 
-    def __init__(self, parameters: Mapping, n_runs: int = 1, t_start: float = 0.0):
+    def __init__(self, parameters: Mapping, n_runs: int = 1, t_start: float = 0.0,
+                 outputs: Mapping[str, np.ndarray] | None = None):
         defaults = default_parameters()
         unknown = sorted(set(parameters) - set(defaults))
         if unknown:
@@ -134,9 +138,20 @@ class GnssBlock:
         self.markov = {"position": None, "velocity": None}   # b_k (N, 3), drawn at the first fix
         self.last_epoch = None
         self.next_index = int(np.ceil(t_start / self.interval - TIME_TOLERANCE))
+        #: the truth epochs below this are not measured (the next k·interval, less the tolerance)
+        self.measure_from = self.next_index * self.interval - TIME_TOLERANCE
+        #: measured fixes not released yet: (tag, r, v, valid, release time tag + latency)
         self.in_flight: deque = deque()
-        self.outputs = {name: np.zeros((n,) if size is None else (n, size), dtype=kind)
-                        for name, (size, kind) in OUTPUTS.items()}
+        self.release_at = np.inf  #: release time of the first fix in flight
+        if outputs is None:
+            outputs = {name: np.zeros((n,) if size is None else (n, size), dtype=kind)
+                       for name, (size, kind) in OUTPUTS.items()}
+        for name, (size, kind) in OUTPUTS.items():
+            shape = (n,) if size is None else (n, size)
+            if outputs[name].shape != shape or outputs[name].dtype != np.dtype(kind):
+                raise ValueError(f"gnss: the output {name} must be an array {shape} of {kind.__name__}")
+            outputs[name][...] = 0
+        self.outputs = dict(outputs)
         self.outputs["fix_t"][...] = t_start
 
     # -- error model -------------------------------------------------------------------
@@ -160,31 +175,37 @@ class GnssBlock:
 
     # -- the block ---------------------------------------------------------------------
     def _measure(self, r_i: np.ndarray, v_i: np.ndarray, t_truth: float) -> None:
-        if t_truth < self.next_index * self.interval - TIME_TOLERANCE:
-            return
+        """Measure the truth of epoch ``t_truth`` when it has reached the next epoch
+        k·interval (less the tolerance: :attr:`measure_from`)."""
         dt = None if self.last_epoch is None else t_truth - self.last_epoch
         e_r, e_v = self._error("position", dt), self._error("velocity", dt)
         self.last_epoch = t_truth
         self.next_index = int(np.floor(t_truth / self.interval + TIME_TOLERANCE)) + 1
+        self.measure_from = self.next_index * self.interval - TIME_TOLERANCE
         r_i = np.asarray(r_i, dtype=float).reshape(self.n_runs, 3)
         v_i = np.asarray(v_i, dtype=float).reshape(self.n_runs, 3)
-        self.in_flight.append((t_truth, r_i + e_r, v_i + e_v, not self.in_outage(t_truth)))
+        self.in_flight.append((t_truth, r_i + e_r, v_i + e_v, not self.in_outage(t_truth), t_truth + self.latency))
+        self.release_at = self.in_flight[0][4]
 
     def _release(self, now: float) -> None:
+        """Release the fixes in flight whose release time tag + latency has come (to
+        within the tolerance) by ``now``."""
         out = self.outputs
-        while self.in_flight and self.in_flight[0][0] + self.latency <= now + TIME_TOLERANCE:
-            tag, r_fix, v_fix, valid = self.in_flight.popleft()
+        while self.in_flight and self.in_flight[0][4] <= now + TIME_TOLERANCE:
+            tag, r_fix, v_fix, valid, _ = self.in_flight.popleft()
             out["fix_t"][...] = tag
             out["fix_valid"][...] = valid
             if valid:
                 out["fix_r_i"][...] = r_fix
                 out["fix_v_i"][...] = v_fix
             out["fix_count"] += 1
+        self.release_at = self.in_flight[0][4] if self.in_flight else np.inf
 
     def outputs_at_start(self, r_i: np.ndarray, v_i: np.ndarray, t: float) -> dict[str, np.ndarray]:
         """Outputs at the start time, from the truth at ``t`` (a fix if ``t`` is an epoch and
         the latency is zero)."""
-        self._measure(r_i, v_i, float(t))
+        if not float(t) < self.measure_from:
+            self._measure(r_i, v_i, float(t))
         self._release(float(t))
         return self.outputs
 
@@ -193,8 +214,11 @@ class GnssBlock:
         """Step [t, t + h] with the truth ``r_i``, ``v_i`` (N, 3) of epoch ``t_truth``.
 
         Returns the outputs at t + h (arrays updated in place, :data:`OUTPUTS`). An
-        invalid fix (outage) keeps the previous fix_r_i, fix_v_i on the outputs.
+        invalid fix (outage) keeps the previous fix_r_i, fix_v_i on the outputs. Most
+        steps neither measure nor release: two comparisons.
         """
-        self._measure(r_i, v_i, float(t_truth))
-        self._release(float(t) + float(h))
+        if not t_truth < self.measure_from:
+            self._measure(r_i, v_i, float(t_truth))
+        if self.release_at <= t + h + TIME_TOLERANCE:
+            self._release(float(t) + float(h))
         return self.outputs

@@ -29,14 +29,17 @@ class GnssPorts(Ports):
         return {name: (value, "") for name, value in default_parameters().items()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
-        self.block = GnssBlock(parameters, n_runs, start_time)
         self.out = PortArrays(self.outputs, n_runs)
+        self.views = self.out.views
+        self.block = GnssBlock(parameters, n_runs, start_time, outputs=self.views)  # writes into the views
 
     def start(self, inputs):
-        return self.out.copy_from(self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t")))
+        self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"))
+        return self.views
 
     def step(self, t, h, inputs):
         t_truth = epoch(inputs, "t")
         check_not_lagging("t", t_truth, t, h, TIME_TOLERANCE,
                           "connect it to the Trajectory's output t (the epoch of r_i and v_i)")
-        return self.out.copy_from(self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h))
+        self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h)
+        return self.views
