@@ -173,3 +173,37 @@ def test_same_seed_same_phases_different_seed_different_phases():
 def test_bad_mount_parameters_are_refused(parameters, message):
     with pytest.raises(ValueError, match=message):
         MountBlock(parameters)
+
+
+def test_filter_kernel_matches_the_discretisation_and_the_step_cache():
+    """x ← A_d x + B_d u per axis (the kernel) against a fresh discretisation of each step,
+    on steps that differ by rounding (the cache keeps one per distinct step), with inputs
+    given as column views of one array (an FMU's inputs)."""
+    block = MountBlock({"rigid": False, "linear_natural_frequency_hz": 30.0, "angular_damping_ratio": 0.4})
+    flat = np.zeros((1, 16))
+    views = [flat[:, 3 * k:3 * k + 3] for k in range(5)]
+    rng = np.random.default_rng(2)
+    flat[:, :15] = rng.normal(size=(1, 15))
+    block.start(0.0, *views)
+    state = {"linear": np.stack([block.outputs["f_b"][0], np.zeros(3), block.outputs["nu_b"][0]], -1),
+             "angular": np.stack([block.outputs["omega_ib_b"][0], block.outputs["domega_ib_b"][0],
+                                  block.outputs["theta_b"][0]], -1)}
+    previous = {"linear": flat[0, 12:15].copy(), "angular": flat[0, 9:12].copy()}
+    t = 0.0
+    for k in range(1, 60):
+        t_next = 0.1 + (k - 1) * 0.005 if k > 1 else 0.005
+        flat[:, :15] = rng.normal(size=(1, 15))
+        out = block.advance(t_next, *views)
+        dt = t_next - t
+        for channel, (gain, fn, zeta), integral in (
+                ("linear", (1.0, 30.0, 0.7), flat[0, 12:15]), ("angular", (1.0, 100.0, 0.4), flat[0, 9:12])):
+            ad, bd = discretise(gain, 2 * np.pi * fn, zeta, dt)
+            u = (integral - previous[channel]) / dt
+            state[channel] = np.einsum("ij,kj->ki", ad, state[channel]) + bd * u[:, None]
+            previous[channel] = integral.copy()
+        assert np.allclose(out["f_b"][0], state["linear"][:, 0], rtol=1e-13, atol=1e-13)
+        assert np.allclose(out["nu_b"][0], state["linear"][:, 2], rtol=1e-13, atol=1e-13)
+        assert np.allclose(out["omega_ib_b"][0], state["angular"][:, 0], rtol=1e-13, atol=1e-13)
+        assert np.allclose(out["theta_b"][0], state["angular"][:, 2], rtol=1e-13, atol=1e-13)
+        t = t_next
+    assert 1 < len(block._discrete_cache) <= 64

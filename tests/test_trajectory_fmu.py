@@ -56,3 +56,39 @@ def test_unknown_motion_is_reported_at_initialisation(product_fmus):
     s = scenario([component(product_fmus, "Trajectory", "Trajectory", "0.5", {"motion": "warp"})])
     with pytest.raises(SimulationError, match=r"(?s)'Trajectory': fmi2ExitInitializationMode.*warp"):
         run(s)
+
+
+def test_tabulated_steps_accumulate_the_integrals_and_keep_the_quaternion_continuous():
+    """The kernel that tabulates the steps integrated ahead against the step-by-step rule:
+    θ ← θ + Δθ, ν ← ν + Δν, dv_i = v_i − v_i before, q negated where q·q_previous < 0."""
+    from trajectory_fmu.motions import Kinematics
+    from trajectory_fmu.trajectory import COLUMNS, OUTPUTS, ROW_WIDTH, tabulate_steps
+
+    rng = np.random.default_rng(5)
+    n, m = 3, 40
+    q = np.cumsum(rng.normal(scale=0.05, size=(n, m, 4)), axis=1) + np.array([1.0, 0.0, 0.0, 0.0])
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    q[:, ::7] *= -1  # sign jumps for the kernel to undo
+    kinematics = Kinematics(*(rng.normal(size=(n, m, 3)) if name != "q_bi" else q for name in Kinematics._fields))
+    d_theta, d_nu, f_b = (rng.normal(size=(n, m, 3)) for _ in range(3))
+    row = rng.normal(size=(n, ROW_WIDTH))
+    table = np.empty((n, m, ROW_WIDTH))
+    tabulate_steps(table, row, d_theta, d_nu, *kinematics, f_b)
+
+    def column(name):
+        return table[..., COLUMNS[name]:COLUMNS[name] + OUTPUTS[name]]
+
+    theta, nu, v, q_previous = (row[:, COLUMNS[k]:COLUMNS[k] + OUTPUTS[k]].copy() for k in ("theta_b", "nu_b", "v_i", "q_bi"))
+    for k in range(m):
+        theta += d_theta[:, k]
+        nu += d_nu[:, k]
+        q_k = kinematics.q_bi[:, k].copy()
+        q_k[np.sum(q_k * q_previous, axis=-1) < 0] *= -1
+        assert np.array_equal(column("theta_b")[:, k], theta) and np.array_equal(column("nu_b")[:, k], nu)
+        assert np.array_equal(column("dv_i")[:, k], kinematics.v_i[:, k] - v)
+        assert np.array_equal(column("q_bi")[:, k], q_k)
+        assert np.array_equal(column("f_b")[:, k], f_b[:, k])
+        for name in ("r_i", "v_i", "a_i", "omega_ib_b", "domega_ib_b"):
+            assert np.array_equal(column(name)[:, k], getattr(kinematics, name)[:, k]), name
+        v, q_previous = kinematics.v_i[:, k], q_k
+    assert np.all(np.sum(column("q_bi")[:, 1:] * column("q_bi")[:, :-1], axis=-1) > 0)
