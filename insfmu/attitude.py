@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .jit import kernel
+
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b over the last axis, any leading shape: the products and differences of
@@ -162,31 +164,98 @@ def velocity_frame(r_i: np.ndarray, v_i: np.ndarray, a_i: np.ndarray, j_i: np.nd
         ω̇_y = −(j·z + a·ż)/|v| − ω_y (v·a)/|v|²,
         ω̇_z = (j·y + a·ẏ)/|v| − ω_z (v·a)/|v|².
 
-    Needs v ≠ 0 and r × v ≠ 0 (not for a purely radial motion).
+    q_vi is that of C_vi = [x y z]ᵀ by Shepperd's branch on the largest of C_00, C_11,
+    C_22 and the trace, in the canonical sign (scipy ``from_matrix`` of an orthogonal
+    matrix then ``as_quat(canonical=True)``, operation for operation: the results are the
+    same to the bit, tested). Needs v ≠ 0 and r × v ≠ 0 (not for a purely radial motion).
 
     Returns
     -------
     q_vi : (..., 4), omega_iv_v : (..., 3), domega_iv_v : (..., 3)
     """
-    h = cross(r_i, v_i)
-    dh = cross(r_i, a_i)
-    ddh = cross(v_i, a_i) + cross(r_i, j_i)
-    speed = np.linalg.norm(v_i, axis=-1)
-    h_norm = np.linalg.norm(h, axis=-1)
-    x = v_i / speed[..., None]
-    z = h / h_norm[..., None]
-    y = cross(z, x)
+    flat = [_flat(np.broadcast_to(x, np.broadcast_shapes(*(np.shape(y) for y in (r_i, v_i, a_i, j_i)))), 1)
+            for x in (r_i, v_i, a_i, j_i)]
+    lead = flat[0][1]
+    q, omega, domega = _velocity_frame(*(np.ascontiguousarray(f) for f, _ in flat))
+    return q.reshape(*lead, 4), omega.reshape(*lead, 3), domega.reshape(*lead, 3)
 
-    def dot(p, q):
-        return np.sum(p * q, axis=-1)
 
-    w_x = -dot(dh, y) / h_norm
-    w_y = -dot(a_i, z) / speed
-    w_z = dot(a_i, y) / speed
-    dy = w_x[..., None] * z - w_z[..., None] * x
-    dz = w_y[..., None] * x - w_x[..., None] * y
-    dw_x = -(dot(ddh, y) + dot(dh, dy)) / h_norm - w_x * dot(h, dh) / h_norm**2
-    dw_y = -(dot(j_i, z) + dot(a_i, dz)) / speed - w_y * dot(v_i, a_i) / speed**2
-    dw_z = (dot(j_i, y) + dot(a_i, dy)) / speed - w_z * dot(v_i, a_i) / speed**2
-    c_vi = np.stack([x, y, z], axis=-2)
-    return dcm_to_quat(c_vi), np.stack([w_x, w_y, w_z], -1), np.stack([dw_x, dw_y, dw_z], -1)
+@kernel(inline="always")
+def _dot(p0, p1, p2, q0, q1, q2):
+    return p0 * q0 + p1 * q1 + p2 * q2
+
+
+@kernel
+def _velocity_frame(r, v, a, j):
+    """:func:`velocity_frame` for (M, 3) arrays, point by point in numpy's operation order."""
+    m = r.shape[0]
+    q = np.empty((m, 4))
+    omega = np.empty((m, 3))
+    domega = np.empty((m, 3))
+    c = np.empty((3, 3))
+    quat = np.empty(4)
+    for n in range(m):
+        r0, r1, r2 = r[n, 0], r[n, 1], r[n, 2]
+        v0, v1, v2 = v[n, 0], v[n, 1], v[n, 2]
+        a0, a1, a2 = a[n, 0], a[n, 1], a[n, 2]
+        j0, j1, j2 = j[n, 0], j[n, 1], j[n, 2]
+        h0, h1, h2 = r1 * v2 - r2 * v1, r2 * v0 - r0 * v2, r0 * v1 - r1 * v0
+        dh0, dh1, dh2 = r1 * a2 - r2 * a1, r2 * a0 - r0 * a2, r0 * a1 - r1 * a0
+        ddh0 = (v1 * a2 - v2 * a1) + (r1 * j2 - r2 * j1)
+        ddh1 = (v2 * a0 - v0 * a2) + (r2 * j0 - r0 * j2)
+        ddh2 = (v0 * a1 - v1 * a0) + (r0 * j1 - r1 * j0)
+        speed = np.sqrt(_dot(v0, v1, v2, v0, v1, v2))
+        h_norm = np.sqrt(_dot(h0, h1, h2, h0, h1, h2))
+        x0, x1, x2 = v0 / speed, v1 / speed, v2 / speed
+        z0, z1, z2 = h0 / h_norm, h1 / h_norm, h2 / h_norm
+        y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
+        w_x = -_dot(dh0, dh1, dh2, y0, y1, y2) / h_norm
+        w_y = -_dot(a0, a1, a2, z0, z1, z2) / speed
+        w_z = _dot(a0, a1, a2, y0, y1, y2) / speed
+        dy0, dy1, dy2 = w_x * z0 - w_z * x0, w_x * z1 - w_z * x1, w_x * z2 - w_z * x2
+        dz0, dz1, dz2 = w_y * x0 - w_x * y0, w_y * x1 - w_x * y1, w_y * x2 - w_x * y2
+        va = _dot(v0, v1, v2, a0, a1, a2)
+        omega[n, 0], omega[n, 1], omega[n, 2] = w_x, w_y, w_z
+        domega[n, 0] = (-(_dot(ddh0, ddh1, ddh2, y0, y1, y2) + _dot(dh0, dh1, dh2, dy0, dy1, dy2)) / h_norm
+                        - w_x * _dot(h0, h1, h2, dh0, dh1, dh2) / (h_norm * h_norm))
+        domega[n, 1] = (-(_dot(j0, j1, j2, z0, z1, z2) + _dot(a0, a1, a2, dz0, dz1, dz2)) / speed
+                        - w_y * va / (speed * speed))
+        domega[n, 2] = ((_dot(j0, j1, j2, y0, y1, y2) + _dot(a0, a1, a2, dy0, dy1, dy2)) / speed
+                        - w_z * va / (speed * speed))
+        c[0, 0], c[0, 1], c[0, 2] = x0, x1, x2
+        c[1, 0], c[1, 1], c[1, 2] = y0, y1, y2
+        c[2, 0], c[2, 1], c[2, 2] = z0, z1, z2
+        trace = c[0, 0] + c[1, 1] + c[2, 2]
+        choice = 3
+        best = trace
+        for i in (2, 1, 0):  # the first of equal maxima wins, as argmax
+            if c[i, i] >= best:
+                choice, best = i, c[i, i]
+        # quat = (x, y, z, w) as scipy builds it
+        if choice == 3:
+            quat[0] = c[2, 1] - c[1, 2]
+            quat[1] = c[0, 2] - c[2, 0]
+            quat[2] = c[1, 0] - c[0, 1]
+            quat[3] = 1.0 + trace
+        else:
+            i = choice
+            k1 = (i + 1) % 3
+            k2 = (k1 + 1) % 3
+            quat[i] = 1.0 - trace + 2.0 * c[i, i]
+            quat[k1] = c[k1, i] + c[i, k1]
+            quat[k2] = c[k2, i] + c[i, k2]
+            quat[3] = c[k2, k1] - c[k1, k2]
+        norm = np.sqrt(quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3])
+        sign = 1.0  # scipy's canonical form: w ≥ 0, and for w = 0 the first non-zero part > 0
+        if quat[3] < 0.0:
+            sign = -1.0
+        elif quat[3] == 0.0:
+            for i in range(3):
+                if quat[i] != 0.0:
+                    sign = -1.0 if quat[i] < 0.0 else 1.0
+                    break
+        q[n, 0] = sign * (quat[3] / norm)
+        q[n, 1] = sign * (quat[0] / norm)
+        q[n, 2] = sign * (quat[1] / norm)
+        q[n, 3] = sign * (quat[2] / norm)
+    return q, omega, domega

@@ -132,6 +132,20 @@ def test_velocity_frame_axes_and_rates():
     assert np.abs((q_plus[1] - q_minus[1]) / dt - domega).max() < FINITE_DIFFERENCE
 
 
+def test_velocity_frame_quaternion_is_scipys_of_the_axes_to_the_bit():
+    """The kernel's Shepperd branch and canonical sign against scipy's from_matrix on the
+    axes x = v/|v|, z = h/|h|, y = z × x, over orbits of every orientation (every branch)."""
+    r = RNG.normal(size=(20000, 3)) * 7e6
+    v = RNG.normal(size=(20000, 3)) * 7e3
+    q_vi, _, _ = velocity_frame(r, v, RNG.normal(size=(20000, 3)), RNG.normal(size=(20000, 3)))
+    x = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    h = np.cross(r, v)
+    z = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    c_vi = np.stack([x, np.cross(z, x), z], axis=-2)
+    expected = Rotation.from_matrix(c_vi).as_quat(canonical=True, scalar_first=True)
+    assert np.array_equal(q_vi, expected)
+
+
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_quat_about_axis_is_passive(axis):
     angle = 0.4
