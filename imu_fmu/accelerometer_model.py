@@ -29,23 +29,69 @@ Integrated over a sample interval the angular-acceleration term is exact for any
 The coefficient array ``c`` is (N, 3, 11) in SI, laid out by
 :data:`imu_fmu.calibration.ACCEL_LAYOUT`.
 
-Public: :func:`accel_error`, :func:`accel_output`, :data:`ALL_TERMS`.
+**Implementation** (as :mod:`imu_fmu.gyro_model`): :func:`accel_axis_error` is the model
+of one accelerometer of one run in a numba kernel, called by the ImuSensor's and the
+SensorCorrection's step kernels; :func:`accel_error` loops it over runs and axes. Terms
+as a bit mask (:func:`term_mask`); the operations in numpy's former order.
+
+Public: :func:`accel_axis_error`, :func:`accel_error`, :func:`accel_output`,
+:func:`term_mask`, :data:`KEYS`, :data:`ALL_TERMS`.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from imu_fmu.gyro_model import NEXT, OTHER
+from insfmu.jit import kernel
 
 #: pendulum axis p and hinge axis o of the accelerometer on body axis k
 PENDULUM, HINGE = NEXT, OTHER
-ALL_TERMS = frozenset(("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment_hinge",
-                       "misalignment_pendulum", "cross_coupling", "angular_acceleration", "angular_rate"))
+#: coefficient keys in layout order (bit i of a term mask is KEYS[i])
+KEYS = ("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment_hinge", "misalignment_pendulum",
+        "cross_coupling", "angular_acceleration", "angular_rate")
+ALL_TERMS = frozenset(KEYS)
+_ASYMMETRY, _K2, _K3, _MIS_HINGE, _MIS_PENDULUM, _CROSS, _ANGULAR_ACCELERATION, _ANGULAR_RATE = (
+    1 << KEYS.index(k) for k in KEYS[2:])
+
+
+def term_mask(terms: frozenset[str] | None = None) -> int:
+    """The bit mask of ``terms`` (default all) for :func:`accel_axis_error`."""
+    return sum(1 << i for i, key in enumerate(KEYS) if terms is None or key in terms)
+
+
+@kernel
+def accel_axis_error(c, k, a, fp, fo, alpha_o, w, wp, terms):
+    """e_k of the module docstring (without the random error) for one run.
+
+    c : (3, ≥11) coefficients of the run, SI; k : sensor (input) axis; a : the input the
+    accelerometer senses on its own axis (f_k, or after a dead band / threshold); fp, fo :
+    specific force on its pendulum and hinge axes; alpha_o : angular acceleration about
+    the hinge axis; w, wp : body rate about the input and pendulum axes; terms : bit mask
+    (:func:`term_mask`) of the non-zero terms.
+    """
+    e = c[k, 0] + c[k, 1] * a
+    e = e + c[k, 2] * abs(a) if terms & _ASYMMETRY else e
+    e = e + (c[k, 3] + c[k, 4] * a) * (a * a) if terms & (_K2 | _K3) else e
+    e = e + c[k, 5] * fp - c[k, 6] * fo if terms & (_MIS_HINGE | _MIS_PENDULUM) else e
+    e = e + a * (c[k, 7] * fp + c[k, 8] * fo) if terms & _CROSS else e
+    e = e + c[k, 9] * alpha_o if terms & _ANGULAR_ACCELERATION else e
+    e = e + c[k, 10] * w * wp if terms & _ANGULAR_RATE else e
+    return e
+
+
+@kernel
+def _error(c, f, omega, domega, own, terms, out):
+    for n in range(f.shape[0]):
+        for k in range(3):
+            p, o = (k + 1) % 3, (k + 2) % 3
+            out[n, k] = accel_axis_error(c[n], k, own[n, k], f[n, p], f[n, o], domega[n, o], omega[n, k],
+                                         omega[n, p], terms)
 
 
 def accel_error(c: np.ndarray, f: np.ndarray, omega: np.ndarray, domega: np.ndarray,
                 f_own: np.ndarray | None = None, terms: frozenset[str] | None = None) -> np.ndarray:
-    """Deterministic error e_k of the module docstring (without the random error).
+    """Deterministic error e_k of the module docstring (without the random error),
+    :func:`accel_axis_error` for every run and axis.
 
     Parameters
     ----------
@@ -63,22 +109,11 @@ def accel_error(c: np.ndarray, f: np.ndarray, omega: np.ndarray, domega: np.ndar
     -------
     (N, 3) error [m/s²].
     """
-    on = ALL_TERMS if terms is None else terms
-    a = f if f_own is None else f_own
-    e = c[..., 0] + c[..., 1] * a
-    if "asymmetry" in on:
-        e = e + c[..., 2] * np.abs(a)
-    if "k2" in on or "k3" in on:
-        e = e + (c[..., 3] + c[..., 4] * a) * (a * a)
-    if "misalignment_hinge" in on or "misalignment_pendulum" in on:
-        e = e + c[..., 5] * f[:, PENDULUM] - c[..., 6] * f[:, HINGE]
-    if "cross_coupling" in on:
-        e = e + a * (c[..., 7] * f[:, PENDULUM] + c[..., 8] * f[:, HINGE])
-    if "angular_acceleration" in on:
-        e = e + c[..., 9] * domega[:, HINGE]
-    if "angular_rate" in on:
-        e = e + c[..., 10] * omega * omega[:, PENDULUM]
-    return e
+    f, omega, domega = (np.asarray(x, float) for x in (f, omega, domega))
+    out = np.empty(f.shape)
+    _error(np.asarray(c, float), f, omega, domega, f if f_own is None else np.asarray(f_own, float),
+           term_mask(terms), out)
+    return out
 
 
 def accel_output(c: np.ndarray, f: np.ndarray, omega: np.ndarray, domega: np.ndarray) -> np.ndarray:

@@ -29,10 +29,14 @@ sides can never disagree on what was calibrated. The true values never leave the
 ImuSensor (they are in no output and no file); a test or a report gets them from
 :attr:`imu_fmu.imu_sensor.ImuSensorBlock.true_gyro` / ``true_accel``.
 
+The block kernels evaluate the temperature laws with :func:`coefficients_at` on a bank's
+:meth:`~CoefficientBank.packed` arrays (one run at a time, Horner as below).
+
 Public: :class:`Coefficient`, :data:`COEFFICIENTS`, :data:`GYRO_LAYOUT`,
 :data:`ACCEL_LAYOUT`, :class:`CoefficientBank` (``at``, ``get``, ``active_terms``,
-``corrected_only``), :func:`coefficient_parameter_names`, :func:`calibrated_banks`,
-:func:`draw_true_bank`, :func:`real_parameter`.
+``corrected_only``, ``packed``), :func:`coefficients_at`,
+:func:`coefficient_parameter_names`, :func:`calibrated_banks`, :func:`draw_true_bank`,
+:func:`real_parameter`.
 """
 from __future__ import annotations
 
@@ -42,6 +46,7 @@ from typing import Mapping
 import numpy as np
 
 from imu_fmu import units
+from insfmu.jit import kernel
 from insfmu.random_streams import RandomStreams
 
 #: suffixes of the parameters that every coefficient has besides its calibrated value
@@ -121,6 +126,25 @@ def coefficient_parameter_names() -> list[str]:
     return [c.name + s for c in COEFFICIENTS for s in ("",) + SUFFIXES]
 
 
+@kernel
+def coefficients_at(bank, thermal, first, n, delta_t, out):
+    """The coefficients of run n at ΔT = ``delta_t`` into ``out`` (3, E): for the elements
+    e with ``thermal[first + e]``, c(T) = c + ΔT·(c_t1 + ΔT·(c_t2 + ΔT·c_t3)) (Horner), the others
+    c. ``bank`` is (N, 3, E, 4) of :meth:`CoefficientBank.packed`."""
+    for k in range(3):
+        for e in range(out.shape[1]):
+            c = bank[n, k, e, 0]
+            if thermal[first + e]:
+                c = c + delta_t * (bank[n, k, e, 1] + delta_t * (bank[n, k, e, 2] + delta_t * bank[n, k, e, 3]))
+            out[k, e] = c
+
+
+@kernel
+def _values_at(bank, thermal, delta_t, out):
+    for n in range(out.shape[0]):
+        coefficients_at(bank, thermal, 0, n, delta_t[n], out[n])
+
+
 @dataclass
 class CoefficientBank:
     """The coefficients of one triad (gyro or accelerometer) for N runs, in SI.
@@ -135,8 +159,7 @@ class CoefficientBank:
     value: np.ndarray
     temperature: np.ndarray | None
     corrected: dict[str, bool]
-    _last: tuple | None = field(default=None, init=False, repr=False, compare=False)  # (ΔT, values)
-    _thermal: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    _packed: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def layout(self) -> dict[str, slice]:
@@ -144,21 +167,30 @@ class CoefficientBank:
 
     def at(self, delta_t: np.ndarray | float) -> np.ndarray:
         """Values at ΔT = T − T_ref (scalar or (N,), the ISA's temperature): (N, 3, E),
-        c(T) = c + c_t1·ΔT + c_t2·ΔT² + c_t3·ΔT³ (Horner)."""
+        c(T) = c + c_t1·ΔT + c_t2·ΔT² + c_t3·ΔT³ (:func:`coefficients_at`)."""
         if self.temperature is None:
             return self.value
-        d = np.zeros(self.value.shape[0]) + delta_t
-        if self._last is not None and np.array_equal(d, self._last[0]):
-            return self._last[1]  # a held temperature reading: the values of the last call
-        if self._thermal is None:  # the elements with a temperature law in some run and axis
-            self._thermal = np.flatnonzero(np.any(self.temperature, axis=(0, 1, 3)))
-        e = self._thermal
-        t = self.temperature[:, :, e]
-        c = d[:, None, None]
-        values = self.value.copy()
-        values[:, :, e] += c * (t[..., 0] + c * (t[..., 1] + c * t[..., 2]))
-        self._last = (d, values)
-        return values
+        bank, thermal = self.packed()
+        out = np.empty(self.value.shape)
+        _values_at(bank, thermal, np.zeros(self.value.shape[0]) + delta_t, out)
+        return out
+
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(bank, thermal)`` for :func:`coefficients_at`: ``bank[n, axis, e]`` is
+        (value, c_t1, c_t2, c_t3), (N, 3, E, 4); ``thermal[e]`` whether element e has a
+        temperature law in some run and axis, (E,) bool. Computed once (a bank is not changed
+        after it is made)."""
+        if self._packed is None:
+            self._packed = self._pack()
+        return self._packed
+
+    def _pack(self) -> tuple[np.ndarray, np.ndarray]:
+        bank = np.zeros(self.value.shape + (4,))
+        bank[..., 0] = self.value
+        if self.temperature is None:
+            return bank, np.zeros(self.value.shape[2], bool)
+        bank[..., 1:] = self.temperature
+        return bank, np.any(self.temperature, axis=(0, 1, 3))
 
     def active_terms(self) -> frozenset[str]:
         """Keys of the coefficients that are not zero (value or temperature law) in some run."""

@@ -34,29 +34,76 @@ The coefficient array ``c`` is (N, 3, 17) in SI, laid out by
 :data:`imu_fmu.calibration.GYRO_LAYOUT`; the same function evaluated with the
 calibrated coefficients is the model that SensorCorrection inverts.
 
-Public: :func:`gyro_rate_error`, :func:`gyro_output`, :func:`force_products`,
-:data:`NEXT`, :data:`OTHER`, :data:`ALL_TERMS`.
+**Implementation.** :func:`gyro_axis_error` is the model of one sensor of one run, scalar
+arithmetic in a numba kernel (:mod:`insfmu.jit`): the ImuSensor's and the
+SensorCorrection's step kernels call it, so both blocks evaluate the same compiled
+function; :func:`gyro_rate_error` loops it over runs and axes (tests, analysis). The
+terms in use are a bit mask (:func:`term_mask`, bit i for key i of :data:`KEYS`); a term
+off is skipped, not added as zero. The operations are in the order numpy evaluated
+them before (the products with the g-sensitivities summed as numpy's ``einsum`` does,
+even and odd elements apart), so the numbers are the same bit for bit.
+
+Public: :func:`gyro_axis_error`, :func:`gyro_rate_error`, :func:`gyro_output`,
+:func:`term_mask`, :data:`KEYS`, :data:`NEXT`, :data:`OTHER`,
+:data:`ALL_TERMS`.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from insfmu.jit import kernel
+
 #: for sensor axis k, the cyclically next axis j = k + 1 and the other l = k + 2
 NEXT = np.array([1, 2, 0])
 OTHER = np.array([2, 0, 1])
-ALL_TERMS = frozenset(("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment", "g_sensitivity",
-                       "g2_sensitivity", "anisoinertia"))
+#: coefficient keys in layout order (bit i of a term mask is KEYS[i])
+KEYS = ("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment", "g_sensitivity", "g2_sensitivity",
+        "anisoinertia")
+ALL_TERMS = frozenset(KEYS)
+_ASYMMETRY, _K2, _K3, _MISALIGNMENT, _G, _G2, _ANISOINERTIA = (1 << KEYS.index(k) for k in KEYS[2:])
 
 
-def force_products(f: np.ndarray) -> np.ndarray:
-    """(fx², fy², fz², fx·fy, fx·fz, fy·fz), (N, 6), the order of the g²-sensitivity."""
-    fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
-    return np.stack([fx * fx, fy * fy, fz * fz, fx * fy, fx * fz, fy * fz], axis=-1)
+def term_mask(terms: frozenset[str] | None = None) -> int:
+    """The bit mask of ``terms`` (default all) for :func:`gyro_axis_error`."""
+    return sum(1 << i for i, key in enumerate(KEYS) if terms is None or key in terms)
+
+
+@kernel
+def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
+    """e_k of the module docstring (without the random drift) for one run.
+
+    c : (3, 17) coefficients of the run, SI; k : sensor axis; w : the rate the gyro senses
+    on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
+    l = k+2 cyclic); fx, fy, fz : specific force; optical : drop the acceleration terms;
+    terms : bit mask (:func:`term_mask`) of the non-zero terms.
+    """
+    e = c[k, 0] + c[k, 1] * w
+    e = e + c[k, 2] * abs(w) if terms & _ASYMMETRY else e
+    e = e + (c[k, 3] + c[k, 4] * w) * (w * w) if terms & (_K2 | _K3) else e
+    e = e + c[k, 5] * wj + c[k, 6] * wl if terms & _MISALIGNMENT else e
+    e = e + c[k, 16] * (wj * wl) if terms & _ANISOINERTIA else e
+    if optical:
+        return e
+    # Σ_m D_km f_m, summed as numpy's einsum did: even elements, then the odd ones
+    e = e + (0.0 + ((c[k, 7] * fx + c[k, 9] * fz) + c[k, 8] * fy)) if terms & _G else e
+    e = e + (0.0 + (((c[k, 10] * (fx * fx) + c[k, 12] * (fz * fz)) + c[k, 14] * (fx * fz)) +
+                    ((c[k, 11] * (fy * fy) + c[k, 13] * (fx * fy)) + c[k, 15] * (fy * fz)))) if terms & _G2 else e
+    return e
+
+
+@kernel
+def _rate_error(c, omega, f, optical, own, terms, out):
+    for n in range(omega.shape[0]):
+        for k in range(3):
+            j, m = (k + 1) % 3, (k + 2) % 3
+            out[n, k] = gyro_axis_error(c[n], k, own[n, k], omega[n, j], omega[n, m], f[n, 0], f[n, 1], f[n, 2],
+                                        optical, terms)
 
 
 def gyro_rate_error(c: np.ndarray, omega: np.ndarray, f: np.ndarray, optical: bool = False,
                     omega_own: np.ndarray | None = None, terms: frozenset[str] | None = None) -> np.ndarray:
-    """Deterministic rate error e_k of the module docstring (without the random drift).
+    """Deterministic rate error e_k of the module docstring (without the random drift),
+    :func:`gyro_axis_error` for every run and axis.
 
     Parameters
     ----------
@@ -75,23 +122,11 @@ def gyro_rate_error(c: np.ndarray, omega: np.ndarray, f: np.ndarray, optical: bo
     -------
     (N, 3) rate error [rad/s].
     """
-    on = ALL_TERMS if terms is None else terms
-    w = omega if omega_own is None else omega_own
-    e = c[..., 0] + c[..., 1] * w
-    if "asymmetry" in on:
-        e = e + c[..., 2] * np.abs(w)
-    if "k2" in on or "k3" in on:
-        e = e + (c[..., 3] + c[..., 4] * w) * (w * w)
-    if "misalignment" in on:
-        e = e + c[..., 5] * omega[:, NEXT] + c[..., 6] * omega[:, OTHER]
-    if "anisoinertia" in on:
-        e = e + c[..., 16] * (omega[:, NEXT] * omega[:, OTHER])
-    if not optical:
-        if "g_sensitivity" in on:
-            e = e + np.einsum("nkm,nm->nk", c[..., 7:10], f)
-        if "g2_sensitivity" in on:
-            e = e + np.einsum("nkm,nm->nk", c[..., 10:16], force_products(f))
-    return e
+    omega, f = np.asarray(omega, float), np.asarray(f, float)
+    out = np.empty(omega.shape)
+    _rate_error(np.asarray(c, float), omega, f, bool(optical), omega if omega_own is None else np.asarray(omega_own, float),
+                term_mask(terms), out)
+    return out
 
 
 def gyro_output(c: np.ndarray, omega: np.ndarray, f: np.ndarray, optical: bool = False) -> np.ndarray:

@@ -61,18 +61,15 @@ class SensorCorrectionPorts(Ports):
                 **{name: (value, docs.get(name, "")) for name, value in isa_defaults().items()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
-        self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs)
         self.out = PortArrays(self.outputs, n_runs)
-        self.units = range(1, self.block.n_units + 1)
+        self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs, out=self.out)
+        self.unit_inputs = [f"{name}_{u}" for u in (1, 2) for name in UNIT_INPUTS]
 
     def start(self, inputs):
-        return self.out.copy_from(self.block.start(epoch(inputs, "t_in")))
+        return self.block.start(epoch(inputs, "t_in"))
 
     def step(self, t, h, inputs):
-        def units(name):
-            return [inputs[f"{name}_{u}"] for u in self.units]
-        return self.out.copy_from(self.block.step(epoch(inputs, "t_in"), units("dtheta"), units("dv"),
-                                                  units("temperature"), units("saturated"), units("valid")))
+        return self.block.step_units(epoch(inputs, "t_in"), *[inputs[name] for name in self.unit_inputs])
 
 
 STRAPDOWN_DESCRIPTIONS = {

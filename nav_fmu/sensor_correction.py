@@ -1,14 +1,17 @@
 """The SensorCorrection block: inversion of the ISA output models, dual-ISA averaging and
 failure isolation.
 
-Plain numpy with a leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py``
-only copies values in and out. Source: DESIGN §2 and §5, the source's "sensor
+A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only copies
+values in and out. The step is one numba kernel (:mod:`insfmu.jit`), :func:`_correction_step`,
+that loops over the runs with scalar arithmetic: the same machine code for one run (the
+FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
+:class:`insfmu.ports.PortArrays`. Source: DESIGN §2 and §5, the source's "sensor
 corrections" block (§4.5, Fig. 34): the navigation side inverts the output models of the
 ImuSensor with the *calibrated* coefficients at the *measured* temperature.
 
-**Models inverted** (the same functions the ImuSensor evaluates, with another bank):
-gyro :func:`imu_fmu.gyro_model.gyro_rate_error` (IEEE Std 952/517, source Eq. 47),
-accelerometer :func:`imu_fmu.accelerometer_model.accel_error` (IEEE Std 1293, source
+**Models inverted** (the same compiled functions the ImuSensor evaluates, with another
+bank): gyro :func:`imu_fmu.gyro_model.gyro_axis_error` (IEEE Std 952/517, source Eq. 47),
+accelerometer :func:`imu_fmu.accelerometer_model.accel_axis_error` (IEEE Std 1293, source
 Eq. 49). Per sample of length Δt = t_k − t_(k−1) (from the input epochs) the measured
 mean rates are ω_m = Δθ_out/Δt and f_m = Δv_out/Δt, and the true mean rates ω, f solve
 
@@ -34,8 +37,10 @@ set tolerance"): start from f⁰ = f_m, ω⁰ = ω_m; iteration i does
    max_k |r_a,k| ≤ tol·(1 + max_k |f_m,k|) [m/s²] and max_k |r_g,k| ≤ tol·(1 + max_k |ω_m,k|)
    [rad/s] (``tolerance`` = tol, relative with a floor of one SI unit).
 
-so the recovered increments ω·Δt, f·Δt are within ≈ tol·(1 + |x_m|)·Δt of the exact
-inverse. A model linear in the inputs converges at the first iteration; ``iterations``
+(J⁻¹r: a division when J is diagonal — no cross-axis term corrected —, else Gaussian
+elimination with partial pivoting, :func:`_solve3`) so the recovered increments ω·Δt, f·Δt
+are within ≈ tol·(1 + |x_m|)·Δt of the exact inverse. Each run iterates until it has
+converged (its own loop exit). A model linear in the inputs converges at the first iteration; ``iterations``
 is the count of the first converged iteration, ``converged`` false when
 ``max_iterations`` iterations did not reach the tolerance (the last iterate is output).
 
@@ -84,20 +89,21 @@ step whose input epoch has not moved (no new sample) outputs zero increments and
 ``units_used`` 0.
 
 Public: :class:`SensorCorrectionBlock`, :func:`invert_output_models`,
-:func:`check_settings`, :data:`SETTINGS`, :data:`OUTPUTS`.
+:func:`check_settings`, :data:`SETTINGS`, :data:`OUTPUTS`, :data:`OUTPUT_KINDS`.
 """
 from __future__ import annotations
 
 import math
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
-from imu_fmu.accelerometer_model import ALL_TERMS as ACCEL_TERMS, HINGE, PENDULUM, accel_error
-from insfmu.attitude import max_abs
-from imu_fmu.calibration import CoefficientBank, calibrated_banks, real_parameter
-from imu_fmu.gyro_model import ALL_TERMS as GYRO_TERMS, NEXT, OTHER, gyro_rate_error
+from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
+from imu_fmu.calibration import coefficients_at, calibrated_banks, real_parameter
+from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.presets import resolve_parameters
+from insfmu.jit import kernel
+from insfmu.ports import Port, PortArrays
 
 #: the correction's own parameters (not in the ISA presets) and their defaults
 SETTINGS = {
@@ -120,7 +126,6 @@ SETTING_DESCRIPTIONS = {
 OUTPUTS = {"dtheta_b": 3, "dv_b": 3, "omega_b": 3, "f_b": 3, "t": None, "converged": None, "iterations": None,
            "unit_failed_1": None, "unit_failed_2": None, "units_used": None}
 OUTPUT_KINDS = {"converged": bool, "unit_failed_1": bool, "unit_failed_2": bool, "iterations": int, "units_used": int}
-_AXES = np.arange(3)
 
 
 def check_settings(settings: Mapping) -> None:
@@ -141,101 +146,326 @@ def check_settings(settings: Mapping) -> None:
             raise ValueError(f"sensor correction parameter {name}={x!r} must be a finite number > 0")
 
 
-def _gyro_jacobian(c: np.ndarray, omega: np.ndarray, terms: frozenset[str] | None = None) -> np.ndarray:
-    """I + ∂e_g/∂ω, (M, 3, 3); only its diagonal, (M, 3), when no cross-axis term is in ``terms``."""
-    on = GYRO_TERMS if terms is None else terms
-    slope = 1.0 + c[..., 1]
-    if "asymmetry" in on:
-        slope = slope + c[..., 2] * np.sign(omega)
-    if "k2" in on or "k3" in on:
-        slope = slope + (2.0 * c[..., 3] + 3.0 * c[..., 4] * omega) * omega
-    if "misalignment" not in on and "anisoinertia" not in on:
-        return slope
-    j = np.zeros(omega.shape + (3,))
-    j[:, _AXES, _AXES] = slope
-    j[:, _AXES, NEXT] += c[..., 5] + c[..., 16] * omega[:, OTHER]
-    j[:, _AXES, OTHER] += c[..., 6] + c[..., 16] * omega[:, NEXT]
-    return j
 
 
-def _accel_jacobian(c: np.ndarray, f: np.ndarray, terms: frozenset[str] | None = None) -> np.ndarray:
-    """I + ∂e_a/∂f, (M, 3, 3); only its diagonal, (M, 3), when no cross-axis term is in ``terms``."""
-    on = ACCEL_TERMS if terms is None else terms
-    fp, fo = f[:, PENDULUM], f[:, HINGE]
-    slope = 1.0 + c[..., 1]
-    if "asymmetry" in on:
-        slope = slope + c[..., 2] * np.sign(f)
-    if "k2" in on or "k3" in on:
-        slope = slope + (2.0 * c[..., 3] + 3.0 * c[..., 4] * f) * f
-    if "cross_coupling" in on:
-        slope = slope + c[..., 7] * fp + c[..., 8] * fo
-    elif "misalignment_hinge" not in on and "misalignment_pendulum" not in on:
-        return slope
-    j = np.zeros(f.shape + (3,))
-    j[:, _AXES, _AXES] = slope
-    j[:, _AXES, PENDULUM] += c[..., 5] + c[..., 7] * f
-    j[:, _AXES, HINGE] += -c[..., 6] + c[..., 8] * f
-    return j
+# --- the step kernel ---------------------------------------------------------------
+_G_ASYMMETRY, _G_K23, _G_CROSS = (gyro_mask(frozenset(t)) for t in (
+    ("asymmetry",), ("k2", "k3"), ("misalignment", "anisoinertia")))
+_A_ASYMMETRY, _A_K23, _A_CROSS_COUPLING, _A_MISALIGNMENT = (accel_mask(frozenset(t)) for t in (
+    ("asymmetry",), ("k2", "k3"), ("cross_coupling",), ("misalignment_hinge", "misalignment_pendulum")))
+# config (int): settings, then the "has a temperature law" flags of the gyro (17) and accelerometer (11) elements
+C_UNITS, C_MAX_ITERATIONS, C_OPTICAL, C_GYRO_TERMS, C_ACCEL_TERMS, C_PERSISTENCE, C_GYRO_THERMAL = range(7)
+C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
+C_SIZE = C_ACCEL_THERMAL + 11
+# limits (float): the tolerance, then the disagreement thresholds of dtheta x, y, z and dv x, y, z
+L_TOLERANCE, L_THRESHOLDS = 0, 1
+# runs (float, per unit and run): T_ref, the recovered mean rates of the last two samples (newest first),
+# the raw increments of the last sample, the corrected increments of the last three (oldest first), the roughness
+R_TREF, R_HISTORY, R_RAW, R_CORRECTED, R_ROUGHNESS = 0, 1, 7, 13, 31
+R_SIZE = 32
+# flags (int, per unit and run): samples each raw channel repeated, the latch; unit 0 also the disagreement run
+F_CONSTANT, F_LATCHED, F_DISAGREEMENT = 0, 6, 7
+F_SIZE = 8
+# counters (int): samples in the rate history (≤ 2), raw increments held (0/1), corrected history (≤ 3)
+K_HISTORY, K_RAW, K_CORRECTED = 0, 1, 2
+# output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
+O_DTHETA, O_DV, O_OMEGA, O_F, O_T = 0, 3, 6, 9, 12
+O_CONVERGED, O_FAILED_1, O_FAILED_2 = 0, 1, 2
+O_ITERATIONS, O_UNITS_USED = 0, 1
 
 
-def _newton_step(x: np.ndarray, jacobian: np.ndarray, residual: np.ndarray) -> np.ndarray:
-    """x − J⁻¹ r, for J (M, 3, 3) or a diagonal J given as (M, 3)."""
-    if jacobian.ndim == 2:
-        return x - residual / jacobian
-    return x - np.linalg.solve(jacobian, residual[..., None])[..., 0]
+@kernel
+def _sign(x):
+    """np.sign: ±1, 0 for zero, nan for nan."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0 if x == 0.0 else x
 
 
-def invert_output_models(gyro_c: np.ndarray, accel_c: np.ndarray, omega_m: np.ndarray, f_m: np.ndarray,
-                         domega, tolerance: float, max_iterations: int, optical: bool = False,
-                         gyro_terms: frozenset[str] | None = None, accel_terms: frozenset[str] | None = None):
-    """Solve the coupled output models for the true mean rates (module docstring, "Solver").
+@kernel
+def _max_abs(x):
+    """max_k |x_k| of a 3-vector, nan if any is nan (np.maximum)."""
+    m = abs(x[0])
+    for k in (1, 2):
+        a = abs(x[k])
+        if not (m >= a or m != m):
+            m = a
+    return m
 
-    Parameters
-    ----------
-    gyro_c, accel_c : (M, 3, 17), (M, 3, 11) coefficients to remove, SI, at the measured temperature
-    omega_m, f_m : (M, 3) measured mean rate [rad/s] and specific force [m/s²]
-    domega : callable ω (M, 3) → angular acceleration α (M, 3) [rad/s²] used in the
-        accelerometer model (held fixed during an accelerometer step)
-    tolerance, max_iterations : the stopping rule
-    optical : drop the gyro acceleration terms
-    gyro_terms, accel_terms : the non-zero terms (speed only)
 
-    Returns
-    -------
-    (omega, f, converged (M,) bool, iterations (M,) int): ``iterations`` is the first
-    converged iteration, ``max_iterations`` where it did not converge.
-    """
-    omega, f = omega_m.copy(), f_m.copy()
-    limit_a = tolerance * (1.0 + max_abs(f_m))
-    limit_g = tolerance * (1.0 + max_abs(omega_m))
-    converged = np.zeros(omega.shape[0], bool)
-    iterations = np.full(omega.shape[0], max_iterations, dtype=int)
-    alpha = domega(omega)
-    r_a = f + accel_error(accel_c, f, omega, alpha, terms=accel_terms) - f_m
-    for i in range(1, max_iterations + 1):
-        f_new = _newton_step(f, _accel_jacobian(accel_c, f, accel_terms), r_a)
-        r_g = omega + gyro_rate_error(gyro_c, omega, f_new, optical, terms=gyro_terms) - omega_m
-        omega_new = _newton_step(omega, _gyro_jacobian(gyro_c, omega, gyro_terms), r_g)
-        r_g = omega_new + gyro_rate_error(gyro_c, omega_new, f_new, optical, terms=gyro_terms) - omega_m
-        alpha = domega(omega_new)
-        r_a_new = f_new + accel_error(accel_c, f_new, omega_new, alpha, terms=accel_terms) - f_m
-        if converged.any():  # a converged run keeps its solution while others iterate
-            keep = converged[:, None]
-            f, omega, r_a = np.where(keep, f, f_new), np.where(keep, omega, omega_new), np.where(keep, r_a, r_a_new)
+@kernel
+def _solve3(a, b, x):
+    """x = a⁻¹ b for a 3×3 ``a`` (overwritten): Gaussian elimination with partial
+    pivoting (LAPACK's getf2/getrs steps; a singular ``a`` gives inf/nan)."""
+    for k in range(3):
+        x[k] = b[k]
+    for j in range(3):
+        p = j
+        for i in range(j + 1, 3):
+            if abs(a[i, j]) > abs(a[p, j]):
+                p = i
+        if p != j:
+            for k in range(3):
+                a[j, k], a[p, k] = a[p, k], a[j, k]
+            x[j], x[p] = x[p], x[j]
+        r = 1.0 / a[j, j]
+        for i in range(j + 1, 3):
+            a[i, j] *= r
+            for k in range(j + 1, 3):
+                a[i, k] -= a[i, j] * a[j, k]
+    for j in range(3):
+        for i in range(j + 1, 3):
+            x[i] -= a[i, j] * x[j]
+    for j in range(2, -1, -1):
+        x[j] /= a[j, j]
+        for i in range(j):
+            x[i] -= a[i, j] * x[j]
+
+
+@kernel
+def _gyro_newton(c, omega, r, terms, jac, step, out):
+    """out = ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
+    cross-axis term (misalignment, anisoinertia) is in ``terms``."""
+    for k in range(3):
+        slope = 1.0 + c[k, 1]
+        slope = slope + c[k, 2] * _sign(omega[k]) if terms & _G_ASYMMETRY else slope
+        slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * omega[k]) * omega[k] if terms & _G_K23 else slope
+        jac[k, k] = slope
+    if not terms & _G_CROSS:
+        for k in range(3):
+            out[k] = omega[k] - r[k] / jac[k, k]
+        return
+    for k in range(3):
+        j, m = (k + 1) % 3, (k + 2) % 3
+        jac[k, j] = 0.0 + (c[k, 5] + c[k, 16] * omega[m])
+        jac[k, m] = 0.0 + (c[k, 6] + c[k, 16] * omega[j])
+    _solve3(jac, r, step)
+    for k in range(3):
+        out[k] = omega[k] - step[k]
+
+
+@kernel
+def _accel_newton(c, f, r, terms, jac, step, out):
+    """out = f − J_a⁻¹ r, J_a = I + ∂e_a/∂f (module docstring); only its diagonal when no
+    cross-axis term (misalignment, cross-coupling) is in ``terms``."""
+    for k in range(3):
+        p, o = (k + 1) % 3, (k + 2) % 3
+        slope = 1.0 + c[k, 1]
+        slope = slope + c[k, 2] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
+        slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * f[k]) * f[k] if terms & _A_K23 else slope
+        slope = slope + c[k, 7] * f[p] + c[k, 8] * f[o] if terms & _A_CROSS_COUPLING else slope
+        jac[k, k] = slope
+    if not terms & (_A_CROSS_COUPLING | _A_MISALIGNMENT):
+        for k in range(3):
+            out[k] = f[k] - r[k] / jac[k, k]
+        return
+    for k in range(3):
+        p, o = (k + 1) % 3, (k + 2) % 3
+        jac[k, p] = 0.0 + (c[k, 5] + c[k, 7] * f[k])
+        jac[k, o] = 0.0 + (-c[k, 6] + c[k, 8] * f[k])
+    _solve3(jac, r, step)
+    for k in range(3):
+        out[k] = f[k] - step[k]
+
+
+@kernel
+def _gyro_residual(c, omega, f, omega_m, optical, terms, r):
+    """r = ω + e_g(ω, f) − ω_m."""
+    for k in range(3):
+        e = gyro_axis_error(c, k, omega[k], omega[(k + 1) % 3], omega[(k + 2) % 3], f[0], f[1], f[2], optical, terms)
+        r[k] = omega[k] + e - omega_m[k]
+
+
+@kernel
+def _accel_residual(c, f, omega, f_m, history, n_history, dt, terms, r):
+    """r = f + e_a(f, ω, α(ω)) − f_m, α from the rate history (module docstring)."""
+    for k in range(3):
+        p, o = (k + 1) % 3, (k + 2) % 3
+        if n_history == 0:
+            alpha = 0.0
+        elif n_history == 1:
+            alpha = (omega[o] - history[o]) / dt
         else:
-            f, omega, r_a = f_new, omega_new, r_a_new
-        done = (max_abs(r_a) <= limit_a) & (max_abs(r_g) <= limit_g)
-        iterations = np.where(done & ~converged, i, iterations)
-        converged |= done
-        if converged.all():
-            break
-    return omega, f, converged, iterations
+            alpha = (1.5 * (omega[o] - history[o]) - 0.5 * (history[o] - history[3 + o])) / dt
+        e = accel_axis_error(c, k, f[k], f[p], f[o], alpha, omega[k], omega[p], terms)
+        r[k] = f[k] + e - f_m[k]
 
 
-def _tiled(bank: CoefficientBank, units: int) -> CoefficientBank:
-    """The bank repeated for ``units`` units along the run axis (unit-major)."""
-    t = None if bank.temperature is None else np.concatenate([bank.temperature] * units)
-    return CoefficientBank(bank.sensor, np.concatenate([bank.value] * units), t, dict(bank.corrected))
+@kernel
+def _invert(cg, ca, omega_m, f_m, history, n_history, dt, tolerance, max_iterations, optical, gyro_terms,
+            accel_terms, omega, f, r_a, r_g, f_new, omega_new, step, jac):
+    """The solver of the module docstring for one run: (ω, f) into ``omega``, ``f``;
+    returns (converged, iterations)."""
+    for k in range(3):
+        omega[k] = omega_m[k]
+        f[k] = f_m[k]
+    limit_a = tolerance * (1.0 + _max_abs(f_m))
+    limit_g = tolerance * (1.0 + _max_abs(omega_m))
+    _accel_residual(ca, f, omega, f_m, history, n_history, dt, accel_terms, r_a)
+    for i in range(1, max_iterations + 1):
+        _accel_newton(ca, f, r_a, accel_terms, jac, step, f_new)
+        _gyro_residual(cg, omega, f_new, omega_m, optical, gyro_terms, r_g)
+        _gyro_newton(cg, omega, r_g, gyro_terms, jac, step, omega_new)
+        _gyro_residual(cg, omega_new, f_new, omega_m, optical, gyro_terms, r_g)
+        _accel_residual(ca, f_new, omega_new, f_m, history, n_history, dt, accel_terms, r_a)
+        for k in range(3):
+            f[k] = f_new[k]
+            omega[k] = omega_new[k]
+        if _max_abs(r_a) <= limit_a and _max_abs(r_g) <= limit_g:
+            return True, i
+    return False, max_iterations
+
+
+@kernel
+def _correct_unit(u, n, dt, dtheta, dv, temperature, gyro_bank, accel_bank, config, limits, runs, counters,
+                  cg, ca, omega_m, f_m, omega, f, history, r_a, r_g, f_new, omega_new, step, jac, corrected):
+    """Unit u, run n: the corrected increments into ``corrected[u]`` (6,); (converged,
+    iterations). The other arrays are work arrays, whole (a view in the loop over runs
+    costs two atomic reference-count operations)."""
+    delta_t = temperature[n] - runs[u, n, R_TREF]
+    coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
+    coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
+    for k in range(3):
+        omega_m[k] = dtheta[n, k] / dt
+        f_m[k] = dv[n, k] / dt
+    for k in range(6):
+        history[k] = runs[u, n, R_HISTORY + k]
+    converged, iterations = _invert(cg, ca, omega_m, f_m, history, counters[K_HISTORY], dt, limits[L_TOLERANCE],
+                                    config[C_MAX_ITERATIONS], config[C_OPTICAL] != 0, config[C_GYRO_TERMS],
+                                    config[C_ACCEL_TERMS], omega, f, r_a, r_g, f_new, omega_new, step, jac)
+    for k in range(3):
+        runs[u, n, R_HISTORY + 3 + k] = history[k]
+        runs[u, n, R_HISTORY + k] = omega[k]
+        # the raw increment less the error removed: nothing removed gives the input bit for bit
+        corrected[u, k] = dtheta[n, k] - (omega_m[k] - omega[k]) * dt
+        corrected[u, 3 + k] = dv[n, k] - (f_m[k] - f[k]) * dt
+    return converged, iterations
+
+
+@kernel
+def _isolate(n, dtheta_1, dv_1, dtheta_2, dv_2, corrected, usable, limits, runs, flags, counters, persistence):
+    """The two-unit disagreement check and isolation of run n (module docstring); may latch a unit."""
+    held, n_corrected = counters[K_RAW], counters[K_CORRECTED]
+    slot = min(n_corrected, 2)
+    for u in range(2):
+        for c in range(6):
+            if u == 0:
+                raw = dtheta_1[n, c] if c < 3 else dv_1[n, c - 3]
+            else:
+                raw = dtheta_2[n, c] if c < 3 else dv_2[n, c - 3]
+            if held:
+                flags[u, n, F_CONSTANT + c] = flags[u, n, F_CONSTANT + c] + 1 if raw == runs[u, n, R_RAW + c] else 0
+            runs[u, n, R_RAW + c] = raw
+            if n_corrected == 3:
+                runs[u, n, R_CORRECTED + c] = runs[u, n, R_CORRECTED + 6 + c]
+                runs[u, n, R_CORRECTED + 6 + c] = runs[u, n, R_CORRECTED + 12 + c]
+            runs[u, n, R_CORRECTED + 6 * slot + c] = corrected[u, c]
+    disagree = False
+    for c in range(6):
+        if abs(corrected[0, c] - corrected[1, c]) > limits[L_THRESHOLDS + c]:
+            disagree = True
+    disagree = disagree and usable[0] and usable[1]
+    run = flags[0, n, F_DISAGREEMENT] + 1 if disagree else 0
+    for u in range(2):
+        rough = 0.0
+        if n_corrected >= 2:  # three samples in the history now
+            h = runs[u, n, R_CORRECTED:R_CORRECTED + 18]
+            for c in range(6):
+                second = (h[12 + c] - 2.0 * h[6 + c] + h[c]) / limits[L_THRESHOLDS + c]
+                rough += second * second
+        runs[u, n, R_ROUGHNESS] = runs[u, n, R_ROUGHNESS] + rough if disagree else 0.0
+    if run >= persistence:
+        stuck_0 = stuck_1 = False
+        for c in range(6):
+            if abs(corrected[0, c] - corrected[1, c]) > limits[L_THRESHOLDS + c]:
+                stuck_0 = stuck_0 or flags[0, n, F_CONSTANT + c] >= persistence - 1
+                stuck_1 = stuck_1 or flags[1, n, F_CONSTANT + c] >= persistence - 1
+        blame_1 = stuck_0 if stuck_0 != stuck_1 else runs[0, n, R_ROUGHNESS] > runs[1, n, R_ROUGHNESS]
+        if blame_1:
+            flags[0, n, F_LATCHED] = 1
+        else:
+            flags[1, n, F_LATCHED] = 1
+        run = 0
+    flags[0, n, F_DISAGREEMENT] = run
+
+
+@kernel
+def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2, temperature_2,
+                     saturated_2, valid_2, gyro_bank, accel_bank, config, limits, runs, flags, counters,
+                     out_f, out_i, out_b):
+    """One sample of every run (module docstring): the outputs into the flat output arrays
+    ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool); the state in ``runs``, ``flags``,
+    ``counters``. The unit-2 inputs are read when config[C_UNITS] = 2 only."""
+    units = config[C_UNITS]
+    cg, ca, jac = np.empty((3, 17)), np.empty((3, 11)), np.empty((3, 3))
+    omega_m, f_m, omega, f, r_a, r_g, f_new, omega_new, step = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                                                                np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                                                                np.empty(3))
+    history = np.empty(6)
+    corrected = np.empty((2, 6))
+    usable = np.empty(2, np.bool_)
+    weights = np.empty(2)
+    converged = np.empty(2, np.bool_)
+    iterations = np.empty(2, np.int64)
+    for n in range(out_f.shape[0]):
+        converged[0], iterations[0] = _correct_unit(0, n, dt, dtheta_1, dv_1, temperature_1, gyro_bank, accel_bank,
+                                                    config, limits, runs, counters, cg, ca, omega_m, f_m, omega, f,
+                                                    history, r_a, r_g, f_new, omega_new, step, jac, corrected)
+        usable[0] = valid_1[n] and not saturated_1[n] and flags[0, n, F_LATCHED] == 0
+        if units == 2:
+            converged[1], iterations[1] = _correct_unit(1, n, dt, dtheta_2, dv_2, temperature_2, gyro_bank,
+                                                        accel_bank, config, limits, runs, counters, cg, ca, omega_m,
+                                                        f_m, omega, f, history, r_a, r_g, f_new, omega_new, step, jac,
+                                                        corrected)
+            usable[1] = valid_2[n] and not saturated_2[n] and flags[1, n, F_LATCHED] == 0
+            _isolate(n, dtheta_1, dv_1, dtheta_2, dv_2, corrected, usable, limits, runs, flags, counters,
+                     config[C_PERSISTENCE])
+            usable[0] = usable[0] and flags[0, n, F_LATCHED] == 0
+            usable[1] = usable[1] and flags[1, n, F_LATCHED] == 0
+        # weights: the usable units; if none, those not latched; if none, every unit
+        count = 0
+        for u in range(units):
+            count += usable[u]
+        if count > 0:
+            for u in range(units):
+                weights[u] = usable[u]
+        else:
+            for u in range(units):
+                weights[u] = flags[u, n, F_LATCHED] == 0
+                count += flags[u, n, F_LATCHED] == 0
+            if count == 0:
+                for u in range(units):
+                    weights[u] = 1.0
+                count = units
+        for u in range(units):
+            weights[u] = weights[u] / count
+        for c in range(6):
+            value = weights[0] * corrected[0, c]
+            if units == 2:
+                value = value + weights[1] * corrected[1, c]
+            out_f[n, O_DTHETA + c] = value  # O_DV = O_DTHETA + 3
+            out_f[n, O_OMEGA + c] = value / dt  # O_F = O_OMEGA + 3
+        out_f[n, O_T] = t
+        all_converged, worst = True, 0
+        for u in range(units):
+            if weights[u] != 0.0:
+                all_converged = all_converged and converged[u]
+                worst = max(worst, iterations[u])
+        out_b[n, O_CONVERGED] = all_converged
+        out_i[n, O_ITERATIONS] = worst
+        out_b[n, O_FAILED_1] = not usable[0]
+        out_b[n, O_FAILED_2] = units == 2 and not usable[1]
+        out_i[n, O_UNITS_USED] = count
+    counters[K_HISTORY] = min(counters[K_HISTORY] + 1, 2)
+    if units == 2:
+        counters[K_RAW] = 1
+        counters[K_CORRECTED] = min(counters[K_CORRECTED] + 1, 3)
+
+
+def _outputs(n_runs: int) -> PortArrays:
+    return PortArrays({name: Port(size, OUTPUT_KINDS.get(name, float)) for name, size in OUTPUTS.items()}, n_runs)
 
 
 class SensorCorrectionBlock:
@@ -248,9 +478,11 @@ class SensorCorrectionBlock:
         :func:`imu_fmu.presets.resolve_parameters`: bind the same preset or ``.ssv`` as
         the ImuSensor), plus the correction settings of :data:`SETTINGS` (defaults there).
     n_runs : int
+    out : PortArrays of :data:`OUTPUTS`, optional
+        Where the outputs are written (the ports' arrays); default the block's own.
     """
 
-    def __init__(self, parameters: Mapping, n_runs: int = 1):
+    def __init__(self, parameters: Mapping, n_runs: int = 1, out: PortArrays | None = None):
         settings = {**SETTINGS, **{k: v for k, v in parameters.items() if k in SETTINGS}}
         check_settings(settings)
         isa = {k: v for k, v in parameters.items() if k not in SETTINGS}
@@ -259,27 +491,37 @@ class SensorCorrectionBlock:
         self.n_units = int(settings["n_units"])
         self.tolerance, self.max_iterations = float(settings["tolerance"]), int(settings["max_iterations"])
         gyro, accel, _ = calibrated_banks(p, n_runs)
-        #: the coefficients removed (flagged corrected), one block of n_runs rows per unit
-        self.gyro_bank = _tiled(gyro.corrected_only(), self.n_units)
-        self.accel_bank = _tiled(accel.corrected_only(), self.n_units)
+        #: the coefficients removed (flagged corrected), shared by the units
+        self.gyro_bank, self.accel_bank = gyro.corrected_only(), accel.corrected_only()
         self.gyro_terms, self.accel_terms = self.gyro_bank.active_terms(), self.accel_bank.active_terms()
         self.optical = bool(p["gyro_optical"])
-        self.reference_temperature = np.tile(real_parameter(p, "temperature_reference_c", (n_runs,)), self.n_units)
-        self.thresholds = np.array([settings["disagreement_dtheta_rad"]] * 3 + [settings["disagreement_dv_m_s"]] * 3)
         self.persistence = int(settings["persistence_samples"])
-        m = self.n_units * n_runs
-        self.history = []                         # recovered mean rates of the last two samples, (M, 3)
-        # the isolation's state (two units only, :meth:`_isolate`)
-        self.raw_previous = None                  # raw increments of the last sample, (U, N, 6)
-        self.constant_run = np.zeros((self.n_units, n_runs, 6), int)  # samples each raw channel repeated
-        self.corrected_history = []               # corrected increments of the last three samples, (U, N, 6)
-        self.disagreement_run = np.zeros(n_runs, int)
-        self.roughness = np.zeros((self.n_units, n_runs))
-        self.latched = np.zeros((self.n_units, n_runs), bool)
+        (self._gyro, gyro_thermal), (self._accel, accel_thermal) = self.gyro_bank.packed(), self.accel_bank.packed()
+        self._config = np.zeros(C_SIZE, np.int64)
+        self._config[[C_UNITS, C_MAX_ITERATIONS, C_OPTICAL, C_GYRO_TERMS, C_ACCEL_TERMS, C_PERSISTENCE]] = (
+            self.n_units, self.max_iterations, self.optical, gyro_mask(self.gyro_terms),
+            accel_mask(self.accel_terms), self.persistence)
+        self._config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = gyro_thermal
+        self._config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = accel_thermal
+        self._limits = np.array([self.tolerance] + [settings["disagreement_dtheta_rad"]] * 3 +
+                                [settings["disagreement_dv_m_s"]] * 3, dtype=float)
+        self._runs = np.zeros((2, n_runs, R_SIZE))
+        self._runs[..., R_TREF] = real_parameter(p, "temperature_reference_c", (n_runs,))
+        self._flags = np.zeros((2, n_runs, F_SIZE), np.int64)
+        self._counters = np.zeros(3, np.int64)
         self.time = math.nan
-        self.outputs = {name: np.zeros((n_runs,) if size is None else (n_runs, size), dtype=OUTPUT_KINDS.get(name, float))
-                        for name, size in OUTPUTS.items()}
-        self._m = m
+        self.out = _outputs(n_runs) if out is None else out
+        for name, (kind, column) in self.out.column.items():  # the columns the kernel writes
+            assert column == {"dtheta_b": O_DTHETA, "dv_b": O_DV, "omega_b": O_OMEGA, "f_b": O_F, "t": O_T,
+                              "converged": O_CONVERGED, "unit_failed_1": O_FAILED_1, "unit_failed_2": O_FAILED_2,
+                              "iterations": O_ITERATIONS, "units_used": O_UNITS_USED}[name], name
+        self.outputs = self.out.views
+        self._f, self._i, self._b = self.out.flat[float], self.out.flat[int], self.out.flat[bool]
+
+    @property
+    def latched(self) -> np.ndarray:
+        """(n_units, N): the units latched failed."""
+        return self._flags[:self.n_units, :, F_LATCHED] != 0
 
     def start(self, t0: float) -> dict:
         """Take the input epoch at the start time; outputs: no sample yet."""
@@ -289,110 +531,34 @@ class SensorCorrectionBlock:
         o["converged"][:] = True
         return o
 
-    # ------------------------------------------------------------------------------
-    def _domega(self, dt: float):
-        """α(ω) of the module docstring from the recovered rate history."""
-        h = self.history
-        if not h:
-            return lambda omega: np.zeros_like(omega)
-        if len(h) == 1:
-            return lambda omega: (omega - h[-1]) / dt
-        return lambda omega: (1.5 * (omega - h[-1]) - 0.5 * (h[-1] - h[-2])) / dt
-
-    def correct(self, dt: float, dtheta: np.ndarray, dv: np.ndarray, temperature: np.ndarray):
-        """The corrected increments of every unit: (dtheta, dv, converged, iterations), unit-major (M, ...)."""
-        delta_t = temperature.reshape(-1) - self.reference_temperature
-        d_theta, d_v = dtheta.reshape(-1, 3), dv.reshape(-1, 3)
-        omega_m, f_m = d_theta / dt, d_v / dt
-        omega, f, converged, iterations = invert_output_models(
-            self.gyro_bank.at(delta_t), self.accel_bank.at(delta_t), omega_m, f_m, self._domega(dt),
-            self.tolerance, self.max_iterations, self.optical, self.gyro_terms, self.accel_terms)
-        self.history = (self.history + [omega])[-2:]
-        # the raw increment less the error removed: nothing removed gives the input bit for bit
-        return d_theta - (omega_m - omega) * dt, d_v - (f_m - f) * dt, converged, iterations
-
-    def step(self, t: float, dtheta: np.ndarray, dv: np.ndarray, temperature: np.ndarray,
-             saturated: np.ndarray, valid: np.ndarray) -> dict:
+    def step(self, t: float, dtheta: Sequence[np.ndarray], dv: Sequence[np.ndarray], temperature: Sequence[np.ndarray],
+             saturated: Sequence[np.ndarray], valid: Sequence[np.ndarray]) -> dict:
         """The sample ending at the input epoch ``t``; outputs updated in place and returned.
 
-        Parameters (unit axis first, then runs): dtheta, dv (n_units, N, 3) raw
-        increments; temperature (n_units, N) measured [°C]; saturated, valid (n_units, N).
+        Parameters, one per unit: dtheta, dv (N, 3) raw increments; temperature (N,)
+        measured [°C]; saturated, valid (N,).
         """
+        last = self.n_units - 1
+        return self.step_units(t, dtheta[0], dv[0], temperature[0], saturated[0], valid[0],
+                               dtheta[last], dv[last], temperature[last], saturated[last], valid[last])
+
+    def step_units(self, t: float, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
+                   dtheta_2, dv_2, temperature_2, saturated_2, valid_2) -> dict:
+        """:meth:`step` with the inputs of unit 1 and unit 2 (ignored for one unit) by name."""
         if math.isnan(self.time):
             raise ValueError("SensorCorrection: call start() before step()")
         t = float(t)
         dt = t - self.time
-        o = self.outputs
-        U, N = self.n_units, self.n_runs
         if dt == 0.0:  # no new sample
-            for name in ("dtheta_b", "dv_b", "omega_b", "f_b"):
-                o[name][:] = 0.0
-            o["units_used"][:] = 0
-            o["iterations"][:] = 0
-            o["converged"][:] = True
-            return o
+            self._f[:, :O_T] = 0.0
+            self._i[:] = 0
+            self._b[:, O_CONVERGED] = True
+            return self.outputs
         if dt < 0:
             raise ValueError(f"SensorCorrection: the input epoch t_in went back from {self.time!r} to {t!r} s; "
                              f"connect the ImuSensor's t output to t_in")
         self.time = t
-        dtheta = np.asarray(dtheta, float).reshape(U, N, 3)
-        dv = np.asarray(dv, float).reshape(U, N, 3)
-        saturated = np.asarray(saturated, bool).reshape(U, N)
-        valid = np.asarray(valid, bool).reshape(U, N)
-        d_theta, d_v, converged, iterations = self.correct(dt, dtheta, dv, np.asarray(temperature, float).reshape(U, N))
-        d_theta, d_v = d_theta.reshape(U, N, 3), d_v.reshape(U, N, 3)
-        converged, iterations = converged.reshape(U, N), iterations.reshape(U, N)
-
-        usable = valid & ~saturated & ~self.latched
-        if U == 2:
-            self._isolate(dtheta, dv, d_theta, d_v, usable)
-            usable &= ~self.latched
-        weights = usable.copy()
-        none = ~weights.any(axis=0)
-        if none.any():
-            fallback = ~self.latched
-            fallback[:, ~fallback.any(axis=0)] = True
-            weights[:, none] = fallback[:, none]
-        count = weights.sum(axis=0)
-        w = weights / count
-        o["dtheta_b"][:] = (w[..., None] * d_theta).sum(axis=0)
-        o["dv_b"][:] = (w[..., None] * d_v).sum(axis=0)
-        o["omega_b"][:] = o["dtheta_b"] / dt
-        o["f_b"][:] = o["dv_b"] / dt
-        o["t"][:] = t
-        o["converged"][:] = (converged | ~weights).all(axis=0)
-        o["iterations"][:] = np.where(weights, iterations, 0).max(axis=0)
-        o["unit_failed_1"][:] = ~usable[0]
-        o["unit_failed_2"][:] = ~usable[1] if U == 2 else False
-        o["units_used"][:] = count
-        return o
-
-    def _isolate(self, dtheta: np.ndarray, dv: np.ndarray, d_theta: np.ndarray, d_v: np.ndarray,
-                 usable: np.ndarray) -> None:
-        """The two-unit disagreement check and isolation (module docstring) from the raw
-        (dtheta, dv) and corrected (d_theta, d_v) increments, (U, N, 3); latches a unit."""
-        corrected = np.concatenate([d_theta, d_v], axis=-1)  # (U, N, 6)
-        raw = np.concatenate([dtheta, dv], axis=-1)
-        self.constant_run = (np.where(raw == self.raw_previous, self.constant_run + 1, 0)
-                             if self.raw_previous is not None else self.constant_run)
-        self.raw_previous = raw
-        self.corrected_history = (self.corrected_history + [corrected])[-3:]
-        both = usable.all(axis=0)
-        difference = np.abs(corrected[0] - corrected[1]) > self.thresholds  # (N, 6)
-        disagree = both & difference.any(axis=-1)
-        self.disagreement_run = np.where(disagree, self.disagreement_run + 1, 0)
-        h = self.corrected_history
-        if len(h) == 3:
-            second = (h[2] - 2.0 * h[1] + h[0]) / self.thresholds
-            rough = np.sum(second * second, axis=-1)
-        else:
-            rough = np.zeros(self.roughness.shape)
-        self.roughness = np.where(disagree, self.roughness + rough, 0.0)
-        isolate = self.disagreement_run >= self.persistence
-        if not isolate.any():
-            return
-        stuck = np.any((self.constant_run >= self.persistence - 1) & difference, axis=-1)  # (U, N)
-        blame_1 = np.where(stuck[0] != stuck[1], stuck[0], self.roughness[0] > self.roughness[1])
-        self.latched[0] |= isolate & blame_1
-        self.latched[1] |= isolate & ~blame_1
-        self.disagreement_run[isolate] = 0
+        _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2, temperature_2,
+                         saturated_2, valid_2, self._gyro, self._accel, self._config, self._limits, self._runs,
+                         self._flags, self._counters, self._f, self._i, self._b)
+        return self.outputs
