@@ -88,7 +88,7 @@ units used; the worst of them), ``unit_failed_1``, ``unit_failed_2``, ``units_us
 step whose input epoch has not moved (no new sample) outputs zero increments and
 ``units_used`` 0.
 
-Public: :class:`SensorCorrectionBlock`, :func:`invert_output_models`,
+Public: :class:`SensorCorrectionBlock` (the solver is the kernel ``_invert``),
 :func:`check_settings`, :data:`SETTINGS`, :data:`OUTPUTS`, :data:`OUTPUT_KINDS`.
 """
 from __future__ import annotations
@@ -371,9 +371,9 @@ def _isolate(n, dtheta_1, dv_1, dtheta_2, dv_2, corrected, usable, limits, runs,
     for u in range(2):
         rough = 0.0
         if n_corrected >= 2:  # three samples in the history now
-            h = runs[u, n, R_CORRECTED:R_CORRECTED + 18]
             for c in range(6):
-                second = (h[12 + c] - 2.0 * h[6 + c] + h[c]) / limits[L_THRESHOLDS + c]
+                second = ((runs[u, n, R_CORRECTED + 12 + c] - 2.0 * runs[u, n, R_CORRECTED + 6 + c]) +
+                          runs[u, n, R_CORRECTED + c]) / limits[L_THRESHOLDS + c]
                 rough += second * second
         runs[u, n, R_ROUGHNESS] = runs[u, n, R_ROUGHNESS] + rough if disagree else 0.0
     if run >= persistence:
