@@ -40,6 +40,9 @@ BUILDING = "INSFMU_BUILDING"
 #: :meth:`BlockSlave.__init_subclass__`)
 _NAMESPACES: list[dict] = []
 _FMI_TYPE = {float: Real, int: Integer, bool: Boolean, str: String}
+_FMI_NAME = {float: "real", int: "integer", bool: "boolean"}
+#: a get/set plan: the values go through pythonfmu's per-variable getters and setters
+_PYTHONFMU = "pythonfmu"
 
 
 class BlockSlave(Fmi2Slave):
@@ -96,7 +99,9 @@ class BlockSlave(Fmi2Slave):
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
         #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
         self.element_slots: dict[int, tuple[str, type, int]] = {}
-        self.plans: dict[tuple[int, ...], np.ndarray | None] = {}  # value references → columns
+        #: kind → value references → (flat row, columns), or _PYTHONFMU: pythonfmu's own path
+        self.get_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
+        self.set_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
@@ -181,49 +186,54 @@ class BlockSlave(Fmi2Slave):
             self.element_slots[variable.value_reference] = (side, kind, column)
 
     # -- FMI get/set: one copy per call ------------------------------------------------
-    def _plan(self, vrs, kind: type, side: str | None) -> np.ndarray | None:
-        """The columns of ``vrs`` in the flat arrays when they all are elements of ports of
-        ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path)."""
-        key = (kind, side, *vrs)
-        if key not in self.plans:
-            slots = [self.element_slots.get(vr) for vr in vrs]
-            sides = {slot[0] for slot in slots if slot is not None}
-            fits = all(slot is not None and slot[1] is kind for slot in slots) and len(sides) == 1 \
-                and (side is None or sides == {side})
-            self.plans[key] = (sides.pop(), np.array([slot[2] for slot in slots])) if fits and vrs else None
-        return self.plans[key]
+    def _plan(self, vrs, kind: type, side: str | None):
+        """``(flat row, columns)`` of ``vrs`` when they all are elements of ports of
+        ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path);
+        ``columns`` is a slice where they are contiguous."""
+        slots = [self.element_slots.get(vr) for vr in vrs]
+        sides = {slot[0] for slot in slots if slot is not None}
+        if not vrs or len(sides) != 1 or (side is not None and sides != {side}) \
+                or not all(slot is not None and slot[1] is kind for slot in slots):
+            return None
+        arrays = self.port_inputs if sides.pop() == "in" else self.port_outputs
+        columns = [slot[2] for slot in slots]
+        if columns == list(range(columns[0], columns[0] + len(columns))):
+            return arrays.flat[kind][0], slice(columns[0], columns[0] + len(columns))
+        return arrays.flat[kind][0], np.array(columns)
 
-    def _get(self, vrs, kind: type, default: Callable):
-        plan = self._plan(vrs, kind, None)
+    def _get(self, vrs, kind: type):
+        plan = self.get_plans[kind].get(tuple(vrs))
         if plan is None:
-            return default(vrs)
-        side, columns = plan
-        arrays = self.port_inputs if side == "in" else self.port_outputs
-        return arrays.flat[kind][0, columns].tolist()
+            plan = self.get_plans[kind][tuple(vrs)] = self._plan(vrs, kind, None) or _PYTHONFMU
+        if plan is _PYTHONFMU:
+            return getattr(Fmi2Slave, f"get_{_FMI_NAME[kind]}")(self, vrs)
+        return plan[0][plan[1]].tolist()
 
-    def _set(self, vrs, values, kind: type, default: Callable):
-        plan = self._plan(vrs, kind, "in")
+    def _set(self, vrs, values, kind: type):
+        plan = self.set_plans[kind].get(tuple(vrs))
         if plan is None:
-            return default(vrs, values)
-        self.port_inputs.flat[kind][0, plan[1]] = values
+            plan = self.set_plans[kind][tuple(vrs)] = self._plan(vrs, kind, "in") or _PYTHONFMU
+        if plan is _PYTHONFMU:
+            return getattr(Fmi2Slave, f"set_{_FMI_NAME[kind]}")(self, vrs, values)
+        plan[0][plan[1]] = values
 
     def get_real(self, vrs):
-        return self._get(vrs, float, super().get_real)
+        return self._get(vrs, float)
 
     def get_integer(self, vrs):
-        return self._get(vrs, int, super().get_integer)
+        return self._get(vrs, int)
 
     def get_boolean(self, vrs):
-        return self._get(vrs, bool, super().get_boolean)
+        return self._get(vrs, bool)
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, float, super().set_real)
+        self._set(vrs, values, float)
 
     def set_integer(self, vrs, values):
-        self._set(vrs, values, int, super().set_integer)
+        self._set(vrs, values, int)
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, bool, super().set_boolean)
+        self._set(vrs, values, bool)
 
     def _register_elements(self, name, size, kind, buffer, causality, description):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
@@ -246,6 +256,8 @@ class BlockSlave(Fmi2Slave):
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
         self.adapter.start(self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
+        for plans in self.get_plans.values():
+            plans.clear()
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""
