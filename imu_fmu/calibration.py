@@ -128,11 +128,11 @@ def coefficient_parameter_names() -> list[str]:
 
 @kernel
 def coefficients_at(bank, thermal, first, n, delta_t, out):
-    """The coefficients of run n at ΔT = ``delta_t`` into ``out`` (3, E): for the elements
+    """The coefficients of run n at ΔT = ``delta_t`` into ``out`` (3, ≥ E): for the elements
     e with ``thermal[first + e]``, c(T) = c + ΔT·(c_t1 + ΔT·(c_t2 + ΔT·c_t3)) (Horner), the others
     c. ``bank`` is (N, 3, E, 4) of :meth:`CoefficientBank.packed`."""
     for k in range(3):
-        for e in range(out.shape[1]):
+        for e in range(bank.shape[2]):
             c = bank[n, k, e, 0]
             if thermal[first + e]:
                 c = c + delta_t * (bank[n, k, e, 1] + delta_t * (bank[n, k, e, 2] + delta_t * bank[n, k, e, 3]))

@@ -72,7 +72,7 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
 def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
     """e_k of the module docstring (without the random drift) for one run.
 
-    c : (3, 17) coefficients of the run, SI; k : sensor axis; w : the rate the gyro senses
+    c : (3, ≥17) coefficients of the run, SI; k : sensor axis; w : the rate the gyro senses
     on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
     l = k+2 cyclic); fx, fy, fz : specific force; optical : drop the acceleration terms;
     terms : bit mask (:func:`term_mask`) of the non-zero terms.

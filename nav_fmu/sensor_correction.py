@@ -5,7 +5,10 @@ A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only 
 values in and out. The step is one numba kernel (:mod:`insfmu.jit`), :func:`_correction_step`,
 that loops over the runs with scalar arithmetic: the same machine code for one run (the
 FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
-:class:`insfmu.ports.PortArrays`. Source: DESIGN §2 and §5, the source's "sensor
+:class:`insfmu.ports.PortArrays`. Per run its vectors are tuples and its only arrays two
+work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
+numba reference-counts an array on each call it is passed to (atomic operations that
+dominated a per-run loop at a thousand runs). Source: DESIGN §2 and §5, the source's "sensor
 corrections" block (§4.5, Fig. 34): the navigation side inverts the output models of the
 ImuSensor with the *calibrated* coefficients at the *measured* temperature.
 
@@ -172,6 +175,8 @@ K_HISTORY, K_RAW, K_CORRECTED = 0, 1, 2
 O_DTHETA, O_DV, O_OMEGA, O_F, O_T = 0, 3, 6, 9, 12
 O_CONVERGED, O_FAILED_1, O_FAILED_2 = 0, 1, 2
 O_ITERATIONS, O_UNITS_USED = 0, 1
+# work arrays of a unit's coefficients (gyro 17, accelerometer 11 per axis), then the 3×4 [J | r]
+W_GYRO, W_ACCEL = 17, 11
 
 
 @kernel
@@ -196,190 +201,186 @@ def _max_abs(x):
 
 
 @kernel
-def _solve3(a, b, x):
-    """x = a⁻¹ b for a 3×3 ``a`` (overwritten): Gaussian elimination with partial
-    pivoting (LAPACK's getf2/getrs steps; a singular ``a`` gives inf/nan)."""
-    for k in range(3):
-        x[k] = b[k]
+def _row(a, n):
+    """Row n of an (N, 3) array as a 3-tuple."""
+    return a[n, 0], a[n, 1], a[n, 2]
+
+
+# The kernels below run once per run and unit: their vectors are tuples and their only
+# arrays are work arrays of the step kernel (an array argument costs two atomic
+# reference-count operations per call where numba cannot prove them redundant).
+@kernel
+def _solve3(w, first):
+    """x = A⁻¹ b for the augmented 3×4 [A | b] in columns ``first`` … ``first`` + 3 of
+    ``w`` (overwritten; x returned as a tuple): Gaussian elimination with partial pivoting (LAPACK's getf2/getrs steps; a
+    singular A gives inf/nan)."""
     for j in range(3):
         p = j
         for i in range(j + 1, 3):
-            if abs(a[i, j]) > abs(a[p, j]):
+            if abs(w[i, first + j]) > abs(w[p, first + j]):
                 p = i
         if p != j:
-            for k in range(3):
-                a[j, k], a[p, k] = a[p, k], a[j, k]
-            x[j], x[p] = x[p], x[j]
-        r = 1.0 / a[j, j]
+            for k in range(first, first + 4):
+                w[j, k], w[p, k] = w[p, k], w[j, k]
+        r = 1.0 / w[j, first + j]
         for i in range(j + 1, 3):
-            a[i, j] *= r
+            w[i, first + j] *= r
             for k in range(j + 1, 3):
-                a[i, k] -= a[i, j] * a[j, k]
+                w[i, first + k] -= w[i, first + j] * w[j, first + k]
+    b = first + 3
     for j in range(3):
         for i in range(j + 1, 3):
-            x[i] -= a[i, j] * x[j]
+            w[i, b] -= w[i, first + j] * w[j, b]
     for j in range(2, -1, -1):
-        x[j] /= a[j, j]
+        w[j, b] /= w[j, first + j]
         for i in range(j):
-            x[i] -= a[i, j] * x[j]
+            w[i, b] -= w[i, first + j] * w[j, b]
+    return w[0, b], w[1, b], w[2, b]
 
 
-@kernel
-def _gyro_newton(c, omega, r, terms, jac, step, out):
-    """out = ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
-    cross-axis term (misalignment, anisoinertia) is in ``terms``."""
-    for k in range(3):
-        slope = 1.0 + c[k, 1]
-        slope = slope + c[k, 2] * _sign(omega[k]) if terms & _G_ASYMMETRY else slope
-        slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * omega[k]) * omega[k] if terms & _G_K23 else slope
-        jac[k, k] = slope
+@kernel(inline="always")
+def _gyro_slope(c, k, w, terms):
+    """∂e_g,k/∂ω_k + 1."""
+    slope = 1.0 + c[k, 1]
+    slope = slope + c[k, 2] * _sign(w) if terms & _G_ASYMMETRY else slope
+    return slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * w) * w if terms & _G_K23 else slope
+
+
+@kernel(inline="always")
+def _gyro_newton(c, omega, r, terms):
+    """ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
+    cross-axis term (misalignment, anisoinertia) is in ``terms``. [J_g | r] is solved in
+    the work columns W_JACOBIAN … W_JACOBIAN + 3 of ``c``."""
+    jac = W_GYRO  # first work column
+    s0, s1, s2 = _gyro_slope(c, 0, omega[0], terms), _gyro_slope(c, 1, omega[1], terms), \
+        _gyro_slope(c, 2, omega[2], terms)
     if not terms & _G_CROSS:
-        for k in range(3):
-            out[k] = omega[k] - r[k] / jac[k, k]
-        return
+        return omega[0] - r[0] / s0, omega[1] - r[1] / s1, omega[2] - r[2] / s2
+    c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
         j, m = (k + 1) % 3, (k + 2) % 3
-        jac[k, j] = 0.0 + (c[k, 5] + c[k, 16] * omega[m])
-        jac[k, m] = 0.0 + (c[k, 6] + c[k, 16] * omega[j])
-    _solve3(jac, r, step)
-    for k in range(3):
-        out[k] = omega[k] - step[k]
+        c[k, jac + j] = 0.0 + (c[k, 5] + c[k, 16] * omega[m])
+        c[k, jac + m] = 0.0 + (c[k, 6] + c[k, 16] * omega[j])
+        c[k, jac + 3] = r[k]
+    step = _solve3(c, jac)
+    return omega[0] - step[0], omega[1] - step[1], omega[2] - step[2]
 
 
-@kernel
-def _accel_newton(c, f, r, terms, jac, step, out):
-    """out = f − J_a⁻¹ r, J_a = I + ∂e_a/∂f (module docstring); only its diagonal when no
-    cross-axis term (misalignment, cross-coupling) is in ``terms``."""
-    for k in range(3):
-        p, o = (k + 1) % 3, (k + 2) % 3
-        slope = 1.0 + c[k, 1]
-        slope = slope + c[k, 2] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
-        slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * f[k]) * f[k] if terms & _A_K23 else slope
-        slope = slope + c[k, 7] * f[p] + c[k, 8] * f[o] if terms & _A_CROSS_COUPLING else slope
-        jac[k, k] = slope
+@kernel(inline="always")
+def _accel_slope(c, k, f, terms):
+    """∂e_a,k/∂f_k + 1."""
+    p, o = (k + 1) % 3, (k + 2) % 3
+    slope = 1.0 + c[k, 1]
+    slope = slope + c[k, 2] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
+    slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * f[k]) * f[k] if terms & _A_K23 else slope
+    return slope + c[k, 7] * f[p] + c[k, 8] * f[o] if terms & _A_CROSS_COUPLING else slope
+
+
+@kernel(inline="always")
+def _accel_newton(c, f, r, terms):
+    """f − J_a⁻¹ r, J_a = I + ∂e_a/∂f (module docstring); only its diagonal when no
+    cross-axis term (misalignment, cross-coupling) is in ``terms``. [J_a | r] is solved in
+    the work columns of ``c`` after its coefficients."""
+    jac = W_ACCEL  # first work column
+    s0, s1, s2 = _accel_slope(c, 0, f, terms), _accel_slope(c, 1, f, terms), _accel_slope(c, 2, f, terms)
     if not terms & (_A_CROSS_COUPLING | _A_MISALIGNMENT):
-        for k in range(3):
-            out[k] = f[k] - r[k] / jac[k, k]
-        return
+        return f[0] - r[0] / s0, f[1] - r[1] / s1, f[2] - r[2] / s2
+    c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
         p, o = (k + 1) % 3, (k + 2) % 3
-        jac[k, p] = 0.0 + (c[k, 5] + c[k, 7] * f[k])
-        jac[k, o] = 0.0 + (-c[k, 6] + c[k, 8] * f[k])
-    _solve3(jac, r, step)
-    for k in range(3):
-        out[k] = f[k] - step[k]
+        c[k, jac + p] = 0.0 + (c[k, 5] + c[k, 7] * f[k])
+        c[k, jac + o] = 0.0 + (-c[k, 6] + c[k, 8] * f[k])
+        c[k, jac + 3] = r[k]
+    step = _solve3(c, jac)
+    return f[0] - step[0], f[1] - step[1], f[2] - step[2]
 
 
-@kernel
-def _gyro_residual(c, omega, f, omega_m, optical, terms, r):
+@kernel(inline="always")
+def _gyro_r(c, k, omega, f, omega_m, optical, terms):
+    j, m = (k + 1) % 3, (k + 2) % 3
+    return omega[k] + gyro_axis_error(c, k, omega[k], omega[j], omega[m], f[0], f[1], f[2], optical, terms) - omega_m[k]
+
+
+@kernel(inline="always")
+def _gyro_residual(c, omega, f, omega_m, optical, terms):
     """r = ω + e_g(ω, f) − ω_m."""
-    for k in range(3):
-        e = gyro_axis_error(c, k, omega[k], omega[(k + 1) % 3], omega[(k + 2) % 3], f[0], f[1], f[2], optical, terms)
-        r[k] = omega[k] + e - omega_m[k]
+    return (_gyro_r(c, 0, omega, f, omega_m, optical, terms), _gyro_r(c, 1, omega, f, omega_m, optical, terms),
+            _gyro_r(c, 2, omega, f, omega_m, optical, terms))
+
+
+@kernel(inline="always")
+def _accel_r(c, k, f, omega, f_m, last, before, n_history, dt, terms):
+    p, o = (k + 1) % 3, (k + 2) % 3
+    if n_history == 0:
+        alpha = 0.0
+    elif n_history == 1:
+        alpha = (omega[o] - last[o]) / dt
+    else:
+        alpha = (1.5 * (omega[o] - last[o]) - 0.5 * (last[o] - before[o])) / dt
+    return f[k] + accel_axis_error(c, k, f[k], f[p], f[o], alpha, omega[k], omega[p], terms) - f_m[k]
+
+
+@kernel(inline="always")
+def _accel_residual(c, f, omega, f_m, last, before, n_history, dt, terms):
+    """r = f + e_a(f, ω, α(ω)) − f_m, α from the recovered rates of the last two samples
+    (``last``, ``before``; module docstring)."""
+    return (_accel_r(c, 0, f, omega, f_m, last, before, n_history, dt, terms),
+            _accel_r(c, 1, f, omega, f_m, last, before, n_history, dt, terms),
+            _accel_r(c, 2, f, omega, f_m, last, before, n_history, dt, terms))
 
 
 @kernel
-def _accel_residual(c, f, omega, f_m, history, n_history, dt, terms, r):
-    """r = f + e_a(f, ω, α(ω)) − f_m, α from the rate history (module docstring)."""
-    for k in range(3):
-        p, o = (k + 1) % 3, (k + 2) % 3
-        if n_history == 0:
-            alpha = 0.0
-        elif n_history == 1:
-            alpha = (omega[o] - history[o]) / dt
-        else:
-            alpha = (1.5 * (omega[o] - history[o]) - 0.5 * (history[o] - history[3 + o])) / dt
-        e = accel_axis_error(c, k, f[k], f[p], f[o], alpha, omega[k], omega[p], terms)
-        r[k] = f[k] + e - f_m[k]
-
-
-@kernel
-def _invert(cg, ca, omega_m, f_m, history, n_history, dt, tolerance, max_iterations, optical, gyro_terms,
-            accel_terms, omega, f, r_a, r_g, f_new, omega_new, step, jac):
-    """The solver of the module docstring for one run: (ω, f) into ``omega``, ``f``;
-    returns (converged, iterations)."""
-    for k in range(3):
-        omega[k] = omega_m[k]
-        f[k] = f_m[k]
+def _invert(cg, ca, omega_m, f_m, last, before, n_history, dt, tolerance, max_iterations, optical,
+            gyro_terms, accel_terms):
+    """The solver of the module docstring for one run: (ω, f, converged, iterations)."""
+    omega, f = omega_m, f_m
     limit_a = tolerance * (1.0 + _max_abs(f_m))
     limit_g = tolerance * (1.0 + _max_abs(omega_m))
-    _accel_residual(ca, f, omega, f_m, history, n_history, dt, accel_terms, r_a)
+    r_a = _accel_residual(ca, f, omega, f_m, last, before, n_history, dt, accel_terms)
     for i in range(1, max_iterations + 1):
-        _accel_newton(ca, f, r_a, accel_terms, jac, step, f_new)
-        _gyro_residual(cg, omega, f_new, omega_m, optical, gyro_terms, r_g)
-        _gyro_newton(cg, omega, r_g, gyro_terms, jac, step, omega_new)
-        _gyro_residual(cg, omega_new, f_new, omega_m, optical, gyro_terms, r_g)
-        _accel_residual(ca, f_new, omega_new, f_m, history, n_history, dt, accel_terms, r_a)
-        for k in range(3):
-            f[k] = f_new[k]
-            omega[k] = omega_new[k]
+        f = _accel_newton(ca, f, r_a, accel_terms)
+        r_g = _gyro_residual(cg, omega, f, omega_m, optical, gyro_terms)
+        omega = _gyro_newton(cg, omega, r_g, gyro_terms)
+        r_g = _gyro_residual(cg, omega, f, omega_m, optical, gyro_terms)
+        r_a = _accel_residual(ca, f, omega, f_m, last, before, n_history, dt, accel_terms)
         if _max_abs(r_a) <= limit_a and _max_abs(r_g) <= limit_g:
-            return True, i
-    return False, max_iterations
+            return omega, f, True, i
+    return omega, f, False, max_iterations
 
 
 @kernel
-def _correct_unit(u, n, dt, dtheta, dv, temperature, gyro_bank, accel_bank, config, limits, runs, counters,
-                  cg, ca, omega_m, f_m, omega, f, history, r_a, r_g, f_new, omega_new, step, jac, corrected):
-    """Unit u, run n: the corrected increments into ``corrected[u]`` (6,); (converged,
-    iterations). The other arrays are work arrays, whole (a view in the loop over runs
-    costs two atomic reference-count operations)."""
-    delta_t = temperature[n] - runs[u, n, R_TREF]
-    coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
-    coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
-    for k in range(3):
-        omega_m[k] = dtheta[n, k] / dt
-        f_m[k] = dv[n, k] / dt
-    for k in range(6):
-        history[k] = runs[u, n, R_HISTORY + k]
-    converged, iterations = _invert(cg, ca, omega_m, f_m, history, counters[K_HISTORY], dt, limits[L_TOLERANCE],
-                                    config[C_MAX_ITERATIONS], config[C_OPTICAL] != 0, config[C_GYRO_TERMS],
-                                    config[C_ACCEL_TERMS], omega, f, r_a, r_g, f_new, omega_new, step, jac)
-    for k in range(3):
-        runs[u, n, R_HISTORY + 3 + k] = history[k]
-        runs[u, n, R_HISTORY + k] = omega[k]
-        # the raw increment less the error removed: nothing removed gives the input bit for bit
-        corrected[u, k] = dtheta[n, k] - (omega_m[k] - omega[k]) * dt
-        corrected[u, 3 + k] = dv[n, k] - (f_m[k] - f[k]) * dt
-    return converged, iterations
-
-
-@kernel
-def _isolate(n, dtheta_1, dv_1, dtheta_2, dv_2, corrected, usable, limits, runs, flags, counters, persistence):
-    """The two-unit disagreement check and isolation of run n (module docstring); may latch a unit."""
-    held, n_corrected = counters[K_RAW], counters[K_CORRECTED]
+def _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, held, n_corrected, persistence):
+    """The two-unit disagreement check and isolation of run n (module docstring); may
+    latch a unit. ``raw``: the raw increments (Δθ, Δv) of unit 1 then 2, a 12-tuple."""
     slot = min(n_corrected, 2)
     for u in range(2):
         for c in range(6):
-            if u == 0:
-                raw = dtheta_1[n, c] if c < 3 else dv_1[n, c - 3]
-            else:
-                raw = dtheta_2[n, c] if c < 3 else dv_2[n, c - 3]
+            value = raw[6 * u + c]
             if held:
-                flags[u, n, F_CONSTANT + c] = flags[u, n, F_CONSTANT + c] + 1 if raw == runs[u, n, R_RAW + c] else 0
-            runs[u, n, R_RAW + c] = raw
+                flags[u, n, F_CONSTANT + c] = flags[u, n, F_CONSTANT + c] + 1 if value == runs[u, n, R_RAW + c] else 0
+            runs[u, n, R_RAW + c] = value
             if n_corrected == 3:
                 runs[u, n, R_CORRECTED + c] = runs[u, n, R_CORRECTED + 6 + c]
                 runs[u, n, R_CORRECTED + 6 + c] = runs[u, n, R_CORRECTED + 12 + c]
             runs[u, n, R_CORRECTED + 6 * slot + c] = corrected[u, c]
     disagree = False
     for c in range(6):
-        if abs(corrected[0, c] - corrected[1, c]) > limits[L_THRESHOLDS + c]:
+        if abs(corrected[0, c] - corrected[1, c]) > thresholds[c]:
             disagree = True
-    disagree = disagree and usable[0] and usable[1]
+    disagree = disagree and usable_0 and usable_1
     run = flags[0, n, F_DISAGREEMENT] + 1 if disagree else 0
     for u in range(2):
         rough = 0.0
         if n_corrected >= 2:  # three samples in the history now
             for c in range(6):
                 second = ((runs[u, n, R_CORRECTED + 12 + c] - 2.0 * runs[u, n, R_CORRECTED + 6 + c]) +
-                          runs[u, n, R_CORRECTED + c]) / limits[L_THRESHOLDS + c]
+                          runs[u, n, R_CORRECTED + c]) / thresholds[c]
                 rough += second * second
         runs[u, n, R_ROUGHNESS] = runs[u, n, R_ROUGHNESS] + rough if disagree else 0.0
     if run >= persistence:
         stuck_0 = stuck_1 = False
         for c in range(6):
-            if abs(corrected[0, c] - corrected[1, c]) > limits[L_THRESHOLDS + c]:
+            if abs(corrected[0, c] - corrected[1, c]) > thresholds[c]:
                 stuck_0 = stuck_0 or flags[0, n, F_CONSTANT + c] >= persistence - 1
                 stuck_1 = stuck_1 or flags[1, n, F_CONSTANT + c] >= persistence - 1
         blame_1 = stuck_0 if stuck_0 != stuck_1 else runs[0, n, R_ROUGHNESS] > runs[1, n, R_ROUGHNESS]
@@ -397,71 +398,83 @@ def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
                      out_f, out_i, out_b):
     """One sample of every run (module docstring): the outputs into the flat output arrays
     ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool); the state in ``runs``, ``flags``,
-    ``counters``. The unit-2 inputs are read when config[C_UNITS] = 2 only."""
+    ``counters``. The unit-2 inputs are read when config[C_UNITS] = 2 only. Per run and
+    unit everything is scalars and tuples but the work arrays made here (see above)."""
     units = config[C_UNITS]
-    cg, ca, jac = np.empty((3, 17)), np.empty((3, 11)), np.empty((3, 3))
-    omega_m, f_m, omega, f, r_a, r_g, f_new, omega_new, step = (np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-                                                                np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-                                                                np.empty(3))
-    history = np.empty(6)
+    n_history, held, n_corrected = counters[K_HISTORY], counters[K_RAW], counters[K_CORRECTED]
+    tolerance, max_iterations, persistence = limits[L_TOLERANCE], config[C_MAX_ITERATIONS], config[C_PERSISTENCE]
+    optical, gyro_terms, accel_terms = config[C_OPTICAL] != 0, config[C_GYRO_TERMS], config[C_ACCEL_TERMS]
+    thresholds = (limits[L_THRESHOLDS], limits[L_THRESHOLDS + 1], limits[L_THRESHOLDS + 2],
+                  limits[L_THRESHOLDS + 3], limits[L_THRESHOLDS + 4], limits[L_THRESHOLDS + 5])
+    cg, ca = np.empty((3, W_GYRO + 4)), np.empty((3, W_ACCEL + 4))
     corrected = np.empty((2, 6))
-    usable = np.empty(2, np.bool_)
-    weights = np.empty(2)
-    converged = np.empty(2, np.bool_)
-    iterations = np.empty(2, np.int64)
     for n in range(out_f.shape[0]):
-        converged[0], iterations[0] = _correct_unit(0, n, dt, dtheta_1, dv_1, temperature_1, gyro_bank, accel_bank,
-                                                    config, limits, runs, counters, cg, ca, omega_m, f_m, omega, f,
-                                                    history, r_a, r_g, f_new, omega_new, step, jac, corrected)
-        usable[0] = valid_1[n] and not saturated_1[n] and flags[0, n, F_LATCHED] == 0
+        converged_0 = converged_1 = True
+        iterations_0 = iterations_1 = 0
+        usable_0 = valid_1[n] and not saturated_1[n] and flags[0, n, F_LATCHED] == 0
+        usable_1 = units == 2 and valid_2[n] and not saturated_2[n] and flags[1, n, F_LATCHED] == 0
+        for u in range(units):
+            if u == 0:
+                dtheta, dv, temperature = _row(dtheta_1, n), _row(dv_1, n), temperature_1[n]
+            else:
+                dtheta, dv, temperature = _row(dtheta_2, n), _row(dv_2, n), temperature_2[n]
+            delta_t = temperature - runs[u, n, R_TREF]
+            coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
+            coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
+            omega_m = (dtheta[0] / dt, dtheta[1] / dt, dtheta[2] / dt)
+            f_m = (dv[0] / dt, dv[1] / dt, dv[2] / dt)
+            last = (runs[u, n, R_HISTORY], runs[u, n, R_HISTORY + 1], runs[u, n, R_HISTORY + 2])
+            before = (runs[u, n, R_HISTORY + 3], runs[u, n, R_HISTORY + 4], runs[u, n, R_HISTORY + 5])
+            omega, f, converged, iterations = _invert(cg, ca, omega_m, f_m, last, before, n_history, dt,
+                                                      tolerance, max_iterations, optical, gyro_terms, accel_terms)
+            for k in range(3):
+                runs[u, n, R_HISTORY + 3 + k] = last[k]
+                runs[u, n, R_HISTORY + k] = omega[k]
+                # the raw increment less the error removed: nothing removed gives the input bit for bit
+                corrected[u, k] = dtheta[k] - (omega_m[k] - omega[k]) * dt
+                corrected[u, 3 + k] = dv[k] - (f_m[k] - f[k]) * dt
+            if u == 0:
+                converged_0, iterations_0 = converged, iterations
+            else:
+                converged_1, iterations_1 = converged, iterations
         if units == 2:
-            converged[1], iterations[1] = _correct_unit(1, n, dt, dtheta_2, dv_2, temperature_2, gyro_bank,
-                                                        accel_bank, config, limits, runs, counters, cg, ca, omega_m,
-                                                        f_m, omega, f, history, r_a, r_g, f_new, omega_new, step, jac,
-                                                        corrected)
-            usable[1] = valid_2[n] and not saturated_2[n] and flags[1, n, F_LATCHED] == 0
-            _isolate(n, dtheta_1, dv_1, dtheta_2, dv_2, corrected, usable, limits, runs, flags, counters,
-                     config[C_PERSISTENCE])
-            usable[0] = usable[0] and flags[0, n, F_LATCHED] == 0
-            usable[1] = usable[1] and flags[1, n, F_LATCHED] == 0
+            raw = _row(dtheta_1, n) + _row(dv_1, n) + _row(dtheta_2, n) + _row(dv_2, n)
+            _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, held, n_corrected, persistence)
+            usable_0 = usable_0 and flags[0, n, F_LATCHED] == 0
+            usable_1 = usable_1 and flags[1, n, F_LATCHED] == 0
         # weights: the usable units; if none, those not latched; if none, every unit
-        count = 0
-        for u in range(units):
-            count += usable[u]
+        count = usable_0 + usable_1
         if count > 0:
-            for u in range(units):
-                weights[u] = usable[u]
+            weight_0, weight_1 = 1.0 if usable_0 else 0.0, 1.0 if usable_1 else 0.0
         else:
-            for u in range(units):
-                weights[u] = flags[u, n, F_LATCHED] == 0
-                count += flags[u, n, F_LATCHED] == 0
+            free_0, free_1 = flags[0, n, F_LATCHED] == 0, units == 2 and flags[1, n, F_LATCHED] == 0
+            weight_0, weight_1 = 1.0 if free_0 else 0.0, 1.0 if free_1 else 0.0
+            count = free_0 + free_1
             if count == 0:
-                for u in range(units):
-                    weights[u] = 1.0
+                weight_0, weight_1 = 1.0, 1.0
                 count = units
-        for u in range(units):
-            weights[u] = weights[u] / count
+        weight_0, weight_1 = weight_0 / count, weight_1 / count
         for c in range(6):
-            value = weights[0] * corrected[0, c]
+            value = weight_0 * corrected[0, c]
             if units == 2:
-                value = value + weights[1] * corrected[1, c]
+                value = value + weight_1 * corrected[1, c]
             out_f[n, O_DTHETA + c] = value  # O_DV = O_DTHETA + 3
             out_f[n, O_OMEGA + c] = value / dt  # O_F = O_OMEGA + 3
         out_f[n, O_T] = t
         all_converged, worst = True, 0
-        for u in range(units):
-            if weights[u] != 0.0:
-                all_converged = all_converged and converged[u]
-                worst = max(worst, iterations[u])
+        if weight_0 != 0.0:
+            all_converged, worst = converged_0, iterations_0
+        if units == 2 and weight_1 != 0.0:
+            all_converged, worst = all_converged and converged_1, max(worst, iterations_1)
         out_b[n, O_CONVERGED] = all_converged
         out_i[n, O_ITERATIONS] = worst
-        out_b[n, O_FAILED_1] = not usable[0]
-        out_b[n, O_FAILED_2] = units == 2 and not usable[1]
+        out_b[n, O_FAILED_1] = not usable_0
+        out_b[n, O_FAILED_2] = units == 2 and not usable_1
         out_i[n, O_UNITS_USED] = count
-    counters[K_HISTORY] = min(counters[K_HISTORY] + 1, 2)
+    counters[K_HISTORY] = min(n_history + 1, 2)
     if units == 2:
         counters[K_RAW] = 1
-        counters[K_CORRECTED] = min(counters[K_CORRECTED] + 1, 3)
+        counters[K_CORRECTED] = min(n_corrected + 1, 3)
 
 
 def _outputs(n_runs: int) -> PortArrays:
