@@ -1,6 +1,7 @@
 """The ImuSensor block: one ISA (three gyros, three accelerometers on the body axes).
 
-Plain numpy with a leading run axis (DESIGN §10); the slave ``imu_sensor_slave.py`` only
+Plain numpy with a leading run axis (DESIGN §10), writing its outputs in place into a
+:class:`insfmu.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
 copies values in and out. One block instance is one ISA; redundancy is two instances
 with different seeds (independent calibration draws and noise), each with its own
 failure injection (:mod:`imu_fmu.failures`).
@@ -72,12 +73,14 @@ from imu_fmu.limits import dead_band, saturate, threshold
 from imu_fmu.noise import BiasInstability, RateRandomWalk, UniformError, WhiteNoise
 from imu_fmu.presets import resolve_parameters
 from imu_fmu.quantisation import Quantiser
+from insfmu.ports import Port, PortArrays
 from insfmu.random_streams import RandomStreams
 from imu_fmu.temperature import TemperatureProfile, TemperatureSensor
 
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta": 3, "dv": 3, "omega_meas": 3, "f_meas": 3, "temperature_measured": None,
            "temperature_true": None, "saturated": None, "valid": None, "t": None}
+OUTPUT_KINDS = {"saturated": bool, "valid": bool}
 #: random sources, in spawn order (append only: the order fixes every stream)
 STREAMS = ("calibration", "in_run", "temperature", "gyro_uniform", "accel_uniform", "gyro_white",
            "accel_white", "gyro_bias_instability", "accel_bias_instability", "gyro_rate_random_walk",
@@ -246,9 +249,12 @@ class ImuSensorBlock:
         (n_runs, 3) (per run and axis) where the model allows.
     n_runs : int
     seed : int or sequence of n_runs ints (:mod:`insfmu.random_streams`)
+    out : PortArrays of :data:`OUTPUTS`, optional
+        Where the outputs are written (the ports' arrays); default the block's own.
     """
 
-    def __init__(self, parameters: Mapping, n_runs: int = 1, seed: int | Sequence[int] = 0):
+    def __init__(self, parameters: Mapping, n_runs: int = 1, seed: int | Sequence[int] = 0,
+                 out: PortArrays | None = None):
         p = resolve_parameters(parameters)
         check_parameters(p)
         self.parameters, self.n_runs = p, n_runs
@@ -271,9 +277,9 @@ class ImuSensorBlock:
         self.failure = FailureInjection(p["failure_mode"], p["failure_sensor"], int(p["failure_axis"]),
                                         _scalar(p, "failure_time_s"), _scalar(p, "failure_duration_s"),
                                         _scalar(p, "failure_magnitude"), self.streams)
-        self.outputs = {name: np.zeros((n_runs,) if size is None else (n_runs, size),
-                                       dtype=bool if name in ("saturated", "valid") else float)
-                        for name, size in OUTPUTS.items()}
+        self.out = PortArrays({name: Port(size, OUTPUT_KINDS.get(name, float)) for name, size in OUTPUTS.items()},
+                              n_runs) if out is None else out
+        self.outputs = self.out.views
         self.time = math.nan
         self.samples = 0
         self.stale = 0

@@ -103,13 +103,11 @@ class ImuSensorPorts(Ports):
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         resolved = resolve_parameters({name: parameters[name] for name in assigned if name != "seed"})
         resolved["preset"] = parameters["preset"]
-        self.block = ImuSensorBlock(resolved, n_runs=n_runs, seed=parameters["seed"])
         self.out = PortArrays(self.outputs, n_runs)
+        self.block = ImuSensorBlock(resolved, n_runs=n_runs, seed=parameters["seed"], out=self.out)
 
     def start(self, inputs):
-        return self.out.copy_from(self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"],
-                                                   inputs["omega_ib_b"]))
+        return self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
 
     def step(self, t, h, inputs):
-        return self.out.copy_from(self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"],
-                                                  inputs["omega_ib_b"]))
+        return self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
