@@ -283,7 +283,12 @@ class BlockSlave(Fmi2Slave):
             if self.ports is not None and float in self.port_outputs.flat:
                 self.port_outputs.flat[float][...] = current_time + step_size
             return True
-        return self._guarded("fmi2DoStep", self.step, current_time, step_size)
+        try:  # as _guarded, without its call: this is every step's path
+            self.step(current_time, step_size)
+        except Exception as error:
+            self._fail("fmi2DoStep", error)
+            return False
+        return True
 
     def _guarded(self, call: str, function: Callable, *args) -> bool:
         """Run ``function``; an exception is logged with fmi2Error status and ends the FMU.
