@@ -22,12 +22,18 @@ A sample ending at t is failed when t_f < t ≤ t_f + d. Effects:
 * ``dropout``: the triad outputs nothing (zero increments) and the ISA's ``valid`` output
   is false.
 
-Public: :class:`FailureInjection`, :data:`FAILURE_MODES`.
+**Implementation**: :class:`FailureInjection` checks and holds the parameters; the
+ImuSensor's step kernel applies the effects per run and axis (:func:`failed` is the test
+above). The bias step and burst are tested at the sample's end time since the start time,
+stuck and dropout at its end epoch (as before the kernel).
+
+Public: :class:`FailureInjection`, :func:`failed`, :data:`FAILURE_MODES`.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from insfmu.jit import kernel
 from insfmu.random_streams import RandomStreams
 
 FAILURE_MODES = ("none", "stuck", "bias_step", "noise_burst", "dropout")
@@ -56,31 +62,16 @@ class FailureInjection:
         self.axes[:] = axis == 0
         if axis:
             self.axes[axis - 1] = True
-        self.last = None  # stuck: the last healthy increment
 
-    def active(self, t_end: float) -> bool:
-        """Whether the sample ending at ``t_end`` is failed."""
-        if self.mode == "none" or t_end <= self.onset:
-            return False
-        return self.duration == 0 or t_end <= self.onset + self.duration
+    @property
+    def code(self) -> int:
+        """The mode as its index in :data:`FAILURE_MODES` (the step kernel's)."""
+        return FAILURE_MODES.index(self.mode)
 
-    def rate_error(self, t_end: float, n_runs: int) -> np.ndarray | None:
-        """The rate added before range and quantisation (bias step, noise burst), or None."""
-        if self.mode == "bias_step" and self.active(t_end):
-            return np.where(self.axes, self.magnitude, 0.0) * np.ones((n_runs, 1))
-        if self.mode == "noise_burst":
-            draw = self.streams.normal("failure", (3,))  # drawn every sample: the stream stays aligned
-            if self.active(t_end):
-                return np.where(self.axes, self.magnitude * draw, 0.0)
-        return None
 
-    def output(self, t_end: float, increment: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The triad's final increment (stuck, dropout) and whether it is valid."""
-        if self.mode == "stuck":
-            if self.active(t_end):
-                held = increment if self.last is None else self.last
-                return np.where(self.axes, held, increment), True
-            self.last = increment.copy()
-        elif self.mode == "dropout" and self.active(t_end):
-            return np.where(self.axes, 0.0, increment), False
-        return increment, True
+@kernel(inline="always")
+def failed(mode, onset, duration, t_end):
+    """Whether the sample ending at ``t_end`` is failed (mode code 0: none)."""
+    if mode == 0 or t_end <= onset:
+        return False
+    return duration == 0 or t_end <= onset + duration

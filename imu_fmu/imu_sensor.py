@@ -1,8 +1,15 @@
 """The ImuSensor block: one ISA (three gyros, three accelerometers on the body axes).
 
-Plain numpy with a leading run axis (DESIGN §10), writing its outputs in place into a
+A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mod:`insfmu.jit`),
+:func:`_step`, that loops over the runs with scalar arithmetic (the same machine code for
+one run, the FMU, and a thousand, the batch engine) and writes the outputs in place into a
 :class:`insfmu.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
-copies values in and out. One block instance is one ISA; redundancy is two instances
+copies values in and out. It reads the noise draws in place from the seeded streams
+(:meth:`insfmu.random_streams.RandomStreams.ahead`); the few exponentials (temperature
+bump, asymptotic in-run law, bias-instability decay) are numpy's, computed before the
+call, so that the numbers are those of numpy to the bit. No helper it calls with arrays
+sits in the per-run loop but the output models and the temperature laws (an array passed
+to a compiled function costs atomic reference counts). One block instance is one ISA; redundancy is two instances
 with different seeds (independent calibration draws and noise), each with its own
 failure injection (:mod:`imu_fmu.failures`).
 
@@ -65,17 +72,18 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from imu_fmu import units
-from imu_fmu.accelerometer_model import accel_error
-from imu_fmu.calibration import CoefficientBank, real_parameter, calibrated_banks, draw_true_bank
-from imu_fmu.failures import FailureInjection
-from imu_fmu.gyro_model import gyro_rate_error
+from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
+from imu_fmu.calibration import CoefficientBank, coefficients_at, real_parameter, calibrated_banks, draw_true_bank
+from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS, FailureInjection, failed
+from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.limits import dead_band, saturate, threshold
-from imu_fmu.noise import BiasInstability, RateRandomWalk, UniformError, WhiteNoise
+from imu_fmu.noise import bias_instability_processes, state_sum
 from imu_fmu.presets import resolve_parameters
-from imu_fmu.quantisation import Quantiser
+from imu_fmu.quantisation import quantise
+from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
+from insfmu.jit import kernel
 from insfmu.ports import Port, PortArrays
 from insfmu.random_streams import RandomStreams
-from imu_fmu.temperature import TemperatureProfile, TemperatureSensor
 
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta": 3, "dv": 3, "omega_meas": 3, "f_meas": 3, "temperature_measured": None,
@@ -158,24 +166,19 @@ def check_parameters(parameters: Mapping) -> None:
 
 
 class _InRunBias:
-    """The in-run bias law of one triad; :meth:`increment` is its exact integral."""
+    """The in-run bias law of one triad (module docstring): ``law``, the per-run and axis
+    ``amplitude`` A (drawn) and ``time`` T, (N, 3); its exact integral over a sample is the
+    step kernel's (:func:`_in_run_increment`)."""
 
     def __init__(self, law: str, amplitude: np.ndarray, time: np.ndarray):
         self.law, self.amplitude, self.time = law, amplitude, time
         self.active = bool(np.any(amplitude))
 
-    def increment(self, t_start: float, t_end: float) -> np.ndarray:
-        """∫ b(t) dt over [t_start, t_end], times since the start time, (N, 3)."""
-        a, tau = self.amplitude, self.time
-        if self.law == "constant":
-            return a * (t_end - t_start)
-        if self.law == "linear":
-            return a / tau * 0.5 * (t_end * t_end - t_start * t_start)
-        return a * ((t_end - t_start) - tau * (np.exp(-t_start / tau) - np.exp(-t_end / tau)))
-
 
 class _Triad:
-    """Everything but the output model of one triad: in-run bias, noise, limits, quantiser."""
+    """The parameters of one triad besides its output model: in-run bias, noise terms,
+    limits, LSB (SI, (N, 3)); the draws at construction (in-run amplitudes, the
+    bias-instability processes' stationary start)."""
 
     def __init__(self, sensor: str, parameters: Mapping, n_runs: int, streams: RandomStreams,
                  true_bank: CoefficientBank):
@@ -191,51 +194,239 @@ class _Triad:
         self.in_run = _InRunBias(parameters[f"{sensor}_bias_in_run_law"],
                                  amplitude * streams.uniform("in_run", (3,)),
                                  real_parameter(parameters, f"{sensor}_bias_in_run_time_s", shape))
-        self.rates = []  # sources of a rate error per sample
-        maximum = si("random_max")
-        if np.any(maximum):
-            self.rates.append(UniformError(maximum, streams, f"{sensor}_uniform").rate)
-        instability = si("bias_instability")
-        if np.any(instability):
-            b = BiasInstability(instability, _scalar(parameters, "bias_instability_tau_min_s"),
-                                _scalar(parameters, "bias_instability_tau_max_s"), streams,
-                                f"{sensor}_bias_instability")
-            self.rates.append(b.rate)
-        k = si("rate_random_walk")
-        if np.any(k):
-            self.rates.append(RateRandomWalk(k, streams, f"{sensor}_rate_random_walk").rate)
-        white = si("white")
-        self.white = WhiteNoise(white, streams, f"{sensor}_white") if np.any(white) else None
+        self.random_max = si("random_max")
+        self.instability = si("bias_instability")
+        self.bias_times = self.bias_sigma = self.bias_state = None
+        if np.any(self.instability):
+            self.bias_times, self.bias_sigma = bias_instability_processes(
+                self.instability, _scalar(parameters, "bias_instability_tau_min_s"),
+                _scalar(parameters, "bias_instability_tau_max_s"))
+            count = self.bias_times.shape[0]
+            self.bias_state = self.bias_sigma * streams.normal(f"{sensor}_bias_instability", (3, count))  # stationary
+        self.rate_random_walk = si("rate_random_walk")
+        self.white = si("white")
         self.dead_band, self.threshold = si("dead_band"), si("threshold")
         self.input_limits = bool(np.any(self.dead_band) or np.any(self.threshold))
         self.range = si("range")
-        self._dt = None
-        self.quantiser = Quantiser(si("lsb"))
+        self.lsb = si("lsb")
 
-    def own_input(self, mean: np.ndarray) -> np.ndarray | None:
-        """The input each sensor senses on its own axis after dead band and threshold (None: unchanged)."""
-        if not self.input_limits:
-            return None
-        return threshold(dead_band(mean, self.dead_band), self.threshold)
 
-    def finish(self, increment: np.ndarray, error_rate: np.ndarray, t_start: float, t_end: float,
-               dt: float, failure: FailureInjection | None):
-        """Add errors and noise, clamp, quantise: the (increment, saturated mask) of the sample."""
-        for source in self.rates:
-            error_rate = error_rate + source(dt)
-        out = increment + error_rate * dt
-        if self.in_run.active:
-            out = out + self.in_run.increment(t_start, t_end)
-        if self.white is not None:
-            out = out + self.white.increment(dt)
-        if failure is not None:
-            extra = failure.rate_error(t_end, out.shape[0])
-            if extra is not None:
-                out = out + extra * dt
-        if dt != self._dt:
-            self._dt, self._limit = dt, self.range * dt
-        out, clamped = saturate(out, self._limit)
-        return self.quantiser(out), clamped
+# --- the step kernel ---------------------------------------------------------------
+# config (int): the block's switches, counters and the per-step draw counts of the streams
+C_GYRO_TERMS, C_ACCEL_TERMS, C_OPTICAL, C_PROCESSES, C_RATIO, C_SAMPLES, C_FLAT, C_FAILURE_MODE, \
+    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12
+# per triad s at C_TRIAD + C_TRIAD_SIZE·s: input limits, quantiser (0 off, 1 some axes, 2 all), in-run law
+# (-1 off, index in BIAS_LAWS), then whether each noise term is on
+C_TRIAD, C_TRIAD_SIZE = 13, 7
+T_LIMITS, T_QUANTISER, T_LAW, T_UNIFORM, T_INSTABILITY, T_RRW, T_WHITE = range(7)
+C_DRAWS = C_TRIAD + 2 * C_TRIAD_SIZE            # draws per run and step of each stream of DRAWS (0: unused)
+C_GYRO_THERMAL = C_DRAWS + 10                   # the "has a temperature law" flags, gyro (17) then accelerometer (11)
+C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
+C_SIZE = C_ACCEL_THERMAL + 11
+# the streams the kernel reads (its tuple of draws), in this order, and how
+DRAWS = (("temperature", "random"), ("gyro_uniform", "random"), ("accel_uniform", "random"),
+         ("gyro_white", "standard_normal"), ("accel_white", "standard_normal"),
+         ("gyro_bias_instability", "standard_normal"), ("accel_bias_instability", "standard_normal"),
+         ("gyro_rate_random_walk", "standard_normal"), ("accel_rate_random_walk", "standard_normal"),
+         ("failure", "standard_normal"))
+D_TEMPERATURE, D_UNIFORM, D_WHITE, D_INSTABILITY, D_RRW, D_FAILURE = 0, 1, 3, 5, 7, 9   # + s for a triad's
+# shared (float): failure onset, duration, magnitude
+S_ONSET, S_DURATION, S_MAGNITUDE = 0, 1, 2
+# par (float, per run): T_ref, thermometer e_max, T_set, ΔT_bump, then per triad at P_TRIAD + P_TRIAD_SIZE·s
+# (3 axes each): uniform m, 2m, N (white), K (RRW), dead band, threshold, range, LSB (1 where off), LSB on (0/1),
+# in-run A, T; then the bias-instability σ of the gyro (3·J, axis-major) and of the accelerometer
+P_REFERENCE, P_MAX_ERROR, P_SETPOINT, P_BUMP, P_TRIAD, P_TRIAD_SIZE = 0, 1, 2, 3, 4, 33
+X_MAX, X_WIDTH, X_WHITE, X_RRW, X_DEAD_BAND, X_THRESHOLD, X_RANGE, X_LSB, X_ON, X_AMPLITUDE, X_TIME = range(0, 33, 3)
+P_SIGMA = P_TRIAD + 2 * P_TRIAD_SIZE
+# state (float, per run): θ, ν, ω of the last sample, the temperature reading, the stuck increment; per triad at
+# Q_TRIAD + Q_TRIAD_SIZE·s: quantiser residual, RRW state, e^(−t/T) at the last sample end; then the
+# bias-instability states, gyro (3·J) then accelerometer
+Q_THETA, Q_NU, Q_OMEGA, Q_MEASURED, Q_STUCK, Q_TRIAD, Q_TRIAD_SIZE = 0, 3, 6, 9, 10, 13, 9
+Y_RESIDUAL, Y_RRW, Y_DECAY = 0, 3, 6
+Q_PROCESSES = Q_TRIAD + 2 * Q_TRIAD_SIZE
+# output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
+O_DTHETA, O_DV, O_OMEGA, O_F, O_MEASURED, O_TRUE, O_T = 0, 3, 6, 9, 12, 13, 14
+O_SATURATED, O_VALID = 0, 1
+_LINEAR, _ASYMPTOTIC = BIAS_LAWS.index("linear"), BIAS_LAWS.index("asymptotic")
+_STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
+
+
+@kernel(inline="always")
+def _short(draws, cursor, need):
+    """Whether a stream's draws in hand are fewer than a step needs."""
+    return need > 0 and cursor + need > draws.shape[1]
+
+
+@kernel(inline="always")
+def _in_run_increment(law, a, tau, t_start, t_end, e_start, e_end):
+    """∫ b(t) dt over [t_start, t_end] (times since the start time) of the in-run law:
+    constant A·Δt; linear A/T·½(t_e² − t_s²); asymptotic A·(Δt − T·(e^(−t_s/T) − e^(−t_e/T)))."""
+    if law == 0:
+        return a * (t_end - t_start)
+    if law == _LINEAR:
+        return a / tau * 0.5 * (t_end * t_end - t_start * t_start)
+    return a * ((t_end - t_start) - tau * (e_start - e_end))
+
+
+@kernel
+def _start(t, theta, nu, omega, factor, config, par, state, draws, cursor, out_f, out_b):
+    """The start of every run: the inputs held, the first temperature reading, outputs
+    without a sample. 1 (nothing done) if the temperature draws in hand are too few."""
+    temperature = draws[D_TEMPERATURE]
+    if _short(temperature, cursor[D_TEMPERATURE], 1):
+        return 1
+    flat, shared_factor = config[C_FLAT] != 0, factor.shape[0] == 1
+    for n in range(state.shape[0]):
+        for k in range(3):
+            state[n, Q_THETA + k], state[n, Q_NU + k], state[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+            for s in range(2):
+                state[n, Q_TRIAD + Q_TRIAD_SIZE * s + Y_DECAY + k] = 1.0  # e^(−0/T)
+        true = temperature_at(par[n, P_SETPOINT], par[n, P_BUMP], factor[0 if shared_factor else n], flat)
+        state[n, Q_MEASURED] = reading(true, par[n, P_MAX_ERROR], temperature[n, cursor[D_TEMPERATURE]])
+        out_f[n, O_TRUE], out_f[n, O_MEASURED], out_f[n, O_T] = true, state[n, Q_MEASURED], t
+        out_b[n, O_VALID] = False
+    cursor[D_TEMPERATURE] += 1
+    return 0
+
+
+@kernel
+def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, gyro_bank, accel_bank, config,
+          shared, par, state, draws, cursor, out_f, out_b):
+    """The sample ending at the epoch t of every run (module docstring, steps 1-7): the
+    outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
+    ``state`` and ``config``; the draws read in place from ``draws`` (one (N, M) array per
+    stream of :data:`DRAWS`) at ``cursor``, which it advances. Returns 1, having done
+    nothing, if a stream's draws in hand are too few for the step (refill, call again).
+
+    ``factor``: the temperature profile's exp(−½x²) (:class:`imu_fmu.temperature.TemperatureProfile`),
+    ``in_run_decay`` e^(−t_end/T) of an asymptotic in-run law (2, N, 3), ``decay`` the
+    bias-instability φ_j and √(1 − φ_j²) (2, J): numpy's exp, computed before the call.
+    """
+    (d_temperature, d_gyro_uniform, d_accel_uniform, d_gyro_white, d_accel_white, d_gyro_instability,
+     d_accel_instability, d_gyro_rrw, d_accel_rrw, d_failure) = draws
+    if (_short(d_temperature, cursor[0], config[C_DRAWS]) or _short(d_gyro_uniform, cursor[1], config[C_DRAWS + 1])
+            or _short(d_accel_uniform, cursor[2], config[C_DRAWS + 2])
+            or _short(d_gyro_white, cursor[3], config[C_DRAWS + 3])
+            or _short(d_accel_white, cursor[4], config[C_DRAWS + 4])
+            or _short(d_gyro_instability, cursor[5], config[C_DRAWS + 5])
+            or _short(d_accel_instability, cursor[6], config[C_DRAWS + 6])
+            or _short(d_gyro_rrw, cursor[7], config[C_DRAWS + 7])
+            or _short(d_accel_rrw, cursor[8], config[C_DRAWS + 8])
+            or _short(d_failure, cursor[9], config[C_DRAWS + 9])):
+        return 1
+    samples = config[C_SAMPLES] + 1
+    new_reading = samples % config[C_RATIO] == 0
+    gyro_terms, accel_terms, optical = config[C_GYRO_TERMS], config[C_ACCEL_TERMS], config[C_OPTICAL] != 0
+    flat, shared_factor = config[C_FLAT] != 0, factor.shape[0] == 1
+    gyro_in_limits, accel_in_limits = config[C_TRIAD + T_LIMITS] != 0, config[C_TRIAD + C_TRIAD_SIZE + T_LIMITS] != 0
+    mode = config[C_FAILURE_MODE]
+    rate_on = (mode == _BIAS_STEP or mode == _NOISE_BURST) and failed(mode, shared[S_ONSET], shared[S_DURATION],
+                                                                      t_end)
+    output_failed = failed(mode, shared[S_ONSET], shared[S_DURATION], t)
+    stuck, dropout = mode == _STUCK and output_failed, mode == _DROPOUT and output_failed
+    failure_triad = config[C_FAILURE_SENSOR]
+    held = config[C_HELD] != 0
+    sqrt_dt = math.sqrt(dt)
+    count = config[C_PROCESSES]
+    cg, ca = np.empty((3, 17)), np.empty((3, 11))
+    for n in range(state.shape[0]):
+        d_theta = (theta[n, 0] - state[n, Q_THETA], theta[n, 1] - state[n, Q_THETA + 1],
+                   theta[n, 2] - state[n, Q_THETA + 2])
+        d_nu = (nu[n, 0] - state[n, Q_NU], nu[n, 1] - state[n, Q_NU + 1], nu[n, 2] - state[n, Q_NU + 2])
+        d_omega = (omega[n, 0] - state[n, Q_OMEGA], omega[n, 1] - state[n, Q_OMEGA + 1],
+                   omega[n, 2] - state[n, Q_OMEGA + 2])
+        for k in range(3):
+            state[n, Q_THETA + k], state[n, Q_NU + k], state[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+        true = temperature_at(par[n, P_SETPOINT], par[n, P_BUMP], factor[0 if shared_factor else n], flat)
+        delta_t = true - par[n, P_REFERENCE]
+        coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
+        coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
+        w = (d_theta[0] / dt, d_theta[1] / dt, d_theta[2] / dt)
+        a = (d_nu[0] / dt, d_nu[1] / dt, d_nu[2] / dt)
+        saturated = False
+        for k in range(3):
+            j, m = (k + 1) % 3, (k + 2) % 3
+            own = w[k]
+            if gyro_in_limits:
+                own = threshold(dead_band(own, par[n, P_TRIAD + X_DEAD_BAND + k]), par[n, P_TRIAD + X_THRESHOLD + k])
+            gyro_error = gyro_axis_error(cg, k, own, w[j], w[m], a[0], a[1], a[2], optical, gyro_terms)
+            gyro_in = own * dt if gyro_in_limits else d_theta[k]
+            own = a[k]
+            if accel_in_limits:
+                p = P_TRIAD + P_TRIAD_SIZE
+                own = threshold(dead_band(own, par[n, p + X_DEAD_BAND + k]), par[n, p + X_THRESHOLD + k])
+            accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
+            accel_in = own * dt if accel_in_limits else d_nu[k]
+            # each triad's axis k: rate noise, in-run bias, white noise, failure rate, range, quantiser
+            # (the draws read here, not in a helper: an array passed to one costs atomic reference counts)
+            for s in range(2):
+                gyro = s == 0
+                increment, e = (gyro_in, gyro_error) if gyro else (accel_in, accel_error)
+                base, p, q = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s, Q_TRIAD + Q_TRIAD_SIZE * s
+                if config[base + T_UNIFORM]:
+                    u = d_gyro_uniform[n, cursor[1] + k] if gyro else d_accel_uniform[n, cursor[2] + k]
+                    e = e + (par[n, p + X_WIDTH + k] * u - par[n, p + X_MAX + k])
+                if config[base + T_INSTABILITY]:
+                    first = Q_PROCESSES + 3 * count * s + count * k
+                    e = e + state_sum(state, n, first, count)
+                    sigma, z = P_SIGMA + 3 * count * s + count * k, cursor[D_INSTABILITY + s] + count * k
+                    for i in range(count):
+                        x = d_gyro_instability[n, z + i] if gyro else d_accel_instability[n, z + i]
+                        state[n, first + i] = decay[0, i] * state[n, first + i] + (par[n, sigma + i] * decay[1, i]) * x
+                if config[base + T_RRW]:
+                    x = d_gyro_rrw[n, cursor[7] + k] if gyro else d_accel_rrw[n, cursor[8] + k]
+                    start = state[n, q + Y_RRW + k]
+                    end = start + par[n, p + X_RRW + k] * sqrt_dt * x
+                    state[n, q + Y_RRW + k] = end
+                    e = e + 0.5 * (start + end)
+                out = increment + e * dt
+                law = config[base + T_LAW]
+                if law >= 0:
+                    e_end = in_run_decay[s, n, k]
+                    out = out + _in_run_increment(law, par[n, p + X_AMPLITUDE + k], par[n, p + X_TIME + k], t_start,
+                                                  t_end, state[n, q + Y_DECAY + k], e_end)
+                    state[n, q + Y_DECAY + k] = e_end
+                if config[base + T_WHITE]:
+                    x = d_gyro_white[n, cursor[3] + k] if gyro else d_accel_white[n, cursor[4] + k]
+                    out = out + par[n, p + X_WHITE + k] * sqrt_dt * x
+                if rate_on and failure_triad == s:  # bias step or burst: its rate, 0 off its axes
+                    extra = 0.0
+                    if config[C_FAILURE_AXES + k]:
+                        extra = shared[S_MAGNITUDE] if mode == _BIAS_STEP else \
+                            shared[S_MAGNITUDE] * d_failure[n, cursor[D_FAILURE] + k]
+                    out = out + extra * dt
+                out, clamped = saturate(out, par[n, p + X_RANGE + k] * dt)
+                saturated = saturated or clamped
+                if config[base + T_QUANTISER]:
+                    out, state[n, q + Y_RESIDUAL + k] = quantise(out, state[n, q + Y_RESIDUAL + k],
+                                                                 par[n, p + X_LSB + k], par[n, p + X_ON + k] != 0.0)
+                out_f[n, (O_DTHETA if gyro else O_DV) + k] = out
+        # stuck: the axis repeats its last healthy increment; dropout: nothing, not valid
+        column = O_DTHETA if failure_triad == 0 else O_DV
+        for k in range(3):
+            value = out_f[n, column + k]
+            if mode == _STUCK:
+                if stuck:
+                    if config[C_FAILURE_AXES + k] and held:
+                        out_f[n, column + k] = state[n, Q_STUCK + k]
+                else:
+                    state[n, Q_STUCK + k] = value
+            elif dropout and config[C_FAILURE_AXES + k]:
+                out_f[n, column + k] = 0.0
+            out_f[n, O_OMEGA + k] = out_f[n, O_DTHETA + k] / dt
+            out_f[n, O_F + k] = out_f[n, O_DV + k] / dt
+        if new_reading:
+            state[n, Q_MEASURED] = reading(true, par[n, P_MAX_ERROR], d_temperature[n, cursor[D_TEMPERATURE]])
+        out_f[n, O_MEASURED], out_f[n, O_TRUE], out_f[n, O_T] = state[n, Q_MEASURED], true, t
+        out_b[n, O_SATURATED], out_b[n, O_VALID] = saturated, not dropout
+    config[C_SAMPLES] = samples
+    if mode == _STUCK and not stuck:
+        config[C_HELD] = 1
+    for d in range(1, 10):
+        cursor[d] += config[C_DRAWS + d]
+    if new_reading:
+        cursor[D_TEMPERATURE] += 1
+    return 0
 
 
 class ImuSensorBlock:
@@ -273,49 +464,148 @@ class ImuSensorBlock:
         self.gyro_terms, self.accel_terms = self.true_gyro.active_terms(), self.true_accel.active_terms()
         self.reference_temperature = real_parameter(p, "temperature_reference_c", (n_runs,))
         ratio = int(round(_scalar(p, "sample_rate_hz") / _scalar(p, "temperature_rate_hz")))
-        self.thermometer = TemperatureSensor(ratio, real_parameter(p, "temperature_max_error_c", (n_runs,)), self.streams)
         self.failure = FailureInjection(p["failure_mode"], p["failure_sensor"], int(p["failure_axis"]),
                                         _scalar(p, "failure_time_s"), _scalar(p, "failure_duration_s"),
                                         _scalar(p, "failure_magnitude"), self.streams)
         self.out = PortArrays({name: Port(size, OUTPUT_KINDS.get(name, float)) for name, size in OUTPUTS.items()},
                               n_runs) if out is None else out
         self.outputs = self.out.views
+        columns = (self.out.column["dtheta"], self.out.column["dv"], self.out.column["omega_meas"],
+                   self.out.column["f_meas"], self.out.column["temperature_measured"],
+                   self.out.column["temperature_true"], self.out.column["t"], self.out.column["saturated"],
+                   self.out.column["valid"])
+        if columns != ((float, O_DTHETA), (float, O_DV), (float, O_OMEGA), (float, O_F), (float, O_MEASURED),
+                       (float, O_TRUE), (float, O_T), (bool, O_SATURATED), (bool, O_VALID)):
+            raise ValueError(f"ImuSensor: output columns {columns} are not the kernel's")
+        self._out_f, self._out_b = self.out.flat[float], self.out.flat[bool]
+        self._pack(ratio, real_parameter(p, "temperature_max_error_c", (n_runs,)))
+        self._shape = (n_runs, 3)
         self.time = math.nan
-        self.samples = 0
         self.stale = 0
+
+    def _pack(self, ratio: int, max_error: np.ndarray) -> None:
+        """The kernel's arrays (layouts: the module's constants C_…, P_…, Q_…)."""
+        n_runs, triads = self.n_runs, (self.gyro, self.accel)
+        count = 0 if self.gyro.bias_times is None and self.accel.bias_times is None else \
+            (self.gyro.bias_times if self.gyro.bias_times is not None else self.accel.bias_times).shape[0]
+        config = np.zeros(C_SIZE, np.int64)
+        config[C_GYRO_TERMS], config[C_ACCEL_TERMS] = gyro_mask(self.gyro_terms), accel_mask(self.accel_terms)
+        config[C_OPTICAL], config[C_PROCESSES], config[C_RATIO] = self.optical, count, ratio
+        config[C_FLAT] = self.profile.flat
+        config[C_FAILURE_MODE] = self.failure.code
+        config[C_FAILURE_SENSOR] = FAILURE_SENSORS.index(self.failure.sensor)
+        config[C_FAILURE_AXES:C_FAILURE_AXES + 3] = self.failure.axes
+        par = np.zeros((n_runs, P_SIGMA + 6 * count))
+        state = np.zeros((n_runs, Q_PROCESSES + 6 * count))
+        par[:, P_REFERENCE], par[:, P_MAX_ERROR] = self.reference_temperature, max_error
+        par[:, P_SETPOINT], par[:, P_BUMP] = self.profile.setpoint, self.profile.bump
+        draws = np.zeros(len(DRAWS), np.int64)
+        draws[D_TEMPERATURE] = 1
+        for s, triad in enumerate(triads):
+            c, x = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s
+            on = triad.lsb > 0
+            config[c + T_LIMITS] = triad.input_limits
+            config[c + T_QUANTISER] = 0 if not np.any(on) else 2 if np.all(on) else 1
+            config[c + T_LAW] = BIAS_LAWS.index(triad.in_run.law) if triad.in_run.active else -1
+            for flag, value, stream in ((T_UNIFORM, triad.random_max, D_UNIFORM), (T_RRW, triad.rate_random_walk, D_RRW),
+                                        (T_WHITE, triad.white, D_WHITE)):
+                config[c + flag] = bool(np.any(value))
+                draws[stream + s] = 3 * config[c + flag]
+            if triad.bias_state is not None:
+                config[c + T_INSTABILITY] = 1
+                draws[D_INSTABILITY + s] = 3 * count
+                par[:, P_SIGMA + 3 * count * s:P_SIGMA + 3 * count * (s + 1)] = \
+                    np.broadcast_to(triad.bias_sigma, (n_runs, 3, count)).reshape(n_runs, -1)
+                state[:, Q_PROCESSES + 3 * count * s:Q_PROCESSES + 3 * count * (s + 1)] = \
+                    triad.bias_state.reshape(n_runs, -1)
+            for column, value in ((X_MAX, triad.random_max), (X_WIDTH, 2.0 * triad.random_max),
+                                  (X_WHITE, triad.white), (X_RRW, triad.rate_random_walk),
+                                  (X_DEAD_BAND, triad.dead_band), (X_THRESHOLD, triad.threshold),
+                                  (X_RANGE, triad.range), (X_LSB, np.where(on, triad.lsb, 1.0)), (X_ON, on),
+                                  (X_AMPLITUDE, triad.in_run.amplitude), (X_TIME, triad.in_run.time)):
+                par[:, x + column:x + column + 3] = value
+        if self.failure.mode == "noise_burst":
+            draws[D_FAILURE] = 3
+        config[C_DRAWS:C_DRAWS + len(DRAWS)] = draws
+        config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = self.true_gyro.packed()[1]
+        config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = self.true_accel.packed()[1]
+        self._config, self._par, self._state = config, par, state
+        self._shared = np.array([self.failure.onset, self.failure.duration, self.failure.magnitude])
+        self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
+        # numpy's exp factors: the asymptotic in-run laws' e^(−t_end/T) (per step), the
+        # bias-instability decay (per sample interval, kept for the last few intervals)
+        self._in_run_decay = np.ones((2, n_runs, 3))
+        self._asymptotic = [(triad.in_run.time, self._in_run_decay[s]) for s, triad in enumerate(triads)
+                            if triad.in_run.active and triad.in_run.law == "asymptotic"]
+        self._times = next((t.bias_times for t in triads if t.bias_times is not None), None)
+        self._decays: dict[float, np.ndarray] = {}
+        self._no_decay = np.zeros((2, 0))
+        # the draws in hand, one (N, M) array per stream of DRAWS (empty where unused), and where each starts
+        self._needs = [(k, name, method, int(draws[k])) for k, (name, method) in enumerate(DRAWS) if draws[k]]
+        self._draws = tuple(np.empty((n_runs, 0)) for _ in DRAWS)
+        self._cursor = np.zeros(len(DRAWS), np.int64)
+        self._first = np.zeros(len(DRAWS), np.int64)
+
+    def _refill(self) -> None:
+        """Consume what the kernel read and take the streams' next draws in hand."""
+        draws = list(self._draws)
+        for k, name, method, per_step in self._needs:
+            if draws[k].shape[1]:
+                self.streams.advance(name, int(self._cursor[k] - self._first[k]))
+            draws[k], first = self.streams.ahead(name, method, per_step, per_step)
+            self._cursor[k] = self._first[k] = first
+        self._draws = tuple(draws)
+
+    def _decay(self, dt: float) -> np.ndarray:
+        """φ_j = e^(−dt/T_j) and √(1 − φ_j²) of the bias-instability processes, (2, J)."""
+        decay = self._decays.get(dt)
+        if decay is None:
+            if len(self._decays) > 64:
+                self._decays.clear()
+            phi = np.exp(-dt / self._times)
+            decay = self._decays[dt] = np.stack([phi, np.sqrt(1.0 - phi ** 2)])
+        return decay
+
+    @property
+    def samples(self) -> int:
+        """Samples taken since the start."""
+        return int(self._config[C_SAMPLES])
+
+    def _rows(self, x) -> np.ndarray:
+        if type(x) is not np.ndarray or x.dtype != np.float64 or x.shape != self._shape:
+            x = np.array(x, dtype=float).reshape(self._shape)
+        return x
 
     # ------------------------------------------------------------------------------
     def start(self, t0: float, theta_b: np.ndarray, nu_b: np.ndarray, omega_ib_b: np.ndarray) -> dict:
         """Take the inputs at the start time t0 (epoch of the source); outputs: no sample yet."""
         self.t0 = self.time = float(t0)
-        self.theta, self.nu, self.omega = (np.array(x, dtype=float).reshape(self.n_runs, 3)
-                                           for x in (theta_b, nu_b, omega_ib_b))
-        true_temperature = self.profile.at(self.time)
-        o = self.outputs
-        o["temperature_true"][:] = true_temperature
-        o["temperature_measured"][:] = self.thermometer.sample(0, true_temperature)
-        o["t"][:] = self.time
-        o["valid"][:] = False
-        return o
+        args = (self.time, self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b),
+                self.profile.bump_factor(self.time), self._config, self._par, self._state)
+        while _start(*args, self._draws, self._cursor, self._out_f, self._out_b):
+            self._refill()
+        return self.outputs
 
     def step(self, t: float, theta_b: np.ndarray, nu_b: np.ndarray, omega_ib_b: np.ndarray,
              domega_ib_b: np.ndarray | None = None, f_b: np.ndarray | None = None) -> dict:
         """The sample ending at the source epoch ``t``; outputs updated in place and returned.
 
         ``domega_ib_b`` and ``f_b`` are not needed: the increments of θ_b, ν_b and ω_ib_b
-        carry everything the models use (∫α dt = Δω).
+        carry everything the models use (∫α dt = Δω). The sample is one call of the kernel
+        :func:`_step`, after numpy's exp factors (temperature bump, asymptotic in-run law,
+        bias-instability decay) where they are on.
         """
         if math.isnan(self.time):
             raise ValueError("ImuSensor: call start() before step()")
         t = float(t)
         dt = t - self.time
-        o = self.outputs
         if dt == 0.0:  # the source has not moved: no new sample
             self.stale += 1
             if self.stale >= STALE_LIMIT:
                 raise ValueError(
                     f"ImuSensor: the input epoch t_in has stayed at {t!r} s for {self.stale} steps; connect the "
                     f"source's t output (Mount.t or Trajectory.t) to t_in, and step the source at least as often")
+            o = self.outputs
             o["dtheta"][:] = 0.0
             o["dv"][:] = 0.0
             o["valid"][:] = False
@@ -325,45 +615,15 @@ class ImuSensorBlock:
                 f"ImuSensor: sample interval {dt!r} s (source epochs {self.time!r} -> {t!r}) differs from the "
                 f"sample period 1/sample_rate_hz = {self.period!r} s; step the ImuSensor at its sample rate and "
                 f"connect the source's t output to its t_in input")
-        # copies: the caller's buffers (an FMU's inputs) change in place before the next sample
         self.stale = 0
-        theta = np.array(theta_b, dtype=float).reshape(self.n_runs, 3)
-        nu = np.array(nu_b, dtype=float).reshape(self.n_runs, 3)
-        omega = np.array(omega_ib_b, dtype=float).reshape(self.n_runs, 3)
-        d_theta, d_nu, d_omega = theta - self.theta, nu - self.nu, omega - self.omega
-        t_start, t_end = self.time - self.t0, t - self.t0
-        self.theta, self.nu, self.omega, self.time = theta, nu, omega, t
-        self.samples += 1
-
-        true_temperature = self.profile.at(t)
-        delta_t = true_temperature - self.reference_temperature
-        w, a = d_theta / dt, d_nu / dt
-        failure = self.failure if self.failure.mode != "none" else None
-
-        w_own = self.gyro.own_input(w)
-        g_error = gyro_rate_error(self.true_gyro.at(delta_t), w, a, self.optical, w_own, self.gyro_terms)
-        g_in = d_theta if w_own is None else w_own * dt
-        gyro, g_sat = self.gyro.finish(g_in, g_error, t_start, t_end, dt,
-                                       failure if failure and failure.sensor == "gyro" else None)
-        a_own = self.accel.own_input(a)
-        a_error = accel_error(self.true_accel.at(delta_t), a, w, d_omega / dt, a_own, self.accel_terms)
-        a_in = d_nu if a_own is None else a_own * dt
-        accel, a_sat = self.accel.finish(a_in, a_error, t_start, t_end, dt,
-                                         failure if failure and failure.sensor == "accel" else None)
-        valid = True
-        if failure is not None:
-            if failure.sensor == "gyro":
-                gyro, valid = failure.output(t, gyro)
-            else:
-                accel, valid = failure.output(t, accel)
-
-        o["dtheta"][:] = gyro
-        o["dv"][:] = accel
-        o["omega_meas"][:] = gyro / dt
-        o["f_meas"][:] = accel / dt
-        o["temperature_true"][:] = true_temperature
-        o["temperature_measured"][:] = self.thermometer.sample(self.samples, true_temperature)
-        o["saturated"][:] = (g_sat | a_sat).any(axis=-1)
-        o["valid"][:] = valid
-        o["t"][:] = t
-        return o
+        t_end = t - self.t0
+        for tau, e_end in self._asymptotic:
+            np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
+        args = (t, dt, self.time - self.t0, t_end, self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b),
+                self.profile.bump_factor(t), self._in_run_decay,
+                self._no_decay if self._times is None else self._decay(dt), self._gyro_bank, self._accel_bank,
+                self._config, self._shared, self._par, self._state)
+        while _step(*args, self._draws, self._cursor, self._out_f, self._out_b):
+            self._refill()
+        self.time = t
+        return self.outputs

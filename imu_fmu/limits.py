@@ -12,24 +12,38 @@ sample interval:
 
 A zero dead band or threshold is off (the value passes unchanged, bit for bit).
 
-Public: :func:`dead_band`, :func:`threshold`, :func:`saturate`.
+**Implementation**: scalar functions of one sensor's value, compiled into the ImuSensor's
+step kernel (:mod:`insfmu.jit`, inlined); NaN propagates as in numpy's ``maximum`` and
+``minimum`` (a NaN input passes, and is flagged by :func:`saturate`).
+
+Public: :func:`dead_band`, :func:`threshold`, :func:`saturate` (scalar kernels).
 """
 from __future__ import annotations
 
-import numpy as np
+from insfmu.jit import kernel
 
 
-def dead_band(x: np.ndarray, width: np.ndarray) -> np.ndarray:
+@kernel(inline="always")
+def dead_band(x, width):
     """sgn(x)·max(|x| − d, 0)."""
-    return np.sign(x) * np.maximum(np.abs(x) - width, 0.0)
+    m = abs(x) - width
+    m = m if (m >= 0.0 or m != m) else 0.0
+    if x > 0.0:
+        return m
+    if x < 0.0:
+        return -m
+    return 0.0 * m if x == 0.0 else x
 
 
-def threshold(x: np.ndarray, level: np.ndarray) -> np.ndarray:
+@kernel(inline="always")
+def threshold(x, level):
     """x where |x| ≥ h, else 0."""
-    return np.where(np.abs(x) < level, 0.0, x)
+    return 0.0 if abs(x) < level else x
 
 
-def saturate(x: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(x clamped to ±R, Boolean mask of the clamped elements)."""
-    clamped = np.minimum(np.maximum(x, -limit), limit)
-    return clamped, clamped != x
+@kernel(inline="always")
+def saturate(x, limit):
+    """(x clamped to ±R, whether it was clamped)."""
+    c = x if (x >= -limit or x != x) else -limit
+    c = c if (c <= limit or c != c) else limit
+    return c, c != x

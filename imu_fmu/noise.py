@@ -43,8 +43,16 @@ variance m²/3, that is the random walk
 with the same Allan deviation for τ ≥ τ0. The uniform description depends on the sample
 rate; the IEEE one does not (the worst-case bound m of a datasheet is given for a rate).
 
-Public: :class:`UniformError`, :class:`WhiteNoise`, :class:`BiasInstability`,
-:class:`RateRandomWalk`, :func:`uniform_max_to_random_walk`,
+**Implementation**: the ImuSensor's step kernel (:mod:`imu_fmu.imu_sensor`) draws and
+steps these processes per run and axis, from the seeded streams of each term (its
+``<sensor>_uniform``, ``_white``, ``_bias_instability``, ``_rate_random_walk``), in the
+forms of the table: uniform 2m·u − m (u in [0, 1)); white N·√τ0·z on the increment;
+rate random walk b_(k+1) = b_k + K·√τ0·z, the sample's rate the mean of its end values;
+bias instability :func:`bias_instability_processes`, its decay factors φ_j computed by
+numpy (``exp``, once per sample interval).
+
+Public: :func:`bias_instability_processes`, :func:`state_sum` (kernel),
+:func:`uniform_max_to_random_walk`,
 :func:`random_walk_to_uniform_max`, :func:`allan_white`, :func:`allan_rate_random_walk`,
 :data:`FLICKER_FLOOR`, :func:`allan_quantisation`, :func:`gauss_markov_allan_variance`.
 """
@@ -54,7 +62,7 @@ import math
 
 import numpy as np
 
-from insfmu.random_streams import RandomStreams
+from insfmu.jit import kernel
 
 #: σ(τ)/B on the flat part of a flicker (bias-instability) Allan deviation: √(2 ln 2/π)
 FLICKER_FLOOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
@@ -92,85 +100,88 @@ def gauss_markov_allan_variance(variance, correlation_time, tau):
     return 2 * variance * correlation_time / np.asarray(tau) * (1 - (3 - 4 * np.exp(-x) + np.exp(-2 * x)) / (2 * x))
 
 
-class UniformError:
-    """Uniform per-sample rate error in ±m, the source's dynamic model.
-
-    Parameters
-    ----------
-    maximum : (N, 3) bound m [rad/s or m/s²]
-    streams : RandomStreams, stream ``name``
-    """
-
-    def __init__(self, maximum: np.ndarray, streams: RandomStreams, name: str):
-        self.maximum, self.streams, self.name = maximum, streams, name
-        self._width = 2.0 * maximum
-
-    def rate(self, dt: float | None = None) -> np.ndarray:
-        """The rate error of the next sample, (N, 3) (independent of its length): m·(2u − 1), u in [0, 1)."""
-        return self._width * self.streams.unit(self.name, (3,)) - self.maximum
+def bias_instability_processes(instability: np.ndarray, tau_min: float, tau_max: float,
+                                per_decade: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The Gauss-Markov processes approximating a bias instability B (module docstring):
+    ``(times, sigma)``, the correlation times T_j (J,) log-spaced over [τ_min, τ_max]
+    (``per_decade`` per decade, at least one) and the standard deviations σ_j = B·√(ln r/π),
+    (..., J) for B of shape (...). Each process starts stationary (x_0 = σ_j·z) and steps
+    exactly over a sample τ0: x_(k+1) = φ_j·x_k + σ_j·√(1 − φ_j²)·z, φ_j = e^(−τ0/T_j); the
+    bias over a sample is Σ_j x_j at its start (:func:`state_sum`)."""
+    decades = math.log10(tau_max / tau_min)
+    count = max(1, int(round(decades * per_decade)) + 1)
+    times = np.geomspace(tau_min, tau_max, count)
+    ratio = 10.0 ** (1.0 / per_decade) if count > 1 else math.e
+    return times, instability[..., None] * math.sqrt(math.log(ratio) / math.pi)
 
 
-class WhiteNoise:
-    """Angle / velocity random walk: increment noise N·√τ0·z.
-
-    Parameters
-    ----------
-    random_walk : (N, 3) N [rad/√s or m/s/√s]
-    """
-
-    def __init__(self, random_walk: np.ndarray, streams: RandomStreams, name: str):
-        self.random_walk, self.streams, self.name = random_walk, streams, name
-
-    def increment(self, dt: float) -> np.ndarray:
-        """The increment noise of a sample of length ``dt``, (N, 3)."""
-        return self.random_walk * math.sqrt(dt) * self.streams.normal(self.name, (3,))
-
-
-class BiasInstability:
-    """Bias instability B as a sum of Gauss-Markov processes (module docstring).
-
-    Parameters
-    ----------
-    instability : (N, 3) B [rad/s or m/s²]
-    tau_min, tau_max : float
-        Correlation-time band [s], 0 < τ_min ≤ τ_max.
-    per_decade : int
-        Processes per decade of correlation time.
-    """
-
-    def __init__(self, instability: np.ndarray, tau_min: float, tau_max: float, streams: RandomStreams,
-                 name: str, per_decade: int = 2):
-        decades = math.log10(tau_max / tau_min)
-        count = max(1, int(round(decades * per_decade)) + 1)
-        self.times = np.geomspace(tau_min, tau_max, count)
-        ratio = 10.0 ** (1.0 / per_decade) if count > 1 else math.e
-        self.sigma = instability[..., None] * math.sqrt(math.log(ratio) / math.pi)  # (N, 3, J)
-        self.streams, self.name = streams, name
-        self.state = self.sigma * streams.normal(name, (3, count))  # stationary start
-        self._dt = None
-
-    def rate(self, dt: float) -> np.ndarray:
-        """The bias over the next sample (the state at its start), then one exact step."""
-        if dt != self._dt:
-            self._dt = dt
-            self._phi = np.exp(-dt / self.times)
-            self._drive = self.sigma * np.sqrt(1.0 - self._phi ** 2)
-        bias = self.state.sum(axis=-1)
-        self.state = self._phi * self.state + self._drive * self.streams.normal(self.name, self.state.shape[1:])
-        return bias
+@kernel(inline="always")
+def _block_sum(a, n, start, count):
+    """a[n, start] + … + a[n, start + count − 1], count ≤ 128, in numpy's order (below 8 in
+    turn, else 8 partial sums combined pairwise, then the remainder)."""
+    if count < 8:
+        total = 0.0
+        for i in range(start, start + count):
+            total += a[n, i]
+        return total
+    r0, r1, r2, r3 = a[n, start], a[n, start + 1], a[n, start + 2], a[n, start + 3]
+    r4, r5, r6, r7 = a[n, start + 4], a[n, start + 5], a[n, start + 6], a[n, start + 7]
+    i = 8
+    while i < count - count % 8:
+        j = start + i
+        r0 += a[n, j]
+        r1 += a[n, j + 1]
+        r2 += a[n, j + 2]
+        r3 += a[n, j + 3]
+        r4 += a[n, j + 4]
+        r5 += a[n, j + 5]
+        r6 += a[n, j + 6]
+        r7 += a[n, j + 7]
+        i += 8
+    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < count:
+        total += a[n, start + i]
+        i += 1
+    return total
 
 
-class RateRandomWalk:
-    """Rate random walk K: b_(k+1) = b_k + K·√τ0·z, b_0 = 0 at turn-on.
+@kernel
+def _long_sum(a, n, start, count):
+    """:func:`state_sum` above 128 elements: numpy's pairwise recursion (halves split at a
+    multiple of 8) unrolled into a stack (numba's cache cannot load a recursive function)."""
+    starts, sizes = np.empty(64, np.int64), np.empty(64, np.int64)
+    stages, partial = np.zeros(64, np.int64), np.empty(64)
+    depth = 0
+    starts[0], sizes[0] = start, count
+    value = 0.0
+    while True:
+        first, size, stage = starts[depth], sizes[depth], stages[depth]
+        half = size // 2
+        half -= half % 8
+        if size <= 128:
+            value = _block_sum(a, n, first, size)
+            depth -= 1
+        elif stage == 0:
+            stages[depth] = 1
+            depth += 1
+            starts[depth], sizes[depth], stages[depth] = first, half, 0
+            continue
+        elif stage == 1:
+            partial[depth] = value
+            stages[depth] = 2
+            depth += 1
+            starts[depth], sizes[depth], stages[depth] = first + half, size - half, 0
+            continue
+        else:
+            value = partial[depth] + value
+            depth -= 1
+        if depth < 0:
+            return value
 
-    The rate error over a sample is the mean of its end values (trapezoid).
-    """
 
-    def __init__(self, k: np.ndarray, streams: RandomStreams, name: str):
-        self.k, self.streams, self.name = k, streams, name
-        self.state = np.zeros_like(k)
-
-    def rate(self, dt: float) -> np.ndarray:
-        start = self.state
-        self.state = start + self.k * math.sqrt(dt) * self.streams.normal(self.name, (3,))
-        return 0.5 * (start + self.state)
+@kernel(inline="always")
+def state_sum(a, n, start, count):
+    """Σ_j a[n, start + j], j < count, as numpy's ``sum`` adds them (pairwise), to the bit."""
+    if count <= 128:
+        return _block_sum(a, n, start, count)
+    return _long_sum(a, n, start, count)

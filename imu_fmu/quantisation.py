@@ -12,9 +12,13 @@ the sum of the true increments by r_(j−1) − r_k: **at most one LSB over any 
 increment is the IEEE 952 quantisation noise Q = q/√12 when the signal crosses many
 counts (Allan σ(τ) = √3·Q/τ, :func:`imu_fmu.noise.allan_quantisation`).
 
-A zero LSB turns quantisation off for that axis (the value passes unchanged).
+A zero LSB turns quantisation off for that axis (the value passes unchanged); with every
+LSB zero there is no quantiser at all (no residual either).
 
-Public: :class:`Quantiser`, :func:`quantisation_noise`.
+**Implementation**: :func:`quantise`, one axis of one run, compiled into the ImuSensor's
+step kernel (:mod:`insfmu.jit`, inlined); round half to even as numpy's ``rint``.
+
+Public: :func:`quantise` (scalar kernel), :func:`quantisation_noise`.
 """
 from __future__ import annotations
 
@@ -22,35 +26,18 @@ import math
 
 import numpy as np
 
+from insfmu.jit import kernel
+
 
 def quantisation_noise(lsb: float | np.ndarray) -> float | np.ndarray:
     """Q = q/√12, the IEEE 952 quantisation-noise coefficient of an LSB q."""
     return lsb / math.sqrt(12.0)
 
 
-class Quantiser:
-    """Quantisation with residual carry for (N, 3) increments.
-
-    Parameters
-    ----------
-    lsb : (N, 3) resolution q ≥ 0 (0: no quantisation on that axis)
-    """
-
-    def __init__(self, lsb: np.ndarray):
-        self.lsb = np.asarray(lsb, dtype=float)
-        self.active = bool(np.any(self.lsb > 0))
-        self.on = self.lsb > 0
-        self.everywhere = bool(np.all(self.on))
-        self.safe = np.where(self.on, self.lsb, 1.0)
-        self.residual = np.zeros_like(self.lsb)
-
-    def __call__(self, increment: np.ndarray) -> np.ndarray:
-        """The quantised increment (the residual is carried to the next call)."""
-        if not self.active:
-            return increment
-        total = increment + self.residual
-        out = np.rint(total / self.safe) * self.safe  # round half to even, as np.round
-        if not self.everywhere:
-            out = np.where(self.on, out, total)
-        self.residual = total - out
-        return out
+@kernel(inline="always")
+def quantise(increment, residual, lsb, on):
+    """(out_k, r_k) of the module docstring for an increment Δ_k and the residual r_(k−1);
+    ``lsb`` is q (any non-zero value where ``on`` is false: the total passes unchanged)."""
+    total = increment + residual
+    out = np.rint(total / lsb) * lsb if on else total
+    return out, total - out

@@ -17,17 +17,25 @@ own rate (0.5 Hz by default), held between readings, with an error drawn uniform
 delay", a worst-case bound as for the dynamic random error) for every reading, from the
 seeded ``temperature`` stream. The first reading is at the start time.
 
-Public: :class:`TemperatureProfile`, :class:`TemperatureSensor`.
+**Implementation**: the ImuSensor's step kernel evaluates the profile and the readings
+per run (:func:`temperature_at`, :func:`reading`, inlined); the Gaussian factor
+exp(−½x²) is numpy's (:meth:`TemperatureProfile.bump_factor`, before the kernel: numba's
+``exp`` is the C library's, which differs from numpy's by an ulp in a few per cent of
+cases).
+
+Public: :class:`TemperatureProfile`, :func:`temperature_at`, :func:`reading`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from insfmu.random_streams import RandomStreams
+from insfmu.jit import kernel
 
 
 class TemperatureProfile:
-    """T(t) of the module docstring; each parameter a scalar or (N,)."""
+    """T(t) of the module docstring; each parameter a scalar or (N,). ``factor`` holds
+    exp(−½((t − t_bump)/w)²) of the last :meth:`bump_factor`: (1,) when t_bump and w are
+    the same for every run, else (N,)."""
 
     def __init__(self, setpoint, bump, bump_time, bump_width, n_runs: int):
         shape = (n_runs,)
@@ -36,29 +44,30 @@ class TemperatureProfile:
         self.bump_time = np.broadcast_to(np.asarray(bump_time, float), shape).copy()
         self.bump_width = np.broadcast_to(np.asarray(bump_width, float), shape).copy()
         self.flat = not np.any(self.bump)
+        self.shared = bool(np.all(self.bump_time == self.bump_time[0]) and np.all(self.bump_width == self.bump_width[0]))
+        self._time, self._width = float(self.bump_time[0]), float(self.bump_width[0])
+        self.factor = np.zeros(1 if self.shared else n_runs)
 
-    def at(self, t: float) -> np.ndarray:
-        """T(t) [°C] for every run, (N,)."""
+    def bump_factor(self, t: float) -> np.ndarray:
+        """``factor`` at time t (numpy's exp; nothing to do for a flat profile)."""
         if self.flat:
-            return self.setpoint.copy()
-        x = (t - self.bump_time) / self.bump_width
-        return self.setpoint + self.bump * np.exp(-0.5 * x * x)
+            return self.factor
+        if self.shared:
+            x = (t - self._time) / self._width
+            self.factor[0] = np.exp(-0.5 * x * x)
+        else:
+            x = (t - self.bump_time) / self.bump_width
+            np.exp(-0.5 * x * x, out=self.factor)
+        return self.factor
 
 
-class TemperatureSensor:
-    """Readings every ``period_samples`` samples, error uniform in ±``max_error``."""
+@kernel(inline="always")
+def temperature_at(setpoint, bump, factor, flat):
+    """T = T_set + ΔT_bump·factor (T_set for a flat profile)."""
+    return setpoint if flat else setpoint + bump * factor
 
-    def __init__(self, period_samples: int, max_error: np.ndarray, streams: RandomStreams):
-        self.period_samples, self.max_error, self.streams = period_samples, max_error, streams
-        self.measured = None
 
-    def read(self, true_temperature: np.ndarray) -> np.ndarray:
-        """A new reading of the true temperature (N,)."""
-        self.measured = true_temperature + self.max_error * self.streams.uniform("temperature")
-        return self.measured
-
-    def sample(self, sample_index: int, true_temperature: np.ndarray) -> np.ndarray:
-        """The held reading after sample ``sample_index`` (a new one every period)."""
-        if self.measured is None or sample_index % self.period_samples == 0:
-            return self.read(true_temperature)
-        return self.measured
+@kernel(inline="always")
+def reading(true_temperature, max_error, u):
+    """A reading of the thermometer: T + e_max·(2u − 1), u in [0, 1) from the ``temperature`` stream."""
+    return true_temperature + max_error * (2.0 * u - 1.0)

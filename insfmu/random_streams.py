@@ -16,6 +16,9 @@ Runs: a block steps N runs at once (leading run axis). ``seed`` is either
 
 For N = 1 both forms give the same numbers.
 
+A compiled kernel reads a stream's draws in place (:meth:`RandomStreams.ahead`, then
+:meth:`RandomStreams.advance`): the same values, without a Python call per draw.
+
 Public: :class:`RandomStreams`.
 """
 from __future__ import annotations
@@ -61,6 +64,7 @@ class RandomStreams:
                              for k, n in enumerate(self.names)}
             self._batch = None
         self._buffers: dict[str, tuple[str, int, np.ndarray]] = {}  # name → (method, used, draws)
+        self._ahead: dict[str, tuple[str, int, int, np.ndarray]] = {}  # one seed: name → (method, size, used, draws)
 
     def _draw(self, name: str, method: str, shape: tuple[int, ...]) -> np.ndarray:
         if self._batch is not None:
@@ -96,3 +100,57 @@ class RandomStreams:
     def normal(self, name: str, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Standard normal draws, shape ``(N, *shape)``."""
         return self._draw(name, "standard_normal", shape)
+
+    # --- compiled kernels: the draws read in place ----------------------------------
+    def ahead(self, name: str, method: str, per_step: int, count: int) -> tuple[np.ndarray, int]:
+        """Draws of stream ``name`` for a compiled kernel to read in place, without a call
+        per draw: ``(draws, start)``, ``draws`` a C-ordered (N, M) float array in which run
+        n's next draws are ``draws[n, start]``, ``draws[n, start + 1]``, …, at least
+        ``count`` of them. Nothing is consumed: say how many the kernel read with
+        :meth:`advance` (then call :meth:`ahead` again for more).
+
+        ``method`` is ``"random"`` (the draws of :meth:`unit`; :meth:`uniform` is 2u − 1) or
+        ``"standard_normal"`` (:meth:`normal`); ``per_step`` is the size of one draw of the
+        stream (``prod(shape)`` of the other methods: 3 for a (3,) draw), and the kernel
+        reads whole draws of that size, a run's elements in order. The values are those the
+        other methods give in the same order, for both forms of seed:
+
+        * one seed: a draw of ``per_step`` elements is ``(N, per_step)`` from the generator,
+          so K draws are fetched at once as (K, N, per_step) and laid out per run;
+        * one seed per run: ``draws`` is the per-run buffer the other methods read
+          (:data:`BUFFER` draws per run at a time), shared with them.
+
+        With one seed the generator has then given the draws fetched ahead: the stream is
+        to be read through :meth:`ahead` only from then on."""
+        if self._batch is not None:
+            held, size, used, buffer = self._ahead.get(name, (method, per_step, 0, np.empty((self.n_runs, 0))))
+            if held != method or size != per_step:
+                raise RuntimeError(f"random stream {name!r} is read ahead with {held} draws of {size}; "
+                                   f"it cannot serve {method} draws of {per_step}")
+            if used + count > buffer.shape[1]:
+                steps = max(BUFFER // per_step, -(-(count - (buffer.shape[1] - used)) // per_step), 1)
+                fresh = getattr(self._batch[name], method)((steps, self.n_runs, per_step))
+                fresh = fresh.transpose(1, 0, 2).reshape(self.n_runs, steps * per_step)
+                buffer, used = np.ascontiguousarray(np.concatenate([buffer[:, used:], fresh], axis=1)), 0
+            self._ahead[name] = (method, per_step, used, buffer)
+            return buffer, used
+        held, used, buffer = self._buffers.get(name, (method, 0, np.empty((self.n_runs, 0))))
+        if held != method and used < buffer.shape[1]:
+            raise RuntimeError(f"random stream {name!r} is drawn with both {held} and {method}; "
+                               f"give each method its own stream")
+        if used + count > buffer.shape[1]:
+            fresh = np.stack([getattr(g, method)(max(BUFFER, count)) for g in self._per_run[name]])
+            buffer, used = np.concatenate([buffer[:, used:], fresh], axis=1), 0
+        self._buffers[name] = (method, used, buffer)
+        return buffer, used
+
+    def advance(self, name: str, count: int) -> None:
+        """Consume ``count`` draws per run of stream ``name`` (read in place after :meth:`ahead`)."""
+        if self._batch is not None:
+            method, per_step, used, buffer = self._ahead[name]
+            if count % per_step:
+                raise ValueError(f"random stream {name!r}: {count} draws is not a whole number of draws of {per_step}")
+            self._ahead[name] = (method, per_step, used + count, buffer)
+        else:
+            method, used, buffer = self._buffers[name]
+            self._buffers[name] = (method, used + count, buffer)
