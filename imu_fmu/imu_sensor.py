@@ -77,11 +77,12 @@ from imu_fmu.calibration import CoefficientBank, coefficients_at, real_parameter
 from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS, FailureInjection, failed
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.limits import dead_band, saturate, threshold
-from imu_fmu.noise import bias_instability_processes, state_sum
+from imu_fmu.noise import bias_instability_processes
 from imu_fmu.presets import resolve_parameters
 from imu_fmu.quantisation import quantise
 from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
 from insfmu.jit import kernel
+from insfmu.pairwise import pairwise_sum
 from insfmu.ports import Port, PortArrays
 from insfmu.random_streams import RandomStreams
 
@@ -368,7 +369,7 @@ def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, 
                     e = e + (par[n, p + X_WIDTH + k] * u - par[n, p + X_MAX + k])
                 if config[base + T_INSTABILITY]:
                     first = Q_PROCESSES + 3 * count * s + count * k
-                    e = e + state_sum(state, n, first, count)
+                    e = e + pairwise_sum(state, n, first, count)
                     sigma, z = P_SIGMA + 3 * count * s + count * k, cursor[D_INSTABILITY + s] + count * k
                     for i in range(count):
                         x = d_gyro_instability[n, z + i] if gyro else d_accel_instability[n, z + i]

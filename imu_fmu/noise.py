@@ -51,8 +51,7 @@ rate random walk b_(k+1) = b_k + K·√τ0·z, the sample's rate the mean of its
 bias instability :func:`bias_instability_processes`, its decay factors φ_j computed by
 numpy (``exp``, once per sample interval).
 
-Public: :func:`bias_instability_processes`, :func:`state_sum` (kernel),
-:func:`uniform_max_to_random_walk`,
+Public: :func:`bias_instability_processes`, :func:`uniform_max_to_random_walk`,
 :func:`random_walk_to_uniform_max`, :func:`allan_white`, :func:`allan_rate_random_walk`,
 :data:`FLICKER_FLOOR`, :func:`allan_quantisation`, :func:`gauss_markov_allan_variance`.
 """
@@ -62,7 +61,6 @@ import math
 
 import numpy as np
 
-from insfmu.jit import kernel
 
 #: σ(τ)/B on the flat part of a flicker (bias-instability) Allan deviation: √(2 ln 2/π)
 FLICKER_FLOOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
@@ -107,7 +105,7 @@ def bias_instability_processes(instability: np.ndarray, tau_min: float, tau_max:
     (``per_decade`` per decade, at least one) and the standard deviations σ_j = B·√(ln r/π),
     (..., J) for B of shape (...). Each process starts stationary (x_0 = σ_j·z) and steps
     exactly over a sample τ0: x_(k+1) = φ_j·x_k + σ_j·√(1 − φ_j²)·z, φ_j = e^(−τ0/T_j); the
-    bias over a sample is Σ_j x_j at its start (:func:`state_sum`)."""
+    bias over a sample is Σ_j x_j at its start (:func:`insfmu.pairwise.pairwise_sum`)."""
     decades = math.log10(tau_max / tau_min)
     count = max(1, int(round(decades * per_decade)) + 1)
     times = np.geomspace(tau_min, tau_max, count)
@@ -115,73 +113,3 @@ def bias_instability_processes(instability: np.ndarray, tau_min: float, tau_max:
     return times, instability[..., None] * math.sqrt(math.log(ratio) / math.pi)
 
 
-@kernel(inline="always")
-def _block_sum(a, n, start, count):
-    """a[n, start] + … + a[n, start + count − 1], count ≤ 128, in numpy's order (below 8 in
-    turn, else 8 partial sums combined pairwise, then the remainder)."""
-    if count < 8:
-        total = 0.0
-        for i in range(start, start + count):
-            total += a[n, i]
-        return total
-    r0, r1, r2, r3 = a[n, start], a[n, start + 1], a[n, start + 2], a[n, start + 3]
-    r4, r5, r6, r7 = a[n, start + 4], a[n, start + 5], a[n, start + 6], a[n, start + 7]
-    i = 8
-    while i < count - count % 8:
-        j = start + i
-        r0 += a[n, j]
-        r1 += a[n, j + 1]
-        r2 += a[n, j + 2]
-        r3 += a[n, j + 3]
-        r4 += a[n, j + 4]
-        r5 += a[n, j + 5]
-        r6 += a[n, j + 6]
-        r7 += a[n, j + 7]
-        i += 8
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < count:
-        total += a[n, start + i]
-        i += 1
-    return total
-
-
-@kernel
-def _long_sum(a, n, start, count):
-    """:func:`state_sum` above 128 elements: numpy's pairwise recursion (halves split at a
-    multiple of 8) unrolled into a stack (numba's cache cannot load a recursive function)."""
-    starts, sizes = np.empty(64, np.int64), np.empty(64, np.int64)
-    stages, partial = np.zeros(64, np.int64), np.empty(64)
-    depth = 0
-    starts[0], sizes[0] = start, count
-    value = 0.0
-    while True:
-        first, size, stage = starts[depth], sizes[depth], stages[depth]
-        half = size // 2
-        half -= half % 8
-        if size <= 128:
-            value = _block_sum(a, n, first, size)
-            depth -= 1
-        elif stage == 0:
-            stages[depth] = 1
-            depth += 1
-            starts[depth], sizes[depth], stages[depth] = first, half, 0
-            continue
-        elif stage == 1:
-            partial[depth] = value
-            stages[depth] = 2
-            depth += 1
-            starts[depth], sizes[depth], stages[depth] = first + half, size - half, 0
-            continue
-        else:
-            value = partial[depth] + value
-            depth -= 1
-        if depth < 0:
-            return value
-
-
-@kernel(inline="always")
-def state_sum(a, n, start, count):
-    """Σ_j a[n, start + j], j < count, as numpy's ``sum`` adds them (pairwise), to the bit."""
-    if count <= 128:
-        return _block_sum(a, n, start, count)
-    return _long_sum(a, n, start, count)

@@ -16,9 +16,9 @@ or ``(N,)`` for a scalar. Time inputs (``t_in``, ``t_imu``, ...) are shared by t
 block: the block reads run 0.
 
 Outputs live in :class:`PortArrays`: one (N, n) array per kind (float, int, bool) with a
-named view per output, which the block updates in place and ``start``/``step`` return; the
-FMU hands FMI getters slices of the flat arrays (one copy per call, not one Python getter
-per variable).
+named view per output, which the block's kernels write in place and ``start``/``step``
+return; the FMU hands FMI getters slices of the flat arrays (one copy per call, not one
+Python getter per variable), and its inputs arrive the same way.
 
 Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :func:`element_names`,
 :func:`epoch`, :func:`check_not_lagging`.
@@ -41,10 +41,10 @@ class Port:
 
 
 class PortArrays:
-    """A block's outputs for N runs: ``flat[kind]`` is an (N, n) array holding every
-    output of that kind, element by element in FMU variable order; ``views[name]`` is the
-    output's (N, size) — or (N,) for a scalar — view of it; ``column[name]`` is
-    ``(kind, first column)``."""
+    """A block's outputs (in an FMU, its inputs too) for N runs: ``flat[kind]`` is an
+    (N, n) array holding every port of that kind, element by element in FMU variable
+    order; ``views[name]`` is the port's (N, size) — or (N,) for a scalar — view of it;
+    ``column[name]`` is ``(kind, first column)``."""
 
     def __init__(self, ports: Mapping[str, Port], n_runs: int):
         widths: dict[type, int] = {}
@@ -58,12 +58,6 @@ class PortArrays:
             kind, first = self.column[name]
             block = self.flat[kind][:, first:first + (port.size or 1)]
             self.views[name] = block[:, 0] if port.size is None else block
-
-    def copy_from(self, values: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Copy a block's outputs of the same names in; the views."""
-        for name, view in self.views.items():
-            view[...] = values[name]
-        return self.views
 
 
 class Ports:

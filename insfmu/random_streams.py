@@ -79,6 +79,13 @@ class RandomStreams:
         the numbers it draws alone, without one generator call per run and sample. A
         stream must keep to one method (uniform/unit or normal): a buffer filled by one
         method cannot serve the other."""
+        buffer, used = self._per_run_buffer(name, method, count)
+        self._buffers[name] = (method, used + count, buffer)
+        return buffer[:, used:used + count]
+
+    def _per_run_buffer(self, name: str, method: str, count: int) -> tuple[np.ndarray, int]:
+        """Stream ``name``'s per-run buffer holding at least ``count`` unused draws, and
+        the index of the first unused one."""
         held, used, buffer = self._buffers.get(name, (method, 0, np.empty((self.n_runs, 0))))
         if held != method and used < buffer.shape[1]:
             raise RuntimeError(f"random stream {name!r} is drawn with both {held} and {method}; "
@@ -86,8 +93,8 @@ class RandomStreams:
         if used + count > buffer.shape[1]:
             fresh = np.stack([getattr(g, method)(max(BUFFER, count)) for g in self._per_run[name]])
             buffer, used = np.concatenate([buffer[:, used:], fresh], axis=1), 0
-        self._buffers[name] = (method, used + count, buffer)
-        return buffer[:, used:used + count]
+            self._buffers[name] = (method, used, buffer)
+        return buffer, used
 
     def uniform(self, name: str, shape: tuple[int, ...] = ()) -> np.ndarray:
         """Uniform draws in [−1, 1), shape ``(N, *shape)``."""
@@ -134,13 +141,7 @@ class RandomStreams:
                 buffer, used = np.ascontiguousarray(np.concatenate([buffer[:, used:], fresh], axis=1)), 0
             self._ahead[name] = (method, per_step, used, buffer)
             return buffer, used
-        held, used, buffer = self._buffers.get(name, (method, 0, np.empty((self.n_runs, 0))))
-        if held != method and used < buffer.shape[1]:
-            raise RuntimeError(f"random stream {name!r} is drawn with both {held} and {method}; "
-                               f"give each method its own stream")
-        if used + count > buffer.shape[1]:
-            fresh = np.stack([getattr(g, method)(max(BUFFER, count)) for g in self._per_run[name]])
-            buffer, used = np.concatenate([buffer[:, used:], fresh], axis=1), 0
+        buffer, used = self._per_run_buffer(name, method, count)
         self._buffers[name] = (method, used, buffer)
         return buffer, used
 

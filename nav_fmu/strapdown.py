@@ -73,6 +73,7 @@ import numpy as np
 from insfmu.attitude import quat_multiply
 from insfmu.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from insfmu.jit import kernel
+from insfmu.pairwise import pairwise_sum
 from insfmu.ports import Port, PortArrays
 from insfmu.ssv import read_parameter_set
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, _cross, check_order, compensate_run
@@ -186,74 +187,6 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
 
 
 @kernel
-def _block_sum(a, start, n):
-    """a[start] + … + a[start + n − 1], n ≤ 128, in numpy's order (below 8 in turn, else
-    8 partial sums combined pairwise, then the remainder)."""
-    if n < 8:
-        total = 0.0
-        for i in range(start, start + n):
-            total += a[i]
-        return total
-    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
-    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
-    i = 8
-    while i < n - n % 8:
-        j = start + i
-        r0 += a[j]
-        r1 += a[j + 1]
-        r2 += a[j + 2]
-        r3 += a[j + 3]
-        r4 += a[j + 4]
-        r5 += a[j + 5]
-        r6 += a[j + 6]
-        r7 += a[j + 7]
-        i += 8
-    total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        total += a[start + i]
-        i += 1
-    return total
-
-
-@kernel
-def _pairwise_sum(a, start, n):
-    """a[start] + … + a[start + n − 1] as numpy's ``sum`` adds them, to the bit: its
-    pairwise summation (:func:`_block_sum` up to 128 elements, else the sum of the two
-    halves split at a multiple of 8), the recursion unrolled into a stack (numba's cache
-    cannot load a recursive function)."""
-    if n <= 128:
-        return _block_sum(a, start, n)
-    starts, sizes = np.empty(64, np.int64), np.empty(64, np.int64)
-    stages, partial = np.zeros(64, np.int64), np.empty(64)
-    depth = 0
-    starts[0], sizes[0] = start, n
-    value = 0.0
-    while True:
-        first, size, stage = starts[depth], sizes[depth], stages[depth]
-        half = size // 2
-        half -= half % 8
-        if size <= 128:
-            value = _block_sum(a, first, size)
-            depth -= 1
-        elif stage == 0:                 # the left half first
-            stages[depth] = 1
-            depth += 1
-            starts[depth], sizes[depth], stages[depth] = first, half, 0
-            continue
-        elif stage == 1:                 # left done (value): the right half
-            partial[depth] = value
-            stages[depth] = 2
-            depth += 1
-            starts[depth], sizes[depth], stages[depth] = first + half, size - half, 0
-            continue
-        else:                            # both done
-            value = partial[depth] + value
-            depth -= 1
-        if depth < 0:
-            return value
-
-
-@kernel
 def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, history_t, history, out_f, out_i,
                 runs):
     """One INS interval of every run (module docstring, steps 1-3), in place; the number of
@@ -272,7 +205,7 @@ def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, hi
     c1, c2, tolerance = shared[C1], shared[C2], shared[TOLERANCE]
     slot = counters[WINDOW_COUNT] % window
     shared[WINDOW_DT + slot] = dt
-    window_dt = _pairwise_sum(shared, WINDOW_DT, window)
+    window_dt = pairwise_sum(shared.reshape((1, shared.size)), 0, WINDOW_DT, window)  # numpy's sum, to the bit
     capacity = history_t.shape[0]
     head = (counters[HEAD] + 1) % capacity
     history_t[head] = t_imu

@@ -35,20 +35,3 @@ def test_ahead_with_one_seed_keeps_to_one_draw_size():
     streams.ahead("a", "random", 3, 3)
     with pytest.raises(RuntimeError, match="read ahead"):
         streams.ahead("a", "random", 2, 2)
-
-
-def test_state_sum_is_numpys_sum_to_the_bit():
-    from numba import njit
-    from imu_fmu.noise import state_sum
-
-    @njit
-    def sums(a, count):
-        out = np.empty(a.shape[0])
-        for n in range(a.shape[0]):
-            out[n] = state_sum(a, n, 1, count)
-        return out
-
-    rng = np.random.default_rng(2)
-    for count in (1, 5, 7, 8, 9, 16, 23, 128, 129, 300, 1000):
-        a = rng.normal(size=(20, count + 1)) * 10.0 ** rng.uniform(-6, 6, size=(20, count + 1))
-        assert np.array_equal(sums(a, count), a[:, 1:].sum(axis=-1)), count

@@ -1,17 +1,9 @@
-"""The Strapdown's kernels: numpy's summation order to the bit (the rate window's Σ Δt),
-and the step on non-contiguous input views (the FMU's and the batch's column slices)
-equal to the step on contiguous copies."""
+"""The Strapdown's kernel: the step on non-contiguous input views (the FMU's and the
+batch's column slices) equals the step on contiguous copies."""
 import numpy as np
 
 from insfmu.ports import Port, PortArrays
-from nav_fmu.strapdown import StrapdownBlock, _pairwise_sum
-
-
-def test_pairwise_sum_is_numpys_sum_to_the_bit():
-    rng = np.random.default_rng(0)
-    for n in [*range(1, 140), 255, 256, 257, 1000, 4099]:
-        a = rng.standard_normal(n + 3) * 10.0 ** rng.integers(-4, 4, n + 3)
-        assert _pairwise_sum(a, 2, n) == a[2:2 + n].sum(), n
+from nav_fmu.strapdown import StrapdownBlock
 
 
 def test_step_on_column_views_equals_step_on_contiguous_arrays():
