@@ -60,9 +60,13 @@ ROW_WIDTH = sum(OUTPUTS.values()) + 1
 R_I, V_I, A_I, Q_BI, OMEGA, DOMEGA, F_B, THETA, NU, DV = COLUMNS.values()
 #: relative difference allowed between a step's start and the previous step's end
 STEP_TIME_TOLERANCE = 1e-9
-#: quadrature points integrated ahead in one evaluation of the motion (speed only: see
-#: increments.py; a few thousand points cost about as much per call as a few)
-LOOKAHEAD_POINTS = 2000
+#: quadrature points integrated ahead in one evaluation of the motion (see increments.py):
+#: the evaluation's fixed cost (some 500 numpy calls) is spread over them; 8000 points
+#: cost 5.0 µs per 200 Hz step of the default scenario, 2000 cost 6.1 (BENCHMARKS.md).
+#: Speed only, to the last bits: numpy's vectorised functions may round an element
+#: differently with its place in the array (1.9e-12 relative at most, over 0-400 s of
+#: the default scenario, between 2000 and 8000).
+LOOKAHEAD_POINTS = 8000
 MOTIONS = {
     "aldebaran": AldebaranProfile,
     "stationary": Stationary,
