@@ -66,7 +66,11 @@ if ContentCacheLocator not in caching.CacheImpl._locator_classes:
 def kernel(function=None, *, inline: str = "never"):
     """``@kernel`` or ``@kernel(inline="always")``: compile ``function`` with numba (see
     the module docstring). ``inline="always"`` compiles a small helper into each caller at
-    numba's IR level: no call, and array views it takes or makes need no reference
-    counting (atomic, about 16 ns each: it dominated a per-run loop at N = 1000)."""
+    numba's IR level, saving the call.
+
+    At N = 1000 what costs in a per-run loop is numba's reference counting (atomic, 16-40
+    ns a time) of every array passed to a helper that calls further kernels, or sliced in
+    the loop, inlined or not: the blocks' kernels hand their inner helpers scalars and
+    tuples, or a base array and indices, instead of row views."""
     compile = numba.njit(cache=True, error_model="numpy", inline=inline)
     return compile if function is None else compile(function)
