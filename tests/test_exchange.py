@@ -111,3 +111,16 @@ def test_kernel_cache_is_shared_by_copies_of_a_source_and_follows_its_callees(tm
     callee = tmp_path / "b" / "callee.py"
     callee.write_text(callee.read_text().replace("2.0 * x", "3.0 * x"))
     assert run("b") == (4.0, 0)   # its callee changed: compiled again
+
+
+def test_a_hollow_fmu_sets_its_real_outputs_to_the_step_end(product_fmus):
+    """The exchange floor of make bench: no physics, but every real output changes at every
+    step (so the master sends the inputs downstream as often as in a run), the others hold."""
+    trajectory = component(product_fmus, "Trajectory", "Trajectory", "0.005", parameters={"hollow": True})
+    imu = component(product_fmus, "ImuSensor", "ImuSensor", "0.005", parameters={"hollow": True})
+    scenario = Scenario("floor", (trajectory, imu), (), stop_time=Fraction(1, 20), base_step=Fraction(1, 200))
+    result = master.run(scenario)
+    for name in ("Trajectory.r_i[1]", "Trajectory.q_bi[4]", "ImuSensor.dtheta[2]", "ImuSensor.t"):
+        # t + h in the FMU, the tick time from exact fractions in the master: equal to an ulp
+        assert np.abs(result.column(name)[1:] - result.time[1:]).max() <= 1e-15, name
+    assert not result.column("ImuSensor.valid").any()   # a boolean output keeps its start value
