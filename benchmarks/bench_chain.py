@@ -82,7 +82,7 @@ def main() -> None:
     chain, floor = (r.wall_time - r.startup_time for r in results.values())
     print(f"ratio to the exchange floor: {chain / floor:.2f} (goal ≤ 1.5); goal ≥ 12,000 samples/s")
     timed = {kind: measure(seconds, kind == "floor", args.fmus, True) for kind in ("chain", "floor")}
-    print(f"\nsplit by component (runs with a timer around every call, which adds its own cost):")
+    print("\nsplit by component (runs with a timer around every call, which adds its own cost):")
     print(f"{'µs per tick':18} {'doStep':>9} {'exchange':>9} {'floor doStep':>13} {'floor exch.':>12}")
     for name, timing in timed["chain"].timings.items():
         hollow = timed["floor"].timings[name]
