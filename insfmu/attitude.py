@@ -46,12 +46,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def max_abs(x: np.ndarray) -> np.ndarray:
-    """max |x_k| over the last axis of 3-vectors (the ∞-norm; numpy's reduction along a
-    short last axis costs several times more for many vectors)."""
-    return np.maximum(np.maximum(np.abs(x[..., 0]), np.abs(x[..., 1])), np.abs(x[..., 2]))
-
-
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Hamilton product p ⊗ q of scalar-first quaternions, (..., 4).
 
