@@ -1,17 +1,17 @@
 """Chain benchmark: the default scenario through the FMUs, against its exchange floor.
 
-Runs ``scenarios/aldebaran`` for a window (``--seconds``, default 30 s of mission; the
-whole mission with ``--full``) twice: as is, and with every component ``hollow`` (the
-same FMUs, variables and schedule, but doStep does no physics, only sets the real
-outputs to the step's end time so that values cross as often as in the chain: what the
-co-simulation machinery alone costs). Prints wall time after start-up, IMU samples per
+Runs ``scenarios/aldebaran`` over the whole mission (0–3390 s, or ``--seconds``) twice:
+as is, and with every component ``hollow`` (the same FMUs, variables and schedule, but
+doStep does no physics, only sets the real outputs to the step's end time so that values
+cross as often as in the chain: what the co-simulation machinery alone costs). Prints wall time after start-up, IMU samples per
 second (one sample = one 200 Hz tick of the chain), the ratio to the floor, start-up
 time, the kernels' JIT compilation (a fresh process with an empty kernel cache against
 one with it filled), then — from two more runs with a timer around every FMI call — µs
 per tick per component split into doStep and exchange (get/set) and the master's own
-share, and peak memory. Asserts nothing: figures, not tests.
+share (over 0–30 s, ``--split-seconds``), and peak memory. Asserts nothing: figures,
+not tests.
 
-    make bench             # or: python benchmarks/bench_chain.py [--seconds S | --full]
+    make bench             # or: python benchmarks/bench_chain.py [--seconds S] [--split-seconds S]
 """
 from __future__ import annotations
 
@@ -30,6 +30,7 @@ from insfmu import ssp
 from insfmu.master import run
 
 ROOT = Path(__file__).resolve().parents[1]
+MISSION = Fraction(3390)
 
 
 def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool):
@@ -59,11 +60,13 @@ def start_up(fmus: Path | None, cache: str) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=Fraction, default=Fraction(30), help="mission window [s]")
-    parser.add_argument("--full", action="store_true", help="the whole mission, 0-3390 s")
+    parser.add_argument("--seconds", type=Fraction, default=MISSION,
+                        help="mission window of the headline runs [s] (default: the whole mission)")
+    parser.add_argument("--split-seconds", type=Fraction, default=Fraction(30),
+                        help="mission window of the timed runs that split the cost by component [s]")
     parser.add_argument("--fmus", type=Path, help="take the FMUs from this folder (default: fmus/)")
     args = parser.parse_args()
-    seconds = Fraction(3390) if args.full else args.seconds
+    seconds = args.seconds
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     print(f"chain benchmark — {platform.node()}, Python {platform.python_version()}, commit {commit}, "
@@ -81,8 +84,10 @@ def main() -> None:
         print(f"{kind:8} {loop:9.2f} {result.startup_time:13.2f} {ticks / loop:10.0f} {1e6 * loop / ticks:8.1f}")
     chain, floor = (r.wall_time - r.startup_time for r in results.values())
     print(f"ratio to the exchange floor: {chain / floor:.2f} (goal ≤ 1.5); goal ≥ 12,000 samples/s")
-    timed = {kind: measure(seconds, kind == "floor", args.fmus, True) for kind in ("chain", "floor")}
-    print("\nsplit by component (runs with a timer around every call, which adds its own cost):")
+    timed = {kind: measure(args.split_seconds, kind == "floor", args.fmus, True) for kind in ("chain", "floor")}
+    ticks = timed["chain"].schedule.n_ticks
+    print(f"\nsplit by component, 0–{float(args.split_seconds):g} s (runs with a timer around every call, "
+          f"which adds its own cost):")
     print(f"{'µs per tick':18} {'doStep':>9} {'exchange':>9} {'floor doStep':>13} {'floor exch.':>12}")
     for name, timing in timed["chain"].timings.items():
         hollow = timed["floor"].timings[name]
