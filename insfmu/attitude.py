@@ -18,7 +18,7 @@ axis), the vector or quaternion components last.
 Public functions: :func:`cross`, :func:`quat_multiply`, :func:`quat_conjugate`, :func:`quat_normalise`,
 :func:`quat_to_dcm`, :func:`dcm_to_quat`, :func:`quat_from_rotvec`,
 :func:`quat_to_rotvec`, :func:`quat_about_axis`, :func:`rotate`, :func:`compose_rates`,
-:func:`velocity_frame`.
+:func:`velocity_frame`; for kernels, on components: :func:`cross3`, :func:`dot3`.
 """
 from __future__ import annotations
 
@@ -174,8 +174,15 @@ def velocity_frame(r_i: np.ndarray, v_i: np.ndarray, a_i: np.ndarray, j_i: np.nd
     return q.reshape(*lead, 4), omega.reshape(*lead, 3), domega.reshape(*lead, 3)
 
 
-@kernel(inline="always")
-def _dot(p0, p1, p2, q0, q1, q2):
+@kernel
+def cross3(a0, a1, a2, b0, b1, b2):
+    """a × b of 3-vectors given by components, for kernels (the products of :func:`cross`)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@kernel
+def dot3(p0, p1, p2, q0, q1, q2):
+    """a · b of 3-vectors given by components, for kernels (numpy's order for 3 terms)."""
     return p0 * q0 + p1 * q1 + p2 * q2
 
 
@@ -193,28 +200,28 @@ def _velocity_frame(r, v, a, j):
         v0, v1, v2 = v[n, 0], v[n, 1], v[n, 2]
         a0, a1, a2 = a[n, 0], a[n, 1], a[n, 2]
         j0, j1, j2 = j[n, 0], j[n, 1], j[n, 2]
-        h0, h1, h2 = r1 * v2 - r2 * v1, r2 * v0 - r0 * v2, r0 * v1 - r1 * v0
-        dh0, dh1, dh2 = r1 * a2 - r2 * a1, r2 * a0 - r0 * a2, r0 * a1 - r1 * a0
-        ddh0 = (v1 * a2 - v2 * a1) + (r1 * j2 - r2 * j1)
-        ddh1 = (v2 * a0 - v0 * a2) + (r2 * j0 - r0 * j2)
-        ddh2 = (v0 * a1 - v1 * a0) + (r0 * j1 - r1 * j0)
-        speed = np.sqrt(_dot(v0, v1, v2, v0, v1, v2))
-        h_norm = np.sqrt(_dot(h0, h1, h2, h0, h1, h2))
+        h0, h1, h2 = cross3(r0, r1, r2, v0, v1, v2)
+        dh0, dh1, dh2 = cross3(r0, r1, r2, a0, a1, a2)
+        va0, va1, va2 = cross3(v0, v1, v2, a0, a1, a2)
+        rj0, rj1, rj2 = cross3(r0, r1, r2, j0, j1, j2)
+        ddh0, ddh1, ddh2 = va0 + rj0, va1 + rj1, va2 + rj2
+        speed = np.sqrt(dot3(v0, v1, v2, v0, v1, v2))
+        h_norm = np.sqrt(dot3(h0, h1, h2, h0, h1, h2))
         x0, x1, x2 = v0 / speed, v1 / speed, v2 / speed
         z0, z1, z2 = h0 / h_norm, h1 / h_norm, h2 / h_norm
-        y0, y1, y2 = z1 * x2 - z2 * x1, z2 * x0 - z0 * x2, z0 * x1 - z1 * x0
-        w_x = -_dot(dh0, dh1, dh2, y0, y1, y2) / h_norm
-        w_y = -_dot(a0, a1, a2, z0, z1, z2) / speed
-        w_z = _dot(a0, a1, a2, y0, y1, y2) / speed
+        y0, y1, y2 = cross3(z0, z1, z2, x0, x1, x2)
+        w_x = -dot3(dh0, dh1, dh2, y0, y1, y2) / h_norm
+        w_y = -dot3(a0, a1, a2, z0, z1, z2) / speed
+        w_z = dot3(a0, a1, a2, y0, y1, y2) / speed
         dy0, dy1, dy2 = w_x * z0 - w_z * x0, w_x * z1 - w_z * x1, w_x * z2 - w_z * x2
         dz0, dz1, dz2 = w_y * x0 - w_x * y0, w_y * x1 - w_x * y1, w_y * x2 - w_x * y2
-        va = _dot(v0, v1, v2, a0, a1, a2)
+        va = dot3(v0, v1, v2, a0, a1, a2)
         omega[n, 0], omega[n, 1], omega[n, 2] = w_x, w_y, w_z
-        domega[n, 0] = (-(_dot(ddh0, ddh1, ddh2, y0, y1, y2) + _dot(dh0, dh1, dh2, dy0, dy1, dy2)) / h_norm
-                        - w_x * _dot(h0, h1, h2, dh0, dh1, dh2) / (h_norm * h_norm))
-        domega[n, 1] = (-(_dot(j0, j1, j2, z0, z1, z2) + _dot(a0, a1, a2, dz0, dz1, dz2)) / speed
+        domega[n, 0] = (-(dot3(ddh0, ddh1, ddh2, y0, y1, y2) + dot3(dh0, dh1, dh2, dy0, dy1, dy2)) / h_norm
+                        - w_x * dot3(h0, h1, h2, dh0, dh1, dh2) / (h_norm * h_norm))
+        domega[n, 1] = (-(dot3(j0, j1, j2, z0, z1, z2) + dot3(a0, a1, a2, dz0, dz1, dz2)) / speed
                         - w_y * va / (speed * speed))
-        domega[n, 2] = ((_dot(j0, j1, j2, y0, y1, y2) + _dot(a0, a1, a2, dy0, dy1, dy2)) / speed
+        domega[n, 2] = ((dot3(j0, j1, j2, y0, y1, y2) + dot3(a0, a1, a2, dy0, dy1, dy2)) / speed
                         - w_z * va / (speed * speed))
         c[0, 0], c[0, 1], c[0, 2] = x0, x1, x2
         c[1, 0], c[1, 1], c[1, 2] = y0, y1, y2

@@ -71,6 +71,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from insfmu.attitude import cross3
 from insfmu.jit import kernel
 
 
@@ -99,12 +100,6 @@ def check_order(order: str) -> str:
 
 
 @kernel
-def _cross(a0, a1, a2, b0, b1, b2):
-    """a × b of 3-vectors given by components (the products of :func:`insfmu.attitude.cross`)."""
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@kernel
 def compensate_run(code: int, c1: float, c2: float, stored: int, d_theta: np.ndarray, d_nu: np.ndarray,
                    previous: np.ndarray, n: int):
     """φ_k and Δv_b of run ``n`` (6 floats: φ then Δv_b) for the increments ``d_theta[n]``,
@@ -128,27 +123,27 @@ def compensate_run(code: int, c1: float, c2: float, stored: int, d_theta: np.nda
     else:
         t20, t21, t22 = row[THETA_2], row[THETA_2 + 1], row[THETA_2 + 2]
         u20, u21, u22 = row[NU_2], row[NU_2 + 1], row[NU_2 + 2]
-    x0, x1, x2 = _cross(d0, d1, d2, n0, n1, n2)
+    x0, x1, x2 = cross3(d0, d1, d2, n0, n1, n2)
     p0, p1, p2 = d0, d1, d2
     v0, v1, v2 = n0 + 0.5 * x0, n1 + 0.5 * x1, n2 + 0.5 * x2
     lags = 0 if code == 0 else (2 if code == 2 else 1)
     if lags >= 1:
-        a0, a1, a2 = _cross(t10, t11, t12, d0, d1, d2)
-        b0, b1, b2 = _cross(t10, t11, t12, n0, n1, n2)
-        e0, e1, e2 = _cross(u10, u11, u12, d0, d1, d2)
+        a0, a1, a2 = cross3(t10, t11, t12, d0, d1, d2)
+        b0, b1, b2 = cross3(t10, t11, t12, n0, n1, n2)
+        e0, e1, e2 = cross3(u10, u11, u12, d0, d1, d2)
         p0, p1, p2 = p0 + c1 * a0, p1 + c1 * a1, p2 + c1 * a2
         v0, v1, v2 = v0 + c1 * (b0 + e0), v1 + c1 * (b1 + e1), v2 + c1 * (b2 + e2)
     if lags >= 2:
-        a0, a1, a2 = _cross(t20, t21, t22, d0, d1, d2)
-        b0, b1, b2 = _cross(t20, t21, t22, n0, n1, n2)
-        e0, e1, e2 = _cross(u20, u21, u22, d0, d1, d2)
+        a0, a1, a2 = cross3(t20, t21, t22, d0, d1, d2)
+        b0, b1, b2 = cross3(t20, t21, t22, n0, n1, n2)
+        e0, e1, e2 = cross3(u20, u21, u22, d0, d1, d2)
         p0, p1, p2 = p0 + c2 * a0, p1 + c2 * a1, p2 + c2 * a2
         v0, v1, v2 = v0 + c2 * (b0 + e0), v1 + c2 * (b1 + e1), v2 + c2 * (b2 + e2)
     if code == SAVAGE and stored > 0:   # −(1/240) B × (A × B)
         a0, a1, a2 = 0.5 * (d0 + t10), 0.5 * (d1 + t11), 0.5 * (d2 + t12)
         b0, b1, b2 = d0 - t10, d1 - t11, d2 - t12
-        e0, e1, e2 = _cross(a0, a1, a2, b0, b1, b2)
-        f0, f1, f2 = _cross(b0, b1, b2, e0, e1, e2)
+        e0, e1, e2 = cross3(a0, a1, a2, b0, b1, b2)
+        f0, f1, f2 = cross3(b0, b1, b2, e0, e1, e2)
         p0, p1, p2 = p0 - f0 / 240.0, p1 - f1 / 240.0, p2 - f2 / 240.0
     if stored > 0:
         row[THETA_2], row[THETA_2 + 1], row[THETA_2 + 2] = t10, t11, t12

@@ -70,13 +70,13 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu.attitude import quat_multiply
+from insfmu.attitude import cross3, quat_multiply
 from insfmu.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from insfmu.jit import kernel
 from insfmu.pairwise import pairwise_sum
 from insfmu.ports import Port, PortArrays
 from insfmu.ssv import read_parameter_set
-from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, _cross, check_order, compensate_run
+from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
 from nav_fmu.hybridisation import EPOCH_TOLERANCE, Fix, History, Hybridisation
 
@@ -219,13 +219,13 @@ def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, hi
         # velocity: C_ib(t_{k−1}) Δv_b
         q0, q1, q2, q3 = s[Q], s[Q + 1], s[Q + 2], s[Q + 3]
         w1, w2, w3 = -q1, -q2, -q3
-        t0, t1, t2 = _cross(w1, w2, w3, b0, b1, b2)
+        t0, t1, t2 = cross3(w1, w2, w3, b0, b1, b2)
         t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
-        e0, e1, e2 = _cross(w1, w2, w3, t0, t1, t2)
+        e0, e1, e2 = cross3(w1, w2, w3, t0, t1, t2)
         f0, f1, f2 = b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
         # attitude: q(−φ) ⊗ q_bi, normalised
         m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
-        x1, x2, x3 = _cross(m1, m2, m3, q1, q2, q3)
+        x1, x2, x3 = cross3(m1, m2, m3, q1, q2, q3)
         a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
         a1 = m0 * q1 + q0 * m1 + x1
         a2 = m0 * q2 + q0 * m2 + x2
