@@ -8,6 +8,7 @@ wall time (process start to results written), the stepping time of the slowest w
 aggregated IMU samples per second (one sample = one 200 Hz tick of one run), µs per tick,
 peak memory per worker, and the whole mission (678,000 ticks) extrapolated from the
 stepping rate — stated as such. ``--full`` also runs the whole mission at N = 1000.
+Two 1 s campaigns (N = 1 and 10) run first so that no timed row compiles kernels.
 Asserts nothing: figures, not tests.
 
     make bench             # or: python benchmarks/bench_batch.py [--seconds S] [--runs 1 10 ...] [--full]
@@ -58,6 +59,8 @@ def main() -> None:
           f"scenarios/aldebaran 0–{float(args.seconds):g} s")
     print(f"\n{'N':>6} {'workers':>7} {'wall [s]':>9} {'stepping [s]':>11} {'samples/s':>12} "
           f"{'µs/tick':>9} {'peak MiB':>9} {'mission [min]':>12}")
+    for runs in (1, 10):  # compile the kernels first (a fresh machine has none cached); one run's
+        run_campaign(scenario(Fraction(1)), runs, workers=1)  # arrays are contiguous, several runs' strided
     for runs in args.runs:
         row(str(runs), runs, 1 if runs < 100 else 2, args.seconds)
     print("samples/s: IMU samples of all runs per second of the slowest worker's stepping; µs/tick: per "

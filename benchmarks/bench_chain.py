@@ -8,7 +8,8 @@ second (one sample = one 200 Hz tick of the chain), the ratio to the floor, star
 time, the kernels' JIT compilation (a fresh process with an empty kernel cache against
 one with it filled), then — from two more runs with a timer around every FMI call — µs
 per tick per component split into doStep and exchange (get/set) and the master's own
-share (over 0–30 s, ``--split-seconds``), and peak memory. Asserts nothing: figures,
+share (over 0–30 s, ``--split-seconds``), and peak memory. A fresh process fills the
+kernel cache before the timed runs, so that they compile nothing. Asserts nothing: figures,
 not tests.
 
     make bench             # or: python benchmarks/bench_chain.py [--seconds S] [--split-seconds S]
@@ -46,15 +47,17 @@ def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool):
     return run(dataclasses.replace(scenario, stop_time=seconds), measure=timed)
 
 
-def start_up(fmus: Path | None, cache: str) -> float:
+def start_up(fmus: Path | None, cache: str | None) -> float:
     """Wall time of a fresh process that runs the chain for one second with the kernel
-    cache ``cache`` (an empty folder: every kernel is compiled)."""
+    cache ``cache`` (an empty folder: every kernel is compiled; None: the cache this
+    process uses, which the run fills if it is empty)."""
     code = ("import sys, time; from fractions import Fraction; from pathlib import Path; "
             "sys.path.insert(0, sys.argv[1]); import bench_chain; started = time.perf_counter(); "
             "bench_chain.measure(Fraction(1), False, None if sys.argv[2] == '-' else Path(sys.argv[2]), False); "
             "print(time.perf_counter() - started)")
     out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(fmus or "-")],
-                         env={**os.environ, "INSFMU_CACHE": cache}, capture_output=True, text=True, check=True)
+                         env={**os.environ, **({} if cache is None else {"INSFMU_CACHE": cache})},
+                         capture_output=True, text=True, check=True)
     return float(out.stdout.split()[-1])
 
 
@@ -76,6 +79,7 @@ def main() -> None:
         warm = start_up(args.fmus, empty)
     print(f"a fresh process running 0–1 s: {cold:.2f} s with an empty kernel cache (every kernel compiled), "
           f"{warm:.2f} s with it filled: JIT compilation ≈ {cold - warm:.2f} s, once per machine")
+    start_up(args.fmus, None)  # the timed runs below must find their kernels compiled (a fresh machine has none)
     results = {kind: measure(seconds, kind == "floor", args.fmus, False) for kind in ("chain", "floor")}
     ticks = results["chain"].schedule.n_ticks
     print(f"\n{'path':8} {'wall [s]':>9} {'start-up [s]':>13} {'samples/s':>10} {'µs/tick':>8}")
