@@ -245,6 +245,61 @@ def test_specific_force_integral_against_adaptive_quadrature(profile, t0, t1, to
     assert np.abs(d_nu - shocks - expected).max() < tolerance
 
 
+# Step tables (RunningIntegrals.steps, what the block serves): 5 ms steps whose values are
+# ~0.15 m/s and ~0.03 rad; quad of a smooth integrand reaches ~1e-16 there.
+STEP_TABLE = 1e-13                  # m/s, rad
+
+
+@pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")   # round-off limit reached
+@pytest.mark.parametrize("t0, k, rule", [
+    (130.0, 999, "Lobatto, ending on the stage-2 cut-off"),
+    (130.0, 1000, "Gauss-Legendre, starting on the cut-off: f_b jumps there"),
+    (145.0, 2, "Gauss-Legendre, 10 ms after the stage-3 ignition"),
+    (146.0, 20, "Lobatto, after that window"),
+    (1000.0, 7, "Lobatto, on the orbit"),
+    (3337.5, 3, "Lobatto, in the spin-up ramp")])
+def test_step_table_increments_against_adaptive_quadrature(profile, t0, k, rule):
+    """Δν_b, Δθ_b of step k of a table of 5 ms steps from t0 against scipy.integrate.quad.
+
+    A Gauss-Lobatto step takes its start value from the previous step's end: on a knot
+    where f_b jumps that is the wrong side (30 m/s² · h/20 = 7.5e-3 m/s), so steps that
+    start on a knot must take Gauss-Legendre, whose nodes are inside."""
+    h = 0.005
+    d_theta, d_nu, _, _ = TrajectoryBlock({}, 1).integrals.steps(t0, h, k + 5)
+    start = t0 + h * k
+
+    def integrand(u, axis, name):  # over [start, start + h] as h ∫_0^1 du: the float end start + h
+        kinematics = profile.evaluate(np.array([start + h * u]))  # would move it by up to an ulp of t
+        return (specific_force_b(kinematics, 4) if name == "f_b" else kinematics.omega_ib_b)[0, axis]
+
+    for increment, name in ((d_nu, "f_b"), (d_theta, "omega_ib_b")):
+        expected = [h * quad(integrand, 0.0, 1.0, args=(axis, name), epsabs=1e-16, epsrel=1e-15)[0]
+                    for axis in range(3)]
+        assert np.abs(increment[0, k] - expected).max() < STEP_TABLE, rule
+
+
+def test_step_tables_match_gauss_legendre_over_the_first_400_s():
+    """Gauss-Lobatto on the regular steps (5 points, degree 7) against 16-point
+    Gauss-Legendre on every step (degree 31), step by step, 0-400 s at 200 Hz: ignitions,
+    shocks, cut-offs and the orbit's start."""
+    lobatto = TrajectoryBlock({}, 1).integrals
+    legendre = TrajectoryBlock({"quadrature_lobatto_nodes": 0, "quadrature_nodes": 16}, 1).integrals
+    worst = np.zeros(2)
+    for t0 in np.arange(0.0, 400.0, 10.0):
+        ours, reference = lobatto.steps(t0, 0.005, 2000), legendre.steps(t0, 0.005, 2000)
+        steps = np.arange(2000)
+        regular = ~((np.abs(t0 + 0.005 * steps[:, None] - lobatto.motion.knots) < 1.0).any(axis=1))
+        for j in range(2):
+            worst[j] = max(worst[j], np.abs(ours[j][0, regular] - reference[j][0, regular]).max())
+    assert worst[0] < 1e-15 and worst[1] < 2e-15     # rad, m/s: rounding
+
+
+@pytest.mark.parametrize("nodes", [1, -2])
+def test_bad_lobatto_nodes_are_refused(nodes):
+    with pytest.raises(ValueError, match=f"quadrature_lobatto_nodes must be 0 .* or at least 2, got {nodes}"):
+        TrajectoryBlock({"quadrature_lobatto_nodes": nodes}, 1)
+
+
 def test_runs_are_independent():
     shocks = np.array([0.0, 0.5, 2.0])
     batch = AldebaranProfile(dict(default_parameters(), shock_stage1_dv=shocks), 3)

@@ -6,6 +6,7 @@ from scipy.special import j1
 
 from insfmu.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
 from insfmu.earth import A_WGS84, E2_WGS84, MU_EARTH, OMEGA_EARTH, gravity_i
+from trajectory_fmu.increments import gauss_lobatto
 from trajectory_fmu.trajectory import TrajectoryBlock
 
 NORMAL_GRAVITY = 1e-4        # m/s²: J2..J4 field vs WGS84 normal gravity (see test_earth)
@@ -173,3 +174,16 @@ def test_steps_must_follow_each_other():
     block.step(0.0, 0.1)
     with pytest.raises(ValueError, match="steps must follow each other"):
         block.step(0.5, 0.1)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 8])
+def test_gauss_lobatto_rule_is_exact_to_degree_2n_minus_3(n):
+    """∫_0^1 x^k dx = 1/(k+1) for k ≤ 2n − 3 and not for 2n − 2; n = 5 against the closed
+    form on [−1, 1] (A&S 25.4.32): nodes 0, ±√(3/7), ±1, weights 32/45, 49/90, 1/10."""
+    nodes, weights = gauss_lobatto(n)
+    for k in range(2 * n - 1):
+        error = abs(weights @ nodes**k - 1 / (k + 1))
+        assert (error < 1e-15) if k <= 2 * n - 3 else (error > 1e-10), k
+    if n == 5:
+        assert np.allclose(2 * nodes - 1, [-1, -np.sqrt(3 / 7), 0, np.sqrt(3 / 7), 1], atol=1e-15)
+        assert np.allclose(2 * weights, [1 / 10, 49 / 90, 32 / 45, 49 / 90, 1 / 10], atol=1e-15)

@@ -4,18 +4,33 @@ An integrating sensor (rate-integrating gyro, velocity-increment accelerometer) 
 the change of these integrals over its sample interval, so with θ_b and ν_b at the
 interval ends the sensor model is exact at any rate (DESIGN §2, issue 3).
 
-Over a step [t0, t1] the integrals are computed by Gauss-Legendre quadrature of
-``n_nodes`` points (exact for polynomials of degree 2n − 1; Abramowitz & Stegun 25.4.29)
-on pieces that
+A step [t0, t1] is cut into pieces at most ``max_interval`` long, so that the accuracy
+does not depend on the master's step, and is integrated by one of two rules:
 
-* end at every knot of the motion inside the step (phase boundaries, ramp ends), where
-  derivatives jump and a polynomial model would lose its order;
-* are at most ``max_interval`` long, so the accuracy does not depend on the master's
-  step;
-* after a *singular* knot (ignition of a powered phase whose thrust law has an exponent
-  x < 1, so that f_b ~ τ^(x−1)) use the substitution τ = δ s^m, m = 10: the integrand
-  f(δ s^m) m δ s^(m−1) is then a polynomial in s for exponents with one decimal
-  (the source's x = 0.5 and y = 0.9).
+* *regular* steps, where the integrand is smooth at the scale of a piece, by the
+  Gauss-Lobatto rule of ``lobatto_nodes`` points per piece (exact for polynomials of
+  degree 2n − 3; Abramowitz & Stegun 25.4.32). Its end nodes are the pieces' ends, so
+  a step shares them with its neighbours and with the state output at its end: n − 1
+  evaluations of the motion per piece, against n + 1 per step for Gauss-Legendre. With
+  5 points (degree 7), the default, the Aldebaran mission at 200 Hz matches 16
+  Gauss-Legendre points to 6.7e-16 m/s in Δν and 1.4e-16 rad in Δθ per step (4 points
+  do too there, but lose 1.1e-13 rad a step on the 3 Hz coning of the tests at 100 Hz);
+* the other steps, and every step when ``lobatto_nodes`` is 0, by Gauss-Legendre of
+  ``n_nodes`` points per piece (degree 2n − 1; A&S 25.4.29) on pieces that
+
+  * end at every knot of the motion inside the step (phase boundaries, ramp ends),
+    where derivatives jump and a polynomial model would lose its order;
+  * after a *singular* knot (ignition of a powered phase whose thrust law has an
+    exponent x < 1, so that f_b ~ τ^(x−1)) use the substitution τ = δ s^m, m = 10:
+    the integrand f(δ s^m) m δ s^(m−1) is then a polynomial in s for exponents with
+    one decimal (the source's x = 0.5 and y = 0.9).
+
+  A step is not regular when a knot lies inside it, when it starts on a knot (the
+  motion's state at a knot is the left limit, which the integrand after it need not
+  have), or when it starts less than :data:`SINGULAR_WINDOW` pieces after a singular
+  knot: there τ^(−1/2) still varies at the scale of a piece, and the Lobatto error,
+  about 1e-4 h^(1/2) k^(−6.5) after k pieces of width h, is 1e-5 m/s on the first step
+  and below rounding from k = 100 on.
 
 A shock (velocity step Δv_i at t_s, state at t_s before it) adds C_bi(t_s) Δv_i to ν_b
 in the step with t0 ≤ t_s < t1; the attitude is continuous at t_s.
@@ -25,7 +40,8 @@ as much as one of 900), so :meth:`RunningIntegrals.steps` integrates m consecuti
 equal steps with one evaluation of the motion; the block serves the master's steps from
 it (the truth has no inputs, so looking ahead is exact).
 
-Public: :class:`RunningIntegrals` (methods ``step``, ``steps``), :data:`SINGULAR_GRADING`.
+Public: :class:`RunningIntegrals` (methods ``step``, ``steps``), :func:`gauss_lobatto`,
+:data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`.
 """
 from __future__ import annotations
 
@@ -38,6 +54,19 @@ from trajectory_fmu.motions import Kinematics, Motion, specific_force_b
 SINGULAR_GRADING = 10
 #: relative distance under which a step start counts as on a knot
 KNOT_TOLERANCE = 1e-12
+#: pieces of ``max_interval`` after a singular knot over which steps take Gauss-Legendre
+SINGULAR_WINDOW = 100
+
+
+def gauss_lobatto(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of the n-point Gauss-Lobatto rule on [0, 1]: the ends and the
+    roots of P′_(n−1) mapped from [−1, 1], weights 2/(n(n−1) P_(n−1)(x)²) halved
+    (A&S 25.4.32)."""
+    if n < 2:
+        raise ValueError(f"a Gauss-Lobatto rule needs at least 2 points, got {n}")
+    legendre = np.polynomial.legendre.Legendre.basis(n - 1)
+    x = np.concatenate([[-1.0], np.sort(legendre.deriv().roots().real), [1.0]])
+    return 0.5 * (x + 1), 1.0 / (n * (n - 1) * legendre(x) ** 2)
 
 
 class RunningIntegrals:
@@ -52,13 +81,20 @@ class RunningIntegrals:
         Gauss-Legendre points per piece.
     max_interval : float
         Longest piece [s].
+    lobatto_nodes : int
+        Gauss-Lobatto points per piece of the regular steps; 0: Gauss-Legendre there too.
     """
 
-    def __init__(self, motion: Motion, gravity_order: int, n_nodes: int, max_interval: float):
+    def __init__(self, motion: Motion, gravity_order: int, n_nodes: int, max_interval: float,
+                 lobatto_nodes: int = 0):
         if n_nodes < 1:
             raise ValueError(f"quadrature_nodes must be at least 1, got {n_nodes}")
         if not max_interval > 0:
             raise ValueError(f"quadrature_max_interval must be positive, got {max_interval}")
+        if lobatto_nodes < 0 or lobatto_nodes == 1:
+            raise ValueError(f"quadrature_lobatto_nodes must be 0 (Gauss-Legendre on every step) "
+                             f"or at least 2, got {lobatto_nodes}")
+        self.lobatto = gauss_lobatto(lobatto_nodes) if lobatto_nodes else None
         self.motion = motion
         self.gravity_order = gravity_order
         self.max_interval = max_interval
@@ -86,27 +122,45 @@ class RunningIntegrals:
             weights.append(widths[:, None] * w)
         return np.concatenate(times, axis=None), np.concatenate(weights, axis=None)
 
-    def _after_singular_knot(self, starts: np.ndarray) -> np.ndarray:
-        """Which ``starts`` sit on a singular knot, to within the rounding of a time
-        accumulated from steps (a start one ulp after an ignition must still get the
-        graded nodes: plain Gauss-Legendre on τ^(−1/2) loses 0.1 m/s there)."""
-        knots = self.motion.singular_knots
-        if not len(knots):
-            return np.zeros(starts.shape, dtype=bool)
-        tolerance = KNOT_TOLERANCE * np.maximum(1.0, np.abs(starts))
-        return np.any(np.abs(starts[:, None] - knots[None, :]) <= tolerance[:, None], axis=1)
+    def _after_singular_knot(self, starts: np.ndarray, window: float = 0.0) -> np.ndarray:
+        """Which ``starts`` sit on a singular knot (``window`` 0) or less than ``window``
+        after one, to within the rounding of a time accumulated from steps (a start one
+        ulp after an ignition must still get the graded nodes: plain Gauss-Legendre on
+        τ^(−1/2) loses 0.1 m/s there)."""
+        return _near(starts, self.motion.singular_knots, window)
 
     def points_per_step(self, h: float) -> int:
-        """Quadrature points of a regular step of length ``h``."""
-        return max(int(np.ceil(h / self.max_interval - 1e-9)), 1) * len(self.nodes)
+        """Evaluations of the motion per regular step of length ``h``, the end counted
+        once (with Gauss-Lobatto it is the next step's start)."""
+        pieces = max(int(np.ceil(h / self.max_interval - 1e-9)), 1)
+        return pieces * (len(self.nodes) if self.lobatto is None else len(self.lobatto[0]) - 1)
+
+    def _template(self, h: float, nodes: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """A regular step of length ``h`` on [0, 1] by the rule ``nodes``, ``weights`` on
+        each of its pieces: the nodes strictly inside the step and their weights, and the
+        weights of its start and end nodes (0 for a rule without end nodes)."""
+        pieces = max(int(np.ceil(h / self.max_interval - 1e-9)), 1)
+        edges = np.linspace(0.0, 1.0, pieces + 1)
+        widths = np.diff(edges)[:, None]
+        if nodes[0] != 0.0:
+            return (edges[:-1, None] + widths * nodes).ravel(), (widths * weights).ravel(), 0.0, 0.0
+        inner = edges[:-1, None] + widths * nodes[1:-1]
+        # a piece's end node is the next piece's start node: one node with both weights
+        joints = widths[:-1, 0] * weights[-1] + widths[1:, 0] * weights[0]
+        nodes_inside = np.concatenate([inner, edges[1:, None]], axis=1).ravel()[:-1]
+        weights_inside = np.concatenate([widths * weights[1:-1], np.append(joints, 0.0)[:, None]], axis=1).ravel()[:-1]
+        return nodes_inside, weights_inside, float(widths[0, 0] * weights[0]), float(widths[-1, 0] * weights[-1])
 
     def steps(self, t0: float, h: float, m: int) -> tuple[np.ndarray, np.ndarray, Kinematics, np.ndarray]:
         """:meth:`step` for the m steps [t0 + k h, t0 + (k+1) h], k = 0 … m−1, at once:
         (Δθ_b, Δν_b) each (N, m, 3), the kinematics and f_b at the m step ends (N, m, …).
 
-        A *regular* step (no knot inside, not starting at a singular knot) has the same
-        pieces as every other, so its nodes are one template shifted; the others take
-        the pieces of :meth:`_quadrature_points`.
+        Steps without a knot inside and not starting on a singular knot have the same
+        pieces as every other, so their nodes are one template shifted: Gauss-Lobatto's
+        on the regular steps, whose end nodes are the step ends evaluated for the outputs
+        (the first step's start once more), Gauss-Legendre's on the others; the steps with
+        a knot inside or starting on a singular knot take the pieces of
+        :meth:`_quadrature_points`.
         """
         n = self.motion.n_runs
         starts = t0 + h * np.arange(m)
@@ -114,21 +168,29 @@ class RunningIntegrals:
         knots = self.motion.knots
         irregular = (np.searchsorted(knots, starts, "right") < np.searchsorted(knots, ends, "left")) \
             | self._after_singular_knot(starts)
-        pieces = self.points_per_step(h) // len(self.nodes)
-        edges = np.linspace(0.0, 1.0, pieces + 1)
-        template = (edges[:-1, None] + np.diff(edges)[:, None] * self.nodes).ravel()
-        template_weights = (np.diff(edges)[:, None] * self.weights).ravel()
-        regular = np.flatnonzero(~irregular)
+        gauss = ~irregular
+        groups = []
+        if self.lobatto is not None:
+            regular = gauss & ~(_near(starts, knots) | self._after_singular_knot(starts, SINGULAR_WINDOW * self.max_interval))
+            gauss &= ~regular
+            groups.append((np.flatnonzero(regular), self._template(h, *self.lobatto)))
+        groups.insert(0, (np.flatnonzero(gauss), self._template(h, self.nodes, self.weights)))
         others = [self._quadrature_points(starts[k], ends[k]) for k in np.flatnonzero(irregular)]
-        times = np.concatenate([(starts[regular, None] + h * template).ravel(), *[t for t, _ in others], ends])
+        times = np.concatenate([*[(starts[k, None] + h * rule[0]).ravel() for k, rule in groups],
+                                *[t for t, _ in others], ends, [t0]])
         kinematics = self.motion.evaluate(np.broadcast_to(times, (n, len(times))))
         f_b = specific_force_b(kinematics, self.gravity_order)
+        first_end = len(times) - m - 1
         d_theta, d_nu = np.empty((n, m, 3)), np.empty((n, m, 3))
-        used = len(regular) * len(template)
-        shape = (n, len(regular), len(template), 3)
-        d_theta[:, regular] = h * np.einsum("k,nskj->nsj", template_weights,
-                                            kinematics.omega_ib_b[:, :used].reshape(shape))
-        d_nu[:, regular] = h * np.einsum("k,nskj->nsj", template_weights, f_b[:, :used].reshape(shape))
+        used = 0
+        for k, (nodes, weights, w_start, w_end) in groups:
+            count = len(k) * len(nodes)
+            for d, y in ((d_theta, kinematics.omega_ib_b), (d_nu, f_b)):
+                d[:, k] = h * np.einsum("k,nskj->nsj", weights, y[:, used:used + count].reshape(n, len(k), len(nodes), 3))
+                if w_start:  # the end nodes: the previous step's end is the start (step 0's: t0, the last point)
+                    at_start = np.where(k > 0, first_end + k - 1, len(times) - 1)
+                    d[:, k] += h * (w_start * y[:, at_start] + w_end * y[:, first_end + k])
+            used += count
         for k, (t, w) in zip(np.flatnonzero(irregular), others):
             d_theta[:, k] = np.einsum("k,nkj->nj", w, kinematics.omega_ib_b[:, used:used + len(t)])
             d_nu[:, k] = np.einsum("k,nkj->nj", w, f_b[:, used:used + len(t)])
@@ -138,7 +200,8 @@ class RunningIntegrals:
             if np.any(inside):
                 dv_b = rotate(self.motion.evaluate(shock.t).q_bi, shock.dv_i)
                 d_nu += np.where(inside[..., None], dv_b[:, None], 0.0)
-        return d_theta, d_nu, Kinematics(*(x[:, -m:] for x in kinematics)), f_b[:, -m:]
+        return (d_theta, d_nu, Kinematics(*(x[:, first_end:first_end + m] for x in kinematics)),
+                f_b[:, first_end:first_end + m])
 
     def step(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray, Kinematics, np.ndarray]:
         """(Δθ_b, Δν_b) over [t0, t1], each (N, 3), and the kinematics and f_b at t1.
@@ -157,3 +220,15 @@ class RunningIntegrals:
                 q_bi = self.motion.evaluate(shock.t).q_bi
                 d_nu = d_nu + np.where(inside[:, None], rotate(q_bi, shock.dv_i), 0.0)
         return d_theta, d_nu, Kinematics(*(x[:, -1] for x in kinematics)), f_b[:, -1]
+
+
+def _near(starts: np.ndarray, knots: np.ndarray, window: float = 0.0) -> np.ndarray:
+    """Which ``starts`` lie in [knot − tolerance, knot + max(window, tolerance)] of one of
+    the ``knots``, the tolerance :data:`KNOT_TOLERANCE` relative (rounding of a time
+    accumulated from steps); strictly before knot + window when ``window`` is positive."""
+    if not len(knots):
+        return np.zeros(starts.shape, dtype=bool)
+    tolerance = (KNOT_TOLERANCE * np.maximum(1.0, np.abs(starts)))[:, None]
+    after = starts[:, None] - knots[None, :]
+    reach = (after < window) if window > 0 else (after <= tolerance)
+    return np.any((after >= -tolerance) & reach, axis=1)

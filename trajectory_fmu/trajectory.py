@@ -67,6 +67,9 @@ STEP_TIME_TOLERANCE = 1e-9
 #: differently with its place in the array (1.9e-12 relative at most, over 0-400 s of
 #: the default scenario, between 2000 and 8000).
 LOOKAHEAD_POINTS = 8000
+#: at most this many rows (steps × runs) in the table of steps integrated ahead, which
+#: takes 8 ROW_WIDTH bytes a row: 140 MiB for the 500 runs of a batch worker
+LOOKAHEAD_ROWS = 500_000
 MOTIONS = {
     "aldebaran": AldebaranProfile,
     "stationary": Stationary,
@@ -125,7 +128,8 @@ class TrajectoryBlock:
         self.gravity_order = order
         self.motion = make_motion(self.parameters, n_runs)
         self.integrals = RunningIntegrals(self.motion, order, int(self.parameters["quadrature_nodes"]),
-                                          float(self.parameters["quadrature_max_interval"]))
+                                          float(self.parameters["quadrature_max_interval"]),
+                                          int(self.parameters["quadrature_lobatto_nodes"]))
         if row is None:
             row = np.zeros((n_runs, ROW_WIDTH))
         if row.shape != (n_runs, ROW_WIDTH):
@@ -178,10 +182,11 @@ class TrajectoryBlock:
 
     def _integrate_ahead(self, h: float) -> None:
         """Integrate the next m steps of length ``h`` from ``self.time`` (m as many as
-        :data:`LOOKAHEAD_POINTS` quadrature points allow, at least one, at most up to the
-        end of the motion) and tabulate their outputs (:func:`tabulate_steps`)."""
+        :data:`LOOKAHEAD_POINTS` quadrature points and :data:`LOOKAHEAD_ROWS` allow, at
+        least one, at most up to the end of the motion) and tabulate their outputs (:func:`tabulate_steps`)."""
         points_per_step = self.integrals.points_per_step(h)
-        m = int(min(max(LOOKAHEAD_POINTS // points_per_step, 1), np.floor((self.motion.t_end - self.time) / h + 1e-9)))
+        m = int(min(max(LOOKAHEAD_POINTS // points_per_step, 1), max(LOOKAHEAD_ROWS // self.n_runs, 1),
+                    np.floor((self.motion.t_end - self.time) / h + 1e-9)))
         if m < 1:
             d_theta, d_nu, kinematics, f_b = self.integrals.step(self.time, self.time + h)
             d_theta, d_nu, f_b = d_theta[:, None], d_nu[:, None], f_b[:, None]
