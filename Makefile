@@ -37,6 +37,7 @@ validate: fmus
 bench: fmus
 	$(PY) benchmarks/bench_master.py
 	$(PY) benchmarks/bench_chain.py
+	$(PY) benchmarks/bench_blocks.py
 	$(PY) benchmarks/bench_batch.py
 
 clean:
