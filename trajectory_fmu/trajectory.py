@@ -30,7 +30,7 @@ tabulates their output rows (the kernel :func:`tabulate_steps`); a step copies o
 into the output array the ports hand it.
 
 Public: :class:`TrajectoryBlock`, :func:`default_parameters`, :func:`make_motion`,
-:func:`tabulate_steps`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
+:func:`tabulate_steps`, :func:`serve_step`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
 :data:`DEFAULTS_FILE`, :data:`MOTIONS`.
 """
 from __future__ import annotations
@@ -163,9 +163,9 @@ class TrajectoryBlock:
         a larger difference is an error.
         """
         time = self.time
-        if time != time:
-            raise ValueError("trajectory: call outputs_at_start before the first step")
-        if abs(t - time) > STEP_TIME_TOLERANCE * max(1.0, abs(t)):
+        if not abs(t - time) <= STEP_TIME_TOLERANCE * max(1.0, abs(t)):  # nan: not started
+            if time != time:
+                raise ValueError("trajectory: call outputs_at_start before the first step")
             raise ValueError(f"trajectory step starts at t={t!r} but the block is at {time!r}; "
                              f"steps must follow each other")
         k = self._k
@@ -175,9 +175,7 @@ class TrajectoryBlock:
             k = 0
         self._k = k + 1
         self.time = t + h
-        table = self._table
-        table[:, k, ROW_WIDTH - 1] = self.time
-        self.row[...] = table[:, k]
+        serve_step(self._table, k, self.row, self.time)
         return self.outputs
 
     def _integrate_ahead(self, h: float) -> None:
@@ -200,13 +198,23 @@ class TrajectoryBlock:
 
 
 @kernel
+def serve_step(table, k, row, epoch):
+    """``row`` (N, ROW_WIDTH) ← the rows of step k of ``table`` (N, m, ROW_WIDTH), with
+    the epoch ``epoch`` (the step's end as the master gave it) in the last column."""
+    for n in range(row.shape[0]):
+        for j in range(ROW_WIDTH - 1):
+            row[n, j] = table[n, k, j]
+        row[n, ROW_WIDTH - 1] = epoch
+
+
+@kernel
 def tabulate_steps(table, row, d_theta, d_nu, r_i, v_i, a_i, q_bi, omega_ib_b, domega_ib_b, f_b):
     """The output rows (N, m, :data:`ROW_WIDTH`) of m consecutive steps from the outputs
     ``row`` (N, ROW_WIDTH) before them, given each step's increments (Δθ_b, Δν_b) and
     end state (N, m, ...): θ_b and ν_b accumulate the increments one step after the
     other (θ ← θ + Δθ); dv_i = v_i − v_i of the step before; the quaternion's sign is
     flipped where it would turn against the step before (q·q_previous < 0), so that it
-    stays continuous. The epoch column is left to the step."""
+    stays continuous. The epoch column is left to the step (:func:`serve_step`)."""
     n_runs, m = table.shape[0], table.shape[1]
     previous = np.empty(ROW_WIDTH)
     for n in range(n_runs):
