@@ -3,7 +3,10 @@
 Runs ``scenarios/aldebaran`` over the whole mission (0–3390 s, or ``--seconds``) twice:
 as is, and with every component ``hollow`` (the same FMUs, variables and schedule, but
 doStep does no physics, only sets the real outputs to the step's end time so that values
-cross as often as in the chain: what the co-simulation machinery alone costs). Prints wall time after start-up, IMU samples per
+cross as often as in the chain: what the co-simulation machinery alone costs). The two
+runs take turns in one process (:func:`interleaved`): this machine's speed drifts by
+10-30 % over minutes, which two runs one after the other would read as a change of the
+ratio. Prints wall time after start-up, IMU samples per
 second (one sample = one 200 Hz tick of the chain), the ratio to the floor, start-up
 time, the kernels' JIT compilation (a fresh process with an empty kernel cache against
 one with it filled), then — from two more runs with a timer around every FMI call — µs
@@ -24,6 +27,8 @@ import resource
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from fractions import Fraction
 from pathlib import Path
 
@@ -34,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MISSION = Fraction(3390)
 
 
-def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool):
+def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool, progress=None):
     scenario = ssp.load(ROOT / "scenarios" / "aldebaran")
     if fmus is not None:
         scenario = dataclasses.replace(scenario, components=tuple(
@@ -44,7 +49,56 @@ def measure(seconds: Fraction, hollow: bool, fmus: Path | None, timed: bool):
     # velocity updates from 137 s need a run that reaches them
     if seconds < 137:
         scenario = scenario.with_parameters({"Strapdown": {"velocity_update": False}})
-    return run(dataclasses.replace(scenario, stop_time=seconds), measure=timed)
+    return run(dataclasses.replace(scenario, stop_time=seconds), measure=timed, progress=progress)
+
+
+def interleaved(seconds: Fraction, fmus: Path | None) -> dict[str, tuple[float, object]]:
+    """The chain and its floor in one process, each in its own thread, taking turns: they
+    hand over at every progress call of the master (200 a run), so that the machine's
+    drift over the minutes of the runs falls on both alike. Per path: the seconds it
+    stepped (from its first tick on, its start-up excluded) and its Result."""
+    kinds = ("chain", "floor")
+    turn = {kind: threading.Event() for kind in kinds}
+    stepped = dict.fromkeys(kinds, 0.0)
+    finished: set[str] = set()
+    results: dict[str, object] = {}
+
+    def hand_over(kind: str) -> None:
+        other = next((k for k in kinds if k != kind and k not in finished), None)
+        if other is not None:
+            turn[kind].clear()
+            turn[other].set()
+
+    def path(kind: str) -> None:
+        resumed = None
+
+        def progress(done, total):
+            nonlocal resumed
+            if resumed is not None:
+                stepped[kind] += time.perf_counter() - resumed
+            if done < total:
+                hand_over(kind)
+                turn[kind].wait()
+            resumed = time.perf_counter()
+
+        turn[kind].wait()
+        try:
+            results[kind] = measure(seconds, kind == "floor", fmus, False, progress)
+        except Exception as error:  # re-raised by the main thread
+            results[kind] = error
+        finished.add(kind)
+        hand_over(kind)
+
+    threads = [threading.Thread(target=path, args=(kind,)) for kind in kinds]
+    for thread in threads:
+        thread.start()
+    turn[kinds[0]].set()
+    for thread in threads:
+        thread.join()
+    for result in results.values():
+        if isinstance(result, Exception):
+            raise result
+    return {kind: (stepped[kind], results[kind]) for kind in kinds}
 
 
 def start_up(fmus: Path | None, cache: str | None) -> float:
@@ -80,13 +134,13 @@ def main() -> None:
     print(f"a fresh process running 0–1 s: {cold:.2f} s with an empty kernel cache (every kernel compiled), "
           f"{warm:.2f} s with it filled: JIT compilation ≈ {cold - warm:.2f} s, once per machine")
     start_up(args.fmus, None)  # the timed runs below must find their kernels compiled (a fresh machine has none)
-    results = {kind: measure(seconds, kind == "floor", args.fmus, False) for kind in ("chain", "floor")}
-    ticks = results["chain"].schedule.n_ticks
-    print(f"\n{'path':8} {'wall [s]':>9} {'start-up [s]':>13} {'samples/s':>10} {'µs/tick':>8}")
-    for kind, result in results.items():
-        loop = result.wall_time - result.startup_time
+    results = interleaved(seconds, args.fmus)
+    ticks = results["chain"][1].schedule.n_ticks
+    print(f"\nchain and floor interleaved in one process (200 turns each; see interleaved()):")
+    print(f"{'path':8} {'wall [s]':>9} {'start-up [s]':>13} {'samples/s':>10} {'µs/tick':>8}")
+    for kind, (loop, result) in results.items():
         print(f"{kind:8} {loop:9.2f} {result.startup_time:13.2f} {ticks / loop:10.0f} {1e6 * loop / ticks:8.1f}")
-    chain, floor = (r.wall_time - r.startup_time for r in results.values())
+    chain, floor = (loop for loop, _ in results.values())
     print(f"ratio to the exchange floor: {chain / floor:.2f} (goal ≤ 1.5); goal ≥ 12,000 samples/s")
     timed = {kind: measure(args.split_seconds, kind == "floor", args.fmus, True) for kind in ("chain", "floor")}
     ticks = timed["chain"].schedule.n_ticks
