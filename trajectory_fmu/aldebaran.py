@@ -566,6 +566,8 @@ class AldebaranProfile(Motion):
             upper = (self.phases[index + 1].t0[runs] if index + 1 < len(self.phases)
                      else np.full(t.shape, np.inf))
             mask = (t > lower) & (t <= upper)
+            if mask.all():  # one phase holds every time (most calls): no gathering
+                return phase.polar(t - phase.t0[runs], runs)
             if np.any(mask):
                 k = runs[mask]
                 for field, part in zip(fields, phase.polar(t[mask] - phase.t0[k], k)):
@@ -605,6 +607,8 @@ class AldebaranProfile(Motion):
         t = run_times(t, self.n_runs)
         r_i, v_i, a_i, j_i = polar_to_eci(self.polar(t))
         q_vi, omega_iv_v, domega_iv_v = velocity_frame(r_i, v_i, a_i, j_i)
+        if np.all(t <= np.minimum(self.spin[0], self.turn[0]).reshape((-1,) + (1,) * (t.ndim - 1))):
+            return Kinematics(r_i, v_i, a_i, q_vi, omega_iv_v, domega_iv_v)   # before the spin-up and the turn
         phi, dphi, d2phi, psi, dpsi, d2psi = self._spin_turn(t)
         if not (np.any(dphi) or np.any(dpsi) or np.any(phi) or np.any(psi)):
             return Kinematics(r_i, v_i, a_i, q_vi, omega_iv_v, domega_iv_v)   # body = v frame
