@@ -48,7 +48,8 @@ is an error that names ``history_duration``.
 
 Runs share the INS epochs; each run has its own fixes, validity and bookkeeping.
 
-Public: :data:`HYBRIDISATION_MODES`, :class:`History`, :class:`Fix`,
+Public: :data:`HYBRIDISATION_MODES`, :data:`EPOCH_TOLERANCE`, :data:`TIME`, :data:`ENTRY`,
+:data:`ENTRY_WIDTH`, :class:`History`, :class:`Fix`,
 :class:`Hybridisation`.
 """
 from __future__ import annotations
@@ -61,6 +62,8 @@ import numpy as np
 HYBRIDISATION_MODES = ("free", "position", "modified")
 #: two epochs closer than this [s] are the same epoch
 EPOCH_TOLERANCE = 1e-9
+#: columns of a row of :attr:`History.table`: the epoch, then the runs' entries, ENTRY_WIDTH columns each
+TIME, ENTRY, ENTRY_WIDTH = 0, 1, 12
 
 
 @dataclass
@@ -78,9 +81,11 @@ class History:
 
     Entry k holds the epoch t_k, the state r_k, v_k, the gravity g_k = g(r_k) and the
     ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k]: the
-    views ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3) of one array ``data`` (capacity, N,
-    12), so that the Strapdown's step kernel pushes an entry in place (into ``t``,
-    ``data`` and ``index`` = [head, count]; :meth:`push` is the same from Python).
+    views ``t`` (capacity,) and ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3) of one array
+    ``table`` (capacity, 1 + 12 N), a row per entry: t_k (column :data:`TIME`), then each
+    run's r, v, g, Δv_sf (:data:`ENTRY_WIDTH` columns from ``ENTRY + ENTRY_WIDTH n``), so
+    that the Strapdown's step kernel pushes an entry in place (into ``table`` and ``index``
+    = [head, count]; :meth:`push` is the same from Python).
 
     Parameters
     ----------
@@ -90,12 +95,14 @@ class History:
     """
 
     #: columns of an entry in ``data``
-    R, V, G, DV, WIDTH = 0, 3, 6, 9, 12
+    R, V, G, DV, WIDTH = 0, 3, 6, 9, ENTRY_WIDTH
 
     def __init__(self, capacity: int, n_runs: int, index: np.ndarray | None = None):
         self.capacity = int(capacity)
-        self.t = np.full(self.capacity, np.nan)
-        self.data = np.zeros((self.capacity, n_runs, self.WIDTH))
+        self.table = np.zeros((self.capacity, ENTRY + n_runs * ENTRY_WIDTH))
+        self.t = self.table[:, TIME]
+        self.t[:] = np.nan
+        self.data = self.table[:, ENTRY:].reshape(self.capacity, n_runs, ENTRY_WIDTH)   # a view: splits one axis
         self.r, self.v, self.g, self.dv = (self.data[..., k:k + 3] for k in (self.R, self.V, self.G, self.DV))
         self.index = np.zeros(2, dtype=np.int64) if index is None else index
         self.index[:] = (-1, 0)

@@ -115,7 +115,8 @@ class StrapdownPorts(Ports):
         return self.block.outputs_at_start()
 
     def step(self, t, h, inputs):
-        t_imu = epoch(inputs, "t_imu")
-        check_not_lagging("t_imu", t_imu, t, h, EPOCH_TOLERANCE,
-                          "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
-        return self.block.step(inputs["dtheta_b"], inputs["dv_b"], t_imu, inputs)   # the fix inputs by name
+        if self.block.advance(inputs["dtheta_b"], inputs["dv_b"], inputs["t_imu"], inputs["fix_count"],
+                              inputs, t):   # the other fix inputs by name
+            check_not_lagging("t_imu", epoch(inputs, "t_imu"), t, h, EPOCH_TOLERANCE,
+                              "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
+        return self.out.views

@@ -78,7 +78,7 @@ from insfmu.ports import Port, PortArrays
 from insfmu.ssv import read_parameter_set
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
-from nav_fmu.hybridisation import EPOCH_TOLERANCE, Fix, History, Hybridisation
+from nav_fmu.hybridisation import ENTRY, ENTRY_WIDTH, EPOCH_TOLERANCE, TIME, Fix, History, Hybridisation
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
 #: output name → (number of components or None for a scalar, Python kind)
@@ -95,13 +95,19 @@ FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_count", "fix_valid")
 # The step kernel's arrays (StrapdownBlock): ``state`` (N, STATE + 3 M), a row per run: r, v, g,
 # q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
 R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
-# ``shared`` floats: the coning coefficients, the loop tolerance, then the window's M Δt;
-C1, C2, TOLERANCE, WINDOW_DT = 0, 1, 2, 3
-# ``counters`` ints: the settings, the counters, the history's [head, count], the output columns
+# ``shared`` floats: the coning coefficients, the loop tolerance, the epoch of the state, the epoch
+# of the first queued GNSS fix (∞: none), then the window's M Δt;
+C1, C2, TOLERANCE, EPOCH, NEXT_FIX, WINDOW_DT = range(6)
+# ``counters`` ints: the settings, the counters, the history's [head, count], the output columns,
+# then from RUNS two per run: the last fix_count seen, and whether this step brought a new fix
 (CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, STORED, WINDOW_COUNT, HEAD, COUNT,
- OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, N_COUNTERS) = range(18)
-# ``runs`` ints (N, 2): the last fix_count seen, and whether this step brought a new fix
+ OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, RUNS) = range(18)
 LAST_COUNT, NEW = 0, 1
+# what the step kernel did: an interval (with flags: a new fix arrived, the first queued fix is
+# due), or nothing, because the inputs have other shapes, t_imu lags the step, t_imu has not
+# advanced, or the history is not sized yet
+STEPPED, NEW_FIX, FIX_DUE = 0, 1, 2
+BAD_INPUTS, LAGGING, NOT_ADVANCED, NO_HISTORY = 4, 8, 16, 32
 
 
 def default_parameters() -> dict:
@@ -187,18 +193,35 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
 
 
 @kernel
-def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, history_t, history, out_f, out_i,
-                runs):
-    """One INS interval of every run (module docstring, steps 1-3), in place; the number of
-    runs whose ``fix_count`` brought a new fix (marked in ``runs[:, NEW]``).
+def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, shared, counters, history, out_f, out_i):
+    """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
+    (t_imu), in place; what it did (:data:`STEPPED` with the flags :data:`NEW_FIX`, new
+    fixes marked in the runs' NEW counters, and :data:`FIX_DUE`; or, changing nothing,
+    :data:`BAD_INPUTS` … :data:`NO_HISTORY`).
 
+    Inputs: ``d_theta``, ``d_nu`` (N, 3), ``fix_count`` (N,) (a new fix when it changed and
+    is positive), ``earliest``: the start of the master's step, which t_imu must not lag.
     Per run: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
     Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
     :func:`insfmu.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
-    loop (:func:`translate_run`), the history entry, the rate window, the outputs (columns
-    in ``counters``; the Euler angles by :func:`nav_fmu.euler.euler_of_quaternion` with the
-    previous roll as the hint). Array layouts: the module's constants (R … LAST_COUNT).
+    loop (:func:`translate_run`), the history entry (``history``: :attr:`History.table`),
+    the rate window, the outputs (columns in ``counters``; the Euler angles by
+    :func:`nav_fmu.euler.euler_of_quaternion` with the previous roll as the hint). Array
+    layouts: the module's constants (R … LAST_COUNT).
     """
+    n_runs = state.shape[0]
+    if (d_theta.shape[0] != n_runs or d_theta.shape[1] != 3 or d_nu.shape[0] != n_runs or d_nu.shape[1] != 3
+            or fix_count.shape[0] != n_runs or epoch.shape[0] < 1):
+        return BAD_INPUTS
+    t_imu = epoch[0]
+    if t_imu < earliest - EPOCH_TOLERANCE * max(1.0, abs(earliest)):   # insfmu.ports.check_not_lagging
+        return LAGGING
+    dt = t_imu - shared[EPOCH]
+    if not dt > EPOCH_TOLERANCE:
+        return NOT_ADVANCED
+    capacity = history.shape[0]
+    if capacity == 0:
+        return NO_HISTORY
     code, order, max_iterations, window = counters[CODE], counters[GRAVITY], counters[MAX_ITERATIONS], \
         counters[WINDOW_SIZE]
     stored = counters[STORED]
@@ -206,14 +229,14 @@ def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, hi
     slot = counters[WINDOW_COUNT] % window
     shared[WINDOW_DT + slot] = dt
     window_dt = pairwise_sum(shared.reshape((1, shared.size)), 0, WINDOW_DT, window)  # numpy's sum, to the bit
-    capacity = history_t.shape[0]
     head = (counters[HEAD] + 1) % capacity
-    history_t[head] = t_imu
+    history[head, TIME] = t_imu
     coning = state[:, CONING:CONING + CONING_WIDTH]
     o_r, o_v, o_dv, o_a = counters[OUT_R], counters[OUT_V], counters[OUT_DV], counters[OUT_A]
     o_q, o_euler, o_omega = counters[OUT_Q], counters[OUT_EULER], counters[OUT_OMEGA]
+    entry = history[head]
     new_fixes = 0
-    for n in range(state.shape[0]):
+    for n in range(n_runs):
         s = state[n]
         p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
         # velocity: C_ib(t_{k−1}) Δv_b
@@ -241,9 +264,9 @@ def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, hi
         s[R], s[R + 1], s[R + 2] = r0, r1, r2
         s[V], s[V + 1], s[V + 2] = u0, u1, u2
         s[G], s[G + 1], s[G + 2] = g0, g1, g2
-        entry = history[head, n]
-        entry[0], entry[1], entry[2], entry[3], entry[4], entry[5] = r0, r1, r2, u0, u1, u2
-        entry[6], entry[7], entry[8], entry[9], entry[10], entry[11] = g0, g1, g2, f0, f1, f2
+        e = ENTRY + ENTRY_WIDTH * n
+        entry[e], entry[e + 1], entry[e + 2], entry[e + 3], entry[e + 4], entry[e + 5] = r0, r1, r2, u0, u1, u2
+        entry[e + 6], entry[e + 7], entry[e + 8], entry[e + 9], entry[e + 10], entry[e + 11] = g0, g1, g2, f0, f1, f2
         # rate window: Σ Δθ over the last M intervals / Σ Δt
         base = WINDOW + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
@@ -265,15 +288,17 @@ def step_kernel(d_theta, d_nu, fix_count, dt, t_imu, state, shared, counters, hi
         out_i[n, counters[OUT_ITERATIONS]] = passes
         # GNSS: a new fix when fix_count changed and is positive
         count = fix_count[n]
-        new = count != runs[n, LAST_COUNT] and count > 0
-        runs[n, LAST_COUNT] = count
-        runs[n, NEW] = new
+        run = RUNS + 2 * n
+        new = count != counters[run + LAST_COUNT] and count > 0
+        counters[run + LAST_COUNT] = count
+        counters[run + NEW] = new
         new_fixes += new
     counters[STORED] = min(stored + 1, 2)
     counters[WINDOW_COUNT] += 1
     counters[HEAD] = head
     counters[COUNT] = min(counters[COUNT] + 1, capacity)
-    return new_fixes
+    shared[EPOCH] = t_imu
+    return (NEW_FIX if new_fixes else STEPPED) | (FIX_DUE if shared[NEXT_FIX] <= t_imu + EPOCH_TOLERANCE else 0)
 
 
 def _runs_of(values, n_runs: int, size: int | None, dtype) -> np.ndarray:
@@ -346,15 +371,17 @@ class StrapdownBlock:
         self.state = np.zeros((n, WINDOW + 3 * window))
         self.r_i, self.v_i, self.g_i = self.state[:, R:R + 3], self.state[:, V:V + 3], self.state[:, G:G + 3]
         self.q_bi = self.state[:, Q:Q + 4]
-        self.counters = np.zeros(N_COUNTERS, dtype=np.int64)
+        self.counters = np.zeros(RUNS + 2 * n, dtype=np.int64)
+        self.runs = self.counters[RUNS:].reshape(n, 2)
         self.coning = ConingSculling(order, n, self.state[:, CONING:CONING + CONING_WIDTH],
                                      self.counters[STORED:STORED + 1])
         self.shared = np.zeros(WINDOW_DT + window)
-        self.shared[[C1, C2, TOLERANCE]] = self.coning.c1, self.coning.c2, self.tolerance
+        self.shared[[C1, C2, TOLERANCE, EPOCH, NEXT_FIX]] = (self.coning.c1, self.coning.c2, self.tolerance,
+                                                            float(t_start), math.inf)
         self.counters[[CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE]] = (self.coning.code, self.gravity_order,
                                                                        self.max_iterations, window)
-        self.runs = np.zeros((n, 2), dtype=np.int64)
         self.history: History | None = None   # sized at the first interval, from Δt
+        self._history_table = np.zeros((0, ENTRY + ENTRY_WIDTH * n))   # the kernel's, until then
         self.out = outputs if outputs is not None else PortArrays(
             {name: Port(size, kind) for name, (size, kind) in OUTPUTS.items()}, n)
         self.outputs = self.out.views
@@ -374,7 +401,6 @@ class StrapdownBlock:
         self.q_bi[...] = quat_multiply(quat_of_rotation_vector(-attitude_error), q0 / norm)
         self.r_i[...], self.v_i[...] = r0, v0
         self.g_i[...] = self.gravity(r0)
-        self.t = float(t_start)
         self._start_history_entry = (self.t, r0.copy(), v0.copy(), self.g_i.copy())
         out = self.outputs
         out["q_bi"][...] = self.q_bi
@@ -401,6 +427,11 @@ class StrapdownBlock:
         """Outputs at the start time (the initial state; zero increments and rates)."""
         return self.outputs
 
+    @property
+    def t(self) -> float:
+        """Epoch of the navigation state [s]."""
+        return float(self.shared[EPOCH])
+
     def step(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: float,
              fix: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """Process the increments of the interval ending at ``t_imu`` and any new fix.
@@ -420,40 +451,56 @@ class StrapdownBlock:
         -------
         dict of arrays, updated in place (:data:`OUTPUTS`).
         """
-        t_imu = float(t_imu)
-        dt = t_imu - self.t
         n = self.n_runs
-        if dt > EPOCH_TOLERANCE:
-            if self.history is None:
-                self._make_history(dt)
-            count = self.runs[:, LAST_COUNT] if fix is None else _runs_of(fix["fix_count"], n, None, np.int64)
-            history = self.history
-            new = step_kernel(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64), count,
-                              dt, t_imu, self.state, self.shared, self.counters, history.t, history.data,
-                              self.out_f, self.out_i, self.runs)
-            self.t = t_imu
-            if new:
-                self._receive(fix)
-        else:
+        count = self.runs[:, LAST_COUNT] if fix is None else _runs_of(fix["fix_count"], n, None, np.int64)
+        self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
+                     np.array([float(t_imu)]), count, fix)
+        return self.outputs
+
+    def advance(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: np.ndarray, fix_count: np.ndarray,
+                fix: Mapping[str, np.ndarray] | None, earliest: float = -math.inf) -> bool:
+        """:meth:`step` on the inputs as the Ports hold them: ``d_theta_b``, ``d_nu_b`` (N, 3)
+        and ``fix_count`` (N,) arrays (others are converted), ``t_imu`` an array whose first
+        element is the epoch; ``fix`` holds the other fix inputs (read when a fix is new).
+        True, changing nothing, if t_imu lags ``earliest`` (the caller raises); False once
+        the outputs are updated."""
+        status = step_kernel(earliest, d_theta_b, d_nu_b, t_imu, fix_count, self.state, self.shared,
+                             self.counters, self._history_table, self.out_f, self.out_i)
+        if status == STEPPED:
+            return False
+        if status == LAGGING:
+            return True
+        n = self.n_runs
+        if status == BAD_INPUTS:
+            return self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
+                                np.array([float(np.asarray(t_imu).flat[0])]),
+                                _runs_of(fix_count, n, None, np.int64), fix, earliest)
+        if status == NO_HISTORY:
+            self._make_history(float(t_imu[0]) - self.t)
+            return self.advance(d_theta_b, d_nu_b, t_imu, fix_count, fix, earliest)
+        if status == NOT_ADVANCED:
             self.outputs["loop_iterations"][...] = 0
-            if fix is not None:
-                count = _runs_of(fix["fix_count"], n, None, np.int64)
-                self.runs[:, NEW] = (count != self.runs[:, LAST_COUNT]) & (count > 0)
-                self.runs[:, LAST_COUNT] = count
-                if self.runs[:, NEW].any():
-                    self._receive(fix)
-        if self.hybridisation.pending and self.history is not None and \
-                self.hybridisation.update(self.history, self.t):
+            self.runs[:, NEW] = (fix_count != self.runs[:, LAST_COUNT]) & (fix_count > 0)
+            self.runs[:, LAST_COUNT] = fix_count
+            new = self.runs[:, NEW].any()
+        else:
+            new = status & NEW_FIX
+        if new:
+            self._receive(fix)
+        hybridisation = self.hybridisation
+        if hybridisation.pending and self.history is not None and hybridisation.update(self.history, self.t):
             newest = self.history.newest
             self.r_i[...] = self.history.r[newest]
             self.v_i[...] = self.history.v[newest]
             self.g_i[...] = self.history.g[newest]
             self._set_state_outputs()
-        return self.outputs
+        self.shared[NEXT_FIX] = hybridisation.pending[0].t if hybridisation.pending else math.inf
+        return False
 
     def _make_history(self, dt: float) -> None:
         capacity = int(np.ceil(self.history_duration / dt)) + 2
         self.history = History(capacity, self.n_runs, self.counters[HEAD:COUNT + 1])
+        self._history_table = self.history.table
         t0, r0, v0, g0 = self._start_history_entry
         self.history.push(t0, r0, v0, g0, np.zeros_like(r0))
 
