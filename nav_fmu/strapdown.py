@@ -92,11 +92,11 @@ OUTPUTS = {
 #: the fix inputs, as the Gnss block outputs them
 FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_count", "fix_valid")
 
-# The step kernel's arrays (StrapdownBlock): ``state`` (N, STATE + 3 M), a row per run: r, v, g,
-# q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
+# The step kernel's arrays (StrapdownBlock): ``state`` (N + 1, WINDOW + 3 M), a row per run: r, v,
+# g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
 R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
-# ``shared`` floats: the coning coefficients, the loop tolerance, the epoch of the state, the epoch
-# of the first queued GNSS fix (∞: none), then the window's M Δt;
+# and a last row ``shared`` (one array argument less): the coning coefficients, the loop tolerance,
+# the epoch of the state, the epoch of the first queued GNSS fix (∞: none), then the window's M Δt;
 C1, C2, TOLERANCE, EPOCH, NEXT_FIX, WINDOW_DT = range(6)
 # ``counters`` ints: the settings, the counters, the history's [head, count], the output columns,
 # then from RUNS two per run: the last fix_count seen, and whether this step brought a new fix
@@ -193,7 +193,7 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
 
 
 @kernel
-def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, shared, counters, history, out_f, out_i):
+def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
     (t_imu), in place; what it did (:data:`STEPPED` with the flags :data:`NEW_FIX`, new
     fixes marked in the runs' NEW counters, and :data:`FIX_DUE`; or, changing nothing,
@@ -209,7 +209,8 @@ def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, shared, counte
     :func:`nav_fmu.euler.euler_of_quaternion` with the previous roll as the hint). Array
     layouts: the module's constants (R … LAST_COUNT).
     """
-    n_runs = state.shape[0]
+    n_runs = state.shape[0] - 1
+    shared = state[n_runs]
     if (d_theta.shape[0] != n_runs or d_theta.shape[1] != 3 or d_nu.shape[0] != n_runs or d_nu.shape[1] != 3
             or fix_count.shape[0] != n_runs or epoch.shape[0] < 1):
         return BAD_INPUTS
@@ -228,7 +229,7 @@ def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, shared, counte
     c1, c2, tolerance = shared[C1], shared[C2], shared[TOLERANCE]
     slot = counters[WINDOW_COUNT] % window
     shared[WINDOW_DT + slot] = dt
-    window_dt = pairwise_sum(shared.reshape((1, shared.size)), 0, WINDOW_DT, window)  # numpy's sum, to the bit
+    window_dt = pairwise_sum(state, n_runs, WINDOW_DT, window)  # numpy's sum, to the bit
     head = (counters[HEAD] + 1) % capacity
     history[head, TIME] = t_imu
     coning = state[:, CONING:CONING + CONING_WIDTH]
@@ -368,14 +369,14 @@ class StrapdownBlock:
             raise ValueError(f"strapdown parameter rate_window={self.rate_window}: give at least 1 interval")
 
         # the step kernel's arrays (layouts: the module's constants)
-        self.state = np.zeros((n, WINDOW + 3 * window))
+        self.kernel_state = np.zeros((n + 1, WINDOW + 3 * window))
+        self.state, self.shared = self.kernel_state[:n], self.kernel_state[n, :WINDOW_DT + window]
         self.r_i, self.v_i, self.g_i = self.state[:, R:R + 3], self.state[:, V:V + 3], self.state[:, G:G + 3]
         self.q_bi = self.state[:, Q:Q + 4]
         self.counters = np.zeros(RUNS + 2 * n, dtype=np.int64)
         self.runs = self.counters[RUNS:].reshape(n, 2)
         self.coning = ConingSculling(order, n, self.state[:, CONING:CONING + CONING_WIDTH],
                                      self.counters[STORED:STORED + 1])
-        self.shared = np.zeros(WINDOW_DT + window)
         self.shared[[C1, C2, TOLERANCE, EPOCH, NEXT_FIX]] = (self.coning.c1, self.coning.c2, self.tolerance,
                                                             float(t_start), math.inf)
         self.counters[[CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE]] = (self.coning.code, self.gravity_order,
@@ -464,8 +465,8 @@ class StrapdownBlock:
         element is the epoch; ``fix`` holds the other fix inputs (read when a fix is new).
         True, changing nothing, if t_imu lags ``earliest`` (the caller raises); False once
         the outputs are updated."""
-        status = step_kernel(earliest, d_theta_b, d_nu_b, t_imu, fix_count, self.state, self.shared,
-                             self.counters, self._history_table, self.out_f, self.out_i)
+        status = step_kernel(earliest, d_theta_b, d_nu_b, t_imu, fix_count, self.kernel_state, self.counters,
+                             self._history_table, self.out_f, self.out_i)
         if status == STEPPED:
             return False
         if status == LAGGING:
