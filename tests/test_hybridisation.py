@@ -172,3 +172,13 @@ def test_a_fix_older_than_the_history_is_an_error_naming_history_duration():
     hybridisation.receive(Fix(0.2, V * 0.2, V.copy(), np.array([True])))
     with pytest.raises(ValueError, match=r"older than the navigation history.*history_duration"):
         hybridisation.update(history, 1.9)
+
+
+def test_history_entries_are_rows_of_one_table_the_views_share():
+    history = History(3, 2)
+    r, v, g, dv = (np.arange(6.0).reshape(2, 3) + offset for offset in (10, 20, 30, 40))
+    history.push(0.5, r, v, g, dv)
+    row = history.table[history.head]
+    assert row[0] == 0.5 and history.t[history.head] == 0.5
+    assert np.array_equal(row[1:].reshape(2, 12), np.concatenate([r, v, g, dv], axis=1))  # each run's entry
+    assert np.shares_memory(history.data, history.table) and np.shares_memory(history.t, history.table)

@@ -288,3 +288,56 @@ def test_rate_output_of_quantised_increments_is_within_one_lsb_over_the_window(w
     bound = lsb / (window * dt)
     assert np.all(worst <= bound * (1 + 1e-9))
     assert worst.max() > 0.3 * bound             # the bound is the size of the error, not loose
+
+
+# -- the Ports' step: the kernel's checks ------------------------------------------------------
+def _ports_and_inputs(n_runs=1, parameters=FREE):
+    from insfmu.ports import PortArrays
+    from nav_fmu.ports import StrapdownPorts
+    return StrapdownPorts(parameters, set(parameters), n_runs, 0.0, 10.0), PortArrays(StrapdownPorts.inputs, n_runs)
+
+
+def test_a_lagging_t_imu_is_an_error_naming_the_input_and_changes_nothing():
+    ports, inputs = _ports_and_inputs()
+    inputs.views["dtheta_b"][...] = 1e-3
+    inputs.views["t_imu"][...] = 0.005
+    ports.step(0.0, 0.005, inputs.views)
+    before = ports.out.flat[float].copy(), ports.out.flat[int].copy()
+    with pytest.raises(ValueError, match=r"input t_imu=0.005 s lags the step \[0.01, 0.015\] s: connect t_imu"):
+        ports.step(0.01, 0.005, inputs.views)
+    assert np.array_equal(ports.out.flat[float], before[0]) and np.array_equal(ports.out.flat[int], before[1])
+    inputs.views["t_imu"][...] = 0.015
+    ports.step(0.01, 0.005, inputs.views)
+    assert ports.out.views["t"][0] == 0.015
+
+
+def test_ports_inputs_of_other_shapes_are_converted_and_a_wrong_run_count_is_an_error():
+    """The kernel reads the inputs only when their shapes are the runs' (no read out of bounds)."""
+    ports, inputs = _ports_and_inputs()
+    reference = StrapdownBlock(FREE, 1, 0.0, 10.0)
+    d_theta, d_nu = np.array([[1e-3], [-2e-3], [5e-4]]), np.array([[0.1], [0.05], [-0.02]])   # (3, 1)
+    lists = {**inputs.views, "dtheta_b": d_theta, "dv_b": d_nu, "t_imu": np.array([0.005])}
+    out = ports.step(0.0, 0.005, lists)
+    expected = reference.step(d_theta.reshape(1, 3), d_nu.reshape(1, 3), 0.005)
+    for name in ("r_i", "v_i", "q_bi", "omega_ib_b"):
+        assert np.array_equal(out[name], expected[name]), name
+    two, two_inputs = _ports_and_inputs(n_runs=2)
+    with pytest.raises(ValueError, match=r"cannot reshape array of size 3 into shape \(2,3\)"):
+        two.step(0.0, 0.005, {**two_inputs.views, "dtheta_b": np.zeros((1, 3)), "t_imu": np.full(2, 0.005)})
+
+
+def test_a_fix_ahead_of_the_ins_is_applied_at_the_step_that_reaches_its_epoch():
+    """Under a Jacobi master a fix can arrive before the INS reaches its epoch: it waits."""
+    ports, inputs = _ports_and_inputs(parameters={"velocity_update": False})
+    views = inputs.views
+    fix_r = None
+    for k in range(1, 12):
+        views["t_imu"][...] = 0.005 * k
+        if k == 3:                                  # fix of epoch 0.04 s while the INS is at 0.015 s
+            fix_r = ports.out.views["r_i"][0] + np.array([5.0, -3.0, 2.0])
+            views["fix_r_i"][...], views["fix_t"][...] = fix_r, 0.04
+            views["fix_count"][...], views["fix_valid"][...] = 1, True
+        out = ports.step(0.005 * (k - 1), 0.005, views)
+        assert out["fixes_used"][0] == (1 if k >= 8 else 0), k
+        if k == 8:
+            assert np.abs(out["r_i"][0] - fix_r).max() < 0.01   # reset to the fix at its epoch
