@@ -28,6 +28,7 @@ import numpy as np
 
 from insfmu import fmu_slave, ssp
 from insfmu.batch import BLOCKS
+from insfmu.cli import leave
 from insfmu.master import run
 from insfmu.ports import PortArrays
 
@@ -160,3 +161,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    leave(0)  # pythonfmu's library may corrupt the heap at finalisation (insfmu.cli.leave)

@@ -33,6 +33,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from insfmu import ssp
+from insfmu.cli import leave
 from insfmu.master import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,7 +109,7 @@ def start_up(fmus: Path | None, cache: str | None) -> float:
     code = ("import sys, time; from fractions import Fraction; from pathlib import Path; "
             "sys.path.insert(0, sys.argv[1]); import bench_chain; started = time.perf_counter(); "
             "bench_chain.measure(Fraction(1), False, None if sys.argv[2] == '-' else Path(sys.argv[2]), False); "
-            "print(time.perf_counter() - started)")
+            "print(time.perf_counter() - started); from insfmu.cli import leave; leave(0)")
     out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(fmus or "-")],
                          env={**os.environ, **({} if cache is None else {"INSFMU_CACHE": cache})},
                          capture_output=True, text=True, check=True)
@@ -160,3 +161,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    leave(0)  # pythonfmu's library may corrupt the heap at finalisation (insfmu.cli.leave)

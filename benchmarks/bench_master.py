@@ -15,6 +15,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from insfmu.build import build_all
+from insfmu.cli import leave
 from insfmu.master import run
 from insfmu.scenario import Component, Connection, Connector, Scenario
 
@@ -62,3 +63,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    leave(0)  # pythonfmu's library may corrupt the heap at finalisation (insfmu.cli.leave)
