@@ -113,52 +113,74 @@ def _per_axis(parameters: Mapping, name: str, n_runs: int) -> np.ndarray:
 
 
 #: the block's state row: the inputs θ_b, ν_b of the last step, the vibration's running
-#: integral (rigid mount), then the filter states (y, ẏ, z) of the linear channel's three
-#: axes and of the angular channel's
+#: integral (rigid mount), the filter states (y, ẏ, z) of the linear channel's three axes
+#: and of the angular channel's, K of the linear then the angular channel per axis, and the
+#: vibration's value at t and integral over the step (zero without vibration)
 THETA_IN, NU_IN, VIB_INTEGRAL, FILTERS = 0, 3, 6, 9
-STATE_WIDTH = FILTERS + 2 * 3 * 3
+GAIN = FILTERS + 2 * 3 * 3
+VIBRATION = GAIN + 2 * 3
+STATE_WIDTH = VIBRATION + 6
+#: the clock (run-independent): the epoch of the outputs (nan before the start), the step of ``discrete``
+CLOCK_EPOCH, CLOCK_STEP = 0, 1
 #: first column of each output in the output row (OUTPUTS order)
 F_B, OMEGA, DOMEGA, THETA, NU, T = 0, 3, 6, 9, 12, 15
 OUTPUT_WIDTH = 16
-#: how a step computes the outputs (:func:`mount_kernel`)
-RIGID_UNIT_GAIN, RIGID_GAIN, FILTERED = 0, 1, 2
+#: the ``mode`` bits of :func:`mount_kernel`: none is a rigid mount of unit gain without vibration
+RIGID_GAIN, FILTERED, VIBRATING, STARTING = 1, 2, 4, 8
+#: what :func:`mount_kernel` did: stepped, nothing (the epoch has not moved), nothing because the
+#: epoch went back (or no start) or because ``discrete`` is not for this step
+STEPPED, SAME_EPOCH, REFUSED, NEW_STEP = 0, 1, 2, 3
 #: discretisations kept, one per distinct step (:meth:`MountBlock._matrices`)
 DISCRETE_CACHE = 64
 
 
 @kernel
-def mount_kernel(out, state, discrete, gain, mode, vibrating, vibration, f_b, omega, domega, theta, nu, t, dt):
-    """One step of the mount for N runs (``dt`` = 0: the start), outputs into ``out``
-    (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N, :data:`STATE_WIDTH`) updated.
+def mount_kernel(t_in, f_b, omega, domega, theta, nu, out, state, discrete, clock, mode):
+    """One step of the mount for N runs to the epoch ``t_in[0]`` (the start when ``mode`` has
+    STARTING), outputs into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N,
+    :data:`STATE_WIDTH`) and the ``clock`` updated; returns STEPPED, or SAME_EPOCH, REFUSED,
+    NEW_STEP having changed nothing.
 
     ``discrete`` (N, 2, 3, 3, 4): per channel (linear, angular) and axis the rows
-    [A_d | B_d] of the zero-order-hold discretisation; ``gain`` (N, 2, 3): K;
-    ``vibration`` (N, 6): the vibration's value at ``t`` and its integral over the step
-    (zero when ``vibrating`` is false, as the module docstring's u uses them).
+    [A_d | B_d] of the zero-order-hold discretisation for the step ``clock[CLOCK_STEP]``;
+    the state's VIBRATION columns: the vibration's value at t and its integral over the
+    step (as the module docstring's u uses them), read when ``mode`` has VIBRATING.
 
-    * rigid (``mode`` RIGID_UNIT_GAIN or RIGID_GAIN): f_b + vibration, ν_b + its running
-      integral, times K unless K = 1 (then the inputs pass bit for bit);
-    * filtered: x ← A_d x + B_d u per axis, u the mean input over the step,
+    * rigid (no FILTERED): f_b + vibration, ν_b + its running integral, times K if RIGID_GAIN
+      (else the inputs pass bit for bit);
+    * FILTERED: x ← A_d x + B_d u per axis, u the mean input over the step,
       (ν − ν_prev + ∫vib)/Δt and (θ − θ_prev)/Δt; at the start the steady state
       y = K u0, ẏ = 0, z = K·(input integral).
     """
-    starting = dt == 0.0
+    t = t_in[0]
+    starting = mode & STARTING != 0
+    filtered, vibrating = mode & FILTERED != 0, mode & VIBRATING != 0
+    dt = 0.0
+    if not starting:
+        dt = t - clock[CLOCK_EPOCH]
+        if dt == 0.0:
+            return SAME_EPOCH
+        if not dt > 0.0:
+            return REFUSED
+        if filtered and dt != clock[CLOCK_STEP]:
+            return NEW_STEP
     for n in range(out.shape[0]):
         for k in range(3):
             f, w, dw, th, v = f_b[n, k], omega[n, k], domega[n, k], theta[n, k], nu[n, k]
-            if mode == FILTERED:
+            lin_gain, ang_gain = state[n, GAIN + k], state[n, GAIN + 3 + k]
+            if filtered:
                 lin, ang = FILTERS + 3 * k, FILTERS + 9 + 3 * k
                 if starting:
-                    state[n, lin] = gain[n, 0, k] * (f + vibration[n, k])
+                    state[n, lin] = lin_gain * (f + state[n, VIBRATION + k])
                     state[n, lin + 1] = 0.0
-                    state[n, lin + 2] = gain[n, 0, k] * v
-                    state[n, ang] = gain[n, 1, k] * w
+                    state[n, lin + 2] = lin_gain * v
+                    state[n, ang] = ang_gain * w
                     state[n, ang + 1] = 0.0
-                    state[n, ang + 2] = gain[n, 1, k] * th
+                    state[n, ang + 2] = ang_gain * th
                 else:
                     d_nu = v - state[n, NU_IN + k]
                     if vibrating:
-                        d_nu = d_nu + vibration[n, 3 + k]
+                        d_nu = d_nu + state[n, VIBRATION + 3 + k]
                     for channel, first, u in ((0, lin, d_nu / dt), (1, ang, (th - state[n, THETA_IN + k]) / dt)):
                         m = discrete[n, channel, k]
                         x0, x1, x2 = state[n, first], state[n, first + 1], state[n, first + 2]
@@ -173,11 +195,10 @@ def mount_kernel(out, state, discrete, gain, mode, vibrating, vibration, f_b, om
                 f_out, nu_out = f, v
                 if vibrating:
                     if not starting:
-                        state[n, VIB_INTEGRAL + k] = state[n, VIB_INTEGRAL + k] + vibration[n, 3 + k]
-                    f_out = f + vibration[n, k]
+                        state[n, VIB_INTEGRAL + k] = state[n, VIB_INTEGRAL + k] + state[n, VIBRATION + 3 + k]
+                    f_out = f + state[n, VIBRATION + k]
                     nu_out = v + state[n, VIB_INTEGRAL + k]
-                if mode == RIGID_GAIN:
-                    lin_gain, ang_gain = gain[n, 0, k], gain[n, 1, k]
+                if mode & RIGID_GAIN:
                     out[n, F_B + k], out[n, NU + k] = lin_gain * f_out, lin_gain * nu_out
                     out[n, OMEGA + k], out[n, DOMEGA + k] = ang_gain * w, ang_gain * dw
                     out[n, THETA + k] = ang_gain * th
@@ -187,6 +208,8 @@ def mount_kernel(out, state, discrete, gain, mode, vibrating, vibration, f_b, om
             state[n, THETA_IN + k] = th
             state[n, NU_IN + k] = v
         out[n, T] = t
+    clock[CLOCK_EPOCH] = t
+    return STEPPED
 
 
 class MountBlock:
@@ -232,17 +255,18 @@ class MountBlock:
                                  f"{p[f'{channel}_natural_frequency_hz']!r} must be > 0")
             self.gain[:, c], self.omega_n[:, c], self.damping[:, c] = gain, 2 * np.pi * frequency, damping
         self.unit_gain = bool(np.all(self.gain == 1.0))
-        self.mode = FILTERED if not self.rigid else RIGID_UNIT_GAIN if self.unit_gain else RIGID_GAIN
         self.discrete = np.zeros((n_runs, 2, 3, 3, 4))   # [A_d | B_d] per channel and axis
-        self.dt = None                                   # the step of ``discrete``
         self._discrete_cache: dict[float, np.ndarray] = {}
         streams = RandomStreams(seed, n_runs, ("vibration",))
         lines = int(p["vibration_psd_lines"])
         self.vibration = VibrationEnvironment(str(p["vibration_sine_lines"]), str(p["vibration_psd"]),
                                               float(p["vibration_psd_start_s"]), float(p["vibration_psd_end_s"]),
                                               lines, n_runs, streams)
-        self._vibration = np.zeros((n_runs, 6))          # value at t, integral over the step
+        self.mode = ((FILTERED if not self.rigid else 0 if self.unit_gain else RIGID_GAIN) |
+                     (VIBRATING if self.vibration.active else 0))
         self.state = np.zeros((n_runs, STATE_WIDTH))
+        self.clock = np.array([math.nan, math.nan])
+        self._epoch = np.zeros(1)                        # the epoch of start() and advance() for the kernel
         if out is None:
             out = np.zeros((n_runs, OUTPUT_WIDTH))
         if out.shape != (n_runs, OUTPUT_WIDTH):
@@ -250,7 +274,11 @@ class MountBlock:
         self.out = out
         self.outputs = {name: out[:, first] if name == "t" else out[:, first:first + 3]
                         for name, first in zip(OUTPUTS, (F_B, OMEGA, DOMEGA, THETA, NU, T))}
-        self.time = math.nan
+
+    @property
+    def time(self) -> float:
+        """The epoch of the outputs (nan before the start)."""
+        return float(self.clock[CLOCK_EPOCH])
 
     def _matrices(self, dt: float) -> None:
         """[A_d | B_d] of every channel and axis for the step ``dt``: one discretisation per
@@ -266,7 +294,7 @@ class MountBlock:
                 del self._discrete_cache[next(iter(self._discrete_cache))]
             self._discrete_cache[dt] = matrices[inverse.ravel()].reshape(self.discrete.shape)
         self.discrete = self._discrete_cache[dt]
-        self.dt = dt
+        self.clock[CLOCK_STEP] = dt
 
     def _shape(self, x) -> np.ndarray:
         """(N, 3) floats (the kernel reads the caller's arrays; it keeps what it needs)."""
@@ -274,13 +302,14 @@ class MountBlock:
 
     def start(self, t0: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
         """Take the inputs at the start time t0; the outputs there."""
-        self.time = float(t0)
-        self.state[...] = 0.0
+        self._epoch[0] = t0
+        self.state[:, :GAIN] = 0.0
+        self.state[:, GAIN:VIBRATION] = self.gain.reshape(self.n_runs, 6)
+        self.state[:, VIBRATION:] = 0.0
         if self.vibration.active:
-            self._vibration[:, :3] = self.vibration.value(self.time)
-        mount_kernel(self.out, self.state, self.discrete, self.gain, self.mode, self.vibration.active,
-                     self._vibration, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
-                     self.time, 0.0)
+            self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(float(t0))
+        mount_kernel(self._epoch, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
+                     self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
         return self.outputs
 
     def step(self, t: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
@@ -293,23 +322,29 @@ class MountBlock:
 
     def advance(self, t: float, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
                 theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
-        """:meth:`step` with the inputs already (N, 3) float arrays (the ports' path)."""
-        dt = t - self.time
-        if dt == 0.0:
-            return self.outputs
-        if not dt > 0:
+        """:meth:`step` with the inputs already (N, 3) float arrays."""
+        self._epoch[0] = t
+        return self.advance_to(self._epoch, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)
+
+    def advance_to(self, t_in: np.ndarray, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
+                   theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
+        """:meth:`advance` to the epoch ``t_in[0]`` (the ports' path: the ``t_in`` input, whose
+        run 0 is the epoch): the checks are the kernel's."""
+        if self.mode & VIBRATING:
+            t, time = float(t_in[0]), self.time
+            if t > time:
+                self.state[:, VIBRATION + 3:] = self.vibration.integral(time, t)
+                if self.rigid:
+                    self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(t)
+        status = mount_kernel(t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, self.out, self.state,
+                              self.discrete, self.clock, self.mode)
+        if status == NEW_STEP:
+            self._matrices(float(t_in[0]) - self.time)
+            status = mount_kernel(t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, self.out, self.state,
+                                  self.discrete, self.clock, self.mode)
+        if status == REFUSED:
+            t = float(t_in[0])
             if math.isnan(self.time):
                 raise ValueError("Mount: call start() before step()")
-            if dt < 0:
-                raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one {self.time!r}")
-        if self.mode == FILTERED and dt != self.dt:
-            self._matrices(dt)
-        vibration = self.vibration
-        if vibration.active:
-            self._vibration[:, 3:] = vibration.integral(self.time, t)
-            if self.rigid:
-                self._vibration[:, :3] = vibration.value(t)
-        mount_kernel(self.out, self.state, self.discrete, self.gain, self.mode, vibration.active,
-                     self._vibration, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, t, dt)
-        self.time = t
+            raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one {self.time!r}")
         return self.outputs

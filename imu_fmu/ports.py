@@ -57,10 +57,14 @@ class MountPorts(Ports):
                 **{name: (value, MOUNT_DESCRIPTIONS.get(name, "")) for name, value in mount_defaults().items()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        from operator import itemgetter
+
         values = {name: value for name, value in parameters.items() if name != "seed"}
         self.out = PortArrays(self.outputs, n_runs)
         self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"], out=self.out.flat[float])
         self.views = self.out.views
+        self._advance = self.block.advance_to
+        self._inputs = itemgetter("t_in", *(name + "_in" for name in SIGNALS))   # the block's argument order
 
     def start(self, inputs):
         self.block.start(epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"], inputs["domega_ib_b_in"],
@@ -68,8 +72,7 @@ class MountPorts(Ports):
         return self.views
 
     def step(self, t, h, inputs):
-        self.block.advance(epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"],
-                           inputs["domega_ib_b_in"], inputs["theta_b_in"], inputs["nu_b_in"])
+        self._advance(*self._inputs(inputs))
         return self.views
 
 
