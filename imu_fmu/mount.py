@@ -134,10 +134,10 @@ STEPPED, SAME_EPOCH, REFUSED, NEW_STEP = 0, 1, 2, 3
 DISCRETE_CACHE = 64
 
 
-@kernel
-def mount_kernel(t_in, f_b, omega, domega, theta, nu, out, state, discrete, clock, mode):
-    """One step of the mount for N runs to the epoch ``t_in[0]`` (the start when ``mode`` has
-    STARTING), outputs into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N,
+@kernel(inline="always")
+def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, clock, mode):
+    """One step of the mount for N runs to the epoch ``t`` (the start when ``mode`` has
+    STARTING), input i in columns ``columns[i]`` … ``columns[i]`` + 2 of its array; outputs into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N,
     :data:`STATE_WIDTH`) and the ``clock`` updated; returns STEPPED, or SAME_EPOCH, REFUSED,
     NEW_STEP having changed nothing.
 
@@ -152,7 +152,6 @@ def mount_kernel(t_in, f_b, omega, domega, theta, nu, out, state, discrete, cloc
       (ν − ν_prev + ∫vib)/Δt and (θ − θ_prev)/Δt; at the start the steady state
       y = K u0, ẏ = 0, z = K·(input integral).
     """
-    t = t_in[0]
     starting = mode & STARTING != 0
     filtered, vibrating = mode & FILTERED != 0, mode & VIBRATING != 0
     dt = 0.0
@@ -166,7 +165,8 @@ def mount_kernel(t_in, f_b, omega, domega, theta, nu, out, state, discrete, cloc
             return NEW_STEP
     for n in range(out.shape[0]):
         for k in range(3):
-            f, w, dw, th, v = f_b[n, k], omega[n, k], domega[n, k], theta[n, k], nu[n, k]
+            f, w, dw = f_b[n, columns[0] + k], omega[n, columns[1] + k], domega[n, columns[2] + k]
+            th, v = theta[n, columns[3] + k], nu[n, columns[4] + k]
             lin_gain, ang_gain = state[n, GAIN + k], state[n, GAIN + 3 + k]
             if filtered:
                 lin, ang = FILTERS + 3 * k, FILTERS + 9 + 3 * k
@@ -210,6 +210,19 @@ def mount_kernel(t_in, f_b, omega, domega, theta, nu, out, state, discrete, cloc
         out[n, T] = t
     clock[CLOCK_EPOCH] = t
     return STEPPED
+
+
+@kernel
+def mount_kernel(x, out, state, discrete, clock, mode):
+    """:func:`_advance` with the inputs in ``x`` (N, :data:`OUTPUT_WIDTH`) in the layout of the
+    outputs (the FMU's flat input array: f_b_in … nu_b_in, t_in)."""
+    return _advance(x[0, T], x, x, x, x, x, (F_B, OMEGA, DOMEGA, THETA, NU), out, state, discrete, clock, mode)
+
+
+@kernel
+def mount_kernel_arrays(t_in, f_b, omega, domega, theta, nu, out, state, discrete, clock, mode):
+    """:func:`_advance` with the epoch ``t_in[0]`` and one (N, 3) array per input."""
+    return _advance(t_in[0], f_b, omega, domega, theta, nu, (0, 0, 0, 0, 0), out, state, discrete, clock, mode)
 
 
 class MountBlock:
@@ -308,7 +321,7 @@ class MountBlock:
         self.state[:, VIBRATION:] = 0.0
         if self.vibration.active:
             self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(float(t0))
-        mount_kernel(self._epoch, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
+        mount_kernel_arrays(self._epoch, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
                      self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
         return self.outputs
 
@@ -328,23 +341,31 @@ class MountBlock:
 
     def advance_to(self, t_in: np.ndarray, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
                    theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
-        """:meth:`advance` to the epoch ``t_in[0]`` (the ports' path: the ``t_in`` input, whose
-        run 0 is the epoch): the checks are the kernel's."""
+        """:meth:`advance` to the epoch ``t_in[0]`` (the ports' ``t_in`` input, whose run 0 is
+        the epoch)."""
+        return self._advance(t_in, 0, mount_kernel_arrays, t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)
+
+    def advance_flat(self, x: np.ndarray) -> dict:
+        """:meth:`advance` with the inputs in one (N, :data:`OUTPUT_WIDTH`) array in the layout
+        of the outputs (the FMU's flat input array)."""
+        return self._advance(x, T, mount_kernel, x)
+
+    def _advance(self, epochs: np.ndarray, at: int, step, *inputs) -> dict:
+        """One kernel call ``step(*inputs, ...)`` to the epoch ``epochs.flat[at]`` (the checks are
+        the kernel's): the vibration first, the discretisation when the kernel asks for it."""
         if self.mode & VIBRATING:
-            t, time = float(t_in[0]), self.time
-            if t > time:
-                self.state[:, VIBRATION + 3:] = self.vibration.integral(time, t)
+            t = float(epochs.flat[at])
+            if t > self.time:
+                self.state[:, VIBRATION + 3:] = self.vibration.integral(self.time, t)
                 if self.rigid:
                     self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(t)
-        status = mount_kernel(t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, self.out, self.state,
-                              self.discrete, self.clock, self.mode)
+        status = step(*inputs, self.out, self.state, self.discrete, self.clock, self.mode)
         if status == NEW_STEP:
-            self._matrices(float(t_in[0]) - self.time)
-            status = mount_kernel(t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b, self.out, self.state,
-                                  self.discrete, self.clock, self.mode)
+            self._matrices(float(epochs.flat[at]) - self.time)
+            status = step(*inputs, self.out, self.state, self.discrete, self.clock, self.mode)
         if status == REFUSED:
-            t = float(t_in[0])
             if math.isnan(self.time):
                 raise ValueError("Mount: call start() before step()")
-            raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one {self.time!r}")
+            raise ValueError(f"Mount: the input epoch t={float(epochs.flat[at])!r} is before the previous one "
+                             f"{self.time!r}")
         return self.outputs

@@ -63,17 +63,37 @@ class MountPorts(Ports):
         self.out = PortArrays(self.outputs, n_runs)
         self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"], out=self.out.flat[float])
         self.views = self.out.views
-        self._advance = self.block.advance_to
-        self._inputs = itemgetter("t_in", *(name + "_in" for name in SIGNALS))   # the block's argument order
+        self._arrays = itemgetter("t_in", *(name + "_in" for name in SIGNALS))   # advance_to's argument order
+        self._columns = PortArrays(self.inputs, 1).column
+        assert all(self._columns[name + "_in"] == self.out.column[name] for name in SIGNALS), "flat layouts differ"
+        self._inputs = self._flat = None
 
     def start(self, inputs):
+        self._bind(inputs)
         self.block.start(epoch(inputs, "t_in"), inputs["f_b_in"], inputs["omega_ib_b_in"], inputs["domega_ib_b_in"],
                          inputs["theta_b_in"], inputs["nu_b_in"])
         return self.views
 
     def step(self, t, h, inputs):
-        self._advance(*self._inputs(inputs))
+        if inputs is not self._inputs:
+            self._bind(inputs)
+        if self._flat is not None:
+            self.block.advance_flat(self._flat)
+        else:
+            self.block.advance_to(*self._arrays(inputs))
         return self.views
+
+    def _bind(self, inputs):
+        """Step with the one array the inputs are views of when they are an FMU's (the views
+        :class:`insfmu.ports.PortArrays` makes, the layout of the outputs): one kernel argument
+        instead of six. Both engines step an adapter with the same mapping of the same arrays
+        at every step, so this is looked at when the mapping changes only."""
+        self._inputs = inputs
+        flat = inputs["t_in"].base
+        self._flat = flat if flat is not None and flat.dtype == float and flat.shape == self.out.flat[float].shape \
+            and all(inputs[name].base is flat and inputs[name].__array_interface__ ==
+                    (flat[:, first] if port.size is None else flat[:, first:first + port.size]).__array_interface__
+                    for name, port in self.inputs.items() for _, first in [self._columns[name]]) else None
 
 
 SENSOR_OUTPUTS = {
