@@ -159,7 +159,7 @@ def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, cl
         dt = t - clock[CLOCK_EPOCH]
         if dt == 0.0:
             return SAME_EPOCH
-        if not dt > 0.0:
+        if dt < 0.0 or clock[CLOCK_EPOCH] != clock[CLOCK_EPOCH]:
             return REFUSED
         if filtered and dt != clock[CLOCK_STEP]:
             return NEW_STEP

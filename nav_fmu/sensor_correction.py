@@ -156,12 +156,17 @@ _G_ASYMMETRY, _G_K23, _G_CROSS = (gyro_mask(frozenset(t)) for t in (
     ("asymmetry",), ("k2", "k3"), ("misalignment", "anisoinertia")))
 _A_ASYMMETRY, _A_K23, _A_CROSS_COUPLING, _A_MISALIGNMENT = (accel_mask(frozenset(t)) for t in (
     ("asymmetry",), ("k2", "k3"), ("cross_coupling",), ("misalignment_hinge", "misalignment_pendulum")))
-# config (int): settings, then the "has a temperature law" flags of the gyro (17) and accelerometer (11) elements
+# config (int): settings, the "has a temperature law" flags of the gyro (17) and accelerometer (11) elements,
+# then the counters the kernel keeps: samples in the rate history (≤ 2), raw increments held (0/1), corrected
+# history (≤ 3)
 C_UNITS, C_MAX_ITERATIONS, C_OPTICAL, C_GYRO_TERMS, C_ACCEL_TERMS, C_PERSISTENCE, C_GYRO_THERMAL = range(7)
 C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
-C_SIZE = C_ACCEL_THERMAL + 11
-# limits (float): the tolerance, then the disagreement thresholds of dtheta x, y, z and dv x, y, z
-L_TOLERANCE, L_THRESHOLDS = 0, 1
+K_HISTORY, K_RAW, K_CORRECTED = C_ACCEL_THERMAL + 11, C_ACCEL_THERMAL + 12, C_ACCEL_THERMAL + 13
+C_SIZE = K_CORRECTED + 1
+# limits (float): the input epoch of the last sample (nan before the start; the kernel keeps it), the tolerance,
+# then the disagreement thresholds of dtheta x, y, z and dv x, y, z
+L_EPOCH, L_TOLERANCE, L_THRESHOLDS = 0, 1, 2
+L_SIZE = L_THRESHOLDS + 6
 # runs (float, per unit and run): T_ref, the recovered mean rates of the last two samples (newest first),
 # the raw increments of the last sample, the corrected increments of the last three (oldest first), the roughness
 R_TREF, R_HISTORY, R_RAW, R_CORRECTED, R_ROUGHNESS = 0, 1, 7, 13, 31
@@ -169,12 +174,16 @@ R_SIZE = 32
 # flags (int, per unit and run): samples each raw channel repeated, the latch; unit 0 also the disagreement run
 F_CONSTANT, F_LATCHED, F_DISAGREEMENT = 0, 6, 7
 F_SIZE = 8
-# counters (int): samples in the rate history (≤ 2), raw increments held (0/1), corrected history (≤ 3)
-K_HISTORY, K_RAW, K_CORRECTED = 0, 1, 2
 # output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
 O_DTHETA, O_DV, O_OMEGA, O_F, O_T = 0, 3, 6, 9, 12
 O_CONVERGED, O_FAILED_1, O_FAILED_2 = 0, 1, 2
 O_ITERATIONS, O_UNITS_USED = 0, 1
+# the FMU's flat inputs (the ports' PortArrays, checked by them): float columns, then bool columns
+I_DTHETA_1, I_DV_1, I_TEMPERATURE_1, I_DTHETA_2, I_DV_2, I_TEMPERATURE_2, I_T = 0, 3, 6, 7, 10, 13, 14
+I_SATURATED_1, I_VALID_1, I_SATURATED_2, I_VALID_2 = 0, 1, 2, 3
+# what a step kernel did: the sample corrected; no new sample (zero increments out); nothing, start() not called;
+# nothing, the epoch went back
+STEPPED, NO_SAMPLE, NOT_STARTED, WENT_BACK = 0, 1, 2, 3
 # work arrays of a unit's coefficients (gyro 17, accelerometer 11 per axis), then the 3×4 [J | r]
 W_GYRO, W_ACCEL = 17, 11
 
@@ -200,10 +209,10 @@ def _max_abs(x):
     return m
 
 
-@kernel
-def _row(a, n):
-    """Row n of an (N, 3) array as a 3-tuple."""
-    return a[n, 0], a[n, 1], a[n, 2]
+@kernel(inline="always")
+def _row(a, n, first):
+    """Columns ``first`` … ``first`` + 2 of row n of an array as a 3-tuple."""
+    return a[n, first], a[n, first + 1], a[n, first + 2]
 
 
 # The kernels below run once per run and unit: their vectors are tuples and their only
@@ -392,16 +401,39 @@ def _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, hel
     flags[0, n, F_DISAGREEMENT] = run
 
 
-@kernel
-def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2, temperature_2,
-                     saturated_2, valid_2, gyro_bank, accel_bank, config, limits, runs, flags, counters,
-                     out_f, out_i, out_b):
-    """One sample of every run (module docstring): the outputs into the flat output arrays
-    ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool); the state in ``runs``, ``flags``,
-    ``counters``. The unit-2 inputs are read when config[C_UNITS] = 2 only. Per run and
-    unit everything is scalars and tuples but the work arrays made here (see above)."""
+@kernel(inline="always")
+def _epoch(t, limits, out_f, out_i, out_b):
+    """(status, Δt) of a step to the input epoch ``t``, the epoch kept when it is a new sample;
+    no new sample: zero increments, ``converged``, 0 iterations and units used."""
+    time = limits[L_EPOCH]
+    if time != time:
+        return NOT_STARTED, 0.0
+    dt = t - time
+    if dt == 0.0:
+        for n in range(out_f.shape[0]):
+            for c in range(O_T):
+                out_f[n, c] = 0.0
+            out_i[n, O_ITERATIONS] = out_i[n, O_UNITS_USED] = 0
+            out_b[n, O_CONVERGED] = True
+        return NO_SAMPLE, dt
+    if dt < 0.0:
+        return WENT_BACK, dt
+    limits[L_EPOCH] = t
+    return STEPPED, dt
+
+
+@kernel(inline="always")
+def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
+    """One sample of every run (module docstring) but the epoch: the outputs into the flat output
+    arrays ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool), the state in ``config``,
+    ``runs``, ``flags``. ``inputs``: the arrays of Δθ, Δv, temperature, saturated, valid of
+    unit 1 then unit 2, each (N, ≥ 1) with its first column in ``columns``; the unit-2 inputs
+    are used when config[C_UNITS] = 2 only. Per run and unit everything is scalars and tuples
+    but the work arrays made here (see above)."""
+    (in_dtheta_1, in_dv_1, in_temperature_1, in_saturated_1, in_valid_1,
+     in_dtheta_2, in_dv_2, in_temperature_2, in_saturated_2, in_valid_2) = inputs
     units = config[C_UNITS]
-    n_history, held, n_corrected = counters[K_HISTORY], counters[K_RAW], counters[K_CORRECTED]
+    n_history, held, n_corrected = config[K_HISTORY], config[K_RAW], config[K_CORRECTED]
     tolerance, max_iterations, persistence = limits[L_TOLERANCE], config[C_MAX_ITERATIONS], config[C_PERSISTENCE]
     optical, gyro_terms, accel_terms = config[C_OPTICAL] != 0, config[C_GYRO_TERMS], config[C_ACCEL_TERMS]
     thresholds = (limits[L_THRESHOLDS], limits[L_THRESHOLDS + 1], limits[L_THRESHOLDS + 2],
@@ -409,15 +441,18 @@ def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
     cg, ca = np.empty((3, W_GYRO + 4)), np.empty((3, W_ACCEL + 4))
     corrected = np.empty((2, 6))
     for n in range(out_f.shape[0]):
+        dtheta_1, dv_1 = _row(in_dtheta_1, n, columns[0]), _row(in_dv_1, n, columns[1])
+        temperature_1, saturated_1, valid_1 = (in_temperature_1[n, columns[2]], in_saturated_1[n, columns[3]],
+                                               in_valid_1[n, columns[4]])
+        dtheta_2, dv_2 = _row(in_dtheta_2, n, columns[5]), _row(in_dv_2, n, columns[6])
+        temperature_2, saturated_2, valid_2 = (in_temperature_2[n, columns[7]], in_saturated_2[n, columns[8]],
+                                               in_valid_2[n, columns[9]])
         converged_0 = converged_1 = True
         iterations_0 = iterations_1 = 0
-        usable_0 = valid_1[n] and not saturated_1[n] and flags[0, n, F_LATCHED] == 0
-        usable_1 = units == 2 and valid_2[n] and not saturated_2[n] and flags[1, n, F_LATCHED] == 0
+        usable_0 = valid_1 and not saturated_1 and flags[0, n, F_LATCHED] == 0
+        usable_1 = units == 2 and valid_2 and not saturated_2 and flags[1, n, F_LATCHED] == 0
         for u in range(units):
-            if u == 0:
-                dtheta, dv, temperature = _row(dtheta_1, n), _row(dv_1, n), temperature_1[n]
-            else:
-                dtheta, dv, temperature = _row(dtheta_2, n), _row(dv_2, n), temperature_2[n]
+            dtheta, dv, temperature = (dtheta_1, dv_1, temperature_1) if u == 0 else (dtheta_2, dv_2, temperature_2)
             delta_t = temperature - runs[u, n, R_TREF]
             coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
             coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
@@ -438,7 +473,7 @@ def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
             else:
                 converged_1, iterations_1 = converged, iterations
         if units == 2:
-            raw = _row(dtheta_1, n) + _row(dv_1, n) + _row(dtheta_2, n) + _row(dv_2, n)
+            raw = dtheta_1 + dv_1 + dtheta_2 + dv_2
             _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, held, n_corrected, persistence)
             usable_0 = usable_0 and flags[0, n, F_LATCHED] == 0
             usable_1 = usable_1 and flags[1, n, F_LATCHED] == 0
@@ -471,10 +506,39 @@ def _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
         out_b[n, O_FAILED_1] = not usable_0
         out_b[n, O_FAILED_2] = units == 2 and not usable_1
         out_i[n, O_UNITS_USED] = count
-    counters[K_HISTORY] = min(n_history + 1, 2)
+    config[K_HISTORY] = min(n_history + 1, 2)
     if units == 2:
-        counters[K_RAW] = 1
-        counters[K_CORRECTED] = min(n_corrected + 1, 3)
+        config[K_RAW] = 1
+        config[K_CORRECTED] = min(n_corrected + 1, 3)
+
+
+@kernel
+def correction_kernel(x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
+    """One step of every run with the FMU's flat inputs ``x`` (float) and ``b`` (bool), columns
+    I_… (:func:`_correct`): the status, STEPPED, NO_SAMPLE, NOT_STARTED or WENT_BACK."""
+    t = x[0, I_T]
+    status, dt = _epoch(t, limits, out_f, out_i, out_b)
+    if status == STEPPED:
+        _correct(t, dt, (x, x, x, b, b, x, x, x, b, b),
+                 (I_DTHETA_1, I_DV_1, I_TEMPERATURE_1, I_SATURATED_1, I_VALID_1,
+                  I_DTHETA_2, I_DV_2, I_TEMPERATURE_2, I_SATURATED_2, I_VALID_2),
+                 gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
+    return status
+
+
+@kernel
+def correction_kernel_arrays(t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2,
+                             temperature_2, saturated_2, valid_2, gyro_bank, accel_bank, config, limits, runs, flags,
+                             out_f, out_i, out_b):
+    """:func:`correction_kernel` with the epoch ``t_in[0]`` and one array per input."""
+    t = t_in[0]
+    status, dt = _epoch(t, limits, out_f, out_i, out_b)
+    if status == STEPPED:
+        _correct(t, dt, (dtheta_1, dv_1, temperature_1[:, np.newaxis], saturated_1[:, np.newaxis],
+                         valid_1[:, np.newaxis], dtheta_2, dv_2, temperature_2[:, np.newaxis],
+                         saturated_2[:, np.newaxis], valid_2[:, np.newaxis]),
+                 (0, 0, 0, 0, 0, 0, 0, 0, 0, 0), gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
+    return status
 
 
 def _outputs(n_runs: int) -> PortArrays:
@@ -516,13 +580,12 @@ class SensorCorrectionBlock:
             accel_mask(self.accel_terms), self.persistence)
         self._config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = gyro_thermal
         self._config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = accel_thermal
-        self._limits = np.array([self.tolerance] + [settings["disagreement_dtheta_rad"]] * 3 +
+        self._limits = np.array([math.nan, self.tolerance] + [settings["disagreement_dtheta_rad"]] * 3 +
                                 [settings["disagreement_dv_m_s"]] * 3, dtype=float)
         self._runs = np.zeros((2, n_runs, R_SIZE))
         self._runs[..., R_TREF] = real_parameter(p, "temperature_reference_c", (n_runs,))
         self._flags = np.zeros((2, n_runs, F_SIZE), np.int64)
-        self._counters = np.zeros(3, np.int64)
-        self.time = math.nan
+        self._epoch = np.zeros(1)  # the epoch of step_units() for the kernel
         self.out = _outputs(n_runs) if out is None else out
         for name, (kind, column) in self.out.column.items():  # the columns the kernel writes
             assert column == {"dtheta_b": O_DTHETA, "dv_b": O_DV, "omega_b": O_OMEGA, "f_b": O_F, "t": O_T,
@@ -532,13 +595,18 @@ class SensorCorrectionBlock:
         self._f, self._i, self._b = self.out.flat[float], self.out.flat[int], self.out.flat[bool]
 
     @property
+    def time(self) -> float:
+        """The input epoch of the last sample (nan before the start)."""
+        return float(self._limits[L_EPOCH])
+
+    @property
     def latched(self) -> np.ndarray:
         """(n_units, N): the units latched failed."""
         return self._flags[:self.n_units, :, F_LATCHED] != 0
 
     def start(self, t0: float) -> dict:
         """Take the input epoch at the start time; outputs: no sample yet."""
-        self.time = float(t0)
+        self._limits[L_EPOCH] = t0
         o = self.outputs
         o["t"][:] = self.time
         o["converged"][:] = True
@@ -558,20 +626,32 @@ class SensorCorrectionBlock:
     def step_units(self, t: float, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
                    dtheta_2, dv_2, temperature_2, saturated_2, valid_2) -> dict:
         """:meth:`step` with the inputs of unit 1 and unit 2 (ignored for one unit) by name."""
-        if math.isnan(self.time):
-            raise ValueError("SensorCorrection: call start() before step()")
-        t = float(t)
-        dt = t - self.time
-        if dt == 0.0:  # no new sample
-            self._f[:, :O_T] = 0.0
-            self._i[:] = 0
-            self._b[:, O_CONVERGED] = True
-            return self.outputs
-        if dt < 0:
-            raise ValueError(f"SensorCorrection: the input epoch t_in went back from {self.time!r} to {t!r} s; "
-                             f"connect the ImuSensor's t output to t_in")
-        self.time = t
-        _correction_step(dt, t, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2, temperature_2,
-                         saturated_2, valid_2, self._gyro, self._accel, self._config, self._limits, self._runs,
-                         self._flags, self._counters, self._f, self._i, self._b)
+        self._epoch[0] = t
+        return self.step_inputs(self._epoch, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
+                                dtheta_2, dv_2, temperature_2, saturated_2, valid_2)
+
+    def step_inputs(self, t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
+                    dtheta_2, dv_2, temperature_2, saturated_2, valid_2) -> dict:
+        """:meth:`step_units` to the epoch ``t_in[0]`` (the ports' ``t_in`` input, whose run 0
+        is the epoch)."""
+        status = correction_kernel_arrays(t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2,
+                                          temperature_2, saturated_2, valid_2, self._gyro, self._accel, self._config,
+                                          self._limits, self._runs, self._flags, self._f, self._i, self._b)
+        if status >= NOT_STARTED:
+            self._refuse(status, float(t_in[0]))
         return self.outputs
+
+    def step_flat(self, x: np.ndarray, b: np.ndarray) -> dict:
+        """:meth:`step_units` with the inputs in the FMU's flat input arrays, ``x`` (float) and
+        ``b`` (bool) in the columns I_… of this module."""
+        status = correction_kernel(x, b, self._gyro, self._accel, self._config, self._limits, self._runs,
+                                   self._flags, self._f, self._i, self._b)
+        if status >= NOT_STARTED:
+            self._refuse(status, float(x[0, I_T]))
+        return self.outputs
+
+    def _refuse(self, status: int, t: float) -> None:
+        if status == NOT_STARTED:
+            raise ValueError("SensorCorrection: call start() before step()")
+        raise ValueError(f"SensorCorrection: the input epoch t_in went back from {self.time!r} to {t!r} s; "
+                         f"connect the ImuSensor's t output to t_in")
