@@ -207,3 +207,37 @@ def test_filter_kernel_matches_the_discretisation_and_the_step_cache():
         assert np.allclose(out["theta_b"][0], state["angular"][:, 2], rtol=1e-13, atol=1e-13)
         t = t_next
     assert 1 < len(block._discrete_cache) <= 64
+
+
+@pytest.mark.parametrize("parameters", [
+    {}, {"linear_gain": 0.9}, {"rigid": False, "linear_natural_frequency_hz": 30.0},
+    {"rigid": False, "vibration_sine_lines": "10 1.0 z 0 100"}, {"vibration_sine_lines": "10 1.0 z 0 100"}])
+def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(parameters):
+    """The FMU's inputs (views of one flat array: one kernel argument) and the batch engine's
+    (one array per input) give the same outputs bit for bit; repeated and earlier epochs too."""
+    from insfmu.ports import PortArrays
+    from imu_fmu.ports import MountPorts
+
+    n = 2
+    flat = PortArrays(MountPorts.inputs, n)
+    separate = {name: np.zeros_like(view) for name, view in flat.views.items()}
+    adapters = [MountPorts({"seed": 3, **parameters}, {"seed", *parameters}, n, 0.0, None) for _ in range(2)]
+    rng = np.random.default_rng(5)
+    t = 0.0
+    for k in range(40):
+        flat.flat[float][:, :15] = rng.normal(size=(n, 15))
+        t += 0.005 if k % 7 else 0.0
+        flat.views["t_in"][:] = t
+        for name, view in flat.views.items():
+            separate[name][...] = view
+        for adapter, inputs in zip(adapters, (flat.views, separate)):
+            if k == 0:
+                adapter.start(inputs)
+            else:
+                adapter.step(t, 0.005, inputs)
+        assert adapters[0]._flat is flat.flat[float] and adapters[1]._flat is None
+        assert np.array_equal(adapters[0].out.flat[float], adapters[1].out.flat[float])
+    flat.views["t_in"][:] = t - 0.001
+    for adapter, inputs in zip(adapters, (flat.views, {k: v.copy() for k, v in flat.views.items()})):
+        with pytest.raises(ValueError, match=r"Mount: the input epoch t=.* is before the previous one"):
+            adapter.step(t, 0.005, inputs)

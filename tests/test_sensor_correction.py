@@ -247,3 +247,44 @@ def test_fmu_reports_a_bad_parameter_at_initialisation(product_fmus):
     components = [component(product_fmus, "Correction", "SensorCorrection", "0.005", {"n_units": 3})]
     with pytest.raises(SimulationError, match=r"(?s)'Correction': fmi2ExitInitializationMode.*n_units=3"):
         run(scenario(components, (), "0.01"))
+
+
+@pytest.mark.parametrize("correction", [{}, {**EVERY_TERM, "preset": "ideal"}, {**DUAL}])
+def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(correction):
+    """The FMU's inputs (views of the flat float and bool arrays: two kernel arguments) and the
+    batch engine's (one array per input) give the same outputs bit for bit, with repeated
+    epochs (no new sample), dropouts and a failing unit 2; an epoch going back is refused."""
+    from insfmu.ports import PortArrays
+    from nav_fmu.ports import SensorCorrectionPorts
+
+    n = 3
+    flat = PortArrays(SensorCorrectionPorts.inputs, n)
+    separate = {name: np.zeros_like(view) for name, view in flat.views.items()}
+    adapters = [SensorCorrectionPorts(correction, set(correction), n, 0.0, None) for _ in range(2)]
+    rng = np.random.default_rng(8)
+    t = 0.0
+    for k in range(60):
+        v = flat.views
+        for u in (1, 2):
+            v[f"dtheta_{u}"][:] = rng.normal(size=(n, 3)) * 1e-3
+            v[f"dv_{u}"][:] = rng.normal(size=(n, 3)) * 0.05
+            v[f"temperature_{u}"][:] = 24.0 + rng.normal(size=n)
+            v[f"saturated_{u}"][:] = rng.random(n) < 0.05
+            v[f"valid_{u}"][:] = rng.random(n) > 0.05
+        v["dv_2"][:, 0] += 1e-2 * (k > 30)
+        t += 0.005 if k % 9 else 0.0
+        v["t_in"][:] = t
+        for name, view in v.items():
+            separate[name][...] = view
+        for adapter, inputs in zip(adapters, (flat.views, separate)):
+            if k == 0:
+                adapter.start(inputs)
+            else:
+                adapter.step(t, 0.005, inputs)
+        assert adapters[0]._flat is not None and adapters[1]._flat is None
+        for kind in adapters[0].out.flat:
+            assert np.array_equal(adapters[0].out.flat[kind], adapters[1].out.flat[kind])
+    flat.views["t_in"][:] = t - 0.001
+    for adapter, inputs in zip(adapters, (flat.views, {k: v.copy() for k, v in flat.views.items()})):
+        with pytest.raises(ValueError, match=r"the input epoch t_in went back from .* s; connect the ImuSensor"):
+            adapter.step(t, 0.005, inputs)
