@@ -36,11 +36,12 @@ Parameters (``presets/mount_rigid.ssv`` holds the defaults): ``rigid``; ``linear
 broadcasting to (N, 3): per run and axis); the vibration parameters of
 :mod:`imu_fmu.vibration`.
 
-The step is one call of the kernel :func:`mount_kernel` (a loop over runs and axes; the
-vibration's value and integral, when there is vibration, are numpy's); the block writes
-its outputs into the array it is given (the ports' flat output array).
+The step is one call of the kernel :func:`mount_kernel` (the FMU's flat input array) or
+:func:`mount_kernel_arrays` (one array per input): the epoch checks (a status back) and a
+loop over runs and axes; the vibration's value and integral, when there is vibration, are
+numpy's. The block writes its outputs into the array it is given (the ports' flat output array).
 
-Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`augmented_state_space`,
+Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`mount_kernel_arrays`, :func:`augmented_state_space`,
 :func:`discretise`, :func:`step_response`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations

@@ -2,8 +2,9 @@
 failure isolation.
 
 A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only copies
-values in and out. The step is one numba kernel (:mod:`insfmu.jit`), :func:`_correction_step`,
-that loops over the runs with scalar arithmetic: the same machine code for one run (the
+values in and out. The step is one numba kernel (:mod:`insfmu.jit`), :func:`correction_kernel` (the
+FMU's flat inputs) or :func:`correction_kernel_arrays` (one array per input), that checks the
+epoch (a status back) and loops over the runs with scalar arithmetic: the same machine code for one run (the
 FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
 :class:`insfmu.ports.PortArrays`. Per run its vectors are tuples and its only arrays two
 work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
