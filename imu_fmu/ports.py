@@ -20,7 +20,7 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
-from insfmu.ports import Port, PortArrays, Ports, epoch
+from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters, parameter_descriptions, resolve_parameters
@@ -64,8 +64,8 @@ class MountPorts(Ports):
         self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"], out=self.out.flat[float])
         self.views = self.out.views
         self._arrays = itemgetter("t_in", *(name + "_in" for name in SIGNALS))   # advance_to's argument order
-        self._columns = PortArrays(self.inputs, 1).column
-        assert all(self._columns[name + "_in"] == self.out.column[name] for name in SIGNALS), "flat layouts differ"
+        columns = PortArrays(self.inputs, 1).column
+        assert all(columns[name + "_in"] == self.out.column[name] for name in SIGNALS), "flat layouts differ"
         self._inputs = self._flat = None
 
     def start(self, inputs):
@@ -84,16 +84,13 @@ class MountPorts(Ports):
         return self.views
 
     def _bind(self, inputs):
-        """Step with the one array the inputs are views of when they are an FMU's (the views
-        :class:`insfmu.ports.PortArrays` makes, the layout of the outputs): one kernel argument
-        instead of six. Both engines step an adapter with the same mapping of the same arrays
-        at every step, so this is looked at when the mapping changes only."""
+        """Step with the one array the inputs are views of when they come from an FMU
+        (:func:`insfmu.ports.flat_inputs`; its layout is the outputs'): one kernel argument
+        instead of six. Both engines step an adapter with the same mapping of the same
+        arrays at every step, so this is looked at when the mapping changes only."""
         self._inputs = inputs
-        flat = inputs["t_in"].base
-        self._flat = flat if flat is not None and flat.dtype == float and flat.shape == self.out.flat[float].shape \
-            and all(inputs[name].base is flat and inputs[name].__array_interface__ ==
-                    (flat[:, first] if port.size is None else flat[:, first:first + port.size]).__array_interface__
-                    for name, port in self.inputs.items() for _, first in [self._columns[name]]) else None
+        flat = flat_inputs(inputs, self.inputs)
+        self._flat = None if flat is None else flat[float]
 
 
 SENSOR_OUTPUTS = {

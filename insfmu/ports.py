@@ -20,8 +20,8 @@ named view per output, which the block's kernels write in place and ``start``/``
 return; the FMU hands FMI getters slices of the flat arrays (one copy per call, not one
 Python getter per variable), and its inputs arrive the same way.
 
-Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :func:`element_names`,
-:func:`epoch`, :func:`check_not_lagging`.
+Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :class:`PortViews`,
+:func:`flat_inputs`, :func:`element_names`, :func:`epoch`, :func:`check_not_lagging`.
 """
 from __future__ import annotations
 
@@ -40,11 +40,18 @@ class Port:
     description: str = ""
 
 
+class PortViews(dict):
+    """The named views of a :class:`PortArrays` (name → array), which also carry the
+    arrays they view: ``flat`` and ``column`` (see :func:`flat_inputs`)."""
+
+    __slots__ = ("flat", "column")
+
+
 class PortArrays:
     """A block's outputs (in an FMU, its inputs too) for N runs: ``flat[kind]`` is an
     (N, n) array holding every port of that kind, element by element in FMU variable
-    order; ``views[name]`` is the port's (N, size) — or (N,) for a scalar — view of it;
-    ``column[name]`` is ``(kind, first column)``."""
+    order; ``views[name]`` is the port's (N, size) — or (N,) for a scalar — view of it
+    (a :class:`PortViews`); ``column[name]`` is ``(kind, first column)``."""
 
     def __init__(self, ports: Mapping[str, Port], n_runs: int):
         widths: dict[type, int] = {}
@@ -53,7 +60,8 @@ class PortArrays:
             self.column[name] = (port.kind, widths.get(port.kind, 0))
             widths[port.kind] = widths.get(port.kind, 0) + (port.size or 1)
         self.flat = {kind: np.zeros((n_runs, width), dtype=kind) for kind, width in widths.items()}
-        self.views: dict[str, np.ndarray] = {}
+        self.views = PortViews()
+        self.views.flat, self.views.column = self.flat, self.column
         for name, port in ports.items():
             kind, first = self.column[name]
             block = self.flat[kind][:, first:first + (port.size or 1)]
@@ -96,6 +104,17 @@ class Ports:
         """Advance from ``t`` to ``t + h`` with the inputs held over the step; the outputs
         at ``t + h`` (arrays the block may update in place later: copy to keep)."""
         raise NotImplementedError
+
+
+def flat_inputs(inputs: Mapping[str, np.ndarray], ports: Mapping[str, Port]) -> dict[type, np.ndarray] | None:
+    """The flat arrays (kind → (N, n)) that ``inputs`` are the views of, when they are the
+    :class:`PortViews` of a :class:`PortArrays` of ``ports`` (an FMU's inputs); else None
+    (the batch engine's inputs: one array each). A block's kernel can then take one array
+    per kind instead of one per input, at about 60 ns of call per array argument."""
+    column = getattr(inputs, "column", None)
+    if column is None or column != PortArrays(ports, 0).column:
+        return None
+    return inputs.flat
 
 
 def element_names(name: str, size: int | None) -> list[str]:

@@ -19,8 +19,11 @@ end at the step's start (Jacobi master) or end (Gauss-Seidel).
 """
 from __future__ import annotations
 
-from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
+from operator import itemgetter
+
+from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch, flat_inputs
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
+from nav_fmu import sensor_correction as correction
 from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
     SETTINGS, SensorCorrectionBlock
 from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
@@ -61,16 +64,11 @@ class SensorCorrectionPorts(Ports):
                 **{name: (value, docs.get(name, "")) for name, value in isa_defaults().items()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
-        from operator import itemgetter
-
-        from nav_fmu import sensor_correction as correction
-
         self.out = PortArrays(self.outputs, n_runs)
         self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs, out=self.out)
         self.unit_inputs = [f"{name}_{u}" for u in (1, 2) for name in UNIT_INPUTS]
         self._arrays = itemgetter("t_in", *self.unit_inputs)   # step_inputs' argument order
-        self._layout = PortArrays(self.inputs, n_runs)
-        assert {name: first for name, (kind, first) in self._layout.column.items()} == {
+        assert {name: first for name, (kind, first) in PortArrays(self.inputs, 0).column.items()} == {
             "dtheta_1": correction.I_DTHETA_1, "dv_1": correction.I_DV_1, "temperature_1": correction.I_TEMPERATURE_1,
             "saturated_1": correction.I_SATURATED_1, "valid_1": correction.I_VALID_1, "dtheta_2": correction.I_DTHETA_2,
             "dv_2": correction.I_DV_2, "temperature_2": correction.I_TEMPERATURE_2, "saturated_2": correction.I_SATURATED_2,
@@ -89,19 +87,13 @@ class SensorCorrectionPorts(Ports):
         return self.block.step_inputs(*self._arrays(inputs))
 
     def _bind(self, inputs):
-        """Step with the flat (float, bool) arrays the inputs are views of when they are an
-        FMU's (the views :class:`insfmu.ports.PortArrays` makes): two kernel arguments instead
-        of eleven. Both engines step an adapter with the same mapping of the same arrays at
+        """Step with the flat (float, bool) arrays the inputs are views of when they come
+        from an FMU (:func:`insfmu.ports.flat_inputs`): two kernel arguments instead of
+        eleven. Both engines step an adapter with the same mapping of the same arrays at
         every step, so this is looked at when the mapping changes only."""
         self._inputs = inputs
-        flats = {kind: inputs[name].base for name, (kind, _) in self._layout.column.items()}
-        fits = all(flats[kind] is not None and flats[kind].dtype == kind and flats[kind].shape == shape.shape
-                   for kind, shape in self._layout.flat.items()) and all(
-            inputs[name].base is flats[kind] and inputs[name].__array_interface__ ==
-            (flats[kind][:, first] if self.inputs[name].size is None else
-             flats[kind][:, first:first + self.inputs[name].size]).__array_interface__
-            for name, (kind, first) in self._layout.column.items())
-        self._flat = (flats[float], flats[bool]) if fits else None
+        flat = flat_inputs(inputs, self.inputs)
+        self._flat = None if flat is None else (flat[float], flat[bool])
 
 
 STRAPDOWN_DESCRIPTIONS = {
