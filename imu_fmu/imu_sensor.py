@@ -84,7 +84,7 @@ from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
 from insfmu.jit import kernel
 from insfmu.pairwise import pairwise_sum
 from insfmu.ports import Port, PortArrays
-from insfmu.random_streams import RandomStreams
+from insfmu.random_streams import BUFFER, RandomStreams
 
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta": 3, "dv": 3, "omega_meas": 3, "f_meas": 3, "temperature_measured": None,
@@ -213,49 +213,63 @@ class _Triad:
 
 
 # --- the step kernel ---------------------------------------------------------------
-# config (int): the block's switches, counters and the per-step draw counts of the streams
-C_GYRO_TERMS, C_ACCEL_TERMS, C_OPTICAL, C_PROCESSES, C_RATIO, C_SAMPLES, C_FLAT, C_FAILURE_MODE, \
-    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12
-# per triad s at C_TRIAD + C_TRIAD_SIZE·s: input limits, quantiser (0 off, 1 some axes, 2 all), in-run law
-# (-1 off, index in BIAS_LAWS), then whether each noise term is on
-C_TRIAD, C_TRIAD_SIZE = 13, 7
-T_LIMITS, T_QUANTISER, T_LAW, T_UNIFORM, T_INSTABILITY, T_RRW, T_WHITE = range(7)
-C_DRAWS = C_TRIAD + 2 * C_TRIAD_SIZE            # draws per run and step of each stream of DRAWS (0: unused)
-C_GYRO_THERMAL = C_DRAWS + 10                   # the "has a temperature law" flags, gyro (17) then accelerometer (11)
-C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
-C_SIZE = C_ACCEL_THERMAL + 11
-# the streams the kernel reads (its tuple of draws), in this order, and how
+# Its arrays: config (int), shared (float, the block's) and values (float, per run), with the layouts below;
+# draws (float, per run: the draws in hand of each stream of DRAWS); the inputs and the output arrays.
+#
+# the streams the kernel reads, in this order, and how
 DRAWS = (("temperature", "random"), ("gyro_uniform", "random"), ("accel_uniform", "random"),
          ("gyro_white", "standard_normal"), ("accel_white", "standard_normal"),
          ("gyro_bias_instability", "standard_normal"), ("accel_bias_instability", "standard_normal"),
          ("gyro_rate_random_walk", "standard_normal"), ("accel_rate_random_walk", "standard_normal"),
          ("failure", "standard_normal"))
 D_TEMPERATURE, D_UNIFORM, D_WHITE, D_INSTABILITY, D_RRW, D_FAILURE = 0, 1, 3, 5, 7, 9   # + s for a triad's
-# shared (float): failure onset, duration, magnitude
-S_ONSET, S_DURATION, S_MAGNITUDE = 0, 1, 2
-# par (float, per run): T_ref, thermometer e_max, T_set, ΔT_bump, then per triad at P_TRIAD + P_TRIAD_SIZE·s
+#: samples' worth of draws taken in hand at a time (at most BUFFER per run and stream)
+IN_HAND = 256
+#: sample intervals whose bias-instability decay factors are kept
+DECAY_ROWS = 64
+# config: the block's switches and counters
+C_GYRO_TERMS, C_ACCEL_TERMS, C_OPTICAL, C_PROCESSES, C_RATIO, C_SAMPLES, C_FLAT, C_FAILURE_MODE, \
+    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD, C_STALE, C_SHARED_FACTOR, C_IN_RUN, C_DECAYS, C_DECAY_ROWS = \
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17
+# per triad s at C_TRIAD + C_TRIAD_SIZE·s: input limits, quantiser (0 off, 1 some axes, 2 all), in-run law
+# (-1 off, index in BIAS_LAWS), then whether each noise term is on
+C_TRIAD, C_TRIAD_SIZE = 18, 7
+T_LIMITS, T_QUANTISER, T_LAW, T_UNIFORM, T_INSTABILITY, T_RRW, T_WHITE = range(7)
+# per stream d of DRAWS: its draws per run and step (0: unused) at C_DRAWS + d, the column of draws where
+# the next is at C_CURSOR + d, the end of the ones in hand at C_END + d
+C_DRAWS = C_TRIAD + 2 * C_TRIAD_SIZE
+C_CURSOR = C_DRAWS + len(DRAWS)
+C_END = C_CURSOR + len(DRAWS)
+C_GYRO_THERMAL = C_END + len(DRAWS)             # the "has a temperature law" flags, gyro (17) then accelerometer (11)
+C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
+C_SIZE = C_ACCEL_THERMAL + 11
+# shared: the epoch of the last sample (NaN before the start), the start time t0, the sample period, the failure
+# onset, duration, magnitude, then numpy's exp factors: the temperature profile's exp(−½x²) (one, or one per run:
+# config[C_SHARED_FACTOR]), at config[C_IN_RUN] the asymptotic in-run laws' e^(−t_end/T) (triad, run, axis),
+# at config[C_DECAYS] DECAY_ROWS rows (config[C_DECAY_ROWS] filled) of a sample interval dt and the
+# bias-instability φ_j = e^(−dt/T_j) and √(1 − φ_j²), (1 + 2·J) each
+S_EPOCH, S_START, S_PERIOD, S_ONSET, S_DURATION, S_MAGNITUDE, S_FACTOR = range(7)
+# values, parameters: T_ref, thermometer e_max, T_set, ΔT_bump, then per triad at P_TRIAD + P_TRIAD_SIZE·s
 # (3 axes each): uniform m, 2m, N (white), K (RRW), dead band, threshold, range, LSB (1 where off), LSB on (0/1),
-# in-run A, T; then the bias-instability σ of the gyro (3·J, axis-major) and of the accelerometer
+# in-run A, T
 P_REFERENCE, P_MAX_ERROR, P_SETPOINT, P_BUMP, P_TRIAD, P_TRIAD_SIZE = 0, 1, 2, 3, 4, 33
 X_MAX, X_WIDTH, X_WHITE, X_RRW, X_DEAD_BAND, X_THRESHOLD, X_RANGE, X_LSB, X_ON, X_AMPLITUDE, X_TIME = range(0, 33, 3)
-P_SIGMA = P_TRIAD + 2 * P_TRIAD_SIZE
-# state (float, per run): θ, ν, ω of the last sample, the temperature reading, the stuck increment; per triad at
-# Q_TRIAD + Q_TRIAD_SIZE·s: quantiser residual, RRW state, e^(−t/T) at the last sample end; then the
-# bias-instability states, gyro (3·J) then accelerometer
-Q_THETA, Q_NU, Q_OMEGA, Q_MEASURED, Q_STUCK, Q_TRIAD, Q_TRIAD_SIZE = 0, 3, 6, 9, 10, 13, 9
+# values, state: θ, ν, ω of the last sample, the temperature reading, the stuck increment; per triad at
+# Q_TRIAD + Q_TRIAD_SIZE·s: quantiser residual, RRW state, e^(−t/T) at the last sample end
+Q_THETA = P_TRIAD + 2 * P_TRIAD_SIZE
+Q_NU, Q_OMEGA, Q_MEASURED, Q_STUCK, Q_TRIAD, Q_TRIAD_SIZE = Q_THETA + 3, Q_THETA + 6, Q_THETA + 9, Q_THETA + 10, \
+    Q_THETA + 13, 9
 Y_RESIDUAL, Y_RRW, Y_DECAY = 0, 3, 6
-Q_PROCESSES = Q_TRIAD + 2 * Q_TRIAD_SIZE
+# values, then: the bias-instability σ of the gyro (3·J, axis-major) and of the accelerometer, then their states
+P_SIGMA = Q_TRIAD + 2 * Q_TRIAD_SIZE
 # output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
 O_DTHETA, O_DV, O_OMEGA, O_F, O_MEASURED, O_TRUE, O_T = 0, 3, 6, 9, 12, 13, 14
 O_SATURATED, O_VALID = 0, 1
+# what a kernel returns: done, or done nothing because the draws in hand are too few, the sample interval has no
+# decay factors yet, or the error of the epochs
+DONE, REFILL, NEW_INTERVAL, NOT_STARTED, STALE, BAD_INTERVAL = range(6)
 _LINEAR, _ASYMPTOTIC = BIAS_LAWS.index("linear"), BIAS_LAWS.index("asymptotic")
 _STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
-
-
-@kernel(inline="always")
-def _short(draws, cursor, need):
-    """Whether a stream's draws in hand are fewer than a step needs."""
-    return need > 0 and cursor + need > draws.shape[1]
 
 
 @kernel(inline="always")
@@ -270,55 +284,75 @@ def _in_run_increment(law, a, tau, t_start, t_end, e_start, e_end):
 
 
 @kernel
-def _start(t, theta, nu, omega, factor, config, par, state, draws, cursor, out_f, out_b):
-    """The start of every run: the inputs held, the first temperature reading, outputs
-    without a sample. 1 (nothing done) if the temperature draws in hand are too few."""
-    temperature = draws[D_TEMPERATURE]
-    if _short(temperature, cursor[D_TEMPERATURE], 1):
-        return 1
-    flat, shared_factor = config[C_FLAT] != 0, factor.shape[0] == 1
-    for n in range(state.shape[0]):
+def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
+    """The start of every run at the epoch t: the inputs held, the first temperature reading,
+    outputs without a sample. REFILL (nothing done) if the temperature draws in hand are too few."""
+    at = config[C_CURSOR + D_TEMPERATURE]
+    if at + 1 > config[C_END + D_TEMPERATURE]:
+        return REFILL
+    flat, shared_factor = config[C_FLAT] != 0, config[C_SHARED_FACTOR] != 0
+    for n in range(values.shape[0]):
         for k in range(3):
-            state[n, Q_THETA + k], state[n, Q_NU + k], state[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+            values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
             for s in range(2):
-                state[n, Q_TRIAD + Q_TRIAD_SIZE * s + Y_DECAY + k] = 1.0  # e^(−0/T)
-        true = temperature_at(par[n, P_SETPOINT], par[n, P_BUMP], factor[0 if shared_factor else n], flat)
-        state[n, Q_MEASURED] = reading(true, par[n, P_MAX_ERROR], temperature[n, cursor[D_TEMPERATURE]])
-        out_f[n, O_TRUE], out_f[n, O_MEASURED], out_f[n, O_T] = true, state[n, Q_MEASURED], t
+                values[n, Q_TRIAD + Q_TRIAD_SIZE * s + Y_DECAY + k] = 1.0  # e^(−0/T)
+        true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
+                              shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
+        values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, at])
+        out_f[n, O_TRUE], out_f[n, O_MEASURED], out_f[n, O_T] = true, values[n, Q_MEASURED], t
         out_b[n, O_VALID] = False
-    cursor[D_TEMPERATURE] += 1
-    return 0
+    config[C_CURSOR + D_TEMPERATURE] = at + 1
+    shared[S_EPOCH] = shared[S_START] = t
+    return DONE
 
 
 @kernel
-def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, gyro_bank, accel_bank, config,
-          shared, par, state, draws, cursor, out_f, out_b):
-    """The sample ending at the epoch t of every run (module docstring, steps 1-7): the
+def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, draws, out_f, out_b):
+    """The sample ending at the source epoch t of every run (module docstring, steps 1-7): the
     outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
-    ``state`` and ``config``; the draws read in place from ``draws`` (one (N, M) array per
-    stream of :data:`DRAWS`) at ``cursor``, which it advances. Returns 1, having done
-    nothing, if a stream's draws in hand are too few for the step (refill, call again).
+    ``values``, ``shared`` and ``config``; the draws read in place from ``draws`` at the
+    columns config[C_CURSOR + d], which it advances. Returns DONE; or, having done nothing,
+    REFILL if a stream's draws in hand are too few for the sample, NEW_INTERVAL if the
+    bias-instability decay factors of its interval are not in ``shared`` (add them, call
+    again), or the error of the epochs: NOT_STARTED, STALE (t has not moved for STALE_LIMIT
+    calls), BAD_INTERVAL (the interval is not the sample period). An epoch that has not moved
+    is no sample: zero increments, not valid.
 
-    ``factor``: the temperature profile's exp(−½x²) (:class:`imu_fmu.temperature.TemperatureProfile`),
-    ``in_run_decay`` e^(−t_end/T) of an asymptotic in-run law (2, N, 3), ``decay`` the
-    bias-instability φ_j and √(1 − φ_j²) (2, J): numpy's exp, computed before the call.
+    ``shared`` holds numpy's exp factors (temperature bump, asymptotic in-run law,
+    bias-instability decay), computed before the call.
     """
-    (d_temperature, d_gyro_uniform, d_accel_uniform, d_gyro_white, d_accel_white, d_gyro_instability,
-     d_accel_instability, d_gyro_rrw, d_accel_rrw, d_failure) = draws
-    if (_short(d_temperature, cursor[0], config[C_DRAWS]) or _short(d_gyro_uniform, cursor[1], config[C_DRAWS + 1])
-            or _short(d_accel_uniform, cursor[2], config[C_DRAWS + 2])
-            or _short(d_gyro_white, cursor[3], config[C_DRAWS + 3])
-            or _short(d_accel_white, cursor[4], config[C_DRAWS + 4])
-            or _short(d_gyro_instability, cursor[5], config[C_DRAWS + 5])
-            or _short(d_accel_instability, cursor[6], config[C_DRAWS + 6])
-            or _short(d_gyro_rrw, cursor[7], config[C_DRAWS + 7])
-            or _short(d_accel_rrw, cursor[8], config[C_DRAWS + 8])
-            or _short(d_failure, cursor[9], config[C_DRAWS + 9])):
-        return 1
+    last = shared[S_EPOCH]
+    if math.isnan(last):
+        return NOT_STARTED
+    dt = t - last
+    if dt == 0.0:  # the source has not moved: no new sample
+        config[C_STALE] += 1
+        if config[C_STALE] >= STALE_LIMIT:
+            return STALE
+        for n in range(out_f.shape[0]):
+            for k in range(3):
+                out_f[n, O_DTHETA + k] = 0.0
+                out_f[n, O_DV + k] = 0.0
+            out_b[n, O_VALID] = False
+        return DONE
+    if abs(dt - shared[S_PERIOD]) > INTERVAL_TOLERANCE * shared[S_PERIOD]:
+        return BAD_INTERVAL
+    for d in range(len(DRAWS)):
+        if config[C_DRAWS + d] > 0 and config[C_CURSOR + d] + config[C_DRAWS + d] > config[C_END + d]:
+            return REFILL
+    count = config[C_PROCESSES]
+    decay = -1  # where φ_j of dt start in shared
+    for row in range(config[C_DECAY_ROWS]):
+        if shared[config[C_DECAYS] + (1 + 2 * count) * row] == dt:
+            decay = config[C_DECAYS] + (1 + 2 * count) * row + 1
+            break
+    if count and decay < 0:
+        return NEW_INTERVAL
+    t_start, t_end = last - shared[S_START], t - shared[S_START]
     samples = config[C_SAMPLES] + 1
     new_reading = samples % config[C_RATIO] == 0
     gyro_terms, accel_terms, optical = config[C_GYRO_TERMS], config[C_ACCEL_TERMS], config[C_OPTICAL] != 0
-    flat, shared_factor = config[C_FLAT] != 0, factor.shape[0] == 1
+    flat, shared_factor = config[C_FLAT] != 0, config[C_SHARED_FACTOR] != 0
     gyro_in_limits, accel_in_limits = config[C_TRIAD + T_LIMITS] != 0, config[C_TRIAD + C_TRIAD_SIZE + T_LIMITS] != 0
     mode = config[C_FAILURE_MODE]
     rate_on = (mode == _BIAS_STEP or mode == _NOISE_BURST) and failed(mode, shared[S_ONSET], shared[S_DURATION],
@@ -328,18 +362,20 @@ def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, 
     failure_triad = config[C_FAILURE_SENSOR]
     held = config[C_HELD] != 0
     sqrt_dt = math.sqrt(dt)
-    count = config[C_PROCESSES]
+    n_runs = values.shape[0]
+    processes = P_SIGMA + 6 * count
     cg, ca = np.empty((3, 17)), np.empty((3, 11))
-    for n in range(state.shape[0]):
-        d_theta = (theta[n, 0] - state[n, Q_THETA], theta[n, 1] - state[n, Q_THETA + 1],
-                   theta[n, 2] - state[n, Q_THETA + 2])
-        d_nu = (nu[n, 0] - state[n, Q_NU], nu[n, 1] - state[n, Q_NU + 1], nu[n, 2] - state[n, Q_NU + 2])
-        d_omega = (omega[n, 0] - state[n, Q_OMEGA], omega[n, 1] - state[n, Q_OMEGA + 1],
-                   omega[n, 2] - state[n, Q_OMEGA + 2])
+    for n in range(n_runs):
+        d_theta = (theta[n, 0] - values[n, Q_THETA], theta[n, 1] - values[n, Q_THETA + 1],
+                   theta[n, 2] - values[n, Q_THETA + 2])
+        d_nu = (nu[n, 0] - values[n, Q_NU], nu[n, 1] - values[n, Q_NU + 1], nu[n, 2] - values[n, Q_NU + 2])
+        d_omega = (omega[n, 0] - values[n, Q_OMEGA], omega[n, 1] - values[n, Q_OMEGA + 1],
+                   omega[n, 2] - values[n, Q_OMEGA + 2])
         for k in range(3):
-            state[n, Q_THETA + k], state[n, Q_NU + k], state[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
-        true = temperature_at(par[n, P_SETPOINT], par[n, P_BUMP], factor[0 if shared_factor else n], flat)
-        delta_t = true - par[n, P_REFERENCE]
+            values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+        true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
+                              shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
+        delta_t = true - values[n, P_REFERENCE]
         coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
         coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
         w = (d_theta[0] / dt, d_theta[1] / dt, d_theta[2] / dt)
@@ -349,59 +385,57 @@ def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, 
             j, m = (k + 1) % 3, (k + 2) % 3
             own = w[k]
             if gyro_in_limits:
-                own = threshold(dead_band(own, par[n, P_TRIAD + X_DEAD_BAND + k]), par[n, P_TRIAD + X_THRESHOLD + k])
+                own = threshold(dead_band(own, values[n, P_TRIAD + X_DEAD_BAND + k]),
+                                values[n, P_TRIAD + X_THRESHOLD + k])
             gyro_error = gyro_axis_error(cg, k, own, w[j], w[m], a[0], a[1], a[2], optical, gyro_terms)
             gyro_in = own * dt if gyro_in_limits else d_theta[k]
             own = a[k]
             if accel_in_limits:
                 p = P_TRIAD + P_TRIAD_SIZE
-                own = threshold(dead_band(own, par[n, p + X_DEAD_BAND + k]), par[n, p + X_THRESHOLD + k])
+                own = threshold(dead_band(own, values[n, p + X_DEAD_BAND + k]), values[n, p + X_THRESHOLD + k])
             accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
             accel_in = own * dt if accel_in_limits else d_nu[k]
             # each triad's axis k: rate noise, in-run bias, white noise, failure rate, range, quantiser
             # (the draws read here, not in a helper: an array passed to one costs atomic reference counts)
             for s in range(2):
-                gyro = s == 0
-                increment, e = (gyro_in, gyro_error) if gyro else (accel_in, accel_error)
+                increment, e = (gyro_in, gyro_error) if s == 0 else (accel_in, accel_error)
                 base, p, q = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s, Q_TRIAD + Q_TRIAD_SIZE * s
                 if config[base + T_UNIFORM]:
-                    u = d_gyro_uniform[n, cursor[1] + k] if gyro else d_accel_uniform[n, cursor[2] + k]
-                    e = e + (par[n, p + X_WIDTH + k] * u - par[n, p + X_MAX + k])
+                    u = draws[n, config[C_CURSOR + D_UNIFORM + s] + k]
+                    e = e + (values[n, p + X_WIDTH + k] * u - values[n, p + X_MAX + k])
                 if config[base + T_INSTABILITY]:
-                    first = Q_PROCESSES + 3 * count * s + count * k
-                    e = e + pairwise_sum(state, n, first, count)
-                    sigma, z = P_SIGMA + 3 * count * s + count * k, cursor[D_INSTABILITY + s] + count * k
+                    first = processes + 3 * count * s + count * k
+                    e = e + pairwise_sum(values, n, first, count)
+                    sigma, z = P_SIGMA + 3 * count * s + count * k, config[C_CURSOR + D_INSTABILITY + s] + count * k
                     for i in range(count):
-                        x = d_gyro_instability[n, z + i] if gyro else d_accel_instability[n, z + i]
-                        state[n, first + i] = decay[0, i] * state[n, first + i] + (par[n, sigma + i] * decay[1, i]) * x
+                        values[n, first + i] = shared[decay + i] * values[n, first + i] + \
+                            (values[n, sigma + i] * shared[decay + count + i]) * draws[n, z + i]
                 if config[base + T_RRW]:
-                    x = d_gyro_rrw[n, cursor[7] + k] if gyro else d_accel_rrw[n, cursor[8] + k]
-                    start = state[n, q + Y_RRW + k]
-                    end = start + par[n, p + X_RRW + k] * sqrt_dt * x
-                    state[n, q + Y_RRW + k] = end
+                    start = values[n, q + Y_RRW + k]
+                    end = start + values[n, p + X_RRW + k] * sqrt_dt * draws[n, config[C_CURSOR + D_RRW + s] + k]
+                    values[n, q + Y_RRW + k] = end
                     e = e + 0.5 * (start + end)
                 out = increment + e * dt
                 law = config[base + T_LAW]
                 if law >= 0:
-                    e_end = in_run_decay[s, n, k]
-                    out = out + _in_run_increment(law, par[n, p + X_AMPLITUDE + k], par[n, p + X_TIME + k], t_start,
-                                                  t_end, state[n, q + Y_DECAY + k], e_end)
-                    state[n, q + Y_DECAY + k] = e_end
+                    e_end = shared[config[C_IN_RUN] + 3 * (n_runs * s + n) + k]
+                    out = out + _in_run_increment(law, values[n, p + X_AMPLITUDE + k], values[n, p + X_TIME + k],
+                                                  t_start, t_end, values[n, q + Y_DECAY + k], e_end)
+                    values[n, q + Y_DECAY + k] = e_end
                 if config[base + T_WHITE]:
-                    x = d_gyro_white[n, cursor[3] + k] if gyro else d_accel_white[n, cursor[4] + k]
-                    out = out + par[n, p + X_WHITE + k] * sqrt_dt * x
+                    out = out + values[n, p + X_WHITE + k] * sqrt_dt * draws[n, config[C_CURSOR + D_WHITE + s] + k]
                 if rate_on and failure_triad == s:  # bias step or burst: its rate, 0 off its axes
                     extra = 0.0
                     if config[C_FAILURE_AXES + k]:
                         extra = shared[S_MAGNITUDE] if mode == _BIAS_STEP else \
-                            shared[S_MAGNITUDE] * d_failure[n, cursor[D_FAILURE] + k]
+                            shared[S_MAGNITUDE] * draws[n, config[C_CURSOR + D_FAILURE] + k]
                     out = out + extra * dt
-                out, clamped = saturate(out, par[n, p + X_RANGE + k] * dt)
+                out, clamped = saturate(out, values[n, p + X_RANGE + k] * dt)
                 saturated = saturated or clamped
                 if config[base + T_QUANTISER]:
-                    out, state[n, q + Y_RESIDUAL + k] = quantise(out, state[n, q + Y_RESIDUAL + k],
-                                                                 par[n, p + X_LSB + k], par[n, p + X_ON + k] != 0.0)
-                out_f[n, (O_DTHETA if gyro else O_DV) + k] = out
+                    out, values[n, q + Y_RESIDUAL + k] = quantise(out, values[n, q + Y_RESIDUAL + k],
+                                                                  values[n, p + X_LSB + k], values[n, p + X_ON + k] != 0.0)
+                out_f[n, (O_DTHETA if s == 0 else O_DV) + k] = out
         # stuck: the axis repeats its last healthy increment; dropout: nothing, not valid
         column = O_DTHETA if failure_triad == 0 else O_DV
         for k in range(3):
@@ -409,25 +443,27 @@ def _step(t, dt, t_start, t_end, theta, nu, omega, factor, in_run_decay, decay, 
             if mode == _STUCK:
                 if stuck:
                     if config[C_FAILURE_AXES + k] and held:
-                        out_f[n, column + k] = state[n, Q_STUCK + k]
+                        out_f[n, column + k] = values[n, Q_STUCK + k]
                 else:
-                    state[n, Q_STUCK + k] = value
+                    values[n, Q_STUCK + k] = value
             elif dropout and config[C_FAILURE_AXES + k]:
                 out_f[n, column + k] = 0.0
             out_f[n, O_OMEGA + k] = out_f[n, O_DTHETA + k] / dt
             out_f[n, O_F + k] = out_f[n, O_DV + k] / dt
         if new_reading:
-            state[n, Q_MEASURED] = reading(true, par[n, P_MAX_ERROR], d_temperature[n, cursor[D_TEMPERATURE]])
-        out_f[n, O_MEASURED], out_f[n, O_TRUE], out_f[n, O_T] = state[n, Q_MEASURED], true, t
+            values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, config[C_CURSOR + D_TEMPERATURE]])
+        out_f[n, O_MEASURED], out_f[n, O_TRUE], out_f[n, O_T] = values[n, Q_MEASURED], true, t
         out_b[n, O_SATURATED], out_b[n, O_VALID] = saturated, not dropout
     config[C_SAMPLES] = samples
     if mode == _STUCK and not stuck:
         config[C_HELD] = 1
-    for d in range(1, 10):
-        cursor[d] += config[C_DRAWS + d]
+    for d in range(1, len(DRAWS)):
+        config[C_CURSOR + d] += config[C_DRAWS + d]
     if new_reading:
-        cursor[D_TEMPERATURE] += 1
-    return 0
+        config[C_CURSOR + D_TEMPERATURE] += 1
+    config[C_STALE] = 0
+    shared[S_EPOCH] = t
+    return DONE
 
 
 class ImuSensorBlock:
@@ -481,25 +517,30 @@ class ImuSensorBlock:
         self._out_f, self._out_b = self.out.flat[float], self.out.flat[bool]
         self._pack(ratio, real_parameter(p, "temperature_max_error_c", (n_runs,)))
         self._shape = (n_runs, 3)
-        self.time = math.nan
-        self.stale = 0
+        self.t0 = math.nan
 
     def _pack(self, ratio: int, max_error: np.ndarray) -> None:
-        """The kernel's arrays (layouts: the module's constants C_…, P_…, Q_…)."""
+        """The kernel's arrays (layouts: the module's constants C_…, S_…, P_…, Q_…)."""
         n_runs, triads = self.n_runs, (self.gyro, self.accel)
         count = 0 if self.gyro.bias_times is None and self.accel.bias_times is None else \
             (self.gyro.bias_times if self.gyro.bias_times is not None else self.accel.bias_times).shape[0]
+        factors = 1 if self.profile.shared else n_runs
         config = np.zeros(C_SIZE, np.int64)
         config[C_GYRO_TERMS], config[C_ACCEL_TERMS] = gyro_mask(self.gyro_terms), accel_mask(self.accel_terms)
         config[C_OPTICAL], config[C_PROCESSES], config[C_RATIO] = self.optical, count, ratio
-        config[C_FLAT] = self.profile.flat
+        config[C_FLAT], config[C_SHARED_FACTOR] = self.profile.flat, self.profile.shared
+        config[C_IN_RUN] = S_FACTOR + factors
+        config[C_DECAYS] = config[C_IN_RUN] + 2 * n_runs * 3
         config[C_FAILURE_MODE] = self.failure.code
         config[C_FAILURE_SENSOR] = FAILURE_SENSORS.index(self.failure.sensor)
         config[C_FAILURE_AXES:C_FAILURE_AXES + 3] = self.failure.axes
-        par = np.zeros((n_runs, P_SIGMA + 6 * count))
-        state = np.zeros((n_runs, Q_PROCESSES + 6 * count))
-        par[:, P_REFERENCE], par[:, P_MAX_ERROR] = self.reference_temperature, max_error
-        par[:, P_SETPOINT], par[:, P_BUMP] = self.profile.setpoint, self.profile.bump
+        shared = np.zeros(config[C_DECAYS] + (DECAY_ROWS * (1 + 2 * count) if count else 0))
+        shared[S_EPOCH], shared[S_PERIOD] = math.nan, self.period
+        shared[S_ONSET], shared[S_DURATION], shared[S_MAGNITUDE] = \
+            self.failure.onset, self.failure.duration, self.failure.magnitude
+        values = np.zeros((n_runs, P_SIGMA + 12 * count))
+        values[:, P_REFERENCE], values[:, P_MAX_ERROR] = self.reference_temperature, max_error
+        values[:, P_SETPOINT], values[:, P_BUMP] = self.profile.setpoint, self.profile.bump
         draws = np.zeros(len(DRAWS), np.int64)
         draws[D_TEMPERATURE] = 1
         for s, triad in enumerate(triads):
@@ -515,57 +556,62 @@ class ImuSensorBlock:
             if triad.bias_state is not None:
                 config[c + T_INSTABILITY] = 1
                 draws[D_INSTABILITY + s] = 3 * count
-                par[:, P_SIGMA + 3 * count * s:P_SIGMA + 3 * count * (s + 1)] = \
+                values[:, P_SIGMA + 3 * count * s:P_SIGMA + 3 * count * (s + 1)] = \
                     np.broadcast_to(triad.bias_sigma, (n_runs, 3, count)).reshape(n_runs, -1)
-                state[:, Q_PROCESSES + 3 * count * s:Q_PROCESSES + 3 * count * (s + 1)] = \
-                    triad.bias_state.reshape(n_runs, -1)
+                states = P_SIGMA + 6 * count + 3 * count * s
+                values[:, states:states + 3 * count] = triad.bias_state.reshape(n_runs, -1)
             for column, value in ((X_MAX, triad.random_max), (X_WIDTH, 2.0 * triad.random_max),
                                   (X_WHITE, triad.white), (X_RRW, triad.rate_random_walk),
                                   (X_DEAD_BAND, triad.dead_band), (X_THRESHOLD, triad.threshold),
                                   (X_RANGE, triad.range), (X_LSB, np.where(on, triad.lsb, 1.0)), (X_ON, on),
                                   (X_AMPLITUDE, triad.in_run.amplitude), (X_TIME, triad.in_run.time)):
-                par[:, x + column:x + column + 3] = value
+                values[:, x + column:x + column + 3] = value
         if self.failure.mode == "noise_burst":
             draws[D_FAILURE] = 3
         config[C_DRAWS:C_DRAWS + len(DRAWS)] = draws
         config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = self.true_gyro.packed()[1]
         config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = self.true_accel.packed()[1]
-        self._config, self._par, self._state = config, par, state
-        self._shared = np.array([self.failure.onset, self.failure.duration, self.failure.magnitude])
+        self._config, self._shared, self._values = config, shared, values
         self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
-        # numpy's exp factors: the asymptotic in-run laws' e^(−t_end/T) (per step), the
-        # bias-instability decay (per sample interval, kept for the last few intervals)
-        self._in_run_decay = np.ones((2, n_runs, 3))
-        self._asymptotic = [(triad.in_run.time, self._in_run_decay[s]) for s, triad in enumerate(triads)
+        # numpy's exp factors, written into shared (contiguous views): the temperature bump; the asymptotic in-run
+        # laws' e^(−t_end/T) (per sample); the bias-instability decay (per new sample interval)
+        self._factor = shared[S_FACTOR:S_FACTOR + factors]
+        in_run = shared[config[C_IN_RUN]:config[C_DECAYS]].reshape(2, n_runs, 3)
+        self._asymptotic = [(triad.in_run.time, in_run[s]) for s, triad in enumerate(triads)
                             if triad.in_run.active and triad.in_run.law == "asymptotic"]
+        self._exponentials = not self.profile.flat or bool(self._asymptotic)
         self._times = next((t.bias_times for t in triads if t.bias_times is not None), None)
-        self._decays: dict[float, np.ndarray] = {}
-        self._no_decay = np.zeros((2, 0))
-        # the draws in hand, one (N, M) array per stream of DRAWS (empty where unused), and where each starts
-        self._needs = [(k, name, method, int(draws[k])) for k, (name, method) in enumerate(DRAWS) if draws[k]]
-        self._draws = tuple(np.empty((n_runs, 0)) for _ in DRAWS)
-        self._cursor = np.zeros(len(DRAWS), np.int64)
-        self._first = np.zeros(len(DRAWS), np.int64)
+        self._decays = shared[config[C_DECAYS]:].reshape(DECAY_ROWS, 1 + 2 * count) if count else None
+        # the draws in hand: a region of columns per stream of DRAWS in use, IN_HAND samples' worth
+        self._regions, first = [], 0
+        for d, (name, method) in enumerate(DRAWS):
+            if draws[d]:
+                size = int(draws[d]) * max(1, min(IN_HAND, BUFFER // int(draws[d])))
+                self._regions.append((d, name, method, int(draws[d]), first, size))
+                config[C_CURSOR + d] = config[C_END + d] = first
+                first += size
+        self._draws = np.zeros((n_runs, first))
 
     def _refill(self) -> None:
-        """Consume what the kernel read and take the streams' next draws in hand."""
-        draws = list(self._draws)
-        for k, name, method, per_step in self._needs:
-            if draws[k].shape[1]:
-                self.streams.advance(name, int(self._cursor[k] - self._first[k]))
-            draws[k], first = self.streams.ahead(name, method, per_step, per_step)
-            self._cursor[k] = self._first[k] = first
-        self._draws = tuple(draws)
+        """Consume what the kernels read and take the streams' next draws in hand."""
+        config = self._config
+        for d, name, method, per_step, first, size in self._regions:
+            used = int(config[C_CURSOR + d]) - first
+            if used:
+                self.streams.advance(name, used)
+            buffer, start = self.streams.ahead(name, method, per_step, size)
+            self._draws[:, first:first + size] = buffer[:, start:start + size]
+            config[C_CURSOR + d], config[C_END + d] = first, first + size
 
-    def _decay(self, dt: float) -> np.ndarray:
-        """φ_j = e^(−dt/T_j) and √(1 − φ_j²) of the bias-instability processes, (2, J)."""
-        decay = self._decays.get(dt)
-        if decay is None:
-            if len(self._decays) > 64:
-                self._decays.clear()
-            phi = np.exp(-dt / self._times)
-            decay = self._decays[dt] = np.stack([phi, np.sqrt(1.0 - phi ** 2)])
-        return decay
+    def _add_decay(self, dt: float) -> None:
+        """φ_j = e^(−dt/T_j) and √(1 − φ_j²) of the bias-instability processes for the sample
+        interval dt, into the table of the last DECAY_ROWS intervals (begun again when full)."""
+        row = int(self._config[C_DECAY_ROWS]) % DECAY_ROWS
+        phi = np.exp(-dt / self._times)
+        count = phi.shape[0]
+        self._decays[row, 0], self._decays[row, 1:1 + count], self._decays[row, 1 + count:] = \
+            dt, phi, np.sqrt(1.0 - phi ** 2)
+        self._config[C_DECAY_ROWS] = row + 1
 
     @property
     def samples(self) -> int:
@@ -580,10 +626,11 @@ class ImuSensorBlock:
     # ------------------------------------------------------------------------------
     def start(self, t0: float, theta_b: np.ndarray, nu_b: np.ndarray, omega_ib_b: np.ndarray) -> dict:
         """Take the inputs at the start time t0 (epoch of the source); outputs: no sample yet."""
-        self.t0 = self.time = float(t0)
-        args = (self.time, self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b),
-                self.profile.bump_factor(self.time), self._config, self._par, self._state)
-        while _start(*args, self._draws, self._cursor, self._out_f, self._out_b):
+        self.t0 = float(t0)
+        self.profile.bump_factor(self.t0, self._factor)
+        args = (self.t0, self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b), self._config, self._shared,
+                self._values)
+        while _start(*args, self._draws, self._out_f, self._out_b):
             self._refill()
         return self.outputs
 
@@ -592,39 +639,42 @@ class ImuSensorBlock:
         """The sample ending at the source epoch ``t``; outputs updated in place and returned.
 
         ``domega_ib_b`` and ``f_b`` are not needed: the increments of θ_b, ν_b and ω_ib_b
-        carry everything the models use (∫α dt = Δω). The sample is one call of the kernel
-        :func:`_step`, after numpy's exp factors (temperature bump, asymptotic in-run law,
-        bias-instability decay) where they are on.
+        carry everything the models use (∫α dt = Δω). Inputs of any form that converts to
+        (n_runs, 3); :meth:`sample` does the work.
         """
-        if math.isnan(self.time):
+        return self.sample(float(t), self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b))
+
+    def sample(self, t: float, theta_b: np.ndarray, nu_b: np.ndarray, omega_ib_b: np.ndarray) -> dict:
+        """:meth:`step` with the inputs as the ports hold them: ``t`` a float, the others
+        (n_runs, 3) float arrays. One call of the kernel :func:`_step`, after numpy's exp
+        factors (temperature bump, asymptotic in-run law) where they are on; it checks the
+        epochs and says what it lacks (draws, the decay factors of a new interval)."""
+        if self._exponentials:
+            self.profile.bump_factor(t, self._factor)
+            t_end = t - self.t0
+            for tau, e_end in self._asymptotic:
+                np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
+        while status := _step(t, theta_b, nu_b, omega_ib_b, self._gyro_bank, self._accel_bank, self._config,
+                              self._shared, self._values, self._draws, self._out_f, self._out_b):
+            self._resolve(status, t)
+        return self.outputs
+
+    def _resolve(self, status: int, t: float) -> None:
+        """What :func:`_step` returned for the sample ending at ``t`` when it did nothing."""
+        last = float(self._shared[S_EPOCH])
+        if status == REFILL:
+            self._refill()
+        elif status == NEW_INTERVAL:
+            self._add_decay(t - last)
+        elif status == NOT_STARTED:
             raise ValueError("ImuSensor: call start() before step()")
-        t = float(t)
-        dt = t - self.time
-        if dt == 0.0:  # the source has not moved: no new sample
-            self.stale += 1
-            if self.stale >= STALE_LIMIT:
-                raise ValueError(
-                    f"ImuSensor: the input epoch t_in has stayed at {t!r} s for {self.stale} steps; connect the "
-                    f"source's t output (Mount.t or Trajectory.t) to t_in, and step the source at least as often")
-            o = self.outputs
-            o["dtheta"][:] = 0.0
-            o["dv"][:] = 0.0
-            o["valid"][:] = False
-            return o
-        if abs(dt - self.period) > INTERVAL_TOLERANCE * self.period:
+        elif status == STALE:
             raise ValueError(
-                f"ImuSensor: sample interval {dt!r} s (source epochs {self.time!r} -> {t!r}) differs from the "
+                f"ImuSensor: the input epoch t_in has stayed at {t!r} s for {int(self._config[C_STALE])} steps; "
+                f"connect the source's t output (Mount.t or Trajectory.t) to t_in, and step the source at least "
+                f"as often")
+        else:
+            raise ValueError(
+                f"ImuSensor: sample interval {t - last!r} s (source epochs {last!r} -> {t!r}) differs from the "
                 f"sample period 1/sample_rate_hz = {self.period!r} s; step the ImuSensor at its sample rate and "
                 f"connect the source's t output to its t_in input")
-        self.stale = 0
-        t_end = t - self.t0
-        for tau, e_end in self._asymptotic:
-            np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
-        args = (t, dt, self.time - self.t0, t_end, self._rows(theta_b), self._rows(nu_b), self._rows(omega_ib_b),
-                self.profile.bump_factor(t), self._in_run_decay,
-                self._no_decay if self._times is None else self._decay(dt), self._gyro_bank, self._accel_bank,
-                self._config, self._shared, self._par, self._state)
-        while _step(*args, self._draws, self._cursor, self._out_f, self._out_b):
-            self._refill()
-        self.time = t
-        return self.outputs

@@ -110,4 +110,4 @@ class ImuSensorPorts(Ports):
         return self.block.start(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
 
     def step(self, t, h, inputs):
-        return self.block.step(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+        return self.block.sample(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])

@@ -33,9 +33,9 @@ from insfmu.jit import kernel
 
 
 class TemperatureProfile:
-    """T(t) of the module docstring; each parameter a scalar or (N,). ``factor`` holds
-    exp(−½((t − t_bump)/w)²) of the last :meth:`bump_factor`: (1,) when t_bump and w are
-    the same for every run, else (N,)."""
+    """T(t) of the module docstring; each parameter a scalar or (N,). The bump's factor
+    exp(−½((t − t_bump)/w)²) is one value when t_bump and w are the same for every run
+    (``shared``), else one per run."""
 
     def __init__(self, setpoint, bump, bump_time, bump_width, n_runs: int):
         shape = (n_runs,)
@@ -46,19 +46,18 @@ class TemperatureProfile:
         self.flat = not np.any(self.bump)
         self.shared = bool(np.all(self.bump_time == self.bump_time[0]) and np.all(self.bump_width == self.bump_width[0]))
         self._time, self._width = float(self.bump_time[0]), float(self.bump_width[0])
-        self.factor = np.zeros(1 if self.shared else n_runs)
 
-    def bump_factor(self, t: float) -> np.ndarray:
-        """``factor`` at time t (numpy's exp; nothing to do for a flat profile)."""
+    def bump_factor(self, t: float, out: np.ndarray) -> None:
+        """The factor at time t into ``out``, (1,) if ``shared`` else (N,) (numpy's exp;
+        nothing to do for a flat profile)."""
         if self.flat:
-            return self.factor
+            return
         if self.shared:
             x = (t - self._time) / self._width
-            self.factor[0] = np.exp(-0.5 * x * x)
+            out[0] = np.exp(-0.5 * x * x)
         else:
             x = (t - self.bump_time) / self.bump_width
-            np.exp(-0.5 * x * x, out=self.factor)
-        return self.factor
+            np.exp(-0.5 * x * x, out=out)
 
 
 @kernel(inline="always")
