@@ -582,11 +582,13 @@ class ImuSensorBlock:
         self._exponentials = not self.profile.flat or bool(self._asymptotic)
         self._times = next((t.bias_times for t in triads if t.bias_times is not None), None)
         self._decays = shared[config[C_DECAYS]:].reshape(DECAY_ROWS, 1 + 2 * count) if count else None
-        # the draws in hand: a region of columns per stream of DRAWS in use, IN_HAND samples' worth
+        # the draws in hand: a region of columns per stream of DRAWS in use, the same number of samples' worth
+        # for all (they run out together: a refill copies what was read)
+        samples = max(1, min([IN_HAND] + [BUFFER // int(per_step) for per_step in draws if per_step]))
         self._regions, first = [], 0
         for d, (name, method) in enumerate(DRAWS):
             if draws[d]:
-                size = int(draws[d]) * max(1, min(IN_HAND, BUFFER // int(draws[d])))
+                size = int(draws[d]) * samples
                 self._regions.append((d, name, method, int(draws[d]), first, size))
                 config[C_CURSOR + d] = config[C_END + d] = first
                 first += size
