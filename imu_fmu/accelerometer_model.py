@@ -59,7 +59,7 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
     return sum(1 << i for i, key in enumerate(KEYS) if terms is None or key in terms)
 
 
-@kernel
+@kernel(inline="always")
 def accel_axis_error(c, k, a, fp, fo, alpha_o, w, wp, terms):
     """e_k of the module docstring (without the random error) for one run.
 

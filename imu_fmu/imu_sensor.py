@@ -307,7 +307,7 @@ def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
 
 
 @kernel
-def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, draws, out_f, out_b):
+def _step(t, theta, nu, omega, bank, config, shared, values, draws, out_f, out_b):
     """The sample ending at the source epoch t of every run (module docstring, steps 1-7): the
     outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
     ``values``, ``shared`` and ``config``; the draws read in place from ``draws`` at the
@@ -318,8 +318,9 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     calls), BAD_INTERVAL (the interval is not the sample period). An epoch that has not moved
     is no sample: zero increments, not valid.
 
-    ``shared`` holds numpy's exp factors (temperature bump, asymptotic in-run law,
-    bias-instability decay), computed before the call.
+    ``bank``: the true coefficients, gyro (17 elements) then accelerometer (11), (N, 3, 28, 4)
+    (:meth:`imu_fmu.calibration.CoefficientBank.packed`); ``shared`` holds numpy's exp factors
+    (temperature bump, asymptotic in-run law, bias-instability decay), computed before the call.
     """
     last = shared[S_EPOCH]
     if math.isnan(last):
@@ -364,7 +365,9 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     sqrt_dt = math.sqrt(dt)
     n_runs = values.shape[0]
     processes = P_SIGMA + 6 * count
-    cg, ca = np.empty((3, 17)), np.empty((3, 11))
+    gyro_bank, accel_bank = bank[:, :, :17], bank[:, :, 17:]
+    coefficients = np.empty((2, 3, 17))
+    cg, ca = coefficients[0], coefficients[1]
     for n in range(n_runs):
         d_theta = (theta[n, 0] - values[n, Q_THETA], theta[n, 1] - values[n, Q_THETA + 1],
                    theta[n, 2] - values[n, Q_THETA + 2])
@@ -572,14 +575,13 @@ class ImuSensorBlock:
         config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = self.true_gyro.packed()[1]
         config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = self.true_accel.packed()[1]
         self._config, self._shared, self._values = config, shared, values
-        self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
+        self._bank = np.concatenate([self.true_gyro.packed()[0], self.true_accel.packed()[0]], axis=2)
         # numpy's exp factors, written into shared (contiguous views): the temperature bump; the asymptotic in-run
         # laws' e^(−t_end/T) (per sample); the bias-instability decay (per new sample interval)
         self._factor = shared[S_FACTOR:S_FACTOR + factors]
         in_run = shared[config[C_IN_RUN]:config[C_DECAYS]].reshape(2, n_runs, 3)
         self._asymptotic = [(triad.in_run.time, in_run[s]) for s, triad in enumerate(triads)
                             if triad.in_run.active and triad.in_run.law == "asymptotic"]
-        self._exponentials = not self.profile.flat or bool(self._asymptotic)
         self._times = next((t.bias_times for t in triads if t.bias_times is not None), None)
         self._decays = shared[config[C_DECAYS]:].reshape(DECAY_ROWS, 1 + 2 * count) if count else None
         # the draws in hand: a region of columns per stream of DRAWS in use, the same number of samples' worth
@@ -651,13 +653,13 @@ class ImuSensorBlock:
         (n_runs, 3) float arrays. One call of the kernel :func:`_step`, after numpy's exp
         factors (temperature bump, asymptotic in-run law) where they are on; it checks the
         epochs and says what it lacks (draws, the decay factors of a new interval)."""
-        if self._exponentials:
-            self.profile.bump_factor(t, self._factor)
+        self.profile.bump_factor(t, self._factor)
+        if self._asymptotic:
             t_end = t - self.t0
             for tau, e_end in self._asymptotic:
                 np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
-        while status := _step(t, theta_b, nu_b, omega_ib_b, self._gyro_bank, self._accel_bank, self._config,
-                              self._shared, self._values, self._draws, self._out_f, self._out_b):
+        while status := _step(t, theta_b, nu_b, omega_ib_b, self._bank, self._config, self._shared, self._values,
+                              self._draws, self._out_f, self._out_b):
             self._resolve(status, t)
         return self.outputs
 
