@@ -416,3 +416,54 @@ def test_a_parameter_set_to_the_default_value_is_kept_over_the_preset():
 
     assert effective(assign_bias=True)["gyro_bias_deg_h"] == quasar["gyro_bias_deg_h"]
     assert effective(assign_bias=False)["gyro_bias_deg_h"] == mems["gyro_bias_deg_h"]
+
+
+# --- the kernel's draws in hand, its checks, the ports' path --------------------------------------
+@pytest.mark.parametrize("seed", [6, [6, 7]])
+def test_uniform_error_reads_each_draw_of_its_stream_once_across_refills(seed):
+    """e = 2m·u − m with u the stream's draws in order, over more samples than the block takes
+    in hand at a time (IN_HAND), for one seed and one seed per run."""
+    from imu_fmu.imu_sensor import IN_HAND, STREAMS
+    from insfmu.random_streams import RandomStreams
+
+    n_runs, samples, m = np.size(seed), 3 * IN_HAND + 7, 2.616 * units.DEG_H
+    block = sensor(n_runs=n_runs, seed=seed, gyro_random_max_deg_h=2.616)
+    out = constant(block, n=samples)
+    reference = RandomStreams(seed, n_runs, STREAMS)
+    reference.uniform("in_run", (3,)), reference.uniform("in_run", (3,))  # the triads' in-run amplitudes
+    for k in range(samples):
+        u, dt = reference.unit("gyro_uniform", (3,)), (k + 1) * DT - k * DT  # the epochs' interval
+        assert np.array_equal(out["dtheta"][k], 0.0 + ((2.0 * m) * u - m) * dt), k
+
+
+def test_step_before_start_is_refused():
+    with pytest.raises(ValueError, match=r"call start\(\) before step\(\)"):
+        sensor().step(0.005, np.zeros(3), np.zeros(3), np.zeros(3))
+
+
+def test_the_ports_step_is_the_block_step():
+    """ImuSensorPorts hands its input arrays to ImuSensorBlock.sample: the same outputs as
+    ImuSensorBlock.step given lists, stale epochs and refills included, and the same errors."""
+    from imu_fmu.ports import ImuSensorPorts
+    from insfmu.ports import PortArrays
+
+    changes = {"gyro_arw_deg_rt_h": 0.3, "accel_bias_instability_ug": 30.0, "gyro_random_max_deg_h": 2.0}
+    defaults = {name: value for name, (value, _) in ImuSensorPorts.parameters().items()}
+    adapter = ImuSensorPorts({**defaults, **changes, "seed": 8}, set(changes), 1, 0.0, None)
+    block = ImuSensorBlock(changes, seed=8)
+    inputs = PortArrays(ImuSensorPorts.inputs, 1)
+    epochs = [k * DT for k in range(400)]
+    epochs[50:50] = [epochs[49]] * 3  # the source does not move for three steps
+    for k, t in enumerate(epochs):
+        theta, nu, omega = [0.1 * t, -0.2 * t, 0.3 * t * t], [9.8 * t, 0.0, -t], [0.1, -0.2, 0.6 * t]
+        inputs.views["theta_b"][0], inputs.views["nu_b"][0], inputs.views["omega_ib_b"][0] = theta, nu, omega
+        inputs.views["t_in"][0] = t
+        if k == 0:
+            got, expected = adapter.start(inputs.views), block.start(t, theta, nu, omega)
+        else:
+            got, expected = adapter.step(t - DT, DT, inputs.views), block.step(t, theta, nu, omega)
+        for name in expected:
+            assert np.array_equal(got[name], expected[name]), (k, name)
+    inputs.views["t_in"][0] = epochs[-1] + 2 * DT
+    with pytest.raises(ValueError, match=r"sample interval 0\.0099.* differs from the sample period"):
+        adapter.step(epochs[-1], DT, inputs.views)

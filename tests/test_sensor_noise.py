@@ -108,3 +108,28 @@ def test_bias_instability_model_is_flat_in_theory():
     tau = np.geomspace(1.0, 20.0, 30)
     sigma = np.sqrt(sum(gauss_markov_allan_variance(variance, T, tau) for T in times))
     assert np.all(np.abs(sigma / FLICKER_FLOOR - 0.975) < 0.03)
+
+
+def test_bias_instability_steps_exactly_over_irregular_sample_intervals():
+    """x_(k+1) = φ·x_k + σ√(1 − φ²)·z with φ = e^(−Δt/T) of each sample's own interval Δt
+    (within the interval tolerance of the period), bias Σ_j x_j at the sample's start: more
+    distinct intervals than the block keeps decay factors for (DECAY_ROWS), to the bit."""
+    from imu_fmu.imu_sensor import DECAY_ROWS, STREAMS
+    from insfmu.random_streams import RandomStreams
+
+    block = ImuSensorBlock({"preset": "ideal", "gyro_bias_instability_deg_h": 1.0}, seed=12)
+    epochs = np.cumsum([0.0] + [0.005 * (1 + 5e-7 * ((k % 90) - 45) / 45) for k in range(3 * DECAY_ROWS)])
+    assert len(set(np.diff(epochs).tolist())) > DECAY_ROWS
+    zero = np.zeros(3)
+    block.start(epochs[0], zero, zero, zero)
+    reference = RandomStreams(12, 1, STREAMS)
+    reference.uniform("in_run", (3,)), reference.uniform("in_run", (3,))
+    times, sigma = block.gyro.bias_times, block.gyro.bias_sigma[0]
+    x = sigma * reference.normal("gyro_bias_instability", (3, len(times)))[0]
+    for last, t in zip(epochs[:-1], epochs[1:]):
+        dt = t - last
+        out = block.step(t, zero, zero, zero)
+        assert np.array_equal(out["dtheta"][0], 0.0 + np.sum(x, axis=1) * dt)
+        phi = np.exp(-dt / times)
+        z = reference.normal("gyro_bias_instability", (3 * len(times),))[0].reshape(3, len(times))
+        x = phi * x + (sigma * np.sqrt(1.0 - phi ** 2)) * z
