@@ -4,12 +4,17 @@ A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mo
 :func:`_step`, that loops over the runs with scalar arithmetic (the same machine code for
 one run, the FMU, and a thousand, the batch engine) and writes the outputs in place into a
 :class:`insfmu.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
-copies values in and out. It reads the noise draws in place from the seeded streams
-(:meth:`insfmu.random_streams.RandomStreams.ahead`); the few exponentials (temperature
-bump, asymptotic in-run law, bias-instability decay) are numpy's, computed before the
-call, so that the numbers are those of numpy to the bit. No helper it calls with arrays
-sits in the per-run loop but the output models and the temperature laws (an array passed
-to a compiled function costs atomic reference counts). One block instance is one ISA; redundancy is two instances
+copies values in and out. Its arguments are few arrays (numba's dispatch costs some 60 ns per
+array at one run): the epoch, the three inputs, the coefficient bank, and packed arrays of
+switches and counters, of the block's values and of each run's (layouts: the module's
+constants); it checks the epochs itself and returns a status, from which the block raises
+the errors. It reads the noise draws from one array holding the next few hundred samples'
+draws of every stream (copied from :meth:`insfmu.random_streams.RandomStreams.ahead`); the few
+exponentials (temperature bump, asymptotic in-run law, bias-instability decay) are numpy's,
+computed before the call (the decay once per sample interval, kept), so that the numbers
+are those of numpy to the bit. No helper it calls with arrays sits in the per-run loop but
+the temperature laws (an array passed to a compiled function costs atomic reference counts).
+One block instance is one ISA; redundancy is two instances
 with different seeds (independent calibration draws and noise), each with its own
 failure injection (:mod:`imu_fmu.failures`).
 
