@@ -312,7 +312,7 @@ def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
 
 
 @kernel
-def _step(t, theta, nu, omega, bank, config, shared, values, draws, out_f, out_b):
+def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, draws, out_f, out_b):
     """The sample ending at the source epoch t of every run (module docstring, steps 1-7): the
     outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
     ``values``, ``shared`` and ``config``; the draws read in place from ``draws`` at the
@@ -323,8 +323,8 @@ def _step(t, theta, nu, omega, bank, config, shared, values, draws, out_f, out_b
     calls), BAD_INTERVAL (the interval is not the sample period). An epoch that has not moved
     is no sample: zero increments, not valid.
 
-    ``bank``: the true coefficients, gyro (17 elements) then accelerometer (11), (N, 3, 28, 4)
-    (:meth:`imu_fmu.calibration.CoefficientBank.packed`); ``shared`` holds numpy's exp factors
+    ``gyro_bank``, ``accel_bank``: the true coefficients (:meth:`imu_fmu.calibration.CoefficientBank.packed`);
+    ``shared`` holds numpy's exp factors
     (temperature bump, asymptotic in-run law, bias-instability decay), computed before the call.
     """
     last = shared[S_EPOCH]
@@ -370,7 +370,6 @@ def _step(t, theta, nu, omega, bank, config, shared, values, draws, out_f, out_b
     sqrt_dt = math.sqrt(dt)
     n_runs = values.shape[0]
     processes = P_SIGMA + 6 * count
-    gyro_bank, accel_bank = bank[:, :, :17], bank[:, :, 17:]
     coefficients = np.empty((2, 3, 17))
     cg, ca = coefficients[0], coefficients[1]
     for n in range(n_runs):
@@ -580,7 +579,7 @@ class ImuSensorBlock:
         config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = self.true_gyro.packed()[1]
         config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = self.true_accel.packed()[1]
         self._config, self._shared, self._values = config, shared, values
-        self._bank = np.concatenate([self.true_gyro.packed()[0], self.true_accel.packed()[0]], axis=2)
+        self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
         # numpy's exp factors, written into shared (contiguous views): the temperature bump; the asymptotic in-run
         # laws' e^(−t_end/T) (per sample); the bias-instability decay (per new sample interval)
         self._factor = shared[S_FACTOR:S_FACTOR + factors]
@@ -663,7 +662,7 @@ class ImuSensorBlock:
             t_end = t - self.t0
             for tau, e_end in self._asymptotic:
                 np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
-        while status := _step(t, theta_b, nu_b, omega_ib_b, self._bank, self._config, self._shared, self._values,
+        while status := _step(t, theta_b, nu_b, omega_ib_b, self._gyro_bank, self._accel_bank, self._config, self._shared, self._values,
                               self._draws, self._out_f, self._out_b):
             self._resolve(status, t)
         return self.outputs
