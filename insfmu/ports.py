@@ -123,8 +123,8 @@ def element_names(name: str, size: int | None) -> list[str]:
 
 
 def epoch(inputs: Mapping[str, np.ndarray], name: str) -> float:
-    """A time input, shared by the runs: run 0's value (a scalar port's view is (N,))."""
-    return float(inputs[name][0])
+    """A time input, shared by the runs: run 0's value (a float port's)."""
+    return inputs[name].item(0)
 
 
 def check_not_lagging(name: str, value: float, t: float, h: float, tolerance: float, hint: str) -> None:
