@@ -273,7 +273,7 @@ O_SATURATED, O_VALID = 0, 1
 # what a kernel returns: done, or done nothing because the draws in hand are too few, the sample interval has no
 # decay factors yet, or the error of the epochs
 DONE, REFILL, NEW_INTERVAL, NOT_STARTED, STALE, BAD_INTERVAL = range(6)
-_LINEAR, _ASYMPTOTIC = BIAS_LAWS.index("linear"), BIAS_LAWS.index("asymptotic")
+_LINEAR = BIAS_LAWS.index("linear")
 _STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
 
 
