@@ -143,12 +143,13 @@ class _Instance:
         self.recorded_only: dict[str, _Buffer] = {}  # read only when a row is recorded
         self.inputs: dict[str, _Buffer] = {}
         self.transfers: list[tuple[int, int, int]] = []  # memmove (to, from, bytes) of the inputs
-        functions = self.fmu._functions
-        # the hot calls, fmpy's ctypes functions without its Python wrapper: (buffer, function)
-        self.reads: list[tuple[_Buffer, Callable]] = []
-        self.writes: list[tuple[_Buffer, Callable]] = []
-        self.fmi2DoStep = functions["fmi2DoStep"]
-        self.functions = functions
+        self.functions = self.fmu._functions
+        self.reads: list[_Buffer] = []  # set by _wire
+        self.writes: list[_Buffer] = []
+        # the hot calls (bind_calls): (buffer, function, its arguments) and fmi2DoStep's
+        self.read_calls: list[tuple[_Buffer, Callable, tuple]] = []
+        self.write_calls: list[tuple[_Buffer, Callable, tuple]] = []
+        self.step_call: tuple[Callable, tuple, fmi2Real, fmi2Real] | None = None
         self.steps = 0
         self.clock: dict[str, float] | None = None  # {"do_step", "exchange"} when measured
 
@@ -211,10 +212,24 @@ class _Instance:
         """The outputs that are recorded but drive nothing, before a row is recorded."""
         self._read(self.recorded_only.values(), time)
 
+    def bind_calls(self) -> None:
+        """The loop's FMI calls, once the instance exists: fmpy's functions of the FMU
+        without their ``argtypes``, with ctypes arguments built once (``argtypes`` convert
+        every argument at every call: 780 against 390 ns a call here, BENCHMARKS.md)."""
+        component = ctypes.c_void_p(self.fmu.component)
+
+        def bare(name):
+            return self.fmu.dll._FuncPtr(ctypes.cast(self.functions[name], ctypes.c_void_p).value)
+
+        self.read_calls = [(b, bare(b.get_name), (component, b.vr, ctypes.c_size_t(b.n), b.raw)) for b in self.reads]
+        self.write_calls = [(b, bare(b.set_name), (component, b.vr, ctypes.c_size_t(b.n), b.raw)) for b in self.writes]
+        t, h = fmi2Real(), fmi2Real()
+        no_state_saved = fmi2Boolean(1)  # noSetFMUStatePriorCommunicationPoint: the master never goes back
+        self.step_call = (bare("fmi2DoStep"), (component, t, h, no_state_saved), t, h)
+
     def read_outputs(self, time: float):
-        component = self.fmu.component
-        for buffer, function in self.reads:
-            status = function(component, buffer.vr, buffer.n, buffer.raw)
+        for buffer, function, arguments in self.read_calls:
+            status = function(*arguments)
             if status > 1 or self.logged_status > 1:
                 self._checked(buffer.get_name, time, status)
 
@@ -225,7 +240,9 @@ class _Instance:
                           self.fmu.component, buffer.vr, buffer.n, buffer.raw)
 
     def do_step(self, t: float, h: float):
-        status = self.fmi2DoStep(self.fmu.component, t, h, 1)
+        function, arguments, at, step = self.step_call
+        at.value, step.value = t, h
+        status = function(*arguments)
         if status > 1 or self.logged_status > 1:
             self._checked("fmi2DoStep", t, status)
         self.steps += 1
@@ -233,13 +250,12 @@ class _Instance:
     def write_inputs(self, time: float):
         for to, of, size in self.transfers:
             ctypes.memmove(to, of, size)
-        component = self.fmu.component
-        for buffer, function in self.writes:
+        for buffer, function, arguments in self.write_calls:
             # an FMU keeps its inputs: values set already need not cross again (a bytes copy
             # compares in 120 ns, faster than comparing two memoryviews without one: 190 ns)
             now = bytes(buffer.raw)
             if now != buffer.sent:
-                status = function(component, buffer.vr, buffer.n, buffer.raw)
+                status = function(*arguments)
                 if status > 1 or self.logged_status > 1:
                     self._checked(buffer.set_name, time, status)
                 buffer.sent = now
@@ -318,6 +334,7 @@ def _instantiate(instance: _Instance) -> None:
         raise
     except Exception:  # fmpy: "Failed to instantiate model" (a null component)
         raise FMICallException("fmi2Instantiate", 3) from None
+    instance.bind_calls()
 
 
 def _set_parameters(instance: _Instance, values: dict, time: float) -> None:
@@ -402,8 +419,8 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
                 else:
                     instance.transfers.append((to, of, buffer.item))
     for instance in instances.values():
-        instance.reads = [(b, instance.functions[b.get_name]) for b in instance.outputs.values() if b.n]
-        instance.writes = [(b, instance.functions[b.set_name]) for b in instance.inputs.values() if b.n]
+        instance.reads = [b for b in instance.outputs.values() if b.n]
+        instance.writes = [b for b in instance.inputs.values() if b.n]
 
 
 def _record_plan(recorded, instances):
