@@ -63,3 +63,17 @@ def link(text: str) -> Connection:
 
 def scenario(components, links=(), stop: str = "1", **kwargs) -> Scenario:
     return Scenario("test", tuple(components), tuple(link(t) for t in links), stop_time=Fraction(stop), **kwargs)
+
+
+def step_flat_and_separate(adapters, flat, separate, first: bool, t: float, h: float) -> None:
+    """Start (``first``) or step two adapters of one block at once: ``adapters[0]`` with
+    the views of ``flat`` (a PortArrays of its inputs, as an FMU holds them),
+    ``adapters[1]`` with ``separate``, one array per input (as the batch engine holds
+    them), given the same values."""
+    for name, view in flat.views.items():
+        separate[name][...] = view
+    for adapter, inputs in zip(adapters, (flat.views, separate)):
+        if first:
+            adapter.start(inputs)
+        else:
+            adapter.step(t, h, inputs)

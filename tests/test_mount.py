@@ -11,6 +11,8 @@ from imu_fmu.vibration import VibrationEnvironment, parse_psd, psd_area
 from insfmu.random_streams import RandomStreams
 from imu_fmu.units import G0
 
+from conftest import step_flat_and_separate
+
 ZERO = np.zeros(3)
 
 
@@ -228,13 +230,7 @@ def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(parameter
         flat.flat[float][:, :15] = rng.normal(size=(n, 15))
         t += 0.005 if k % 7 else 0.0
         flat.views["t_in"][:] = t
-        for name, view in flat.views.items():
-            separate[name][...] = view
-        for adapter, inputs in zip(adapters, (flat.views, separate)):
-            if k == 0:
-                adapter.start(inputs)
-            else:
-                adapter.step(t, 0.005, inputs)
+        step_flat_and_separate(adapters, flat, separate, k == 0, t, 0.005)
         assert adapters[0]._flat is flat.flat[float] and adapters[1]._flat is None
         assert np.array_equal(adapters[0].out.flat[float], adapters[1].out.flat[float])
     flat.views["t_in"][:] = t - 0.001

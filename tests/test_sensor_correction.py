@@ -15,7 +15,7 @@ from insfmu.master import SimulationError, run
 from nav_fmu.sensor_correction import SensorCorrectionBlock
 from trajectory_fmu.trajectory import TrajectoryBlock
 
-from conftest import component, scenario
+from conftest import component, scenario, step_flat_and_separate
 
 #: every deterministic term of both models on, with temperature laws (datasheet units)
 EVERY_TERM = dict(
@@ -274,13 +274,7 @@ def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(correctio
         v["dv_2"][:, 0] += 1e-2 * (k > 30)
         t += 0.005 if k % 9 else 0.0
         v["t_in"][:] = t
-        for name, view in v.items():
-            separate[name][...] = view
-        for adapter, inputs in zip(adapters, (flat.views, separate)):
-            if k == 0:
-                adapter.start(inputs)
-            else:
-                adapter.step(t, 0.005, inputs)
+        step_flat_and_separate(adapters, flat, separate, k == 0, t, 0.005)
         assert adapters[0]._flat is not None and adapters[1]._flat is None
         for kind in adapters[0].out.flat:
             assert np.array_equal(adapters[0].out.flat[kind], adapters[1].out.flat[kind])
