@@ -137,7 +137,7 @@ def main() -> None:
     start_up(args.fmus, None)  # the timed runs below must find their kernels compiled (a fresh machine has none)
     results = interleaved(seconds, args.fmus)
     ticks = results["chain"][1].schedule.n_ticks
-    print(f"\nchain and floor interleaved in one process (200 turns each; see interleaved()):")
+    print("\nchain and floor interleaved in one process (200 turns each; see interleaved()):")
     print(f"{'path':8} {'wall [s]':>9} {'start-up [s]':>13} {'samples/s':>10} {'µs/tick':>8}")
     for kind, (loop, result) in results.items():
         print(f"{kind:8} {loop:9.2f} {result.startup_time:13.2f} {ticks / loop:10.0f} {1e6 * loop / ticks:8.1f}")

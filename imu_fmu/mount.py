@@ -138,8 +138,9 @@ DISCRETE_CACHE = 64
 @kernel(inline="always")
 def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, clock, mode):
     """One step of the mount for N runs to the epoch ``t`` (the start when ``mode`` has
-    STARTING), input i in columns ``columns[i]`` … ``columns[i]`` + 2 of its array; outputs into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N,
-    :data:`STATE_WIDTH`) and the ``clock`` updated; returns STEPPED, or SAME_EPOCH, REFUSED,
+    STARTING), input i in columns ``columns[i]`` … ``columns[i]`` + 2 of its array; outputs
+    into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N, :data:`STATE_WIDTH`)
+    and the ``clock`` updated; returns STEPPED, or SAME_EPOCH, REFUSED,
     NEW_STEP having changed nothing.
 
     ``discrete`` (N, 2, 3, 3, 4): per channel (linear, angular) and axis the rows
@@ -323,7 +324,7 @@ class MountBlock:
         if self.vibration.active:
             self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(float(t0))
         mount_kernel_arrays(self._epoch, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
-                     self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
+                            self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
         return self.outputs
 
     def step(self, t: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
