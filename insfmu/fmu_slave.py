@@ -22,7 +22,9 @@ corrupts the interpreter (see :meth:`BlockSlave._guarded`).
 """
 from __future__ import annotations
 
+import functools
 import os
+import struct
 import sys
 import traceback
 import uuid
@@ -41,8 +43,6 @@ BUILDING = "INSFMU_BUILDING"
 _NAMESPACES: list[dict] = []
 _FMI_TYPE = {float: Real, int: Integer, bool: Boolean, str: String}
 _FMI_NAME = {float: "real", int: "integer", bool: "boolean"}
-#: a get/set plan: the values go through pythonfmu's per-variable getters and setters
-_PYTHONFMU = "pythonfmu"
 
 
 class BlockSlave(Fmi2Slave):
@@ -99,9 +99,10 @@ class BlockSlave(Fmi2Slave):
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
         #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
         self.element_slots: dict[int, tuple[str, type, int]] = {}
-        #: kind → value references → (flat row, columns), or _PYTHONFMU: pythonfmu's own path
-        self.get_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
-        self.set_plans: dict[type, dict[tuple, tuple | str]] = {float: {}, int: {}, bool: {}}
+        #: kind → value references → how get_<kind> reads them (:meth:`_read`) and
+        #: set_<kind> writes them (:meth:`_write`)
+        self.reads: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
+        self.writes: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
@@ -186,7 +187,40 @@ class BlockSlave(Fmi2Slave):
             self.element_slots[variable.value_reference] = (side, kind, column)
 
     # -- FMI get/set: one copy per call ------------------------------------------------
-    def _plan(self, vrs, kind: type, side: str | None):
+    def _read(self, vrs, kind: type) -> Callable[[], list]:
+        """How ``get_<kind>(vrs)`` reads, made at its first call and kept in
+        ``self.reads[kind]``: ``memoryview.tolist`` of the flat output (or input) columns
+        when ``vrs`` are contiguous elements of ports of ``kind`` (a numpy slice's
+        ``tolist`` costs about twice as much), numpy indexing when they are scattered, else
+        pythonfmu's per-variable getters."""
+        columns = self._columns(vrs, kind, None)
+        if columns is None:
+            read = functools.partial(getattr(Fmi2Slave, f"get_{_FMI_NAME[kind]}"), self, list(vrs))
+        elif isinstance(columns[1], slice):
+            read = memoryview(columns[0][columns[1]]).tolist
+        else:
+            read = functools.partial(_take, *columns)
+        self.reads[kind][tuple(vrs)] = read
+        return read
+
+    def _write(self, vrs, kind: type) -> Callable:
+        """How ``set_<kind>(vrs, values)`` writes (``write(*values)``), kept in
+        ``self.writes[kind]``: ``struct.pack_into`` the flat input columns when ``vrs`` are
+        contiguous elements of input ports of ``kind`` (numpy's conversion of a list costs
+        about twice as much), numpy indexing when scattered, else pythonfmu's setters."""
+        columns = self._columns(vrs, kind, "in")
+        if columns is None:
+            fallback = getattr(Fmi2Slave, f"set_{_FMI_NAME[kind]}")
+            write = functools.partial(_pythonfmu_set, fallback, self, list(vrs))
+        elif isinstance(columns[1], slice):
+            target = memoryview(columns[0][columns[1]])
+            write = functools.partial(struct.Struct(f"{len(target)}{target.format}").pack_into, target, 0)
+        else:
+            write = functools.partial(_put, *columns)
+        self.writes[kind][tuple(vrs)] = write
+        return write
+
+    def _columns(self, vrs, kind: type, side: str | None):
         """``(flat row, columns)`` of ``vrs`` when they all are elements of ports of
         ``kind`` on one side (``side`` None: either), else None (pythonfmu's own path);
         ``columns`` is a slice where they are contiguous."""
@@ -201,39 +235,23 @@ class BlockSlave(Fmi2Slave):
             return arrays.flat[kind][0], slice(columns[0], columns[0] + len(columns))
         return arrays.flat[kind][0], np.array(columns)
 
-    def _get(self, vrs, kind: type):
-        plan = self.get_plans[kind].get(tuple(vrs))
-        if plan is None:
-            plan = self.get_plans[kind][tuple(vrs)] = self._plan(vrs, kind, None) or _PYTHONFMU
-        if plan is _PYTHONFMU:
-            return getattr(Fmi2Slave, f"get_{_FMI_NAME[kind]}")(self, vrs)
-        return plan[0][plan[1]].tolist()
-
-    def _set(self, vrs, values, kind: type):
-        plan = self.set_plans[kind].get(tuple(vrs))
-        if plan is None:
-            plan = self.set_plans[kind][tuple(vrs)] = self._plan(vrs, kind, "in") or _PYTHONFMU
-        if plan is _PYTHONFMU:
-            return getattr(Fmi2Slave, f"set_{_FMI_NAME[kind]}")(self, vrs, values)
-        plan[0][plan[1]] = values
-
     def get_real(self, vrs):
-        return self._get(vrs, float)
+        return (self.reads[float].get(tuple(vrs)) or self._read(vrs, float))()
 
     def get_integer(self, vrs):
-        return self._get(vrs, int)
+        return (self.reads[int].get(tuple(vrs)) or self._read(vrs, int))()
 
     def get_boolean(self, vrs):
-        return self._get(vrs, bool)
+        return (self.reads[bool].get(tuple(vrs)) or self._read(vrs, bool))()
 
     def set_real(self, vrs, values):
-        self._set(vrs, values, float)
+        (self.writes[float].get(tuple(vrs)) or self._write(vrs, float))(*values)
 
     def set_integer(self, vrs, values):
-        self._set(vrs, values, int)
+        (self.writes[int].get(tuple(vrs)) or self._write(vrs, int))(*values)
 
     def set_boolean(self, vrs, values):
-        self._set(vrs, values, bool)
+        (self.writes[bool].get(tuple(vrs)) or self._write(vrs, bool))(*values)
 
     def _register_elements(self, name, size, kind, buffer, causality, description):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
@@ -256,8 +274,8 @@ class BlockSlave(Fmi2Slave):
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
         self.adapter.start(self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
-        for plans in self.get_plans.values():
-            plans.clear()
+        for reads in self.reads.values():
+            reads.clear()
 
     def step(self, t: float, h: float) -> None:
         """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""
@@ -308,3 +326,15 @@ class BlockSlave(Fmi2Slave):
         where = traceback.extract_tb(error.__traceback__)[-1]
         self.failure = f"{type(error).__name__}: {error} ({where.filename.rsplit('/', 1)[-1]}:{where.lineno})"
         self.log(f"{self.instance_name}: {call}: {self.failure}", Fmi2Status.error)
+
+
+def _take(row: np.ndarray, columns: np.ndarray) -> list:
+    return row[columns].tolist()
+
+
+def _put(row: np.ndarray, columns: np.ndarray, *values) -> None:
+    row[columns] = values
+
+
+def _pythonfmu_set(setter: Callable, slave: BlockSlave, vrs: list, *values) -> None:
+    setter(slave, vrs, list(values))
