@@ -13,9 +13,10 @@ module only carries values between the FMUs:
 * values cross the FMI boundary through preallocated ctypes buffers, by fmpy's raw ctypes
   functions: after each step a component's connected outputs are read into its output
   buffer, laid out destination by destination in the order of the destinations' input
-  buffers, so that carrying them is one ``memmove`` per (source, destination, type); an
-  input buffer is set only when its bytes changed; outputs that are only recorded are read
-  at the recorded ticks;
+  buffers: a destination's inputs of one type from one source are set straight from that
+  slice, and only inputs gathered from several sources are copied (one ``memmove`` per
+  run); an input buffer is set only when its bytes changed; outputs that are only
+  recorded are read at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
   (a step the FMU refused) ends the run the same way, never as a traceback.
@@ -106,14 +107,20 @@ _FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 
 class _Buffer:
-    """Value references and values of one FMI type, as ctypes arrays with a numpy view."""
+    """Value references and values of one FMI type, as ctypes arrays with a numpy view.
+    ``within``: ``(buffer, first)``, the values are elements ``first…`` of another
+    buffer's (an input buffer fed by one source aliases that source's output buffer)."""
 
-    def __init__(self, fmi_type: str, vrs: list[int], names: list[str] = ()):
+    def __init__(self, fmi_type: str, vrs: list[int], names: list[str] = (),
+                 within: "tuple[_Buffer, int] | None" = None):
         element, self.get_name, self.set_name = _TYPES[fmi_type]
         self.names = list(names)
         self.n = len(vrs)
         self.vr = (fmi2ValueReference * self.n)(*vrs)
-        self.raw = (element * self.n)()
+        if within is None:
+            self.raw = (element * self.n)()
+        else:
+            self.raw = (element * self.n).from_buffer(within[0].raw, within[1] * ctypes.sizeof(element))
         self.address = ctypes.addressof(self.raw)
         self.item = ctypes.sizeof(element)
         self.values = np.ctypeslib.as_array(self.raw) if self.n else np.zeros(0)
@@ -383,7 +390,9 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
     component's connected inputs of one type in value-reference order (the FMU's own
     order, so that its setter copies one contiguous block); a source's connected output
     buffer lists, destination by destination, the outputs each destination takes, in that
-    destination's order; so each run of inputs from one source is one ``memmove``."""
+    destination's order. So the inputs of one type that come from one source are a slice
+    of its output buffer, which the input buffer aliases; where they come from several,
+    each run from one source is one ``memmove``."""
     def kind(component: str, variable: str) -> str:
         return instances[component].variables[variable].type
 
@@ -407,7 +416,14 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
     for name, instance in instances.items():
         for k in _TYPES:
             mine = incoming[name][k]
-            buffer = instance.inputs[k] = _Buffer(k, [vr(name, c.end_connector) for c in mine])
+            vrs = [vr(name, c.end_connector) for c in mine]
+            sources = {c.start_element for c in mine}
+            if len(sources) == 1:  # one source: its outputs for us are our input buffer, no copy
+                source = sources.pop()
+                instance.inputs[k] = _Buffer(k, vrs, within=(instances[source].outputs[k], taken[source, k]))
+                taken[source, k] += len(mine)
+                continue
+            buffer = instance.inputs[k] = _Buffer(k, vrs)
             for i, c in enumerate(mine):
                 out = instances[c.start_element].outputs[k]
                 j = taken[c.start_element, k]
