@@ -32,6 +32,11 @@ import numpy as np
 from insfmu.jit import kernel
 
 
+#: exp(y) rounds to 0 below y = ln 2^−1075 ≈ −745.133 (half the smallest subnormal): the
+#: bump's exp(−½x²) is 0 for x² above 1490.27; this bound keeps a margin
+UNDERFLOW_X2 = 1500.0
+
+
 class TemperatureProfile:
     """T(t) of the module docstring; each parameter a scalar or (N,). The bump's factor
     exp(−½((t − t_bump)/w)²) is one value when t_bump and w are the same for every run
@@ -49,12 +54,15 @@ class TemperatureProfile:
 
     def bump_factor(self, t: float, out: np.ndarray) -> None:
         """The factor at time t into ``out``, (1,) if ``shared`` else (N,) (numpy's exp;
-        nothing to do for a flat profile)."""
+        nothing to do for a flat profile). Shared, it is 0 without an exp where x² >
+        :data:`UNDERFLOW_X2`: there exp(−½x²) rounds to 0 in double precision, so the
+        value is the same (most of a mission lies there)."""
         if self.flat:
             return
         if self.shared:
             x = (t - self._time) / self._width
-            out[0] = np.exp(-0.5 * x * x)
+            x2 = x * x
+            out[0] = np.exp(-0.5 * x2) if x2 <= UNDERFLOW_X2 else 0.0
         else:
             x = (t - self.bump_time) / self.bump_width
             np.exp(-0.5 * x * x, out=out)

@@ -11,6 +11,7 @@ from imu_fmu.calibration import ACCEL_LAYOUT, COEFFICIENTS, GYRO_LAYOUT, calibra
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.noise import uniform_max_to_random_walk
 from imu_fmu.presets import default_parameters, preset_names, preset_path, read_preset, resolve_parameters
+from imu_fmu.temperature import TemperatureProfile
 
 DT = 0.005  # the presets' 200 Hz
 G = units.G0
@@ -168,6 +169,23 @@ def test_temperature_polynomial_at_the_profile():
     assert np.allclose(out["omega_meas"][:, 0, 0], expected, rtol=1e-12, atol=0)
     t = DT * np.arange(1, 201)
     assert np.allclose(out["temperature_true"][:, 0], 20 + 8 * np.exp(-0.5 * ((t - 0.5) / 0.2) ** 2))
+
+
+def test_temperature_bump_factor_is_numpys_exp_also_where_it_is_skipped():
+    """The bump's factor is written as 0 without an exp far from the bump: it must equal
+    numpy's exp(−½x²) there too, bit for bit, on both sides of the skip's bound and of
+    the underflow."""
+    profile = TemperatureProfile(24.0, 5.0, 45.0, 15.0, 1)
+    half_width = 15.0 * np.sqrt(np.array([1480.0, 1490.0, 1490.2664, 1490.27, 1500.0, 1510.0, 4000.0]))
+    times = np.concatenate([45.0 + half_width, 45.0 - half_width, np.linspace(-2000.0, 3400.0, 54001)])
+    out = np.zeros(1)
+    got = []
+    for t in times.tolist():
+        profile.bump_factor(t, out)
+        got.append(out[0])
+    expected = np.exp(-0.5 * ((times - 45.0) / 15.0) ** 2)
+    assert np.array_equal(np.array(got), expected)
+    assert np.count_nonzero(expected) > 0 and np.count_nonzero(expected == 0) > 0
 
 
 def test_temperature_is_measured_at_its_rate_with_a_bounded_error():
