@@ -14,8 +14,8 @@ module only carries values between the FMUs:
   functions: after each step a component's connected outputs are read into its output
   buffer, laid out destination by destination in the order of the destinations' input
   buffers: a destination's inputs of one type from one source are set straight from that
-  slice, and only inputs gathered from several sources are copied (one ``memmove`` per
-  run); an input buffer is set only when its bytes changed; outputs that are only
+  slice, and only inputs gathered from several sources are copied (one copy per run);
+  an input buffer is set only when its bytes changed; outputs that are only
   recorded are read at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
@@ -121,7 +121,6 @@ class _Buffer:
             self.raw = (element * self.n)()
         else:
             self.raw = (element * self.n).from_buffer(within[0].raw, within[1] * ctypes.sizeof(element))
-        self.address = ctypes.addressof(self.raw)
         self.item = ctypes.sizeof(element)
         self.values = np.ctypeslib.as_array(self.raw) if self.n else np.zeros(0)
         self.sent = b""  # inputs: the bytes last set in the FMU (none yet)
@@ -149,7 +148,8 @@ class _Instance:
         self.outputs: dict[str, _Buffer] = {}  # connected outputs, read after every step
         self.recorded_only: dict[str, _Buffer] = {}  # read only when a row is recorded
         self.inputs: dict[str, _Buffer] = {}
-        self.transfers: list[tuple[int, int, int]] = []  # memmove (to, from, bytes) of the inputs
+        #: the inputs gathered from several sources: (to, from) byte views, one per run
+        self.transfers: list[tuple[memoryview, memoryview]] = []
         self.functions = self.fmu._functions
         self.reads: list[_Buffer] = []  # set by _wire
         self.writes: list[_Buffer] = []
@@ -255,8 +255,8 @@ class _Instance:
         self.steps += 1
 
     def write_inputs(self, time: float):
-        for to, of, size in self.transfers:
-            ctypes.memmove(to, of, size)
+        for to, of in self.transfers:
+            to[:] = of
         for buffer, function, arguments in self.write_calls:
             # an FMU keeps its inputs: values set already need not cross again (a bytes copy
             # compares in 120 ns, faster than comparing two memoryviews without one: 190 ns)
@@ -392,7 +392,8 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
     buffer lists, destination by destination, the outputs each destination takes, in that
     destination's order. So the inputs of one type that come from one source are a slice
     of its output buffer, which the input buffer aliases; where they come from several,
-    each run from one source is one ``memmove``."""
+    each run from one source is one copy between byte views (a memoryview slice
+    assignment: 130 against 400 ns for ``ctypes.memmove``)."""
     def kind(component: str, variable: str) -> str:
         return instances[component].variables[variable].type
 
@@ -424,16 +425,19 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
                 taken[source, k] += len(mine)
                 continue
             buffer = instance.inputs[k] = _Buffer(k, vrs)
+            runs: list[list] = []  # [source buffer, first element there, first element here, elements]
             for i, c in enumerate(mine):
                 out = instances[c.start_element].outputs[k]
                 j = taken[c.start_element, k]
                 taken[c.start_element, k] += 1
-                to, of = buffer.address + i * buffer.item, out.address + j * out.item
-                last = instance.transfers[-1] if instance.transfers else None
-                if last is not None and last[0] + last[2] == to and last[1] + last[2] == of:
-                    instance.transfers[-1] = (last[0], last[1], last[2] + buffer.item)  # one run
+                if runs and runs[-1][0] is out and runs[-1][1] + runs[-1][3] == j and runs[-1][2] + runs[-1][3] == i:
+                    runs[-1][3] += 1
                 else:
-                    instance.transfers.append((to, of, buffer.item))
+                    runs.append([out, j, i, 1])
+            here = memoryview(buffer.raw).cast("B")
+            instance.transfers += [(here[i * buffer.item:(i + n) * buffer.item],
+                                    memoryview(out.raw).cast("B")[j * out.item:(j + n) * out.item])
+                                   for out, j, i, n in runs]
     for instance in instances.values():
         instance.reads = [b for b in instance.outputs.values() if b.n]
         instance.writes = [b for b in instance.inputs.values() if b.n]
