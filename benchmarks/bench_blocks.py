@@ -1,7 +1,7 @@
 """Block benchmark: each block's step through its ports, one run, as its FMU steps it.
 
 Runs ``scenarios/aldebaran`` through the FMUs over 0–``--seconds`` (default 60 s) in this
-process, with every component's ``BlockSlave.step`` wrapped to time the block's step
+process, with every component's step (``BlockSlave.stepping``) wrapped to time the block's step
 (``adapter.step``, what doStep adds to the exchange floor) and to record its inputs and
 outputs. Then replays each component alone: a fresh block built with the same
 parameters is started and stepped with the recorded inputs, placed in a
@@ -56,7 +56,7 @@ class Capture:
 def capture_chain(seconds: Fraction) -> dict[str, Capture]:
     """Run the default scenario through the FMUs, recording every block (see module)."""
     captures: dict[str, Capture] = {}
-    initialise, step = fmu_slave.BlockSlave.initialise, fmu_slave.BlockSlave.step
+    initialise = fmu_slave.BlockSlave.initialise
 
     def recording_initialise(slave):
         initialise(slave)
@@ -64,24 +64,26 @@ def capture_chain(seconds: Fraction) -> dict[str, Capture]:
             slave.ports.model_name, (dict(slave.parameters), set(slave.assigned), 1, slave.start_time, slave.stop_time))
         c.add(c.inputs, slave.port_inputs)
         c.add(c.outputs, slave.port_outputs)
+        step, inputs = slave.stepping
 
-    def recording_step(slave, t, h):
-        c = captures[slave.instance_name]
-        c.add(c.inputs, slave.port_inputs)
-        started = time.perf_counter()
-        step(slave, t, h)
-        c.chain_time += time.perf_counter() - started
-        c.times.append((t, h))
-        c.add(c.outputs, slave.port_outputs)
+        def recording_step(t, h, inputs):
+            c.add(c.inputs, slave.port_inputs)
+            started = time.perf_counter()
+            step(t, h, inputs)
+            c.chain_time += time.perf_counter() - started
+            c.times.append((t, h))
+            c.add(c.outputs, slave.port_outputs)
 
-    fmu_slave.BlockSlave.initialise, fmu_slave.BlockSlave.step = recording_initialise, recording_step
+        slave.stepping = (recording_step, inputs)
+
+    fmu_slave.BlockSlave.initialise = recording_initialise
     try:
         scenario = ssp.load(ROOT / "scenarios" / "aldebaran")
         if seconds < 137:  # the velocity updates start at 137 s
             scenario = scenario.with_parameters({"Strapdown": {"velocity_update": False}})
         run(dataclasses.replace(scenario, stop_time=seconds))
     finally:
-        fmu_slave.BlockSlave.initialise, fmu_slave.BlockSlave.step = initialise, step
+        fmu_slave.BlockSlave.initialise = initialise
     return captures
 
 

@@ -50,8 +50,8 @@ class BlockSlave(Fmi2Slave):
     :class:`~insfmu.ports.Ports` subclass) and its ``description``, nothing else; the
     variables are declared in the order hollow, parameters, inputs, outputs. (The test
     FMUs of ``tests/slaves`` have no ports: they declare variables with
-    :meth:`parameter`, :meth:`input`, :meth:`output` and override :meth:`initialise` and
-    :meth:`step`.)"""
+    :meth:`parameter`, :meth:`input`, :meth:`output`, override :meth:`initialise` and
+    define ``step(t, h)``.)"""
 
     author = "insfmu"
     ports: type[Ports] | None = None
@@ -97,6 +97,9 @@ class BlockSlave(Fmi2Slave):
             getter=lambda: self.hollow, setter=lambda value: setattr(self, "hollow", bool(value))))
         self.stop_time = None
         self.adapter: Ports | None = None  # the block behind its ports, built at initialisation
+        #: what doStep calls, ``(function, inputs)`` for ``function(t, h, inputs)``: the
+        #: block's step once it exists, straight (no frame of this class in between)
+        self.stepping: tuple[Callable, object] = (self._step_hook, None)
         #: value reference → ("in" or "out", kind, column in the flat arrays of that kind)
         self.element_slots: dict[int, tuple[str, type, int]] = {}
         #: kind → value references → how get_<kind> reads them (:meth:`_read`) and
@@ -276,10 +279,11 @@ class BlockSlave(Fmi2Slave):
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
         for reads in self.reads.values():
             reads.clear()
+        self.stepping = (self.adapter.step, self.port_inputs.views)
 
-    def step(self, t: float, h: float) -> None:
-        """Advance the block from ``t`` to ``t + h``; inputs are held over the interval."""
-        self.adapter.step(t, h, self.port_inputs.views)
+    def _step_hook(self, t: float, h: float, _inputs) -> None:
+        """A test slave's step: its own ``step(t, h)``."""
+        self.step(t, h)
 
     # -- FMI entry points ------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
@@ -302,7 +306,8 @@ class BlockSlave(Fmi2Slave):
                 self.port_outputs.flat[float][...] = current_time + step_size
             return True
         try:  # as _guarded, without its call: this is every step's path
-            self.step(current_time, step_size)
+            advance, inputs = self.stepping
+            advance(current_time, step_size, inputs)  # the block's step, inputs held over the interval
         except Exception as error:
             self._fail("fmi2DoStep", error)
             return False
