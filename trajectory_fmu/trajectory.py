@@ -60,6 +60,13 @@ ROW_WIDTH = sum(OUTPUTS.values()) + 1
 R_I, V_I, A_I, Q_BI, OMEGA, DOMEGA, F_B, THETA, NU, DV = COLUMNS.values()
 #: relative difference allowed between a step's start and the previous step's end
 STEP_TIME_TOLERANCE = 1e-9
+#: the block's clock (float array): the end of the last step (nan before the start), then
+#: the steps integrated ahead: the first one's start, their length, how many, the next one
+C_TIME, C_T0, C_H, C_M, C_K = range(5)
+#: what :func:`serve_step` did: served the step; the step is not the table's next one
+#: (integrate ahead, then serve it); the step does not start where the last one ended;
+#: no start yet
+SERVED, OFF_TABLE, NOT_CONTIGUOUS, NOT_STARTED = range(4)
 #: quadrature points integrated ahead in one evaluation of the motion (see increments.py):
 #: the evaluation's fixed cost (some 500 numpy calls) is spread over them; 8000 points
 #: cost 5.0 µs per 200 Hz step of the default scenario, 2000 cost 6.1 (BENCHMARKS.md).
@@ -136,15 +143,18 @@ class TrajectoryBlock:
             raise ValueError(f"trajectory: the output row has shape {row.shape}, not {(n_runs, ROW_WIDTH)}")
         self.row = row
         self.outputs = {name: row[:, first:first + OUTPUTS[name]] for name, first in COLUMNS.items()}
-        self.time = np.nan  #: end of the last step (set by outputs_at_start)
-        # the steps integrated ahead: the first one's start, their length, how many, the
-        # next one's index and their output rows (N, m, ROW_WIDTH)
-        self._t0, self._h, self._m, self._k, self._table = np.nan, np.nan, 0, 0, None
+        self.clock = np.array([np.nan, np.nan, np.nan, 0.0, 0.0])  # C_TIME…C_K
+        self._table = np.empty((n_runs, 0, ROW_WIDTH))  # output rows of the steps integrated ahead (N, m, …)
+
+    @property
+    def time(self) -> float:
+        """End of the last step (set by outputs_at_start; nan before)."""
+        return float(self.clock[C_TIME])
 
     def outputs_at_start(self, t_start: float = 0.0) -> dict[str, np.ndarray]:
         """Outputs at ``t_start``, where the running integrals are zero."""
         kinematics = self.motion.evaluate(t_start)
-        self.time = float(t_start)
+        self.clock[C_TIME] = float(t_start)
         for name, value in kinematics._asdict().items():
             self.outputs[name][...] = value
         self.outputs["f_b"][...] = specific_force_b(kinematics, self.gravity_order)
@@ -152,7 +162,7 @@ class TrajectoryBlock:
         self.outputs["nu_b"][...] = 0.0
         self.outputs["dv_i"][...] = 0.0
         self.row[:, ROW_WIDTH - 1] = self.time
-        self._m = 0
+        self.clock[C_M] = 0  # integrate ahead at the first step
         return self.outputs
 
     def step(self, t: float, h: float) -> dict[str, np.ndarray]:
@@ -162,20 +172,15 @@ class TrajectoryBlock:
         nor leave gaps when ``t`` differs from the previous ``t + h`` by a rounding error;
         a larger difference is an error.
         """
-        time = self.time
-        if not abs(t - time) <= STEP_TIME_TOLERANCE * max(1.0, abs(t)):  # nan: not started
-            if time != time:
-                raise ValueError("trajectory: call outputs_at_start before the first step")
-            raise ValueError(f"trajectory step starts at t={t!r} but the block is at {time!r}; "
-                             f"steps must follow each other")
-        k = self._k
-        start = self._t0 + self._h * k
-        if not (k < self._m and h == self._h and abs(time - start) <= STEP_TIME_TOLERANCE * max(1.0, abs(start))):
+        status = serve_step(self._table, self.clock, self.row, t, h)
+        if status == OFF_TABLE:
             self._integrate_ahead(h)
-            k = 0
-        self._k = k + 1
-        self.time = t + h
-        serve_step(self._table, k, self.row, self.time)
+            status = serve_step(self._table, self.clock, self.row, t, h)
+        if status == NOT_STARTED:
+            raise ValueError("trajectory: call outputs_at_start before the first step")
+        if status == NOT_CONTIGUOUS:
+            raise ValueError(f"trajectory step starts at t={t!r} but the block is at {self.time!r}; "
+                             f"steps must follow each other")
         return self.outputs
 
     def _integrate_ahead(self, h: float) -> None:
@@ -194,17 +199,30 @@ class TrajectoryBlock:
             d_theta, d_nu, kinematics, f_b = self.integrals.steps(self.time, h, m)
         self._table = np.empty((self.n_runs, m, ROW_WIDTH))
         tabulate_steps(self._table, self.row, d_theta, d_nu, *kinematics, f_b)
-        self._t0, self._h, self._m, self._k = self.time, h, m, 0
+        self.clock[C_T0:] = self.time, h, m, 0
 
 
 @kernel
-def serve_step(table, k, row, epoch):
-    """``row`` (N, ROW_WIDTH) ← the rows of step k of ``table`` (N, m, ROW_WIDTH), with
-    the epoch ``epoch`` (the step's end as the master gave it) in the last column."""
+def serve_step(table, clock, row, t, h):
+    """The step [t, t + h] from ``table`` (N, m, ROW_WIDTH), the steps integrated ahead:
+    if t is the end of the last step (``clock[C_TIME]``, to :data:`STEP_TIME_TOLERANCE`)
+    and the table's next step k starts there with length h, ``row`` (N, ROW_WIDTH) ← its
+    rows, with the epoch t + h (the step's end as the master gave it) in the last column,
+    and the clock moves on. Returns :data:`SERVED`, else what it lacks (nothing changed)."""
+    time = clock[C_TIME]
+    if not abs(t - time) <= STEP_TIME_TOLERANCE * max(1.0, abs(t)):
+        return NOT_STARTED if time != time else NOT_CONTIGUOUS
+    k = int(clock[C_K])
+    start = clock[C_T0] + clock[C_H] * k
+    if not (k < clock[C_M] and h == clock[C_H] and abs(time - start) <= STEP_TIME_TOLERANCE * max(1.0, abs(start))):
+        return OFF_TABLE
+    epoch = t + h
+    clock[C_K], clock[C_TIME] = k + 1, epoch
     for n in range(row.shape[0]):
         for j in range(ROW_WIDTH - 1):
             row[n, j] = table[n, k, j]
         row[n, ROW_WIDTH - 1] = epoch
+    return SERVED
 
 
 @kernel
