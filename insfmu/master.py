@@ -117,11 +117,11 @@ class _Buffer:
         self.names = list(names)
         self.n = len(vrs)
         self.vr = (fmi2ValueReference * self.n)(*vrs)
+        self.item = ctypes.sizeof(element)
         if within is None:
             self.raw = (element * self.n)()
         else:
-            self.raw = (element * self.n).from_buffer(within[0].raw, within[1] * ctypes.sizeof(element))
-        self.item = ctypes.sizeof(element)
+            self.raw = (element * self.n).from_buffer(within[0].raw, within[1] * self.item)
         self.values = np.ctypeslib.as_array(self.raw) if self.n else np.zeros(0)
         self.sent = b""  # inputs: the bytes last set in the FMU (none yet)
 

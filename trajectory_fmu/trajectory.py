@@ -181,6 +181,9 @@ class TrajectoryBlock:
         if status == NOT_CONTIGUOUS:
             raise ValueError(f"trajectory step starts at t={t!r} but the block is at {self.time!r}; "
                              f"steps must follow each other")
+        if status != SERVED:  # the table just integrated must hold the step
+            raise RuntimeError(f"trajectory: the steps integrated ahead from {self.time!r} s do not serve "
+                               f"[{t!r}, {t + h!r}] s")
         return self.outputs
 
     def _integrate_ahead(self, h: float) -> None:
