@@ -6,8 +6,8 @@ outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_count fix_valid``
 ``fix_interval``) so that the fix epochs and the latency fall on its steps."""
 from __future__ import annotations
 
-from gnss_fmu.gnss import OUTPUTS, TIME_TOLERANCE, GnssBlock, default_parameters
-from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
+from gnss_fmu.gnss import OUTPUTS, GnssBlock, default_parameters
+from insfmu.ports import Port, PortArrays, Ports, epoch
 
 DESCRIPTIONS = {
     "fix_r_i": "GNSS position fix, ECI [m]", "fix_v_i": "GNSS velocity fix, ECI [m/s]",
@@ -19,6 +19,7 @@ DESCRIPTIONS = {
 
 class GnssPorts(Ports):
     model_name = "Gnss"
+    epoch_inputs = ("t",)
     description = "GNSS receiver: fixes of the truth with white + Gauss-Markov errors, latency, outages (insfmu issue 5)"
     inputs = {"r_i": Port(3, float, "true position, ECI [m]"), "v_i": Port(3, float, "true velocity, ECI [m/s]"),
               "t": Port(None, float, "epoch of the truth inputs [s]")}
@@ -38,8 +39,5 @@ class GnssPorts(Ports):
         return self.views
 
     def step(self, t, h, inputs):
-        t_truth = epoch(inputs, "t")
-        check_not_lagging("t", t_truth, t, h, TIME_TOLERANCE,
-                          "connect it to the Trajectory's output t (the epoch of r_i and v_i)")
-        self.block.step(inputs["r_i"], inputs["v_i"], t_truth, t, h)
+        self.block.step(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"), t, h)
         return self.views

@@ -24,9 +24,9 @@ their epoch t (the Trajectory's ``t`` output, passed on by the Mount), and forms
 increments of the sample [t_prev, t]: Δθ = θ(t) − θ(t_prev), Δν = ν(t) − ν(t_prev),
 Δω = ω(t) − ω(t_prev), from the values it held at its previous sample. The interval comes
 from the epochs, never from the step size; it must be the sample period 1/sample_rate_hz
-(else ValueError), or zero (the source has not moved, as at the first steps of a Jacobi
-run: no new sample, zero increments, ``valid`` false; :data:`STALE_LIMIT` such steps in a
-row are an error, an unconnected ``t_in``).
+(else ValueError: samples were missed, step the ImuSensor at its sample rate), or zero (a
+held input: the source has not moved, as at the first steps of a Jacobi run; no new
+sample, zero increments, ``valid`` false).
 
 **Output model of a sample** (per triad, per axis; rates are the sample means
 ω̄ = Δθ/Δt, f̄ = Δν/Δt, ᾱ = Δω/Δt):
@@ -102,8 +102,6 @@ STREAMS = ("calibration", "in_run", "temperature", "gyro_uniform", "accel_unifor
 BIAS_LAWS = ("constant", "linear", "asymptotic")
 #: relative tolerance on the sample interval
 INTERVAL_TOLERANCE = 1e-6
-#: consecutive steps without a new source epoch before it is an error (a Jacobi chain lags a few)
-STALE_LIMIT = 10
 
 # per triad: (parameter name, SI factor) of its error parameters
 _TRIAD = {
@@ -234,8 +232,8 @@ IN_HAND = 256
 DECAY_ROWS = 64
 # config: the block's switches and counters
 C_GYRO_TERMS, C_ACCEL_TERMS, C_OPTICAL, C_PROCESSES, C_RATIO, C_SAMPLES, C_FLAT, C_FAILURE_MODE, \
-    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD, C_STALE, C_SHARED_FACTOR, C_IN_RUN, C_DECAYS, C_DECAY_ROWS = \
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17
+    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD, C_SHARED_FACTOR, C_IN_RUN, C_DECAYS, C_DECAY_ROWS = \
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 14, 15, 16, 17
 # per triad s at C_TRIAD + C_TRIAD_SIZE·s: input limits, quantiser (0 off, 1 some axes, 2 all), in-run law
 # (-1 off, index in BIAS_LAWS), then whether each noise term is on
 C_TRIAD, C_TRIAD_SIZE = 18, 7
@@ -272,7 +270,7 @@ O_DTHETA, O_DV, O_OMEGA, O_F, O_MEASURED, O_TRUE, O_T = 0, 3, 6, 9, 12, 13, 14
 O_SATURATED, O_VALID = 0, 1
 # what a kernel returns: done, or done nothing because the draws in hand are too few, the sample interval has no
 # decay factors yet, or the error of the epochs
-DONE, REFILL, NEW_INTERVAL, NOT_STARTED, STALE, BAD_INTERVAL = range(6)
+DONE, REFILL, NEW_INTERVAL, NOT_STARTED, BAD_INTERVAL = range(5)
 _LINEAR = BIAS_LAWS.index("linear")
 _STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
 
@@ -319,8 +317,8 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     columns config[C_CURSOR + d], which it advances. Returns DONE; or, having done nothing,
     REFILL if a stream's draws in hand are too few for the sample, NEW_INTERVAL if the
     bias-instability decay factors of its interval are not in ``shared`` (add them, call
-    again), or the error of the epochs: NOT_STARTED, STALE (t has not moved for STALE_LIMIT
-    calls), BAD_INTERVAL (the interval is not the sample period). An epoch that has not moved
+    again), or the error of the epochs: NOT_STARTED, BAD_INTERVAL (the interval is not the
+    sample period). An epoch that has not moved
     is no sample: zero increments, not valid.
 
     ``gyro_bank``, ``accel_bank``: the true coefficients (:meth:`imu_fmu.calibration.CoefficientBank.packed`);
@@ -331,10 +329,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     if math.isnan(last):
         return NOT_STARTED
     dt = t - last
-    if dt == 0.0:  # the source has not moved: no new sample
-        config[C_STALE] += 1
-        if config[C_STALE] >= STALE_LIMIT:
-            return STALE
+    if dt == 0.0:  # the source has not moved (a held input): no new sample
         for n in range(out_f.shape[0]):
             for k in range(3):
                 out_f[n, O_DTHETA + k] = 0.0
@@ -468,7 +463,6 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
         config[C_CURSOR + d] += config[C_DRAWS + d]
     if new_reading:
         config[C_CURSOR + D_TEMPERATURE] += 1
-    config[C_STALE] = 0
     shared[S_EPOCH] = t
     return DONE
 
@@ -676,11 +670,6 @@ class ImuSensorBlock:
             self._add_decay(t - last)
         elif status == NOT_STARTED:
             raise ValueError("ImuSensor: call start() before step()")
-        elif status == STALE:
-            raise ValueError(
-                f"ImuSensor: the input epoch t_in has stayed at {t!r} s for {int(self._config[C_STALE])} steps; "
-                f"connect the source's t output (Mount.t or Trajectory.t) to t_in, and step the source at least "
-                f"as often")
         else:
             raise ValueError(
                 f"ImuSensor: sample interval {t - last!r} s (source epochs {last!r} -> {t!r}) differs from the "

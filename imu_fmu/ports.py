@@ -44,6 +44,7 @@ MOUNT_DESCRIPTIONS = {
 
 class MountPorts(Ports):
     model_name = "Mount"
+    epoch_inputs = ("t_in",)
     description = "ISA mount: second-order transfer function per axis and vibration environment (insfmu issue 4)"
     inputs = {**{name + "_in": Port(3, float, text + ", vehicle side") for name, text in SIGNALS.items()},
               "t_in": EPOCH_IN}
@@ -108,6 +109,7 @@ SENSOR_OUTPUTS = {
 
 class ImuSensorPorts(Ports):
     model_name = "ImuSensor"
+    epoch_inputs = ("t_in",)
     description = ("ISA sensor response: IEEE gyro and accelerometer output models, noise, range, "
                    "quantisation (insfmu issue 4)")
     inputs = {**{name: Port(3, float, SIGNALS[name]) for name in ("theta_b", "nu_b", "omega_ib_b", "domega_ib_b", "f_b")},

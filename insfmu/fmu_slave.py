@@ -15,10 +15,16 @@ Variable naming convention (one for all FMUs, see README "FMU variables"):
 * names carry the frame as a suffix (``r_i``, ``f_b``, ``omega_ib_b``) and datasheet units
   in the name where they are not SI (``gyro_bias_deg_h``).
 
-Errors: an exception in the block is caught here, logged with ``fmi2Error`` status
-(type, message, file and line) and ends the FMU: ``do_step`` returns False (fmi2Discard)
-from then on. It must not reach pythonfmu, whose exception path loses the message and
-corrupts the interpreter (see :meth:`BlockSlave._guarded`).
+Epoch inputs (``Ports.epoch_inputs``: the ``t_in`` of a block, the Strapdown's ``t_imu``)
+start as NaN, "not connected": a block whose epoch input is still NaN at a step takes the
+step's end t + h as the epoch of its inputs, so that an FMU alone (``fmpy.simulate_fmu``)
+treats the start values of its inputs as constant inputs sampled at its own steps.
+
+Errors: an exception in the block is caught here, logged with ``fmi2Error`` status and the
+``logStatusError`` category (type, message, file and line; to the host's logger even when
+it did not set loggingOn) and raised to pythonfmu, which returns fmi2Fatal from that call
+(fmi2ExitInitializationMode, fmi2DoStep) and every later one; :mod:`insfmu.pythonfmu_layer`
+says why not fmi2Error, and how the slave survives pythonfmu's exception path.
 """
 from __future__ import annotations
 
@@ -35,6 +41,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 from pythonfmu.enums import Fmi2Status
 
 from .ports import Port, PortArrays, Ports, element_names
+from .pythonfmu_layer import HostLogger, keep_alive
 
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
@@ -57,9 +64,9 @@ class BlockSlave(Fmi2Slave):
     ports: type[Ports] | None = None
 
     def __init_subclass__(cls, **kwargs):
-        """Guard the subclass's ``__init__`` (run by pythonfmu at fmi2Instantiate) like the
-        other entry points: an exception there is logged and fails the FMU at
-        fmi2ExitInitializationMode, instead of reaching pythonfmu. While ``insfmu build``
+        """Guard the subclass's ``__init__`` (run by pythonfmu at fmi2Instantiate): an
+        exception there fails the FMU at fmi2ExitInitializationMode (pythonfmu's own path
+        would return a null instance and no message). While ``insfmu build``
         builds the FMU it propagates, so that a broken slave is never packaged."""
         super().__init_subclass__(**kwargs)
         # pythonfmu 0.7 (PySlaveInstance.cpp, findClass) re-executes the slave script in
@@ -79,12 +86,13 @@ class BlockSlave(Fmi2Slave):
             except Exception as error:
                 if os.environ.get(BUILDING) or not hasattr(self, "failure"):
                     raise
-                self._fail("fmi2Instantiate", error)
+                self._record("fmi2Instantiate", error)   # raised at fmi2ExitInitializationMode
 
         cls.__init__ = __init__
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.host_logger = HostLogger(kwargs.get("logger"), self.instance_name)
         self.parameters: dict[str, float | int | bool | str] = {}
         self.inputs: dict[str, np.ndarray] = {}
         self.outputs: dict[str, np.ndarray] = {}
@@ -106,6 +114,8 @@ class BlockSlave(Fmi2Slave):
         #: set_<kind> writes them (:meth:`_write`)
         self.reads: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
         self.writes: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
+        #: the epoch inputs' (1,) views, NaN until an importer sets them
+        self.epoch_views: list[np.ndarray] = []
         if self.ports is None:
             return
         for name, (value, text) in self.ports.parameters().items():
@@ -114,6 +124,9 @@ class BlockSlave(Fmi2Slave):
         self.port_inputs = PortArrays(self.ports.inputs, 1)
         #: the outputs: the slave's own until the block exists, then the block's
         self.port_outputs = PortArrays(self.ports.outputs, 1)
+        self.epoch_views = [self.port_inputs.views[name] for name in self.ports.epoch_inputs]
+        for view in self.epoch_views:
+            view[...] = np.nan
         for side, arrays, ports in (("in", self.port_inputs, self.ports.inputs),
                                     ("out", self.port_outputs, self.ports.outputs)):
             for name, port in ports.items():
@@ -122,12 +135,16 @@ class BlockSlave(Fmi2Slave):
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
         variables) instead of pythonfmu's random one, so that rebuilding an unchanged
-        FMU gives the same GUID."""
+        FMU gives the same GUID; a NaN start value written as XML Schema's ``NaN``."""
         interface = self.modelName + "".join(
             f"|{v.name}:{v.value_reference}:{v.causality}:{v.variability}:{type(v).__name__}"
             for v in self.vars.values())
         self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "insfmu:" + interface)
-        return super().to_xml(model_options or {})
+        xml = super().to_xml(model_options or {})
+        for element in xml.iter("Real"):
+            if element.get("start") == "nan":
+                element.set("start", "NaN")
+        return xml
 
     # -- interface declaration ------------------------------------------------------
     def parameter(self, name: str, default: float | int | bool | str, description: str = "") -> None:
@@ -273,13 +290,34 @@ class BlockSlave(Fmi2Slave):
 
     # -- the block through its ports ------------------------------------------------
     def initialise(self) -> None:
-        """Build the block from ``self.parameters``; the outputs at the start time."""
+        """Build the block from ``self.parameters``; the outputs at the start time (an epoch
+        input still NaN, not connected, is the start time there)."""
         self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
-        self.adapter.start(self.port_inputs.views)
+        unset = [view for view in self.epoch_views if np.isnan(view[0])]
+        self._clocked(unset, self.start_time, self.adapter.start, self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
         for reads in self.reads.values():
             reads.clear()
-        self.stepping = (self.adapter.step, self.port_inputs.views)
+        if unset:   # an input may still be connected later: look at every step
+            self.stepping = (self._step_own_clock, self.port_inputs.views)
+        else:
+            self.stepping = (self.adapter.step, self.port_inputs.views)
+
+    def _step_own_clock(self, t: float, h: float, inputs) -> None:
+        """The block's step, with the epoch inputs still NaN (not connected) at t + h."""
+        self._clocked([view for view in self.epoch_views if np.isnan(view[0])], t + h, self.adapter.step,
+                      t, h, inputs)
+
+    @staticmethod
+    def _clocked(views: list, epoch: float, function: Callable, *args) -> None:
+        """``function(*args)`` with the epoch inputs ``views`` at ``epoch``, NaN again after."""
+        for view in views:
+            view[0] = epoch
+        try:
+            function(*args)
+        finally:
+            for view in views:
+                view[0] = np.nan
 
     def _step_hook(self, t: float, h: float, _inputs) -> None:
         """A test slave's step: its own ``step(t, h)``."""
@@ -292,15 +330,12 @@ class BlockSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         if self.failure is not None:
-            self.log(f"{self.instance_name}: cannot initialise after the failure: {self.failure}",
-                     Fmi2Status.error)
-            return
+            self._raise(f"{self.instance_name}: cannot initialise after the failure: {self.failure}")
         self._guarded("fmi2ExitInitializationMode", self.initialise)
 
     def do_step(self, current_time, step_size):
         if self.failure is not None:
-            self.log(f"{self.instance_name}: cannot step after the failure: {self.failure}", Fmi2Status.error)
-            return False
+            self._raise(f"{self.instance_name}: cannot step after the failure: {self.failure}")
         if self.hollow:  # no physics, but the real outputs change as a block's would: they cross as often
             if self.ports is not None and float in self.port_outputs.flat:
                 self.port_outputs.flat[float][...] = current_time + step_size
@@ -308,29 +343,37 @@ class BlockSlave(Fmi2Slave):
         try:  # as _guarded, without its call: this is every step's path
             advance, inputs = self.stepping
             advance(current_time, step_size, inputs)  # the block's step, inputs held over the interval
-        except Exception as error:
-            self._fail("fmi2DoStep", error)
-            return False
-        return True
-
-    def _guarded(self, call: str, function: Callable, *args) -> bool:
-        """Run ``function``; an exception is logged with fmi2Error status and ends the FMU.
-
-        The exception must not reach pythonfmu: its exception path corrupts the
-        interpreter's memory (pythonfmu 0.7: a later garbage collection segfaults), and it
-        drops the message. The master treats a message logged with fmi2Error as the
-        failure of the call that logged it."""
-        try:
-            function(*args)
             return True
         except Exception as error:
-            self._fail(call, error)
-            return False
+            self._record("fmi2DoStep", error)
+        self._raise(f"{self.instance_name}: fmi2DoStep: {self.failure}")   # outside the handler: no chained error
 
-    def _fail(self, call: str, error: Exception) -> None:
+    def _guarded(self, call: str, function: Callable, *args) -> None:
+        """Run ``function``; an exception ends the FMU (:meth:`_raise`)."""
+        try:
+            function(*args)
+            return
+        except Exception as error:
+            self._record(call, error)
+        self._raise(f"{self.instance_name}: {call}: {self.failure}")
+
+    def _record(self, call: str, error: Exception) -> None:
+        """Keep the failure's message (type, text, file and line)."""
         where = traceback.extract_tb(error.__traceback__)[-1]
         self.failure = f"{type(error).__name__}: {error} ({where.filename.rsplit('/', 1)[-1]}:{where.lineno})"
-        self.log(f"{self.instance_name}: {call}: {self.failure}", Fmi2Status.error)
+
+    def _raise(self, message: str) -> None:
+        """Log ``message`` as an error, then raise it through pythonfmu (fmi2Fatal)."""
+        if self.host_logger.reachable and not self.host_logger.debug_logging():
+            self.host_logger.log(int(Fmi2Status.error), "logStatusError", message)
+        else:
+            self.log(message, Fmi2Status.error, "logStatusError")
+        keep_alive(self)
+        raise FmuFailure(message)
+
+
+class FmuFailure(RuntimeError):
+    """A failed FMI call of a slave, raised to pythonfmu after its message was logged."""
 
 
 def _take(row: np.ndarray, columns: np.ndarray) -> list:

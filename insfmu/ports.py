@@ -21,7 +21,7 @@ return; the FMU hands FMI getters slices of the flat arrays (one copy per call, 
 Python getter per variable), and its inputs arrive the same way.
 
 Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :class:`PortViews`,
-:func:`flat_inputs`, :func:`element_names`, :func:`epoch`, :func:`check_not_lagging`.
+:func:`flat_inputs`, :func:`element_names`, :func:`epoch`.
 """
 from __future__ import annotations
 
@@ -83,6 +83,9 @@ class Ports:
     description: str = ""
     inputs: dict[str, Port] = {}
     outputs: dict[str, Port] = {}
+    #: the inputs that carry the epoch of the others (``t_in``): NaN in an FMU until set, the
+    #: FMU's own step end then (:mod:`insfmu.fmu_slave`)
+    epoch_inputs: tuple[str, ...] = ()
 
     @classmethod
     def parameters(cls) -> dict[str, tuple[float | int | bool | str, str]]:
@@ -125,10 +128,3 @@ def element_names(name: str, size: int | None) -> list[str]:
 def epoch(inputs: Mapping[str, np.ndarray], name: str) -> float:
     """A time input, shared by the runs: run 0's value (a float port's)."""
     return inputs[name].item(0)
-
-
-def check_not_lagging(name: str, value: float, t: float, h: float, tolerance: float, hint: str) -> None:
-    """A block's time input must not lag its step [t, t + h] (it would process stale
-    inputs); ``hint`` says what to connect."""
-    if value < t - tolerance * max(1.0, abs(t)):
-        raise ValueError(f"input {name}={value!r} s lags the step [{t!r}, {t + h!r}] s: {hint}")

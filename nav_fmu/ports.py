@@ -13,20 +13,23 @@ the same names. Nothing is random: no ``seed``. Inputs, unit u = 1, 2 (from ImuS
 ``strapdown.ssv`` (the Aldebaran release state and the settings, see
 :mod:`nav_fmu.handover`). Inputs ``dtheta_b[3] dv_b[3]`` (corrected increments over the
 INS interval that ends at ``t_imu``), ``t_imu``, and the GNSS fix ``fix_r_i[3] fix_v_i[3]
-fix_t fix_count fix_valid`` (a new fix when ``fix_count`` changes). It steps at the rate
-of its increments source; each step processes the increments on its inputs, which must
-end at the step's start (Jacobi master) or end (Gauss-Seidel).
+fix_t fix_count fix_valid`` (a new fix when ``fix_count`` changes). Each step processes
+the increments on its inputs at their own epoch ``t_imu``, however late they arrive (one
+or more steps under Jacobi coupling or libcosim): a ``t_imu`` that has not moved is a held
+input (no new interval), one that moved by more than the increments' period is refused
+(samples missed: step the Strapdown at the rate of its increments source). A fix is
+applied when the state's epoch reaches the fix's epoch ``fix_t``.
 """
 from __future__ import annotations
 
 from operator import itemgetter
 
-from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch, flat_inputs
+from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
 from nav_fmu import sensor_correction as correction
 from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
     SETTINGS, SensorCorrectionBlock
-from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
+from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
     default_parameters as strapdown_defaults
 
 UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]"),
@@ -48,6 +51,7 @@ CORRECTION_DESCRIPTIONS = {
 
 class SensorCorrectionPorts(Ports):
     model_name = "SensorCorrection"
+    epoch_inputs = ("t_in",)
     description = ("Sensor correction: inversion of the ISA output models with the calibrated coefficients "
                    "(Newton-Raphson), dual-ISA averaging and failure isolation (insfmu issue 5)")
     inputs = {**{f"{name}_{u}": Port(port.size, port.kind, port.description.format(u=u))
@@ -114,6 +118,7 @@ STRAPDOWN_DESCRIPTIONS = {
 
 class StrapdownPorts(Ports):
     model_name = "Strapdown"
+    epoch_inputs = ("t_imu",)
     description = ("Strapdown INS in ECI with coning/sculling compensation and GNSS hybridisation "
                    "(insfmu issue 5)")
     inputs = {"dtheta_b": Port(3, float, "angle increment over the INS interval, body [rad]"),
@@ -139,8 +144,6 @@ class StrapdownPorts(Ports):
         return self.block.outputs_at_start()
 
     def step(self, t, h, inputs):
-        if self.block.advance(inputs["dtheta_b"], inputs["dv_b"], inputs["t_imu"], inputs["fix_count"],
-                              inputs, t):   # the other fix inputs by name
-            check_not_lagging("t_imu", epoch(inputs, "t_imu"), t, h, EPOCH_TOLERANCE,
-                              "connect t_imu to the epoch of the increments and step the Strapdown at their rate")
+        self.block.advance(inputs["dtheta_b"], inputs["dv_b"], inputs["t_imu"], inputs["fix_count"],
+                           inputs)   # the other fix inputs by name
         return self.out.views

@@ -96,18 +96,23 @@ FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_count", "fix_valid")
 # g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
 R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
 # and a last row ``shared`` (one array argument less): the coning coefficients, the loop tolerance,
-# the epoch of the state, the epoch of the first queued GNSS fix (∞: none), then the window's M Δt;
-C1, C2, TOLERANCE, EPOCH, NEXT_FIX, WINDOW_DT = range(6)
+# the epoch of the state, the epoch of the first queued GNSS fix (∞: none), the increments' period
+# (their first interval; 0 before it), then the window's M Δt;
+C1, C2, TOLERANCE, EPOCH, NEXT_FIX, PERIOD, WINDOW_DT = range(7)
 # ``counters`` ints: the settings, the counters, the history's [head, count], the output columns,
 # then from RUNS two per run: the last fix_count seen, and whether this step brought a new fix
 (CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, STORED, WINDOW_COUNT, HEAD, COUNT,
  OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, RUNS) = range(18)
 LAST_COUNT, NEW = 0, 1
 # what the step kernel did: an interval (with flags: a new fix arrived, the first queued fix is
-# due), or nothing, because the inputs have other shapes, t_imu lags the step, t_imu has not
-# advanced, or the history is not sized yet
+# due), or nothing, because the inputs have other shapes, the interval is not the increments'
+# period (samples were missed: a gap), t_imu has not advanced (a held input), the history is
+# not sized yet, or t_imu went back (or is NaN)
 STEPPED, NEW_FIX, FIX_DUE = 0, 1, 2
-BAD_INPUTS, LAGGING, NOT_ADVANCED, NO_HISTORY = 4, 8, 16, 32
+BAD_INPUTS, GAP, NOT_ADVANCED, NO_HISTORY, BACKWARD = 4, 8, 16, 32, 64
+#: relative difference of an interval from the period beyond which it is a gap (the epochs'
+#: differences vary by rounding errors, about 1e-12 relative at the mission's end)
+PERIOD_TOLERANCE = 1e-6
 
 
 def default_parameters() -> dict:
@@ -193,14 +198,16 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
 
 
 @kernel
-def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
+def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
     (t_imu), in place; what it did (:data:`STEPPED` with the flags :data:`NEW_FIX`, new
     fixes marked in the runs' NEW counters, and :data:`FIX_DUE`; or, changing nothing,
     :data:`BAD_INPUTS` … :data:`NO_HISTORY`).
 
     Inputs: ``d_theta``, ``d_nu`` (N, 3), ``fix_count`` (N,) (a new fix when it changed and
-    is positive), ``earliest``: the start of the master's step, which t_imu must not lag.
+    is positive). The interval is the epoch's advance since the last one, whatever the master's
+    step: an epoch that has not moved is a held input (no new sample), one that moved by other
+    than the increments' period means missed samples (:data:`GAP`).
     Per run: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
     Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
     :func:`insfmu.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
@@ -215,11 +222,13 @@ def step_kernel(earliest, d_theta, d_nu, epoch, fix_count, state, counters, hist
             or fix_count.shape[0] != n_runs or epoch.shape[0] < 1):
         return BAD_INPUTS
     t_imu = epoch[0]
-    if t_imu < earliest - EPOCH_TOLERANCE * max(1.0, abs(earliest)):   # insfmu.ports.check_not_lagging
-        return LAGGING
     dt = t_imu - shared[EPOCH]
+    if dt < -EPOCH_TOLERANCE or dt != dt:
+        return BACKWARD
     if not dt > EPOCH_TOLERANCE:
         return NOT_ADVANCED
+    if shared[PERIOD] > 0.0 and abs(dt - shared[PERIOD]) > PERIOD_TOLERANCE * shared[PERIOD]:
+        return GAP
     capacity = history.shape[0]
     if capacity == 0:
         return NO_HISTORY
@@ -354,12 +363,9 @@ class StrapdownBlock:
         mode = str(p["hybridisation"])
         velocity_update = bool(p["velocity_update"])
         t_v = float(p["t_velocity_update"])
-        if mode != "free" and velocity_update:
-            stop = "∞" if t_stop is None else f"{t_stop:.9g}"
-            if t_v < t_start - EPOCH_TOLERANCE or (t_stop is not None and t_v > t_stop + EPOCH_TOLERANCE):
-                raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s is outside the run "
-                                 f"[{t_start:.9g}, {stop}] s: give a time inside it, or set "
-                                 f"velocity_update=false")
+        if not math.isfinite(t_v):   # a time past the stop (or before the start) is not an error
+            raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s: give a finite time (the velocity "
+                             f"updates start at the first fix past it)")
         order = check_order(str(p["coning"]))
         self.hybridisation = Hybridisation(mode, velocity_update, t_v, int(p["velocity_update_fixes"]), n,
                                            float(t_start), self.translate, self.gravity)
@@ -459,26 +465,34 @@ class StrapdownBlock:
         return self.outputs
 
     def advance(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: np.ndarray, fix_count: np.ndarray,
-                fix: Mapping[str, np.ndarray] | None, earliest: float = -math.inf) -> bool:
+                fix: Mapping[str, np.ndarray] | None) -> None:
         """:meth:`step` on the inputs as the Ports hold them: ``d_theta_b``, ``d_nu_b`` (N, 3)
         and ``fix_count`` (N,) arrays (others are converted), ``t_imu`` an array whose first
         element is the epoch; ``fix`` holds the other fix inputs (read when a fix is new).
-        True, changing nothing, if t_imu lags ``earliest`` (the caller raises); False once
-        the outputs are updated."""
-        status = step_kernel(earliest, d_theta_b, d_nu_b, t_imu, fix_count, self.kernel_state, self.counters,
+        Raises ValueError, changing nothing, on a gap (increments missed) or an epoch that
+        went back."""
+        status = step_kernel(d_theta_b, d_nu_b, t_imu, fix_count, self.kernel_state, self.counters,
                              self._history_table, self.out_f, self.out_i)
         if status == STEPPED:
-            return False
-        if status == LAGGING:
-            return True
+            return
         n = self.n_runs
         if status == BAD_INPUTS:
             return self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
                                 np.array([float(np.asarray(t_imu).flat[0])]),
-                                _runs_of(fix_count, n, None, np.int64), fix, earliest)
+                                _runs_of(fix_count, n, None, np.int64), fix)
         if status == NO_HISTORY:
             self._make_history(float(t_imu[0]) - self.t)
-            return self.advance(d_theta_b, d_nu_b, t_imu, fix_count, fix, earliest)
+            return self.advance(d_theta_b, d_nu_b, t_imu, fix_count, fix)
+        if status == GAP:
+            period = float(self.shared[PERIOD])
+            raise ValueError(f"Strapdown: t_imu went from {self.t!r} to {float(t_imu[0])!r} s, an interval of "
+                             f"{float(t_imu[0]) - self.t!r} s, but the increments cover one period of "
+                             f"{period!r} s: samples were missed; step the Strapdown at least every {period!r} s "
+                             f"(the rate of its increments source)")
+        if status == BACKWARD:
+            raise ValueError(f"Strapdown: the input epoch t_imu={float(t_imu[0])!r} s is before the state's "
+                             f"epoch {self.t!r} s (or NaN): connect t_imu to the epoch of the increments "
+                             f"(SensorCorrection.t)")
         if status == NOT_ADVANCED:
             self.outputs["loop_iterations"][...] = 0
             self.runs[:, NEW] = (fix_count != self.runs[:, LAST_COUNT]) & (fix_count > 0)
@@ -496,9 +510,9 @@ class StrapdownBlock:
             self.g_i[...] = self.history.g[newest]
             self._set_state_outputs()
         self.shared[NEXT_FIX] = hybridisation.pending[0].t if hybridisation.pending else math.inf
-        return False
 
     def _make_history(self, dt: float) -> None:
+        self.shared[PERIOD] = dt
         capacity = int(np.ceil(self.history_duration / dt)) + 2
         self.history = History(capacity, self.n_runs, self.counters[HEAD:COUNT + 1])
         self._history_table = self.history.table

@@ -66,7 +66,9 @@ sys.path = [p for p in sys.path if p not in ("", {root!r})]
 import fmpy
 fmpy.simulate_fmu({fmu!r}, stop_time=0.005, step_size=0.005, output_interval=0.005)
 import insfmu
-print(insfmu.__file__)
+print(insfmu.__file__, flush=True)
+import os
+os._exit(0)  # pythonfmu's library may corrupt the heap at finalisation (README, Known limits)
 """
 
 

@@ -346,11 +346,11 @@ def test_sample_interval_comes_from_the_epochs():
     assert out["valid"][0] and np.all(out["dtheta"] == 1)
     with pytest.raises(ValueError, match=r"sample interval 0\.0099.* differs from the sample period .*0\.005 s"):
         block.step(0.015, np.ones(3), np.ones(3), np.zeros(3))
-    stuck = sensor()
-    stuck.start(0.0, np.zeros(3), np.zeros(3), np.zeros(3))
-    with pytest.raises(ValueError, match=r"t_in has stayed at 0\.0 s for 10 steps; connect the source's t output"):
-        for _ in range(10):
-            stuck.step(0.0, np.zeros(3), np.zeros(3), np.zeros(3))
+    held = sensor()   # a held epoch is no new sample, however long it is held
+    held.start(0.0, np.zeros(3), np.zeros(3), np.zeros(3))
+    for _ in range(50):
+        out = held.step(0.0, np.ones(3), np.ones(3), np.zeros(3))
+        assert not out["valid"][0] and np.all(out["dtheta"] == 0)
 
 
 # --- presets and parameters ---------------------------------------------------------------------

@@ -104,7 +104,8 @@ def test_exception_in_an_fmu_names_component_call_time_and_message(test_fmus):
     with pytest.raises(SimulationError) as caught:
         run(_faulty(test_fmus, 1))
     message = str(caught.value)
-    assert "component 'bad': fmi2DoStep at t = 0.5 s logged fmi2Error and returned fmi2Discard" in message
+    # pythonfmu 0.7 returns fmi2Fatal for every Python exception (insfmu.pythonfmu_layer)
+    assert "component 'bad': fmi2DoStep at t = 0.5 s returned fmi2Fatal" in message
     assert "RuntimeError: deliberate failure at t = 0.5" in message
     assert caught.value.partial.time[-1] == pytest.approx(0.5)
 
@@ -118,14 +119,14 @@ def test_discard_ends_the_run_with_a_message(test_fmus):
 
 
 def test_failure_at_initialisation_is_reported(test_fmus):
-    with pytest.raises(SimulationError, match=r"(?s)fmi2ExitInitializationMode at t = 0 s logged fmi2Error and returned fmi2Ok.*"
+    with pytest.raises(SimulationError, match=r"(?s)fmi2ExitInitializationMode at t = 0 s returned fmi2Fatal.*"
                                               r"ValueError: parameter t_fail: bad value for the test"):
         run(_faulty(test_fmus, 3))
 
 
 def test_failure_while_instantiating_is_reported(test_fmus, monkeypatch):
     monkeypatch.setenv("FAULTY_FAIL_INIT", "1")
-    with pytest.raises(SimulationError, match=r"(?s)'bad': fmi2\w+ at t = 0 s logged fmi2Error.*"
+    with pytest.raises(SimulationError, match=r"(?s)'bad': fmi2ExitInitializationMode at t = 0 s returned fmi2Fatal.*"
                                               r"RuntimeError: cannot declare the interface"):
         run(_faulty(test_fmus, 0))
 

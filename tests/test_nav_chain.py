@@ -105,13 +105,19 @@ def test_hybridised_chain_through_the_master_matches_the_block(fmus):
 
 def test_bad_configuration_is_reported_at_initialisation(fmus):
     with pytest.raises(SimulationError, match=r"(?s)'Strapdown': fmi2ExitInitializationMode.*"
-                                              r"t_velocity_update=137.0 s is outside the run \[0, 2\] s"):
-        chain(fmus, {}, stop="2")
+                                              r"t_velocity_update=nan s: give a finite time"):
+        chain(fmus, {"t_velocity_update": float("nan")}, stop="2")
+    chain(fmus, {}, stop="2")   # t_velocity_update = 137 s past the stop time: not an error
     with pytest.raises(SimulationError, match=r"(?s)'Gnss': fmi2ExitInitializationMode.*latency=1.5 s"):
         chain(fmus, {"hybridisation": "free"}, {**PERFECT_GNSS, "latency": 1.5}, stop="2")
 
 
-def test_an_unconnected_imu_epoch_is_reported(fmus):
+def test_an_unconnected_imu_epoch_is_the_strapdowns_own_clock(fmus):
+    """t_imu not connected (NaN, its start value): the Strapdown navigates on its zero
+    increments at its own steps, a free fall from the release state."""
     product, _ = fmus
-    with pytest.raises(SimulationError, match=r"(?s)'Strapdown': fmi2DoStep.*t_imu=0.0 s lags the step"):
-        run(scenario([component(product, "Strapdown", "Strapdown", INS_STEP, {"hybridisation": "free"})], stop="1"))
+    result = run(scenario([component(product, "Strapdown", "Strapdown", INS_STEP, {"hybridisation": "free"})],
+                          stop="1"))
+    assert result.column("Strapdown.t")[-1] == pytest.approx(1.0, abs=1e-12)
+    v = columns(result, "Strapdown.v_i")
+    assert np.linalg.norm(v[-1] - v[0]) == pytest.approx(9.8, rel=0.01)   # 1 s of gravity alone

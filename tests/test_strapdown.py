@@ -253,8 +253,7 @@ def test_j2_versus_j4_velocity_difference_at_145_s_is_of_the_order_of_mm_per_s()
     ({"coning": "4-sample"}, r"coning='4-sample': valid orders are 'none', '2-sample', '3-sample', 'savage'"),
     ({"gravity_order": 5}, r"gravity_order=5: valid orders are \(0, 2, 3, 4\)"),
     ({"hybridisation": "kalman"}, r"hybridisation='kalman': valid modes are 'free', 'position', 'modified'"),
-    ({"t_velocity_update": 500.0}, r"t_velocity_update=500.0 s is outside the run \[0, 400\] s"),
-    ({"t_velocity_update": -1.0}, r"t_velocity_update=-1.0 s is outside the run"),
+    ({"t_velocity_update": float("nan")}, r"t_velocity_update=nan s: give a finite time"),
     ({"velocity_update_fixes": 0}, r"velocity_update_fixes=0"),
     ({"loop_tolerance": 0.0}, r"loop_tolerance=0.0 m: give a positive value"),
     ({"history_duration": -1.0}, r"history_duration=-1.0 s"),
@@ -297,18 +296,32 @@ def _ports_and_inputs(n_runs=1, parameters=FREE):
     return StrapdownPorts(parameters, set(parameters), n_runs, 0.0, 10.0), PortArrays(StrapdownPorts.inputs, n_runs)
 
 
-def test_a_lagging_t_imu_is_an_error_naming_the_input_and_changes_nothing():
-    ports, inputs = _ports_and_inputs()
-    inputs.views["dtheta_b"][...] = 1e-3
-    inputs.views["t_imu"][...] = 0.005
-    ports.step(0.0, 0.005, inputs.views)
-    before = ports.out.flat[float].copy(), ports.out.flat[int].copy()
-    with pytest.raises(ValueError, match=r"input t_imu=0.005 s lags the step \[0.01, 0.015\] s: connect t_imu"):
-        ports.step(0.01, 0.005, inputs.views)
-    assert np.array_equal(ports.out.flat[float], before[0]) and np.array_equal(ports.out.flat[int], before[1])
-    inputs.views["t_imu"][...] = 0.015
-    ports.step(0.01, 0.005, inputs.views)
-    assert ports.out.views["t"][0] == 0.015
+def test_late_increments_are_processed_at_their_epoch_a_held_one_is_no_interval_a_gap_an_error():
+    """Jacobi coupling or libcosim hand the increments over one or more steps late: the
+    Strapdown integrates them at their own epoch t_imu, whatever the step it is in."""
+    late, inputs = _ports_and_inputs()
+    on_time, same = _ports_and_inputs()
+    for views in (inputs.views, same.views):
+        views["dtheta_b"][...], views["dv_b"][...], views["t_imu"][...] = 1e-3, 0.1, 0.005
+    on_time.step(0.0, 0.005, same.views)
+    late.step(0.02, 0.005, inputs.views)   # four steps late
+    assert np.array_equal(late.out.flat[float], on_time.out.flat[float])
+    assert late.out.views["t"][0] == 0.005
+    held = late.out.flat[float].copy()
+    late.step(0.025, 0.005, inputs.views)  # held: same epoch, no new interval
+    assert np.array_equal(late.out.flat[float], held) and late.out.views["loop_iterations"][0] == 0
+    before = late.out.flat[float].copy(), late.out.flat[int].copy()
+    inputs.views["t_imu"][...] = 0.015     # one sample of 5 ms missed
+    with pytest.raises(ValueError, match=r"t_imu went from 0.005 to 0.015 s.*one period of 0.005 s: samples were "
+                                         r"missed; step the Strapdown at least every 0.005 s"):
+        late.step(0.03, 0.005, inputs.views)
+    assert np.array_equal(late.out.flat[float], before[0]) and np.array_equal(late.out.flat[int], before[1])
+    inputs.views["t_imu"][...] = 0.0
+    with pytest.raises(ValueError, match=r"t_imu=0.0 s is before the state's epoch 0.005 s"):
+        late.step(0.03, 0.005, inputs.views)
+    inputs.views["t_imu"][...] = 0.01
+    late.step(0.03, 0.005, inputs.views)
+    assert late.out.views["t"][0] == 0.01
 
 
 def test_ports_inputs_of_other_shapes_are_converted_and_a_wrong_run_count_is_an_error():
