@@ -3,7 +3,7 @@
 Each FMU bundles what it may import from this repository — the ``insfmu`` package and
 the four family folders (a block of one family may use another's models, e.g. the
 sensor correction inverts the sensor models of ``imu_fmu``) — so a host needs only
-Python with numpy and scipy. pythonfmu loads a
+Python with numpy, scipy and numba (insfmu.host_env). pythonfmu loads a
 slave as a module named after its script, so script names must be unique across the
 folders (checked here, before anything is written).
 """

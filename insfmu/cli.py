@@ -142,6 +142,8 @@ def cmd_validate(args) -> int:
 
 def cmd_info(args) -> int:
     from .ssp import SspError, model_description
+    if args.host_env:
+        return _print_host_env()
     path = Path(args.fmu)
     if not path.is_file():
         raise SspError(f"{path}: no such FMU file")
@@ -157,6 +159,15 @@ def cmd_info(args) -> int:
         print(f"{v.name:32} {v.causality:10} {v.type:8} {str(v.start if v.start is not None else ''):>14}  "
               f"{v.description or ''}")
     return 0
+
+
+def _print_host_env() -> int:
+    from .host_env import host_environment
+    environment = host_environment()
+    print("\n".join(environment.lines()))
+    for problem in environment.problems:
+        print(f"insfmu info --host-env: {problem}", file=sys.stderr)
+    return 1 if environment.problems else 0
 
 
 def cmd_report(args) -> int:
@@ -230,8 +241,12 @@ def parser() -> argparse.ArgumentParser:
     regress.add_argument("--update", action="store_true", help="rewrite the references, printing what changed")
     regress.add_argument("--fmus", help="take the FMUs from this folder instead of the scenarios' sources")
     regress.set_defaults(func=cmd_regress)
-    info = commands.add_parser("info", help="list an FMU's variables")
-    info.add_argument("fmu")
+    info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
+    what = info.add_mutually_exclusive_group(required=True)
+    what.add_argument("fmu", nargs="?", help="an .fmu file: list its variables")
+    what.add_argument("--host-env", action="store_true",
+                      help="print what a non-Python FMI host (C, Simulink, ...) needs on Linux to run the FMUs "
+                           "with this Python, as shell lines")
     info.set_defaults(func=cmd_info)
     return main
 

@@ -1,14 +1,17 @@
 """The insfmu command: run writes result.csv and summary.json; bad input exits 2 with a message."""
 import json
+import os
 from fractions import Fraction
+from pathlib import Path
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from insfmu import ssp
+from insfmu import host_env, ssp
 from insfmu.cli import main
+from insfmu.host_env import host_environment
 from insfmu.results import read_csv
 
 from conftest import component, scenario
@@ -83,3 +86,42 @@ def test_validate_and_info_describe_what_they_read(chain, test_fmus, capsys):
 def test_help_of_every_command(command):
     done = subprocess.run([sys.executable, "-m", "insfmu.cli", *command, "--help"], capture_output=True, text=True)
     assert done.returncode == 0 and "usage: insfmu" in done.stdout
+
+
+def test_host_env_prints_export_lines_of_this_python(capsys):
+    """The printout, run by a shell, gives the values of insfmu.host_env (what
+    tests/test_c_host.py runs the C host with): this Python's home and the folder of numpy."""
+    environment = host_environment()
+    assert main(["info", "--host-env"]) == (1 if environment.problems else 0)
+    out = capsys.readouterr().out
+    shell = subprocess.run(["sh", "-c", f'{out}\nprintf "%s\\n%s" "$PYTHONHOME" "$PYTHONPATH"'],
+                           capture_output=True, text=True, env={})
+    home, path = shell.stdout.split("\n")
+    assert {"PYTHONHOME": home, "PYTHONPATH": path} == environment.variables()
+    assert home == sys.base_prefix and str(Path(np.__file__).parent.parent) in path.split(os.pathsep)
+    if environment.libpython:
+        assert f"LD_PRELOAD={environment.libpython} HOST" in out and Path(environment.libpython).is_file()
+
+
+def test_host_env_finds_libpython_from_sysconfig(monkeypatch, tmp_path, capsys):
+    (tmp_path / "x86_64-linux-gnu").mkdir()
+    (tmp_path / "x86_64-linux-gnu" / "libpython3.11.so.1.0").write_bytes(b"")
+    config = {"Py_ENABLE_SHARED": 1, "LIBDIR": str(tmp_path), "INSTSONAME": "libpython3.11.so.1.0",
+              "LDLIBRARY": "libpython3.11.so", "MULTIARCH": "x86_64-linux-gnu"}
+    monkeypatch.setattr(host_env.sysconfig, "get_config_var", config.get)
+    assert host_environment().libpython == str(tmp_path / "x86_64-linux-gnu" / "libpython3.11.so.1.0")
+    config["MULTIARCH"] = None  # none of the names is there
+    assert main(["info", "--host-env"]) == 1
+    err = capsys.readouterr().err
+    assert f"no shared libpython found: none of {tmp_path / 'libpython3.11.so.1.0'}" in err
+
+
+def test_host_env_says_what_to_do_without_a_shared_python(monkeypatch, capsys):
+    monkeypatch.setattr(host_env.sysconfig, "get_config_var", {"Py_ENABLE_SHARED": 0}.get)
+    monkeypatch.setattr(host_env, "PACKAGES", ("numpy", "no_such_package"))
+    assert main(["info", "--host-env"]) == 1
+    captured = capsys.readouterr()
+    assert "LD_PRELOAD" not in captured.out and "# PROBLEM: this Python" in captured.out
+    assert "is built without a shared libpython (sysconfig Py_ENABLE_SHARED = 0)" in captured.err
+    assert "--enable-shared" in captured.err
+    assert "no_such_package is not installed" in captured.err and "export PYTHONPATH=" in captured.out
