@@ -35,8 +35,10 @@ LINKS = [(f"{x}[{k}]", f"{x}[{k}]") for x in ("f_b", "omega_ib_b", "domega_ib_b"
          for k in (1, 2, 3)] + [("t", "t_in")]
 IMU_OUTPUTS = [f"{x}[{k}]" for x in ("dtheta", "dv", "omega_meas", "f_meas") for k in (1, 2, 3)] + \
     ["temperature_measured", "temperature_true", "t"]
-#: what is compared at every communication point, after the time
-PRINTED = [("ImuSensor", name) for name in IMU_OUTPUTS] + [("Trajectory", source) for source, _ in LINKS]
+#: what is compared at every communication point, after the time: the ImuSensor's outputs,
+#: the Trajectory's outputs and the ImuSensor's inputs as it holds them (read back)
+PRINTED = [("ImuSensor", name) for name in IMU_OUTPUTS] + [("Trajectory", source) for source, _ in LINKS] + \
+    [("ImuSensor", target) for _, target in LINKS]
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +151,7 @@ def run_fmpy(fmus, parameters) -> np.ndarray:
 def first_difference(a: np.ndarray, b: np.ndarray) -> str:
     row, column = np.argwhere(a.view(np.int64) != b.view(np.int64))[0]
     label = "time" if column == 0 else ".".join(PRINTED[column - 1])
-    return f"first at t = {a[row, 0]!r}, {label}: C {a[row, column]!r}, fmpy {b[row, column]!r}"
+    return f"first at t = {float(a[row, 0])!r}, {label}: C {float(a[row, column])!r}, fmpy {float(b[row, column])!r}"
 
 
 def test_c_host_runs_the_fmus_bit_for_bit_as_fmpy(host, case, tmp_path):
