@@ -142,9 +142,10 @@ def run_fmpy(fmus, parameters) -> np.ndarray:
             slaves["ImuSensor"].doStep(t, 1 / 200)
             rows.append(row((n + 1) / 200))
     finally:
-        for slave in slaves.values():
+        for slave in slaves.values():  # freed as the master frees them: the library stays loaded
             slave.terminate()
-            slave.freeInstance()
+            slave.fmi2FreeInstance(slave.component)
+            slave.component = None
     return np.array(rows)
 
 
