@@ -42,6 +42,7 @@ from pythonfmu.enums import Fmi2Status
 
 from .ports import Port, PortArrays, Ports, element_names
 from .pythonfmu_layer import HostLogger, keep_alive
+from .seeding import component_seed
 
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
@@ -289,10 +290,20 @@ class BlockSlave(Fmi2Slave):
                 description=description or None, getter=getter, setter=setter), nested=False)
 
     # -- the block through its ports ------------------------------------------------
+    def block_parameters(self) -> dict[str, float | int | bool | str]:
+        """The parameters as the block takes them. The FMU parameter ``seed`` is the run
+        seed; the block's is this instance's own, ``component_seed(seed, instance name)``
+        (:mod:`insfmu.seeding`): every host names the instance at fmi2Instantiate, so two
+        instances draw different streams under any master."""
+        parameters = dict(self.parameters)
+        if "seed" in parameters:
+            parameters["seed"] = component_seed(parameters["seed"], self.instance_name)
+        return parameters
+
     def initialise(self) -> None:
-        """Build the block from ``self.parameters``; the outputs at the start time (an epoch
-        input still NaN, not connected, is the start time there)."""
-        self.adapter = self.ports(dict(self.parameters), set(self.assigned), 1, self.start_time, self.stop_time)
+        """Build the block from :meth:`block_parameters`; the outputs at the start time (an
+        epoch input still NaN, not connected, is the start time there)."""
+        self.adapter = self.ports(self.block_parameters(), set(self.assigned), 1, self.start_time, self.stop_time)
         unset = [view for view in self.epoch_views if np.isnan(view[0])]
         self._clocked(unset, self.start_time, self.adapter.start, self.port_inputs.views)
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays

@@ -7,7 +7,7 @@ class Counter(BlockSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.parameter("seed", 0, "run seed given by the master")
+        self.parameter("seed", 0, "run seed (seed_out: the stream seed derived from it)")
         self.u = self.input("u")
         self.n = self.output("n", kind=int)
         self.t = self.output("t")
@@ -16,7 +16,7 @@ class Counter(BlockSlave):
 
     def initialise(self):
         self.t[0] = self.start_time
-        self.seed_out[0] = self.parameters["seed"]
+        self.seed_out[0] = self.block_parameters()["seed"]
 
     def step(self, t, h):
         self.n[0] += 1
