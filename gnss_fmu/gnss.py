@@ -35,8 +35,8 @@ whose epoch lies in [start, end) is released with ``fix_valid`` false (the recei
 no solution). The default "0 35" is the source's gap after release: 5 s near the fighter
 plus 30 s acquisition (DESIGN §6).
 
-**Seeds**: ``seed`` (the master gives each component its own, :mod:`insfmu.seeding`) is
-split into four independent streams (position white, position Markov, velocity white,
+**Seeds**: ``seed`` (the FMU derives it from the run seed and its instance name,
+:mod:`insfmu.seeding`) is split into four independent streams (position white, position Markov, velocity white,
 velocity Markov: :class:`insfmu.random_streams.RandomStreams`), so that one term's
 parameters never change another's draws; one seed per run gives run k the draws of a
 one-run block seeded alike (the batch engine's lanes). Draws are made at every epoch, inside outages

@@ -1,9 +1,9 @@
 """The interfaces (:class:`insfmu.ports.Ports`) of the Mount and ImuSensor blocks.
 
-**Mount** (:class:`imu_fmu.mount.MountBlock`): parameters ``seed`` (the vibration phases;
-set by the master) and every parameter of ``imu_fmu/presets/mount_rigid.ssv`` with that
-file's value as its start value (rigid, K = 1, no vibration: the outputs are the inputs
-bit for bit). Outputs ``f_b[3] omega_ib_b[3] domega_ib_b[3] theta_b[3] nu_b[3] t``: the
+**Mount** (:class:`imu_fmu.mount.MountBlock`): parameters ``seed`` (the run seed of the
+vibration phases, :mod:`insfmu.seeding`) and every parameter of
+``imu_fmu/presets/mount_rigid.ssv`` with that file's value as its start value (rigid,
+K = 1, no vibration: the outputs are the inputs bit for bit). Outputs ``f_b[3] omega_ib_b[3] domega_ib_b[3] theta_b[3] nu_b[3] t``: the
 signals as felt at the ISA, with the running integrals of the filtered signals and the
 epoch passed on; they carry the names the ImuSensor's inputs have. FMI names are unique
 within an FMU, so the inputs carry the suffix ``_in`` (connect
@@ -54,7 +54,7 @@ class MountPorts(Ports):
 
     @classmethod
     def parameters(cls):
-        return {"seed": (0, "random seed of the vibration phases (set by the master)"),
+        return {"seed": (0, "run seed of the vibration phases: the FMU draws from component_seed(seed, instance name)"),
                 **{name: (value, MOUNT_DESCRIPTIONS.get(name, "")) for name, value in mount_defaults().items()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):

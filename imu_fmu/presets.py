@@ -85,7 +85,7 @@ _DESCRIPTIONS = {
     "failure_duration_s": "failure duration [s] (0: until the end)",
     "failure_magnitude": "bias step [rad/s or m/s2], or noise-burst standard deviation per sample [rad/s or m/s2]",
     "preset": "ISA preset the parameters start from (imu_fmu/presets/<preset>.ssv); changed parameters override it",
-    "seed": "random seed (the master derives it from the run seed and the component name)",
+    "seed": "run seed: the FMU draws from component_seed(seed, instance name) (insfmu.seeding)",
 }
 
 

@@ -10,11 +10,13 @@ of the source's outputs taken when its component steps.
 
 Runs ("lanes"): lane k runs with the run seed ``seed_k`` (:func:`run_seeds`); every
 component with a ``seed`` parameter the scenario leaves free gets
-``component_seed(seed_k, name)`` in lane k, as the master gives it to the FMU in a run of
-seed ``seed_k``, and the blocks draw per-run streams (:mod:`insfmu.random_streams`). So
-lane k and an FMU run of seed ``seed_k`` compute the same numbers (the equality test of
-issue 7). A component whose draws and inputs are the same in every lane (no free seed, its
-sources alike: the Trajectory) is stepped once, N = 1, and its outputs feed all lanes.
+``component_seed(seed_k, name)`` in lane k, what its FMU, named after the component,
+derives from the run seed ``seed_k`` the master sets (:mod:`insfmu.seeding`), and a bound
+``seed`` S gives ``component_seed(S, name)`` in every lane; the blocks draw per-run
+streams (:mod:`insfmu.random_streams`). So lane k and an FMU run of seed ``seed_k``
+compute the same numbers (the equality test of issue 7). A component whose draws and
+inputs are the same in every lane (no free seed, its sources alike: the Trajectory) is
+stepped once, N = 1, and its outputs feed all lanes.
 
 What a batch keeps is decided by the observers given to :func:`run_lanes`, called at each
 recorded tick (:class:`LaneRecorder` keeps whole time series of a few lanes;
@@ -40,7 +42,7 @@ from .master import Result
 from .ports import Ports, element_names
 from .scenario import Component, Scenario
 from .schedule import make_schedule
-from .seeding import component_seed
+from .seeding import MAX_SEED, component_seed
 
 #: FMU model name → its block's ports (module:class)
 BLOCKS = {"Trajectory": "trajectory_fmu.ports:TrajectoryPorts", "Mount": "imu_fmu.ports:MountPorts",
@@ -59,8 +61,9 @@ def run_seeds(seed: int, runs: int) -> list[int]:
     run and ``insfmu run --seed <seed + k>`` replays lane k through the FMUs."""
     if runs < 1:
         raise BatchError(f"runs={runs}: give at least one run")
-    if seed < 0 or seed + runs - 1 >= 2 ** 32:
-        raise BatchError(f"seed={seed}: the run seeds seed … seed + runs − 1 must lie in [0, 2**32)")
+    if seed < 0 or seed + runs - 1 > MAX_SEED:
+        raise BatchError(f"seed={seed}: the run seeds seed … seed + runs − 1 must lie in [0, {MAX_SEED}] "
+                         f"(the FMUs' parameter seed is an FMI Integer)")
     return [seed + k for k in range(runs)]
 
 
@@ -166,11 +169,12 @@ class Observer(Protocol):
     def record(self, row: int, time: float, lanes: Lanes) -> None: ...
 
 
-def _parameters(component: Component, ports: type[Ports], seeds: Sequence[int] | None):
-    """(values, assigned) as the FMU of ``component`` would hold them in these lanes:
-    start values overridden by the scenario's, converted to the parameter's type, and the
-    master's seed per lane when the scenario leaves ``seed`` free (``seeds`` None: the
-    block is stepped once)."""
+def _parameters(component: Component, ports: type[Ports], seeds: Sequence[int]):
+    """(values, assigned) as the FMU of ``component`` would hand them to its block in
+    lanes of run seeds ``seeds`` (one for a block stepped once): start values overridden
+    by the scenario's, converted to the parameter's type, and ``seed`` per lane the
+    stream seed the FMU named ``component.name`` derives from its run seed: the lane's
+    when the scenario leaves ``seed`` free, else the bound one."""
     defaults = ports.parameters()
     unknown = sorted(set(component.parameters) - set(defaults))
     if unknown:
@@ -179,8 +183,9 @@ def _parameters(component: Component, ports: type[Ports], seeds: Sequence[int] |
     for name, value in component.parameters.items():
         values[name] = type(values[name])(value)
     assigned = set(component.parameters)
-    if "seed" in defaults and "seed" not in component.parameters:
-        values["seed"] = [component_seed(s, component.name) for s in seeds]
+    if "seed" in defaults:
+        runs = seeds if "seed" not in component.parameters else [values["seed"]] * len(seeds)
+        values["seed"] = [component_seed(s, component.name) for s in runs]
         assigned.add("seed")
     return values, assigned
 
@@ -241,8 +246,8 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
     t0, stop = tick_times[0], float(scenario.stop_time)
     for name in schedule.order:
         block = blocks[name]
-        values, assigned = _parameters(block.component, block.ports, seeds if block.n == runs else None)
-        if block.n == 1 and isinstance(values.get("seed"), list):
+        values, assigned = _parameters(block.component, block.ports, seeds if block.n == runs else seeds[:1])
+        if block.n == 1 and "seed" in values:  # one seed, as an FMU hands it
             values["seed"] = values["seed"][0]
         block.gather()
         block.instance = _build(block, values, assigned, t0, stop)

@@ -47,7 +47,7 @@ from fmpy.logging import addLoggerProxy
 
 from .scenario import Component, Scenario
 from .schedule import Schedule, make_schedule
-from .seeding import component_seed
+from .seeding import takes_run_seed
 
 log = logging.getLogger(__name__)
 
@@ -355,11 +355,11 @@ def _set_parameters(instance: _Instance, values: dict, time: float) -> None:
 
 
 def _parameters(component: Component, instance: _Instance, seed: int) -> dict:
-    """The bound parameters, plus the component's derived seed when it takes one."""
-    variable = instance.variables.get("seed")
-    if variable is None or variable.causality != "parameter" or "seed" in component.parameters:
+    """The bound parameters, plus the run ``seed`` for an FMU that takes one the scenario
+    leaves free (the FMU derives its streams from it and its instance name)."""
+    if not takes_run_seed(instance.variables.get("seed")) or "seed" in component.parameters:
         return component.parameters
-    return {**component.parameters, "seed": component_seed(seed, component.name)}
+    return {**component.parameters, "seed": seed}
 
 
 def run(scenario: Scenario, jacobi: bool = False,

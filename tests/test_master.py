@@ -81,13 +81,15 @@ def test_unknown_recorded_pattern_is_refused(test_fmus):
 
 
 def test_components_get_seeds_from_run_seed_and_name(test_fmus):
+    """The master sets the run seed on every free ``seed``; each FMU draws from
+    component_seed(its seed, its instance name), the component's name."""
     s = scenario([component(test_fmus, "a", "Counter", "0.5"), component(test_fmus, "b", "Counter", "0.5"),
                   component(test_fmus, "c", "Counter", "0.5", {"seed": 7})], seed=11)
     result = run(s)
     assert result.column("a.seed_out")[0] == component_seed(11, "a")
     assert result.column("b.seed_out")[0] == component_seed(11, "b")
     assert component_seed(11, "a") != component_seed(11, "b") != component_seed(12, "b")
-    assert result.column("c.seed_out")[0] == 7  # an explicit binding wins
+    assert result.column("c.seed_out")[0] == component_seed(7, "c")  # an explicit binding is c's run seed
 
 
 def test_same_scenario_gives_bit_identical_results(test_fmus):
