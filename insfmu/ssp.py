@@ -38,6 +38,7 @@ import fmpy
 from lxml import etree
 
 from .scenario import Component, Connection, Connector, Scenario, Value
+from .seeding import MAX_SEED, takes_run_seed
 from .ssv import SSP_TYPES, SSV, SSV_NS, ParameterSetError, format_value, parse_parameter_set, read_parameter_set
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -238,15 +239,27 @@ def load(path: str | Path) -> Scenario:
             try:
                 seed = int(run.get("seed", "0"))
             except ValueError:
-                raise SspError(f"{where}: seed = {run.get('seed')!r} is not an integer") from None
+                seed = -1
+            if not 0 <= seed <= MAX_SEED:
+                raise SspError(f"{where}: seed = {run.get('seed')!r}: give an integer in [0, {MAX_SEED}] "
+                               f"(the FMUs' parameter seed is an FMI Integer)")
             record = run.find(f"{INSFMU}Record")
             if record is not None:
                 recorded = tuple(record.get("variables", "").split())
-    scenario = Scenario(name=root.get("name"), components=tuple(components), connections=connections,
+    scenario = Scenario(name=root.get("name"), components=_run_seed_freed(components, seed), connections=connections,
                         start_time=start, stop_time=stop, base_step=base, output_interval=interval,
                         seed=seed, recorded=recorded, origin=ssd)
     check(scenario)
     return scenario
+
+
+def _run_seed_freed(components: list[Component], seed: int) -> tuple[Component, ...]:
+    """The components with a bound ``seed`` equal to the run seed left free: that binding
+    is the run seed (:func:`save` writes it for masters that ignore our annotation), and
+    follows ``--seed`` and the batch's lanes; another bound value stays fixed."""
+    return tuple(dataclasses.replace(c, parameters={
+        k: v for k, v in c.parameters.items() if not (k == "seed" and type(v) is int and v == seed)})
+        for c in components)
 
 
 # -- semantic check --------------------------------------------------------------------
@@ -419,10 +432,25 @@ def to_xml(scenario: Scenario, sources: dict[str, str]) -> etree._ElementTree:
     return etree.ElementTree(root)
 
 
+def _run_seed_bound(scenario: Scenario) -> Scenario:
+    """``scenario`` with ``seed`` = the run seed bound on every component whose FMU takes
+    one (:func:`insfmu.seeding.takes_run_seed`) and that leaves it free: what our master
+    sets, written for any master."""
+    components = []
+    for c in scenario.components:
+        variables = _fmu_variables(c, f"{_place(scenario.origin or '<scenario>', c.line)}: component {c.name!r}")
+        if takes_run_seed(variables.get("seed")) and "seed" not in c.parameters:
+            c = dataclasses.replace(c, parameters={**c.parameters, "seed": scenario.seed})
+        components.append(c)
+    return dataclasses.replace(scenario, components=tuple(components))
+
+
 def save(scenario: Scenario, path: str | Path) -> Path:
     """Write ``scenario`` as a folder (``SystemStructure.ssd``), an ``.ssd`` (FMU sources
-    relative to it) or an ``.ssp`` archive (FMUs copied into ``resources/``), atomically."""
+    relative to it) or an ``.ssp`` archive (FMUs copied into ``resources/``), atomically,
+    with the run seed bound on every seeded component (:func:`_run_seed_bound`)."""
     path = Path(path)
+    scenario = _run_seed_bound(scenario)
     if path.suffix == ".ssp":
         sources = {c.name: f"resources/{c.source.name}" for c in scenario.components}
         files = sorted({Path(v) for c in scenario.components for n, v in c.parameters.items()

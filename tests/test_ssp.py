@@ -8,10 +8,12 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from lxml import etree
 
 from insfmu import ssp
 from insfmu.master import run
 from insfmu.scenario import Connector
+from insfmu.seeding import component_seed
 from insfmu.ssp import SspError
 
 from conftest import component, scenario
@@ -164,3 +166,31 @@ def test_file_parameters_are_relative_to_the_scenario_and_travel_with_an_ssp(tmp
         assert archive.read(f"resources/{data.name}") == data.read_bytes()
     unpacked = Path(ssp.load(packed).component("Trajectory").parameters["replay_file"])
     assert unpacked != data and unpacked.read_bytes() == data.read_bytes()
+
+
+def test_the_run_seed_is_bound_in_the_file_and_a_binding_equal_to_it_follows_it(test_fmus, tmp_path):
+    """save binds seed = the run seed on every FMU that takes one and leaves it free (a
+    master that ignores insfmu:Run gets it too); load takes a binding equal to the run seed
+    for the run seed (it follows another run seed), any other as fixed."""
+    s = scenario([component(test_fmus, "free", "Counter", "0.5"), component(test_fmus, "fixed", "Counter", "0.5", {"seed": 4}),
+                  component(test_fmus, "src", "Signal", "0.5")], seed=42)
+    written = ssp.save(s, tmp_path / "seeds")
+    root = etree.parse(str(written)).getroot()
+    bound = {c.get("name"): [int(v.get("value")) for v in c.iterfind(
+        ".//ssv:Parameter[@name='seed']/ssv:Integer", ssp.NSMAP)] for c in root.iterfind(".//ssd:Component", ssp.NSMAP)}
+    assert bound == {"free": [42], "fixed": [4], "src": []}
+    loaded = ssp.load(written)
+    assert loaded.seed == 42 and loaded.component("free").parameters == {} and _same(loaded, s)
+    result = run(dataclasses.replace(loaded, seed=43))  # insfmu run --seed 43
+    assert result.column("free.seed_out")[0] == component_seed(43, "free")
+    assert result.column("fixed.seed_out")[0] == component_seed(4, "fixed")
+
+
+@pytest.mark.parametrize("seed", ["-1", "2147483648", "many"])
+def test_a_run_seed_that_is_no_fmi_integer_is_refused(test_fmus, tmp_path, seed):
+    folder = tmp_path / "seeds"
+    ssp.save(scenario([component(test_fmus, "c", "Counter")], seed=3), folder)
+    _edit(folder, 'seed="3"', f'seed="{seed}"')
+    with pytest.raises(SspError, match=rf"SystemStructure.ssd:\d+: DefaultExperiment: seed = '{seed}': give an "
+                                       rf"integer in \[0, 2147483647\]"):
+        ssp.load(folder)
