@@ -6,6 +6,7 @@ one-paragraph message, a failed simulation with exit code 1.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -43,7 +44,6 @@ def _load(args):
     if overrides:
         scenario = scenario.with_parameters(overrides)
     if getattr(args, "stop_time", None) is not None:
-        import dataclasses
         try:
             stop = Fraction(args.stop_time)
         except ValueError:
@@ -64,7 +64,14 @@ def cmd_run(args) -> int:
     from .master import SimulationError, run
     from .results import write_failure, write_run
     from .schedule import make_schedule
+    from .seeding import MAX_SEED
+    from .ssp import SspError
     scenario = _load(args)
+    if args.seed is not None:
+        if not 0 <= args.seed <= MAX_SEED:
+            raise SspError(f"--seed {args.seed}: give an integer in [0, {MAX_SEED}] "
+                           f"(the FMUs' parameter seed is an FMI Integer)")
+        scenario = dataclasses.replace(scenario, seed=args.seed)
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
     out = Path(args.out) if args.out else Path("results") / scenario.name
     try:
@@ -209,6 +216,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
     run.add_argument("--set", action="append", metavar="Component.param=value",
                      help="override a parameter (repeatable)")
+    run.add_argument("--seed", type=int, help="run seed (default: the scenario's): every FMU's seed "
+                     "that the scenario leaves free or binds to the scenario's run seed")
     run.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel coupling")
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")

@@ -13,6 +13,7 @@ from insfmu import host_env, ssp
 from insfmu.cli import main
 from insfmu.host_env import host_environment
 from insfmu.results import read_csv
+from insfmu.seeding import component_seed
 
 from conftest import component, scenario
 
@@ -50,6 +51,14 @@ def test_set_and_stop_time_override_the_scenario(chain, tmp_path):
     assert summary["algorithm"] == "jacobi"
 
 
+def test_seed_replaces_the_run_seed(chain, tmp_path):
+    out = tmp_path / "out"
+    assert main(["run", str(chain), "--out", str(out), "--stop-time", "1", "--seed", "9"]) == 0
+    assert json.loads((out / "summary.json").read_text())["seed"] == 9
+    header, table = read_csv(out / "result.csv")
+    assert table[-1, header.index("slow.seed_out")] == component_seed(9, "slow")
+
+
 def test_failed_run_leaves_no_complete_looking_file(test_fmus, tmp_path, capsys):
     s = scenario([component(test_fmus, "bad", "Faulty", "0.1", {"mode": 1, "t_fail": 0.5})], stop="1")
     out = tmp_path / "out"
@@ -65,6 +74,7 @@ def test_failed_run_leaves_no_complete_looking_file(test_fmus, tmp_path, capsys)
     (["run", "{chain}", "--set", "fast.omega=fast"], "'fast' is not a valid Real for fast.omega"),
     (["run", "{chain}", "--stop-time", "soon"], "--stop-time 'soon' is not a number"),
     (["run", "{chain}", "--stop-time", "0.0001"], "run length (stop time - start time) = 0.0001 s is not"),
+    (["run", "{chain}", "--seed", "-1"], "insfmu run: --seed -1: give an integer in [0, 2147483647]"),
     (["validate", "{chain}", "--set", "slow.omega=1"], "slow has no variable 'omega'"),
     (["info", "nothing.fmu"], "insfmu info: nothing.fmu: no such FMU file"),
 ])
