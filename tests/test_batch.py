@@ -74,6 +74,25 @@ def test_lane_k_is_the_fmu_run_of_seed_k_bit_for_bit(fmu_runs, batch):
     assert not np.array_equal(recorder.values[0][:, j], recorder.values[1][:, j])
 
 
+def test_a_bound_seed_is_the_same_in_every_lane_and_its_fmu_run(product_fmus):
+    """ImuSensor.seed bound: every lane draws the ISA errors of that seed, each lane still
+    the FMU run of its run seed (the Mount upstream is free: the ISA is stepped per lane;
+    the Gnss, free and without outage, draws other fixes in each lane)."""
+    sc = window(product_fmus, Fraction(2)).with_parameters({"ImuSensor": {"seed": 77}, "Gnss": {"outages": ""},
+                                                            "Strapdown": {"velocity_update": False}})
+    sc = dataclasses.replace(sc, recorded=sc.recorded + ("ImuSensor.*", "Gnss.*"))
+    recorder = LaneRecorder(sc, [0, 1])
+    timings = run_lanes(sc, run_seeds(sc.seed, 2), [recorder])
+    assert timings["lanes_stepped"]["ImuSensor"] == 2
+    for k in (0, 1):
+        result = run(dataclasses.replace(sc, seed=sc.seed + k))
+        assert np.array_equal(recorder.result(k, timings).values, result.values), k
+    isa = [j for j, c in enumerate(result.columns) if c.startswith("ImuSensor.")]
+    assert np.array_equal(recorder.values[0][:, isa], recorder.values[1][:, isa])
+    gnss = result.columns.index("Gnss.fix_r_i[1]")
+    assert not np.array_equal(recorder.values[0][:, gnss], recorder.values[1][:, gnss])
+
+
 def test_campaign_figures_are_the_report_figures_of_the_fmu_run(fmu_runs, batch):
     sc, runs = fmu_runs
     _, reducer, _ = batch
