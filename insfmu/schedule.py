@@ -115,20 +115,24 @@ def gauss_seidel_order(names: list[str], connections: tuple[Connection, ...]) ->
     return tuple(order), tuple(delayed)
 
 
-def make_schedule(scenario: Scenario) -> Schedule:
-    """The schedule of ``scenario``; :class:`ScheduleError` names the step that does not fit."""
-    steps = {c.name: c.step for c in scenario.components}
-    given = [s for s in steps.values() if s is not None]
+def base_step(scenario: Scenario) -> Fraction:
+    """The scenario's base step: its own, else the greatest common divisor of the steps."""
+    given = [c.step for c in scenario.components if c.step is not None]
     if scenario.base_step is not None:
-        base = scenario.base_step
-        if base <= 0:
-            raise ScheduleError(f"baseStepSize = {float(base):g} s must be positive")
-    elif given:
-        base = _gcd(given)
-    else:
+        if scenario.base_step <= 0:
+            raise ScheduleError(f"baseStepSize = {float(scenario.base_step):g} s must be positive")
+        return scenario.base_step
+    if not given:
         raise ScheduleError(
             "no step size: give the DefaultExperiment a baseStepSize (osp:FixedStepAlgorithm) "
             "or the components an osp:StepSizeHint")
+    return _gcd(given)
+
+
+def make_schedule(scenario: Scenario) -> Schedule:
+    """The schedule of ``scenario``; :class:`ScheduleError` names the step that does not fit."""
+    steps = {c.name: c.step for c in scenario.components}
+    base = base_step(scenario)
     periods = {}
     for name, step in steps.items():
         periods[name] = 1 if step is None else _ticks(

@@ -15,10 +15,16 @@ What the reader understands (everything else the schema allows is refused by nam
   working directory;
 * the step of a component in the annotation libcosim reads
   (``com.opensimulationplatform`` / ``<osp:StepSizeHint value=…>``), the base step in
-  the DefaultExperiment's ``<osp:FixedStepAlgorithm baseStepSize=…>``, so one file runs
-  unchanged under libcosimpy and under :mod:`insfmu.master`;
+  the DefaultExperiment's ``<osp:FixedStepAlgorithm baseStepSize=…>`` (else the greatest
+  common divisor of the steps; :func:`save` always writes it: libcosim needs it), so one
+  file runs unchanged under libcosimpy and under :mod:`insfmu.master`;
 * our own run settings in an ``org.insfmu`` annotation of the DefaultExperiment:
-  ``<insfmu:Run seed="…" outputInterval="…"><insfmu:Record variables="A.x B.*"/></insfmu:Run>``.
+  ``<insfmu:Run seed="…" outputInterval="…"><insfmu:Record variables="A.x B.*"/></insfmu:Run>``;
+  the run seed (0 … 2**31 − 1) goes to every FMU's Integer parameter ``seed``
+  (:mod:`insfmu.seeding`): :func:`save` binds it on every component that leaves it free,
+  for masters that ignore this annotation, and :func:`load` takes a ``seed`` binding equal
+  to the run seed for the run seed (left free: it follows ``--seed`` and the batch's
+  lanes), any other for a fixed one.
 
 Public: :func:`load`, :func:`save`, :func:`check`, :func:`parse_override`, :class:`SspError`.
 """
@@ -38,6 +44,7 @@ import fmpy
 from lxml import etree
 
 from .scenario import Component, Connection, Connector, Scenario, Value
+from .schedule import ScheduleError, base_step
 from .seeding import MAX_SEED, takes_run_seed
 from .ssv import SSP_TYPES, SSV, SSV_NS, ParameterSetError, format_value, parse_parameter_set, read_parameter_set
 
@@ -419,10 +426,12 @@ def to_xml(scenario: Scenario, sources: dict[str, str]) -> etree._ElementTree:
     if scenario.stop_time is not None:
         experiment.set("stopTime", _exact(scenario.stop_time))
     annotations = etree.SubElement(experiment, f"{SSD}Annotations")
-    if scenario.base_step is not None:
-        osp = etree.SubElement(annotations, f"{SSC}Annotation", type=OSP_TYPE)
-        etree.SubElement(etree.SubElement(osp, f"{OSP}Algorithm"), f"{OSP}FixedStepAlgorithm",
-                         baseStepSize=_exact(scenario.base_step))
+    try:
+        base = base_step(scenario)
+    except ScheduleError as error:
+        raise SspError(f"{scenario.origin or scenario.name}: cannot write the base step libcosim needs: {error}") from None
+    osp = etree.SubElement(annotations, f"{SSC}Annotation", type=OSP_TYPE)
+    etree.SubElement(etree.SubElement(osp, f"{OSP}Algorithm"), f"{OSP}FixedStepAlgorithm", baseStepSize=_exact(base))
     ours = etree.SubElement(annotations, f"{SSC}Annotation", type=INSFMU_TYPE)
     run = etree.SubElement(ours, f"{INSFMU}Run", seed=str(scenario.seed))
     if scenario.output_interval is not None:

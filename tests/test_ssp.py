@@ -1,6 +1,7 @@
 """SSP 1.0 scenarios: round trip, hand-written .ssd + .ssv, libcosim's multi-rate example,
 and one message per kind of bad input."""
 import dataclasses
+import math
 import re
 import shutil
 import zipfile
@@ -173,7 +174,7 @@ def test_the_run_seed_is_bound_in_the_file_and_a_binding_equal_to_it_follows_it(
     master that ignores insfmu:Run gets it too); load takes a binding equal to the run seed
     for the run seed (it follows another run seed), any other as fixed."""
     s = scenario([component(test_fmus, "free", "Counter", "0.5"), component(test_fmus, "fixed", "Counter", "0.5", {"seed": 4}),
-                  component(test_fmus, "src", "Signal", "0.5")], seed=42)
+                  component(test_fmus, "src", "Signal", "0.5")], seed=42, base_step=Fraction("0.5"))
     written = ssp.save(s, tmp_path / "seeds")
     root = etree.parse(str(written)).getroot()
     bound = {c.get("name"): [int(v.get("value")) for v in c.iterfind(
@@ -189,8 +190,41 @@ def test_the_run_seed_is_bound_in_the_file_and_a_binding_equal_to_it_follows_it(
 @pytest.mark.parametrize("seed", ["-1", "2147483648", "many"])
 def test_a_run_seed_that_is_no_fmi_integer_is_refused(test_fmus, tmp_path, seed):
     folder = tmp_path / "seeds"
-    ssp.save(scenario([component(test_fmus, "c", "Counter")], seed=3), folder)
+    ssp.save(scenario([component(test_fmus, "c", "Counter", "0.5")], seed=3), folder)
     _edit(folder, 'seed="3"', f'seed="{seed}"')
     with pytest.raises(SspError, match=rf"SystemStructure.ssd:\d+: DefaultExperiment: seed = '{seed}': give an "
                                        rf"integer in \[0, 2147483647\]"):
         ssp.load(folder)
+
+
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "scenarios").rglob("*.ssd"))
+ALGORITHM = "ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']" \
+            "/osp:Algorithm/osp:FixedStepAlgorithm"
+
+
+def _steps(ssd: Path) -> tuple[Fraction | None, list[Fraction]]:
+    """The baseStepSize libcosim reads (None: none) and the components' step size hints."""
+    root = etree.parse(str(ssd)).getroot()
+    fixed = root.find(ALGORITHM, ssp.NSMAP)
+    hints = [Fraction(h.get("value")) for h in root.iterfind(
+        "ssd:System/ssd:Elements/ssd:Component/ssd:Annotations/ssc:Annotation/osp:StepSizeHint", ssp.NSMAP)]
+    return None if fixed is None else Fraction(fixed.get("baseStepSize")), hints
+
+
+def _gcd(steps: list[Fraction]) -> Fraction:
+    denominator = math.lcm(*(s.denominator for s in steps))
+    return Fraction(math.gcd(*(int(s * denominator) for s in steps)), denominator)
+
+
+@pytest.mark.parametrize("ssd", SHIPPED, ids=[p.parent.name for p in SHIPPED])
+def test_every_shipped_scenario_declares_the_base_step_libcosim_reads(ssd):
+    base, hints = _steps(ssd)
+    assert base is not None and hints and base == _gcd(hints)
+
+
+def test_save_writes_the_base_step_even_when_the_scenario_leaves_it_to_the_steps(test_fmus, tmp_path):
+    s = scenario([component(test_fmus, "a", "Gain", "0.01"), component(test_fmus, "b", "Gain", "0.015")])
+    assert s.base_step is None and len(SHIPPED) > 30
+    assert _steps(ssp.save(s, tmp_path / "gcd")) == (Fraction("0.005"), [Fraction("0.01"), Fraction("0.015")])
+    with pytest.raises(SspError, match="cannot write the base step libcosim needs: no step size"):
+        ssp.save(scenario([component(test_fmus, "a", "Gain")]), tmp_path / "none")

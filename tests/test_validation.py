@@ -83,11 +83,12 @@ def test_each_case_differs_from_the_default_only_by_what_it_claims(product_fmus)
     for name, case in CASES.items():
         scenario = ssp.load(FOLDER / name)
         assert scenario.connections == default.connections, name
-        for field in ("start_time", "seed", "recorded", "output_interval", "base_step"):
+        for field in ("start_time", "seed", "recorded", "output_interval"):
             assert getattr(scenario, field) == getattr(default, field), (name, field)
         own_stop = case.get("stop_time")
         assert scenario.stop_time == (default.stop_time if own_stop is None else Fraction(str(own_stop))), name
         step = Fraction(1, case["rate_hz"]) if case["rate_hz"] else None
+        assert scenario.base_step == (step or default.base_step), name
         for c in scenario.components:
             d = default.component(c.name)
             assert c.connectors == d.connectors and c.source == d.source, (name, c.name)
