@@ -2,17 +2,24 @@
 
 libcosim's fixed-step algorithm sets every input from the values at the start of the
 step: it is our Jacobi mode (our Gauss-Seidel default reads the source one base step
-later, after it has stepped)."""
+later, after it has stepped). Seeds: libcosim names an instance after its SSP component,
+fmpy's simulate_fmu after the model identifier; each FMU draws from
+component_seed(seed, instance name), the scenario binding seed (insfmu.seeding)."""
+import dataclasses
 import math
 import shutil
 from fractions import Fraction
 
+import fmpy
 import pytest
 
 from insfmu import ssp
 from insfmu.master import run
+from insfmu.scenario import Connector
+from insfmu.seeding import component_seed
 
 from conftest import component, scenario
+from test_sensor_chain import chain_links
 
 libcosimpy = pytest.importorskip("libcosimpy")
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
@@ -47,3 +54,71 @@ def test_libcosim_and_insfmu_run_our_ssp_alike(test_fmus, tmp_path):
     assert seen == pytest.approx(ours.column("slow.seen")[-1], abs=1e-12)
     assert seen == pytest.approx(math.sin(3.0 * 0.75), abs=1e-12)
     assert gauss_seidel.column("slow.seen")[-1] == pytest.approx(math.sin(3.0 * 0.76), abs=1e-12)
+
+
+def _libcosim_last_values(folder, stop: float, wanted: dict[str, list[str]]) -> dict[str, float]:
+    """libcosim's values of ``{component: [variables]}`` at ``stop`` [s] of the scenario at ``folder``."""
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(folder))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    assert execution.simulate_until(round(stop * 1e9))
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    values = {}
+    for name, variables in wanted.items():
+        refs = {v.name.decode(): v for v in execution.slave_variables(index[name])}
+        for variable in variables:
+            read = observer.last_integer_values if refs[variable].type == 1 else observer.last_real_values
+            values[f"{name}.{variable}"] = read(index[name], [refs[variable].reference])[0]
+    return values
+
+
+def _declared(s):
+    """``s`` with every connected variable declared as a connector of its component."""
+    components = []
+    for c in s.components:
+        variables = {v.name: v for v in ssp.model_description(c.source).modelVariables}
+        used = dict.fromkeys([k.start_connector for k in s.connections if k.start_element == c.name]
+                             + [k.end_connector for k in s.connections if k.end_element == c.name])
+        components.append(dataclasses.replace(c, connectors=tuple(
+            Connector(n, variables[n].causality, variables[n].type) for n in used)))
+    return dataclasses.replace(s, components=tuple(components))
+
+
+def test_libcosim_gives_each_instance_the_streams_our_master_gives_it(product_fmus, tmp_path):
+    """Two ImuSensors and a Gnss in one SSP: under libcosim (instance name = component
+    name, seed from the file's binding) each draws what it draws under our master's
+    Jacobi run, and the two ISAs draw different errors."""
+    folder = tmp_path / "seeded"
+    (folder / "resources").mkdir(parents=True)
+    for name in ("Trajectory", "Mount", "ImuSensor", "Gnss"):
+        shutil.copy(product_fmus / f"{name}.fmu", folder / "resources")
+    fmus, unquantised = folder / "resources", {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0}
+    components = [component(fmus, "Trajectory", "Trajectory", "0.005"), component(fmus, "Mount", "Mount", "0.005"),
+                  component(fmus, "ImuA", "ImuSensor", "0.005", dict(unquantised)),
+                  component(fmus, "ImuB", "ImuSensor", "0.005", dict(unquantised)),
+                  component(fmus, "Gnss", "Gnss", "0.005", {"outages": ""})]
+    links = chain_links(("ImuA", "ImuB")) + ["Trajectory.t -> Gnss.t"] + [
+        f"Trajectory.{v}[{k}] -> Gnss.{v}[{k}]" for v in ("r_i", "v_i") for k in (1, 2, 3)]
+    ssp.save(_declared(scenario(components, links, "2", seed=20140601)), folder)
+    ours = run(ssp.load(folder), jacobi=True)
+    theirs = _libcosim_last_values(folder, 2.0, {"ImuA": ["dtheta[1]", "dv[3]", "t"], "ImuB": ["dtheta[1]", "dv[3]"],
+                                                 "Gnss": ["fix_r_i[1]", "fix_v_i[2]", "fix_t", "fix_count"]})
+    assert ours.time[-1] == 2.0 and theirs["Gnss.fix_count"] == 2 and theirs["ImuA.t"] == 1.99
+    for name in ("Gnss.fix_r_i[1]", "Gnss.fix_v_i[2]", "Gnss.fix_t"):  # inputs alike bit for bit: equal
+        assert theirs[name] == ours.column(name)[-1], name
+    for name in ("ImuA.dtheta[1]", "ImuA.dv[3]", "ImuB.dtheta[1]", "ImuB.dv[3]"):
+        # libcosim's step times (integer nanoseconds) differ from ours in the last bit: the
+        # truth does too, by 1e-13 relative, where the two ISAs' outputs differ by percents
+        assert theirs[name] == pytest.approx(ours.column(name)[-1], rel=1e-9, abs=0), name
+    for variable in ("dtheta[1]", "dv[3]"):
+        a, b = theirs[f"ImuA.{variable}"], theirs[f"ImuB.{variable}"]
+        assert abs(a - b) > 1e-4 * abs(a), variable
+
+
+def test_fmpy_names_the_instance_after_the_model(test_fmus):
+    """fmpy.simulate_fmu: instance name = model identifier, seed = its start value unless given."""
+    for given, seed in (({}, 0), ({"seed": 5}, 5)):
+        result = fmpy.simulate_fmu(str(test_fmus / "Counter.fmu"), start_values=given, stop_time=1.0,
+                                   output=["seed_out"])
+        assert set(result["seed_out"]) == {component_seed(seed, "Counter")}
