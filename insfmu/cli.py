@@ -147,6 +147,16 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    import zipfile
+    from .ssp import export, load
+    path = export(load(args.scenario), args.out)
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    print(f"{path}: {len(names)} files ({', '.join(names)}); runs under insfmu run and libcosim")
+    return 0
+
+
 def cmd_info(args) -> int:
     from .ssp import SspError, model_description
     if args.host_env:
@@ -250,6 +260,10 @@ def parser() -> argparse.ArgumentParser:
     regress.add_argument("--update", action="store_true", help="rewrite the references, printing what changed")
     regress.add_argument("--fmus", help="take the FMUs from this folder instead of the scenarios' sources")
     regress.set_defaults(func=cmd_regress)
+    export = commands.add_parser("export", help="pack a scenario and its FMUs into one .ssp archive", epilog=EPILOG)
+    export.add_argument("scenario")
+    export.add_argument("out", help="the archive to write (name ending in .ssp)")
+    export.set_defaults(func=cmd_export)
     info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
     what = info.add_mutually_exclusive_group(required=True)
     what.add_argument("fmu", nargs="?", help="an .fmu file: list its variables")

@@ -43,6 +43,7 @@ from pathlib import Path
 import fmpy
 from lxml import etree
 
+from .results import atomic_write
 from .scenario import Component, Connection, Connector, Scenario, Value
 from .schedule import ScheduleError, base_step
 from .seeding import MAX_SEED, takes_run_seed
@@ -456,36 +457,54 @@ def _run_seed_bound(scenario: Scenario) -> Scenario:
 
 def save(scenario: Scenario, path: str | Path) -> Path:
     """Write ``scenario`` as a folder (``SystemStructure.ssd``), an ``.ssd`` (FMU sources
-    relative to it) or an ``.ssp`` archive (FMUs copied into ``resources/``), atomically,
-    with the run seed bound on every seeded component (:func:`_run_seed_bound`)."""
+    relative to it) or an ``.ssp`` archive (:func:`export`), atomically, with the run seed
+    bound on every seeded component (:func:`_run_seed_bound`)."""
     path = Path(path)
-    scenario = _run_seed_bound(scenario)
     if path.suffix == ".ssp":
-        sources = {c.name: f"resources/{c.source.name}" for c in scenario.components}
-        files = sorted({Path(v) for c in scenario.components for n, v in c.parameters.items()
-                        if is_file_parameter(n, v)})
-        packed = _files_rewritten(scenario, lambda value: f"resources/{Path(value).name}")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with open(fd, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr("SystemStructure.ssd", _text(to_xml(packed, sources)))
-                for source in sorted({c.source for c in scenario.components}) + files:
-                    archive.write(source, f"resources/{source.name}")
-            Path(tmp).replace(path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return export(scenario, path)
+    scenario = _run_seed_bound(scenario)
     ssd = path / "SystemStructure.ssd" if path.suffix != ".ssd" else path
     ssd.parent.mkdir(parents=True, exist_ok=True)
     base = ssd.parent.resolve()
     sources = {c.name: _relative(c.source, base) for c in scenario.components}
     relative = _files_rewritten(scenario, lambda value: _relative(Path(value), base))
-    fd, tmp = tempfile.mkstemp(dir=ssd.parent, prefix=ssd.name, suffix=".tmp")
-    with open(fd, "wb") as stream:
-        stream.write(_text(to_xml(relative, sources)))
-    Path(tmp).replace(ssd)
+    atomic_write(ssd, lambda stream: stream.write(_text(to_xml(relative, sources))), binary=True)
     return ssd
+
+
+#: the time stamp of every member of an exported archive (zip's earliest), for the same bytes
+ARCHIVE_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def export(scenario: Scenario, path: str | Path) -> Path:
+    """Pack ``scenario`` into the ``.ssp`` archive ``path``: ``SystemStructure.ssd`` first,
+    then its FMUs and file parameters' files under ``resources/`` by name (the ``.ssd``
+    refers to them there), every member a regular file of mode 0644 with a fixed time
+    stamp, so that the same scenario packs to the same bytes. It runs under ``insfmu
+    run`` and libcosim alike."""
+    path = Path(path)
+    if path.suffix != ".ssp":
+        raise SspError(f"{path}: an exported scenario is an .ssp archive; give a file name ending in .ssp")
+    scenario = _run_seed_bound(scenario)
+    members: dict[str, Path] = {}
+    for source in [c.source for c in scenario.components] + [
+            Path(v) for c in scenario.components for n, v in c.parameters.items() if is_file_parameter(n, v)]:
+        name = f"resources/{source.name}"
+        if members.setdefault(name, source.resolve()) != source.resolve():
+            raise SspError(f"{path}: two files would be {name} in the archive: {members[name]} and "
+                           f"{source.resolve()}; give them different names")
+    packed = _files_rewritten(scenario, lambda value: f"resources/{Path(value).name}")
+    ssd = _text(to_xml(packed, {c.name: f"resources/{c.source.name}" for c in scenario.components}))
+
+    def write(stream) -> None:
+        with zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
+            for name, data in [("SystemStructure.ssd", ssd)] + [(n, members[n].read_bytes()) for n in sorted(members)]:
+                member = zipfile.ZipInfo(name, ARCHIVE_TIME)
+                member.external_attr = 0o100644 << 16  # a regular file, rw-r--r--
+                archive.writestr(member, data, zipfile.ZIP_DEFLATED)
+
+    atomic_write(path, write, binary=True)
+    return path
 
 
 def _relative(target: Path, base: Path) -> str:

@@ -1,10 +1,13 @@
 """The insfmu command: run writes result.csv and summary.json; bad input exits 2 with a message."""
+import dataclasses
 import json
 import os
-from fractions import Fraction
-from pathlib import Path
+import stat
 import subprocess
 import sys
+import zipfile
+from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +15,10 @@ import pytest
 from insfmu import host_env, ssp
 from insfmu.cli import main
 from insfmu.host_env import host_environment
+from insfmu.master import run
 from insfmu.results import read_csv
 from insfmu.seeding import component_seed
+from insfmu.ssp import ARCHIVE_TIME
 
 from conftest import component, scenario
 
@@ -92,7 +97,7 @@ def test_validate_and_info_describe_what_they_read(chain, test_fmus, capsys):
     assert "Gain (FMI 2.0" in out and "parameter" in out and "y " in out
 
 
-@pytest.mark.parametrize("command", [[], ["build"], ["run"], ["validate"], ["info"]])
+@pytest.mark.parametrize("command", [[], ["build"], ["run"], ["validate"], ["info"], ["export"]])
 def test_help_of_every_command(command):
     done = subprocess.run([sys.executable, "-m", "insfmu.cli", *command, "--help"], capture_output=True, text=True)
     assert done.returncode == 0 and "usage: insfmu" in done.stdout
@@ -135,3 +140,30 @@ def test_host_env_says_what_to_do_without_a_shared_python(monkeypatch, capsys):
     assert "is built without a shared libpython (sysconfig Py_ENABLE_SHARED = 0)" in captured.err
     assert "--enable-shared" in captured.err
     assert "no_such_package is not installed" in captured.err and "export PYTHONPATH=" in captured.out
+
+
+def test_export_packs_a_scenario_with_its_fmus_into_one_ssp(tmp_path, capsys):
+    """scenarios/trajectory (FMU in ../../fmus, parameters from an .ssv) → one archive: the
+    .ssd first, the FMU under resources/ and the .ssd pointing there, regular files of mode
+    0644, the same bytes at every export, the archive an ordinary file (mode as the umask
+    says); it runs as the folder does."""
+    folder = Path(__file__).resolve().parent.parent / "scenarios" / "trajectory"
+    first, second = tmp_path / "a.ssp", tmp_path / "b.ssp"
+    assert main(["export", str(folder), str(first)]) == 0 and main(["export", str(folder), str(second)]) == 0
+    assert f"{first}: 2 files (SystemStructure.ssd, resources/Trajectory.fmu)" in capsys.readouterr().out
+    umask = os.umask(0)
+    os.umask(umask)
+    assert first.read_bytes() == second.read_bytes() and stat.S_IMODE(first.stat().st_mode) == 0o666 & ~umask
+    with zipfile.ZipFile(first) as archive:
+        members = archive.infolist()
+        ssd = archive.read("SystemStructure.ssd").decode()
+    assert [m.filename for m in members] == ["SystemStructure.ssd", "resources/Trajectory.fmu"]
+    assert {m.external_attr >> 16 for m in members} == {0o100644} and {m.date_time for m in members} == {ARCHIVE_TIME}
+    assert 'source="resources/Trajectory.fmu"' in ssd and "../" not in ssd
+    assert members[1].file_size == (folder / "../../fmus/Trajectory.fmu").stat().st_size
+    short = {"stop_time": Fraction(5)}
+    packed = run(dataclasses.replace(ssp.load(first), **short))
+    original = run(dataclasses.replace(ssp.load(folder), **short))
+    assert packed.columns == original.columns and np.array_equal(packed.values, original.values)
+    assert main(["export", str(folder), str(tmp_path / "a.zip")]) == 2
+    assert "a.zip: an exported scenario is an .ssp archive; give a file name ending in .ssp" in capsys.readouterr().err

@@ -228,3 +228,14 @@ def test_save_writes_the_base_step_even_when_the_scenario_leaves_it_to_the_steps
     assert _steps(ssp.save(s, tmp_path / "gcd")) == (Fraction("0.005"), [Fraction("0.01"), Fraction("0.015")])
     with pytest.raises(SspError, match="cannot write the base step libcosim needs: no step size"):
         ssp.save(scenario([component(test_fmus, "a", "Gain")]), tmp_path / "none")
+
+
+def test_export_refuses_two_files_of_one_name(test_fmus, tmp_path):
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(test_fmus / "Gain.fmu", other / "Gain.fmu")
+    s = scenario([component(test_fmus, "a", "Gain", "0.1"), component(other, "b", "Gain", "0.1")])
+    with pytest.raises(SspError, match=rf"two files would be resources/Gain.fmu in the archive: {test_fmus}/Gain.fmu "
+                                       rf"and {other}/Gain.fmu; give them different names"):
+        ssp.export(s, tmp_path / "clash.ssp")
+    assert not (tmp_path / "clash.ssp").exists()
