@@ -8,12 +8,14 @@ component_seed(seed, instance name), the scenario binding seed (insfmu.seeding).
 import dataclasses
 import math
 import shutil
+import zipfile
 from fractions import Fraction
 
 import fmpy
 import pytest
 
 from insfmu import ssp
+from insfmu.cli import main
 from insfmu.master import run
 from insfmu.scenario import Connector
 from insfmu.seeding import component_seed
@@ -85,25 +87,29 @@ def _declared(s):
     return dataclasses.replace(s, components=tuple(components))
 
 
-def test_libcosim_gives_each_instance_the_streams_our_master_gives_it(product_fmus, tmp_path):
-    """Two ImuSensors and a Gnss in one SSP: under libcosim (instance name = component
-    name, seed from the file's binding) each draws what it draws under our master's
-    Jacobi run, and the two ISAs draw different errors."""
-    folder = tmp_path / "seeded"
-    (folder / "resources").mkdir(parents=True)
-    for name in ("Trajectory", "Mount", "ImuSensor", "Gnss"):
-        shutil.copy(product_fmus / f"{name}.fmu", folder / "resources")
-    fmus, unquantised = folder / "resources", {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0}
-    components = [component(fmus, "Trajectory", "Trajectory", "0.005"), component(fmus, "Mount", "Mount", "0.005"),
-                  component(fmus, "ImuA", "ImuSensor", "0.005", dict(unquantised)),
-                  component(fmus, "ImuB", "ImuSensor", "0.005", dict(unquantised)),
-                  component(fmus, "Gnss", "Gnss", "0.005", {"outages": ""})]
+@pytest.fixture(scope="module")
+def seeded(product_fmus, tmp_path_factory):
+    """A folder scenario of two ImuSensors and a Gnss fed by the truth, 0–2 s, run seed
+    20140601 (bound in the file), its FMUs outside the folder."""
+    unquantised = {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0}
+    components = [component(product_fmus, "Trajectory", "Trajectory", "0.005"),
+                  component(product_fmus, "Mount", "Mount", "0.005"),
+                  component(product_fmus, "ImuA", "ImuSensor", "0.005", dict(unquantised)),
+                  component(product_fmus, "ImuB", "ImuSensor", "0.005", dict(unquantised)),
+                  component(product_fmus, "Gnss", "Gnss", "0.005", {"outages": ""})]
     links = chain_links(("ImuA", "ImuB")) + ["Trajectory.t -> Gnss.t"] + [
         f"Trajectory.{v}[{k}] -> Gnss.{v}[{k}]" for v in ("r_i", "v_i") for k in (1, 2, 3)]
-    ssp.save(_declared(scenario(components, links, "2", seed=20140601)), folder)
-    ours = run(ssp.load(folder), jacobi=True)
-    theirs = _libcosim_last_values(folder, 2.0, {"ImuA": ["dtheta[1]", "dv[3]", "t"], "ImuB": ["dtheta[1]", "dv[3]"],
-                                                 "Gnss": ["fix_r_i[1]", "fix_v_i[2]", "fix_t", "fix_count"]})
+    return ssp.save(_declared(scenario(components, links, "2", seed=20140601)),
+                    tmp_path_factory.mktemp("seeded") / "system").parent
+
+
+def _libcosim_draws_what_our_master_draws(path) -> None:
+    """Under libcosim (instance name = component name, seed from the file's binding) each
+    seeded FMU of :func:`seeded` at ``path`` draws what it draws under our master's Jacobi
+    run, and the two ISAs draw different errors."""
+    ours = run(ssp.load(path), jacobi=True)
+    theirs = _libcosim_last_values(path, 2.0, {"ImuA": ["dtheta[1]", "dv[3]", "t"], "ImuB": ["dtheta[1]", "dv[3]"],
+                                               "Gnss": ["fix_r_i[1]", "fix_v_i[2]", "fix_t", "fix_count"]})
     assert ours.time[-1] == 2.0 and theirs["Gnss.fix_count"] == 2 and theirs["ImuA.t"] == 1.99
     for name in ("Gnss.fix_r_i[1]", "Gnss.fix_v_i[2]", "Gnss.fix_t"):  # inputs alike bit for bit: equal
         assert theirs[name] == ours.column(name)[-1], name
@@ -114,6 +120,19 @@ def test_libcosim_gives_each_instance_the_streams_our_master_gives_it(product_fm
     for variable in ("dtheta[1]", "dv[3]"):
         a, b = theirs[f"ImuA.{variable}"], theirs[f"ImuB.{variable}"]
         assert abs(a - b) > 1e-4 * abs(a), variable
+
+
+def test_libcosim_gives_each_instance_the_streams_our_master_gives_it(seeded):
+    _libcosim_draws_what_our_master_draws(seeded)
+
+
+def test_an_exported_ssp_runs_alike_under_insfmu_and_libcosim(seeded, tmp_path):
+    archive = tmp_path / "seeded.ssp"
+    assert main(["export", str(seeded), str(archive)]) == 0
+    with zipfile.ZipFile(archive) as packed:
+        assert packed.namelist() == ["SystemStructure.ssd", "resources/Gnss.fmu", "resources/ImuSensor.fmu",
+                                     "resources/Mount.fmu", "resources/Trajectory.fmu"]
+    _libcosim_draws_what_our_master_draws(archive)
 
 
 def test_fmpy_names_the_instance_after_the_model(test_fmus):
