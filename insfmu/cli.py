@@ -6,6 +6,7 @@ one-paragraph message, a failed simulation with exit code 1.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -43,7 +44,6 @@ def _load(args):
     if overrides:
         scenario = scenario.with_parameters(overrides)
     if getattr(args, "stop_time", None) is not None:
-        import dataclasses
         try:
             stop = Fraction(args.stop_time)
         except ValueError:
@@ -64,7 +64,14 @@ def cmd_run(args) -> int:
     from .master import SimulationError, run
     from .results import write_failure, write_run
     from .schedule import make_schedule
+    from .seeding import MAX_SEED
+    from .ssp import SspError
     scenario = _load(args)
+    if args.seed is not None:
+        if not 0 <= args.seed <= MAX_SEED:
+            raise SspError(f"--seed {args.seed}: give an integer in [0, {MAX_SEED}] "
+                           f"(the FMUs' parameter seed is an FMI Integer)")
+        scenario = dataclasses.replace(scenario, seed=args.seed)
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
     out = Path(args.out) if args.out else Path("results") / scenario.name
     try:
@@ -140,6 +147,16 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    import zipfile
+    from .ssp import export, load
+    path = export(load(args.scenario), args.out)
+    with zipfile.ZipFile(path) as archive:
+        names = archive.namelist()
+    print(f"{path}: {len(names)} files ({', '.join(names)}); runs under insfmu run and libcosim")
+    return 0
+
+
 def cmd_info(args) -> int:
     from .ssp import SspError, model_description
     if args.host_env:
@@ -209,6 +226,8 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
     run.add_argument("--set", action="append", metavar="Component.param=value",
                      help="override a parameter (repeatable)")
+    run.add_argument("--seed", type=int, help="run seed (default: the scenario's): every FMU's seed "
+                     "that the scenario leaves free or binds to the scenario's run seed")
     run.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel coupling")
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")
@@ -241,6 +260,10 @@ def parser() -> argparse.ArgumentParser:
     regress.add_argument("--update", action="store_true", help="rewrite the references, printing what changed")
     regress.add_argument("--fmus", help="take the FMUs from this folder instead of the scenarios' sources")
     regress.set_defaults(func=cmd_regress)
+    export = commands.add_parser("export", help="pack a scenario and its FMUs into one .ssp archive", epilog=EPILOG)
+    export.add_argument("scenario")
+    export.add_argument("out", help="the archive to write (name ending in .ssp)")
+    export.set_defaults(func=cmd_export)
     info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
     what = info.add_mutually_exclusive_group(required=True)
     what.add_argument("fmu", nargs="?", help="an .fmu file: list its variables")

@@ -15,10 +15,16 @@ What the reader understands (everything else the schema allows is refused by nam
   working directory;
 * the step of a component in the annotation libcosim reads
   (``com.opensimulationplatform`` / ``<osp:StepSizeHint value=…>``), the base step in
-  the DefaultExperiment's ``<osp:FixedStepAlgorithm baseStepSize=…>``, so one file runs
-  unchanged under libcosimpy and under :mod:`insfmu.master`;
+  the DefaultExperiment's ``<osp:FixedStepAlgorithm baseStepSize=…>`` (else the greatest
+  common divisor of the steps; :func:`save` always writes it: libcosim needs it), so one
+  file runs unchanged under libcosimpy and under :mod:`insfmu.master`;
 * our own run settings in an ``org.insfmu`` annotation of the DefaultExperiment:
-  ``<insfmu:Run seed="…" outputInterval="…"><insfmu:Record variables="A.x B.*"/></insfmu:Run>``.
+  ``<insfmu:Run seed="…" outputInterval="…"><insfmu:Record variables="A.x B.*"/></insfmu:Run>``;
+  the run seed (0 … 2**31 − 1) goes to every FMU's Integer parameter ``seed``
+  (:mod:`insfmu.seeding`): :func:`save` binds it on every component that leaves it free,
+  for masters that ignore this annotation, and :func:`load` takes a ``seed`` binding equal
+  to the run seed for the run seed (left free: it follows ``--seed`` and the batch's
+  lanes), any other for a fixed one.
 
 Public: :func:`load`, :func:`save`, :func:`check`, :func:`parse_override`, :class:`SspError`.
 """
@@ -37,7 +43,10 @@ from pathlib import Path
 import fmpy
 from lxml import etree
 
+from .results import atomic_write
 from .scenario import Component, Connection, Connector, Scenario, Value
+from .schedule import ScheduleError, base_step
+from .seeding import MAX_SEED, takes_run_seed
 from .ssv import SSP_TYPES, SSV, SSV_NS, ParameterSetError, format_value, parse_parameter_set, read_parameter_set
 
 SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -238,15 +247,27 @@ def load(path: str | Path) -> Scenario:
             try:
                 seed = int(run.get("seed", "0"))
             except ValueError:
-                raise SspError(f"{where}: seed = {run.get('seed')!r} is not an integer") from None
+                seed = -1
+            if not 0 <= seed <= MAX_SEED:
+                raise SspError(f"{where}: seed = {run.get('seed')!r}: give an integer in [0, {MAX_SEED}] "
+                               f"(the FMUs' parameter seed is an FMI Integer)")
             record = run.find(f"{INSFMU}Record")
             if record is not None:
                 recorded = tuple(record.get("variables", "").split())
-    scenario = Scenario(name=root.get("name"), components=tuple(components), connections=connections,
+    scenario = Scenario(name=root.get("name"), components=_run_seed_freed(components, seed), connections=connections,
                         start_time=start, stop_time=stop, base_step=base, output_interval=interval,
                         seed=seed, recorded=recorded, origin=ssd)
     check(scenario)
     return scenario
+
+
+def _run_seed_freed(components: list[Component], seed: int) -> tuple[Component, ...]:
+    """The components with a bound ``seed`` equal to the run seed left free: that binding
+    is the run seed (:func:`save` writes it for masters that ignore our annotation), and
+    follows ``--seed`` and the batch's lanes; another bound value stays fixed."""
+    return tuple(dataclasses.replace(c, parameters={
+        k: v for k, v in c.parameters.items() if not (k == "seed" and type(v) is int and v == seed)})
+        for c in components)
 
 
 # -- semantic check --------------------------------------------------------------------
@@ -406,10 +427,12 @@ def to_xml(scenario: Scenario, sources: dict[str, str]) -> etree._ElementTree:
     if scenario.stop_time is not None:
         experiment.set("stopTime", _exact(scenario.stop_time))
     annotations = etree.SubElement(experiment, f"{SSD}Annotations")
-    if scenario.base_step is not None:
-        osp = etree.SubElement(annotations, f"{SSC}Annotation", type=OSP_TYPE)
-        etree.SubElement(etree.SubElement(osp, f"{OSP}Algorithm"), f"{OSP}FixedStepAlgorithm",
-                         baseStepSize=_exact(scenario.base_step))
+    try:
+        base = base_step(scenario)
+    except ScheduleError as error:
+        raise SspError(f"{scenario.origin or scenario.name}: cannot write the base step libcosim needs: {error}") from None
+    osp = etree.SubElement(annotations, f"{SSC}Annotation", type=OSP_TYPE)
+    etree.SubElement(etree.SubElement(osp, f"{OSP}Algorithm"), f"{OSP}FixedStepAlgorithm", baseStepSize=_exact(base))
     ours = etree.SubElement(annotations, f"{SSC}Annotation", type=INSFMU_TYPE)
     run = etree.SubElement(ours, f"{INSFMU}Run", seed=str(scenario.seed))
     if scenario.output_interval is not None:
@@ -419,36 +442,69 @@ def to_xml(scenario: Scenario, sources: dict[str, str]) -> etree._ElementTree:
     return etree.ElementTree(root)
 
 
+def _run_seed_bound(scenario: Scenario) -> Scenario:
+    """``scenario`` with ``seed`` = the run seed bound on every component whose FMU takes
+    one (:func:`insfmu.seeding.takes_run_seed`) and that leaves it free: what our master
+    sets, written for any master."""
+    components = []
+    for c in scenario.components:
+        variables = _fmu_variables(c, f"{_place(scenario.origin or '<scenario>', c.line)}: component {c.name!r}")
+        if takes_run_seed(variables.get("seed")) and "seed" not in c.parameters:
+            c = dataclasses.replace(c, parameters={**c.parameters, "seed": scenario.seed})
+        components.append(c)
+    return dataclasses.replace(scenario, components=tuple(components))
+
+
 def save(scenario: Scenario, path: str | Path) -> Path:
     """Write ``scenario`` as a folder (``SystemStructure.ssd``), an ``.ssd`` (FMU sources
-    relative to it) or an ``.ssp`` archive (FMUs copied into ``resources/``), atomically."""
+    relative to it) or an ``.ssp`` archive (:func:`export`), atomically, with the run seed
+    bound on every seeded component (:func:`_run_seed_bound`)."""
     path = Path(path)
     if path.suffix == ".ssp":
-        sources = {c.name: f"resources/{c.source.name}" for c in scenario.components}
-        files = sorted({Path(v) for c in scenario.components for n, v in c.parameters.items()
-                        if is_file_parameter(n, v)})
-        packed = _files_rewritten(scenario, lambda value: f"resources/{Path(value).name}")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with open(fd, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr("SystemStructure.ssd", _text(to_xml(packed, sources)))
-                for source in sorted({c.source for c in scenario.components}) + files:
-                    archive.write(source, f"resources/{source.name}")
-            Path(tmp).replace(path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return export(scenario, path)
+    scenario = _run_seed_bound(scenario)
     ssd = path / "SystemStructure.ssd" if path.suffix != ".ssd" else path
     ssd.parent.mkdir(parents=True, exist_ok=True)
     base = ssd.parent.resolve()
     sources = {c.name: _relative(c.source, base) for c in scenario.components}
     relative = _files_rewritten(scenario, lambda value: _relative(Path(value), base))
-    fd, tmp = tempfile.mkstemp(dir=ssd.parent, prefix=ssd.name, suffix=".tmp")
-    with open(fd, "wb") as stream:
-        stream.write(_text(to_xml(relative, sources)))
-    Path(tmp).replace(ssd)
+    atomic_write(ssd, lambda stream: stream.write(_text(to_xml(relative, sources))), binary=True)
     return ssd
+
+
+#: the time stamp of every member of an exported archive (zip's earliest), for the same bytes
+ARCHIVE_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def export(scenario: Scenario, path: str | Path) -> Path:
+    """Pack ``scenario`` into the ``.ssp`` archive ``path``: ``SystemStructure.ssd`` first,
+    then its FMUs and file parameters' files under ``resources/`` by name (the ``.ssd``
+    refers to them there), every member a regular file of mode 0644 with a fixed time
+    stamp, so that the same scenario packs to the same bytes. It runs under ``insfmu
+    run`` and libcosim alike."""
+    path = Path(path)
+    if path.suffix != ".ssp":
+        raise SspError(f"{path}: an exported scenario is an .ssp archive; give a file name ending in .ssp")
+    scenario = _run_seed_bound(scenario)
+    members: dict[str, Path] = {}
+    for source in [c.source for c in scenario.components] + [
+            Path(v) for c in scenario.components for n, v in c.parameters.items() if is_file_parameter(n, v)]:
+        name = f"resources/{source.name}"
+        if members.setdefault(name, source.resolve()) != source.resolve():
+            raise SspError(f"{path}: two files would be {name} in the archive: {members[name]} and "
+                           f"{source.resolve()}; give them different names")
+    packed = _files_rewritten(scenario, lambda value: f"resources/{Path(value).name}")
+    ssd = _text(to_xml(packed, {c.name: f"resources/{c.source.name}" for c in scenario.components}))
+
+    def write(stream) -> None:
+        with zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
+            for name, data in [("SystemStructure.ssd", ssd)] + [(n, members[n].read_bytes()) for n in sorted(members)]:
+                member = zipfile.ZipInfo(name, ARCHIVE_TIME)
+                member.external_attr = 0o100644 << 16  # a regular file, rw-r--r--
+                archive.writestr(member, data, zipfile.ZIP_DEFLATED)
+
+    atomic_write(path, write, binary=True)
+    return path
 
 
 def _relative(target: Path, base: Path) -> str:
