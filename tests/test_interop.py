@@ -10,6 +10,7 @@ import math
 import shutil
 import zipfile
 from fractions import Fraction
+from pathlib import Path
 
 import fmpy
 import pytest
@@ -141,3 +142,46 @@ def test_fmpy_names_the_instance_after_the_model(test_fmus):
         result = fmpy.simulate_fmu(str(test_fmus / "Counter.fmu"), start_values=given, stop_time=1.0,
                                    output=["seed_out"])
         assert set(result["seed_out"]) == {component_seed(seed, "Counter")}
+
+
+def _libcosim_values(source: str, times: tuple[float, ...], names: dict[str, list[str]]) -> list[dict]:
+    """libcosim's last values of ``names`` (component → variables) at each of ``times``."""
+    execution = CosimExecution.from_ssp_file(source)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    found = []
+    for t in times:
+        assert execution.simulate_until(round(t * 1e9))
+        values = {}
+        for component, variables in names.items():
+            refs = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
+            read = observer.last_real_values(index[component], [refs[v] for v in variables])
+            values.update({f"{component}.{v}": x for v, x in zip(variables, read)})
+        found.append(values)
+    return found
+
+
+def test_the_aldebaran_chain_runs_in_libcosim_as_under_insfmu_jacobi(tmp_path):
+    """scenarios/aldebaran over 0–60 s under libcosim, from its folder and exported as one
+    .ssp, against ``insfmu run --jacobi`` (libcosim's fixed-step algorithm is Jacobi) on every
+    Real output of the Trajectory and the Strapdown at 30 and 60 s. Tolerance 1e-12 relative
+    (1e-9 absolute for values near zero): libcosim keeps time in integer nanoseconds and
+    hands doStep n·5e6 ns / 1e9, our master t0 + n·h; the two differ by an ulp at some steps,
+    which the truth's polynomials carry into the last digits (measured: 5 ulp of v_i at 10 s)."""
+    folder = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
+    scenario = ssp.load(folder)
+    ours = run(dataclasses.replace(scenario, stop_time=Fraction(60), output_interval=Fraction(30)), jacobi=True)
+    names = {c: sorted({name.split(".", 1)[1] for name in ours.columns if name.startswith(c + ".")
+                        and not name.endswith(("fixes_used", "velocity_updates", "loop_iterations", "fix_count"))})
+             for c in ("Trajectory", "Strapdown")}
+    archive = tmp_path / "aldebaran.ssp"
+    ssp.export(scenario, archive)
+    log_output_level(CosimLogLevel.ERROR)
+    for source in (str(folder), str(archive)):
+        theirs = _libcosim_values(source, (30.0, 60.0), names)
+        for row, values in zip((1, 2), theirs):
+            assert ours.time[row] == 30.0 * row
+            for name, value in values.items():
+                assert value == pytest.approx(ours.column(name)[row], rel=1e-12, abs=1e-9), (source, name, row)
+        assert theirs[1]["Strapdown.t"] == pytest.approx(60.0 - 4 * 0.005, abs=1e-9)   # four blocks, a step each
