@@ -10,6 +10,7 @@ import math
 import shutil
 import zipfile
 from fractions import Fraction
+from pathlib import Path
 
 import fmpy
 import pytest
@@ -141,3 +142,21 @@ def test_fmpy_names_the_instance_after_the_model(test_fmus):
         result = fmpy.simulate_fmu(str(test_fmus / "Counter.fmu"), start_values=given, stop_time=1.0,
                                    output=["seed_out"])
         assert set(result["seed_out"]) == {component_seed(seed, "Counter")}
+
+
+def test_the_default_scenario_draws_alike_under_libcosim():
+    """scenarios/aldebaran as shipped (the run seed bound in the file) over 0–2 s: the
+    ISA's outputs and the navigation under libcosim are our master's Jacobi run's, not
+    those of another run seed (the quantised increments hide it; the temperature reading
+    and the attitude errors show it)."""
+    folder = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
+    window = dataclasses.replace(ssp.load(folder), stop_time=Fraction(2), recorded=())
+    ours, other_seed = run(window, jacobi=True), run(dataclasses.replace(window, seed=window.seed + 1), jacobi=True)
+    isa = [f"{s}[{k}]" for s in ("dtheta", "dv") for k in (1, 2, 3)] + ["temperature_measured", "t"]
+    theirs = _libcosim_last_values(folder, 2.0, {"ImuSensor": isa, "Strapdown": ["r_i[1]", "v_i[2]", "q_bi[2]", "t"]})
+    assert theirs["ImuSensor.t"] == ours.column("ImuSensor.t")[-1] == 1.99  # two Jacobi delays after the truth
+    assert theirs["Strapdown.t"] == ours.column("Strapdown.t")[-1]
+    for name, value in theirs.items():
+        assert value == pytest.approx(ours.column(name)[-1], rel=1e-9, abs=0), name
+    for name in ("ImuSensor.temperature_measured", "Strapdown.q_bi[2]"):
+        assert abs(theirs[name] - other_seed.column(name)[-1]) > 1e-3 * abs(theirs[name]), name
