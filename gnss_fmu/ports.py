@@ -8,25 +8,41 @@ from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, TIME_TOLERANCE, GnssBlock, default_parameters
 from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch
+from insfmu.units import M, M_S, S
 
+#: output → (description, unit of a Real)
 DESCRIPTIONS = {
-    "fix_r_i": "GNSS position fix, ECI [m]", "fix_v_i": "GNSS velocity fix, ECI [m/s]",
-    "fix_t": "epoch of the fix (the truth epoch it measured) [s]",
-    "fix_count": "fixes released so far (a new fix when it changes)",
-    "fix_valid": "the last released fix is valid (false in an outage)",
+    "fix_r_i": ("GNSS position fix, ECI [m]", M), "fix_v_i": ("GNSS velocity fix, ECI [m/s]", M_S),
+    "fix_t": ("epoch of the fix (the truth epoch it measured) [s]", S),
+    "fix_count": ("fixes released so far (a new fix when it changes)", None),
+    "fix_valid": ("the last released fix is valid (false in an outage)", None),
+}
+#: parameter → (unit of a Real or None, description), in the order of gnss.ssv
+PARAMETERS = {
+    "fix_interval": (S, "fixes at the epochs k * fix_interval (1, 2, 3 s = 1, 0.5, 0.33 Hz) [s]"),
+    "latency": (S, "from a fix's epoch to its release, 0 <= latency < fix_interval [s]"),
+    "position_white_sigma": (M, "white position error, standard deviation per ECI axis [m]"),
+    "position_markov_sigma": (M, "first-order Gauss-Markov position error, standard deviation per axis [m]"),
+    "position_markov_tau": (S, "correlation time of the Gauss-Markov position error [s]"),
+    "velocity_white_sigma": (M_S, "white velocity error, standard deviation per axis [m/s]"),
+    "velocity_markov_sigma": (M_S, "Gauss-Markov velocity error, standard deviation per axis [m/s]"),
+    "velocity_markov_tau": (S, "correlation time of the Gauss-Markov velocity error [s]"),
+    "outages": (None, "outage windows 'start end; start end' in absolute time [s]: a fix of epoch in "
+                      "[start, end) is not valid"),
+    "seed": (None, "random seed (the master derives it from the run seed and the component name)"),
 }
 
 
 class GnssPorts(Ports):
     model_name = "Gnss"
     description = "GNSS receiver: fixes of the truth with white + Gauss-Markov errors, latency, outages (insfmu issue 5)"
-    inputs = {"r_i": Port(3, float, "true position, ECI [m]"), "v_i": Port(3, float, "true velocity, ECI [m/s]"),
-              "t": Port(None, float, "epoch of the truth inputs [s]")}
-    outputs = {name: Port(size, kind, DESCRIPTIONS[name]) for name, (size, kind) in OUTPUTS.items()}
+    inputs = {"r_i": Port(3, float, "true position, ECI [m]", M), "v_i": Port(3, float, "true velocity, ECI [m/s]", M_S),
+              "t": Port(None, float, "epoch of the truth inputs [s]", S)}
+    outputs = {name: Port(size, kind, *DESCRIPTIONS[name]) for name, (size, kind) in OUTPUTS.items()}
 
     @classmethod
     def parameters(cls):
-        return {name: (value, "") for name, value in default_parameters().items()}
+        return {name: (value, PARAMETERS[name][1], PARAMETERS[name][0]) for name, value in default_parameters().items()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)

@@ -17,7 +17,7 @@ output models (:mod:`imu_fmu.gyro_model`, :mod:`imu_fmu.accelerometer_model`) ha
   with the calibrated value at the measured temperature, or leaves it in the data.
 
 Parameters, for each coefficient ``<name>`` of :data:`COEFFICIENTS` (datasheet units in
-the name, :mod:`imu_fmu.units`): ``<name>`` (calibrated value at T_ref),
+the name, its :class:`insfmu.units.Unit` in the declaration): ``<name>`` (calibrated value at T_ref),
 ``<name>_uncertainty`` (half-width of the uniform draw, same unit), ``<name>_corrected``,
 ``<name>_t1``, ``<name>_t2``, ``<name>_t3`` (per °C, °C², °C³, same unit). All axes share
 the parameter values ("all axes equal", DESIGN §5); the true values differ per axis.
@@ -45,7 +45,7 @@ from typing import Mapping
 
 import numpy as np
 
-from imu_fmu import units
+from insfmu import units as fmi
 from insfmu.jit import kernel
 from insfmu.random_streams import RandomStreams
 
@@ -60,47 +60,50 @@ class Coefficient:
     sensor: str        #: "gyro" or "accel"
     key: str           #: name in the model's layout
     name: str          #: parameter name (datasheet unit in it)
-    factor: float      #: multiply the parameter value by it to get SI
     elements: int      #: elements per axis (e.g. 2 misalignments, 3 g-sensitivities)
-    unit: str          #: the parameter's unit, for descriptions
+    unit: fmi.Unit     #: the parameter's unit
     description: str
     acceleration_term: bool = False  #: zero for an optical gyro
 
+    @property
+    def factor(self) -> float:
+        """Multiply the parameter value by it to get SI."""
+        return self.unit.factor
 
-_DEG_H, _G = units.DEG_H, units.G0
+
 #: the coefficients, in layout order (the model modules index them by position)
 COEFFICIENTS: tuple[Coefficient, ...] = (
-    Coefficient("gyro", "bias", "gyro_bias_deg_h", _DEG_H, 1, "deg/h", "gyro bias B (fixed part; the draw is the turn-on part)"),
-    Coefficient("gyro", "scale_factor", "gyro_scale_factor_ppm", units.PPM, 1, "ppm", "gyro scale-factor error"),
-    Coefficient("gyro", "asymmetry", "gyro_scale_factor_asymmetry_ppm", units.PPM, 1, "ppm",
+    Coefficient("gyro", "bias", "gyro_bias_deg_h", 1, fmi.DEG_H, "gyro bias B (fixed part; the draw is the turn-on part)"),
+    Coefficient("gyro", "scale_factor", "gyro_scale_factor_ppm", 1, fmi.PPM, "gyro scale-factor error"),
+    Coefficient("gyro", "asymmetry", "gyro_scale_factor_asymmetry_ppm", 1, fmi.PPM,
                 "gyro scale-factor asymmetry: slope error +a for positive, -a for negative rates"),
-    Coefficient("gyro", "k2", "gyro_k2_ppm_per_deg_s", units.PPM / units.DEG_S, 1, "ppm/(deg/s)",
+    Coefficient("gyro", "k2", "gyro_k2_ppm_per_deg_s", 1, fmi.PPM / fmi.DEG_S,
                 "gyro second-order scale-factor non-linearity (term K2*w^2)"),
-    Coefficient("gyro", "k3", "gyro_k3_ppm_per_deg_s2", units.PPM / units.DEG_S ** 2, 1, "ppm/(deg/s)^2",
+    Coefficient("gyro", "k3", "gyro_k3_ppm_per_deg_s2", 1, fmi.PPM / fmi.DEG_S ** 2,
                 "gyro third-order scale-factor non-linearity (term K3*w^3)"),
-    Coefficient("gyro", "misalignment", "gyro_misalignment_urad", units.URAD, 2, "urad",
+    Coefficient("gyro", "misalignment", "gyro_misalignment_urad", 2, fmi.URAD,
                 "gyro misalignment / cross-coupling to the two other body axes"),
-    Coefficient("gyro", "g_sensitivity", "gyro_g_sensitivity_deg_h_per_g", _DEG_H / _G, 3, "deg/h/g",
+    Coefficient("gyro", "g_sensitivity", "gyro_g_sensitivity_deg_h_per_g", 3, fmi.DEG_H / fmi.G,
                 "gyro g-sensitivity (mass unbalance) to the specific force along body x, y, z", True),
-    Coefficient("gyro", "g2_sensitivity", "gyro_g2_sensitivity_deg_h_per_g2", _DEG_H / _G ** 2, 6, "deg/h/g^2",
+    Coefficient("gyro", "g2_sensitivity", "gyro_g2_sensitivity_deg_h_per_g2", 6, fmi.DEG_H / fmi.G ** 2,
                 "gyro g^2-sensitivity (anisoelasticity) to fx^2, fy^2, fz^2, fx*fy, fx*fz, fy*fz", True),
-    Coefficient("gyro", "anisoinertia", "gyro_anisoinertia_deg_h_per_deg_s2", _DEG_H / units.DEG_S ** 2, 1,
-                "deg/h/(deg/s)^2", "gyro anisoinertia: term in the product of the two other axes' rates"),
-    Coefficient("accel", "bias", "accel_bias_ug", units.UG, 1, "ug", "accelerometer bias K0 (fixed part)"),
-    Coefficient("accel", "scale_factor", "accel_scale_factor_ppm", units.PPM, 1, "ppm", "accelerometer scale-factor error (K1)"),
-    Coefficient("accel", "asymmetry", "accel_scale_factor_asymmetry_ppm", units.PPM, 1, "ppm",
+    Coefficient("gyro", "anisoinertia", "gyro_anisoinertia_deg_h_per_deg_s2", 1,
+                fmi.DEG_H / fmi.DEG_S ** 2, "gyro anisoinertia: term in the product of the two other axes' rates"),
+    Coefficient("accel", "bias", "accel_bias_ug", 1, fmi.UG, "accelerometer bias K0 (fixed part)"),
+    Coefficient("accel", "scale_factor", "accel_scale_factor_ppm", 1, fmi.PPM, "accelerometer scale-factor error (K1)"),
+    Coefficient("accel", "asymmetry", "accel_scale_factor_asymmetry_ppm", 1, fmi.PPM,
                 "accelerometer scale-factor asymmetry: +a for positive, -a for negative input"),
-    Coefficient("accel", "k2", "accel_k2_ug_per_g2", units.UG / _G ** 2, 1, "ug/g^2", "accelerometer second-order non-linearity K2"),
-    Coefficient("accel", "k3", "accel_k3_ug_per_g3", units.UG / _G ** 3, 1, "ug/g^3", "accelerometer third-order non-linearity K3"),
-    Coefficient("accel", "misalignment_hinge", "accel_misalignment_hinge_urad", units.URAD, 1, "urad",
+    Coefficient("accel", "k2", "accel_k2_ug_per_g2", 1, fmi.UG / fmi.G ** 2, "accelerometer second-order non-linearity K2"),
+    Coefficient("accel", "k3", "accel_k3_ug_per_g3", 1, fmi.UG / fmi.G ** 3, "accelerometer third-order non-linearity K3"),
+    Coefficient("accel", "misalignment_hinge", "accel_misalignment_hinge_urad", 1, fmi.URAD,
                 "accelerometer misalignment about the hinge (output) axis, times the pendulum-axis input"),
-    Coefficient("accel", "misalignment_pendulum", "accel_misalignment_pendulum_urad", units.URAD, 1, "urad",
+    Coefficient("accel", "misalignment_pendulum", "accel_misalignment_pendulum_urad", 1, fmi.URAD,
                 "accelerometer misalignment about the pendulum axis, times minus the hinge-axis input"),
-    Coefficient("accel", "cross_coupling", "accel_cross_coupling_ug_per_g2", units.UG / _G ** 2, 2, "ug/g^2",
+    Coefficient("accel", "cross_coupling", "accel_cross_coupling_ug_per_g2", 2, fmi.UG / fmi.G ** 2,
                 "accelerometer cross-coupling Kip (input x pendulum) and Kio (input x hinge)"),
-    Coefficient("accel", "angular_acceleration", "accel_angular_acceleration_sensitivity", 1.0, 1, "m/s^2 per rad/s^2",
+    Coefficient("accel", "angular_acceleration", "accel_angular_acceleration_sensitivity", 1, fmi.M_S2 / fmi.RAD_S2,
                 "accelerometer sensitivity to the angular acceleration about its hinge axis"),
-    Coefficient("accel", "angular_rate", "accel_angular_rate_sensitivity", 1.0, 1, "m/s^2 per (rad/s)^2",
+    Coefficient("accel", "angular_rate", "accel_angular_rate_sensitivity", 1, fmi.M_S2 / fmi.RAD_S ** 2,
                 "accelerometer sensitivity to the product of the rates about its input and pendulum axes"),
 )
 
@@ -261,7 +264,7 @@ def calibrated_banks(parameters: Mapping, n_runs: int = 1) -> tuple[CoefficientB
             u = real_parameter(parameters, c.name + "_uncertainty", shape)
             if np.any(u < 0):
                 raise ValueError(f"sensor parameter {c.name}_uncertainty={parameters[c.name + '_uncertainty']!r} "
-                                 f"is negative; an uncertainty is a half-width >= 0 [{c.unit}]")
+                                 f"is negative; an uncertainty is a half-width >= 0 [{c.unit.name}]")
             spread[..., where] = u * c.factor
             for k in range(3):
                 temperature[..., where, k] = real_parameter(parameters, f"{c.name}_t{k + 1}", shape) * c.factor

@@ -21,40 +21,46 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 from __future__ import annotations
 
 from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
+from insfmu.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
-from imu_fmu.presets import DEFAULT_PRESET, default_parameters, parameter_descriptions, resolve_parameters
+from imu_fmu.presets import fmu_parameters, resolve_parameters
 
-SIGNALS = {"f_b": "specific force, body [m/s2]", "omega_ib_b": "body angular rate [rad/s]",
-           "domega_ib_b": "body angular acceleration [rad/s2]", "theta_b": "running integral of omega_ib_b [rad]",
-           "nu_b": "running integral of f_b [m/s]"}
-EPOCH_IN = Port(None, float, "epoch of the inputs [s] (the source's t output)")
-MOUNT_DESCRIPTIONS = {
-    "rigid": "true: G(s) = K, no dynamics (default)",
-    "linear_gain": "K of the specific-force channel", "linear_natural_frequency_hz": "wn/(2 pi) of the specific-force channel [Hz], > 0",
-    "linear_damping_ratio": "zeta of the specific-force channel, > 0",
-    "angular_gain": "K of the angular channel", "angular_natural_frequency_hz": "wn/(2 pi) of the angular channel [Hz], > 0",
-    "angular_damping_ratio": "zeta of the angular channel, > 0",
-    "vibration_sine_lines": "engine lines 'f_hz amplitude_g axis t_start_s t_end_s; ...' added to f_b",
-    "vibration_psd": "random vibration PSD break points 'f_hz psd_g2_hz; ...' (log-log), each axis",
-    "vibration_psd_start_s": "random vibration from [s]", "vibration_psd_end_s": "random vibration until [s]",
-    "vibration_psd_lines": "sinusoids of the random-phase multisine per axis",
+#: the signals between the Trajectory, the Mount and the ImuSensor: (description, unit)
+SIGNALS = {"f_b": ("specific force, body [m/s2]", M_S2), "omega_ib_b": ("body angular rate [rad/s]", RAD_S),
+           "domega_ib_b": ("body angular acceleration [rad/s2]", RAD_S2),
+           "theta_b": ("running integral of omega_ib_b [rad]", RAD), "nu_b": ("running integral of f_b [m/s]", M_S)}
+EPOCH_IN = Port(None, float, "epoch of the inputs [s] (the source's t output)", S)
+#: Mount parameter → (unit of a Real or None, description)
+MOUNT_PARAMETERS = {
+    "rigid": (None, "true: G(s) = K, no dynamics (default)"),
+    "linear_gain": (ONE, "K of the specific-force channel [1]"),
+    "linear_natural_frequency_hz": (HZ, "wn/(2 pi) of the specific-force channel [Hz], > 0"),
+    "linear_damping_ratio": (ONE, "zeta of the specific-force channel [1], > 0"),
+    "angular_gain": (ONE, "K of the angular channel [1]"),
+    "angular_natural_frequency_hz": (HZ, "wn/(2 pi) of the angular channel [Hz], > 0"),
+    "angular_damping_ratio": (ONE, "zeta of the angular channel [1], > 0"),
+    "vibration_sine_lines": (None, "engine lines 'f_hz amplitude_g axis t_start_s t_end_s; ...' added to f_b"),
+    "vibration_psd": (None, "random vibration PSD break points 'f_hz psd_g2_hz; ...' (log-log), each axis"),
+    "vibration_psd_start_s": (S, "random vibration from [s]"), "vibration_psd_end_s": (S, "random vibration until [s]"),
+    "vibration_psd_lines": (None, "sinusoids of the random-phase multisine per axis"),
 }
 
 
 class MountPorts(Ports):
     model_name = "Mount"
     description = "ISA mount: second-order transfer function per axis and vibration environment (insfmu issue 4)"
-    inputs = {**{name + "_in": Port(3, float, text + ", vehicle side") for name, text in SIGNALS.items()},
+    inputs = {**{name + "_in": Port(3, float, text + ", vehicle side", unit) for name, (text, unit) in SIGNALS.items()},
               "t_in": EPOCH_IN}
-    outputs = {name: Port(size, float, SIGNALS[name] + ", at the ISA (filtered)" if name in SIGNALS
-                          else "epoch of the outputs [s] (t_in passed on)")
+    outputs = {name: Port(size, float, SIGNALS[name][0] + ", at the ISA (filtered)", SIGNALS[name][1]) if name in SIGNALS
+               else Port(size, float, "epoch of the outputs [s] (t_in passed on)", S)
                for name, size in MOUNT_OUTPUTS.items()}
 
     @classmethod
     def parameters(cls):
-        return {"seed": (0, "random seed of the vibration phases (set by the master)"),
-                **{name: (value, MOUNT_DESCRIPTIONS.get(name, "")) for name, value in mount_defaults().items()}}
+        return {"seed": (0, "random seed of the vibration phases (set by the master)", None),
+                **{name: (value, MOUNT_PARAMETERS[name][1], MOUNT_PARAMETERS[name][0])
+                   for name, value in mount_defaults().items()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         from operator import itemgetter
@@ -94,15 +100,15 @@ class MountPorts(Ports):
 
 
 SENSOR_OUTPUTS = {
-    "dtheta": Port(3, float, "angle increments of the last sample, body axes, all errors [rad]"),
-    "dv": Port(3, float, "velocity increments of the last sample, body axes, all errors [m/s]"),
-    "omega_meas": Port(3, float, "dtheta / sample interval [rad/s]"),
-    "f_meas": Port(3, float, "dv / sample interval [m/s2]"),
-    "temperature_measured": Port(None, float, "ISA temperature as measured, held between readings [degC]"),
-    "temperature_true": Port(None, float, "true ISA temperature [degC]"),
+    "dtheta": Port(3, float, "angle increments of the last sample, body axes, all errors [rad]", RAD),
+    "dv": Port(3, float, "velocity increments of the last sample, body axes, all errors [m/s]", M_S),
+    "omega_meas": Port(3, float, "dtheta / sample interval [rad/s]", RAD_S),
+    "f_meas": Port(3, float, "dv / sample interval [m/s2]", M_S2),
+    "temperature_measured": Port(None, float, "ISA temperature as measured, held between readings [degC]", DEGC),
+    "temperature_true": Port(None, float, "true ISA temperature [degC]", DEGC),
     "saturated": Port(None, bool, "an axis was clamped to its range in the last sample"),
     "valid": Port(None, bool, "the outputs are a new sample and not a dropout"),
-    "t": Port(None, float, "epoch of the end of the last sample [s]"),
+    "t": Port(None, float, "epoch of the end of the last sample [s]", S),
 }
 
 
@@ -110,15 +116,13 @@ class ImuSensorPorts(Ports):
     model_name = "ImuSensor"
     description = ("ISA sensor response: IEEE gyro and accelerometer output models, noise, range, "
                    "quantisation (insfmu issue 4)")
-    inputs = {**{name: Port(3, float, SIGNALS[name]) for name in ("theta_b", "nu_b", "omega_ib_b", "domega_ib_b", "f_b")},
+    inputs = {**{name: Port(3, float, *SIGNALS[name]) for name in ("theta_b", "nu_b", "omega_ib_b", "domega_ib_b", "f_b")},
               "t_in": EPOCH_IN}
     outputs = SENSOR_OUTPUTS
 
     @classmethod
     def parameters(cls):
-        docs = parameter_descriptions()
-        return {"preset": (DEFAULT_PRESET, docs["preset"]), "seed": (0, docs["seed"]),
-                **{name: (value, docs.get(name, "")) for name, value in default_parameters().items()}}
+        return fmu_parameters()
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         resolved = resolve_parameters({name: parameters[name] for name in assigned if name != "seed"})

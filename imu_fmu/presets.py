@@ -28,13 +28,14 @@ its parameters with the same function, so both sides see the same ISA.
 
 Public: :data:`PRESETS_DIR`, :data:`DEFAULT_PRESET`, :func:`preset_names`,
 :func:`preset_path`, :func:`read_preset`, :func:`default_parameters`,
-:func:`resolve_parameters`, :func:`parameter_descriptions`.
+:func:`resolve_parameters`, :func:`parameter_declarations`, :func:`fmu_parameters`.
 """
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Mapping
 
+from insfmu import units as fmi
 from insfmu.ssv import read_parameter_set
 from imu_fmu.calibration import COEFFICIENTS
 
@@ -42,63 +43,85 @@ PRESETS_DIR = Path(__file__).resolve().parent / "presets"
 DEFAULT_PRESET = "quasar3000"
 #: names that are FMU parameters but not preset contents
 NOT_IN_PRESETS = ("preset", "seed")
+#: the failure magnitude is in the failed triad's SI unit (``failure_sensor``): no one unit
+FAILURE_MAGNITUDE = fmi.Unit("rad/s or m/s2", None)
 
-#: descriptions of the parameters that are not model coefficients
-_DESCRIPTIONS = {
-    "sample_rate_hz": "sample (INS) rate [Hz]; the ImuSensor's communication step must be 1/sample_rate_hz",
-    "temperature_reference_c": "reference (zero-error) temperature T_ref of the coefficients [degC]",
-    "temperature_setpoint_c": "controlled ISA temperature [degC]",
-    "temperature_bump_c": "amplitude of the heating bump around max dynamic pressure [degC]",
-    "temperature_bump_time_s": "time of the bump's peak [s]",
-    "temperature_bump_width_s": "width (standard deviation) of the bump [s], > 0",
-    "temperature_rate_hz": "temperature acquisition rate [Hz]; its period must be a whole number of samples",
-    "temperature_max_error_c": "maximum temperature measurement error (uniform draw) [degC], >= 0",
-    "gyro_optical": "optical gyros: every acceleration term of the gyro model is zero",
-    "gyro_bias_in_run_law": "in-run gyro bias time law: constant | linear | asymptotic",
-    "gyro_bias_in_run_deg_h": "in-run gyro bias amplitude A (true value drawn uniformly in +-A per axis) [deg/h]",
-    "gyro_bias_in_run_time_s": "in-run gyro bias time T: linear A*t/T, asymptotic A*(1-exp(-t/T)) [s], > 0",
-    "accel_bias_in_run_law": "in-run accelerometer bias time law: constant | linear | asymptotic",
-    "accel_bias_in_run_ug": "in-run accelerometer bias amplitude A (drawn uniformly in +-A per axis) [ug]",
-    "accel_bias_in_run_time_s": "in-run accelerometer bias time T [s], > 0",
-    "gyro_random_max_deg_h": "dynamic random error: per-sample gyro rate error uniform in +-max [deg/h], >= 0",
-    "accel_random_max_ug": "dynamic random error: per-sample accelerometer error uniform in +-max [ug], >= 0",
-    "gyro_arw_deg_rt_h": "IEEE 952 angle random walk N [deg/sqrt(h)], >= 0",
-    "gyro_bias_instability_deg_h": "IEEE 952 gyro bias instability B (Allan floor 0.664 B) [deg/h], >= 0",
-    "gyro_rrw_deg_h_rt_h": "IEEE 952 gyro rate random walk K [deg/h/sqrt(h)], >= 0",
-    "accel_vrw_m_s_rt_h": "velocity random walk [m/s/sqrt(h)], >= 0",
-    "accel_bias_instability_ug": "accelerometer bias instability B [ug], >= 0",
-    "accel_rrw_ug_rt_h": "accelerometer (acceleration) random walk K [ug/sqrt(h)], >= 0",
-    "bias_instability_tau_min_s": "shortest correlation time of the bias-instability model [s], > 0",
-    "bias_instability_tau_max_s": "longest correlation time of the bias-instability model [s], >= tau_min",
-    "gyro_dead_band_deg_h": "gyro dead band [deg/h], >= 0 (0: off)",
-    "gyro_threshold_deg_h": "gyro threshold [deg/h], >= 0 (0: off)",
-    "accel_dead_band_ug": "accelerometer dead band [ug], >= 0 (0: off)",
-    "accel_threshold_ug": "accelerometer threshold [ug], >= 0 (0: off)",
-    "gyro_lsb_rad": "angle increment resolution (LSB) [rad], >= 0 (0: not quantised)",
-    "accel_lsb_m_s": "velocity increment resolution (LSB) [m/s], >= 0 (0: not quantised)",
-    "gyro_range_deg_s": "gyro measurement range (saturation) [deg/s], > 0",
-    "accel_range_g": "accelerometer measurement range (saturation) [g], > 0",
-    "failure_mode": "failure injected: none | stuck | bias_step | noise_burst | dropout",
-    "failure_sensor": "failed triad: gyro | accel",
-    "failure_axis": "failed axis: 1, 2, 3 (x, y, z) or 0 (all)",
-    "failure_time_s": "failure onset [s]",
-    "failure_duration_s": "failure duration [s] (0: until the end)",
-    "failure_magnitude": "bias step [rad/s or m/s2], or noise-burst standard deviation per sample [rad/s or m/s2]",
-    "preset": "ISA preset the parameters start from (imu_fmu/presets/<preset>.ssv); changed parameters override it",
-    "seed": "random seed (the master derives it from the run seed and the component name)",
+#: unit (of a Real, else None) and description of the parameters that are not model coefficients
+_DECLARATIONS: dict[str, tuple[fmi.Unit | None, str]] = {
+    "sample_rate_hz": (fmi.HZ, "sample (INS) rate [Hz]; the ImuSensor's communication step must be 1/sample_rate_hz"),
+    "temperature_reference_c": (fmi.DEGC, "reference (zero-error) temperature T_ref of the coefficients [degC]"),
+    "temperature_setpoint_c": (fmi.DEGC, "controlled ISA temperature [degC]"),
+    "temperature_bump_c": (fmi.K, "amplitude of the heating bump around max dynamic pressure, a temperature "
+                                  "difference [K]"),
+    "temperature_bump_time_s": (fmi.S, "time of the bump's peak [s]"),
+    "temperature_bump_width_s": (fmi.S, "width (standard deviation) of the bump [s], > 0"),
+    "temperature_rate_hz": (fmi.HZ, "temperature acquisition rate [Hz]; its period must be a whole number of samples"),
+    "temperature_max_error_c": (fmi.K, "maximum temperature measurement error (uniform draw), a temperature "
+                                       "difference [K], >= 0"),
+    "gyro_optical": (None, "optical gyros: every acceleration term of the gyro model is zero"),
+    "gyro_bias_in_run_law": (None, "in-run gyro bias time law: constant | linear | asymptotic"),
+    "gyro_bias_in_run_deg_h": (fmi.DEG_H, "in-run gyro bias amplitude A (true value drawn uniformly in +-A per axis) "
+                                          "[deg/h]"),
+    "gyro_bias_in_run_time_s": (fmi.S, "in-run gyro bias time T: linear A*t/T, asymptotic A*(1-exp(-t/T)) [s], > 0"),
+    "accel_bias_in_run_law": (None, "in-run accelerometer bias time law: constant | linear | asymptotic"),
+    "accel_bias_in_run_ug": (fmi.UG, "in-run accelerometer bias amplitude A (drawn uniformly in +-A per axis) [ug]"),
+    "accel_bias_in_run_time_s": (fmi.S, "in-run accelerometer bias time T [s], > 0"),
+    "gyro_random_max_deg_h": (fmi.DEG_H, "dynamic random error: per-sample gyro rate error uniform in +-max [deg/h], "
+                                         ">= 0"),
+    "accel_random_max_ug": (fmi.UG, "dynamic random error: per-sample accelerometer error uniform in +-max [ug], >= 0"),
+    "gyro_arw_deg_rt_h": (fmi.DEG_RT_H, "IEEE 952 angle random walk N [deg/sqrt(h)], >= 0"),
+    "gyro_bias_instability_deg_h": (fmi.DEG_H, "IEEE 952 gyro bias instability B (Allan floor 0.664 B) [deg/h], >= 0"),
+    "gyro_rrw_deg_h_rt_h": (fmi.DEG_H_RT_H, "IEEE 952 gyro rate random walk K [deg/h/sqrt(h)], >= 0"),
+    "accel_vrw_m_s_rt_h": (fmi.M_S_RT_H, "velocity random walk [m/s/sqrt(h)], >= 0"),
+    "accel_bias_instability_ug": (fmi.UG, "accelerometer bias instability B [ug], >= 0"),
+    "accel_rrw_ug_rt_h": (fmi.UG_RT_H, "accelerometer (acceleration) random walk K [ug/sqrt(h)], >= 0"),
+    "bias_instability_tau_min_s": (fmi.S, "shortest correlation time of the bias-instability model [s], > 0"),
+    "bias_instability_tau_max_s": (fmi.S, "longest correlation time of the bias-instability model [s], >= tau_min"),
+    "gyro_dead_band_deg_h": (fmi.DEG_H, "gyro dead band [deg/h], >= 0 (0: off)"),
+    "gyro_threshold_deg_h": (fmi.DEG_H, "gyro threshold [deg/h], >= 0 (0: off)"),
+    "accel_dead_band_ug": (fmi.UG, "accelerometer dead band [ug], >= 0 (0: off)"),
+    "accel_threshold_ug": (fmi.UG, "accelerometer threshold [ug], >= 0 (0: off)"),
+    "gyro_lsb_rad": (fmi.RAD, "angle increment resolution (LSB) [rad], >= 0 (0: not quantised)"),
+    "accel_lsb_m_s": (fmi.M_S, "velocity increment resolution (LSB) [m/s], >= 0 (0: not quantised)"),
+    "gyro_range_deg_s": (fmi.DEG_S, "gyro measurement range (saturation) [deg/s], > 0"),
+    "accel_range_g": (fmi.G, "accelerometer measurement range (saturation) [g], > 0"),
+    "failure_mode": (None, "failure injected: none | stuck | bias_step | noise_burst | dropout"),
+    "failure_sensor": (None, "failed triad: gyro | accel"),
+    "failure_axis": (None, "failed axis: 1, 2, 3 (x, y, z) or 0 (all)"),
+    "failure_time_s": (fmi.S, "failure onset [s]"),
+    "failure_duration_s": (fmi.S, "failure duration [s] (0: until the end)"),
+    "failure_magnitude": (FAILURE_MAGNITUDE, "bias step, or noise-burst standard deviation per sample, of the failed "
+                                             "triad: rad/s for the gyros, m/s2 for the accelerometers "
+                                             "[rad/s or m/s2]"),
+    "preset": (None, "ISA preset the parameters start from (imu_fmu/presets/<preset>.ssv); changed parameters "
+                     "override it"),
+    "seed": (None, "random seed (the master derives it from the run seed and the component name)"),
 }
 
 
-def parameter_descriptions() -> dict[str, str]:
-    """Parameter name → description (for the model description and the docs)."""
-    docs = {}
+def parameter_declarations() -> dict[str, tuple[fmi.Unit | None, str]]:
+    """Parameter name → (unit of a Real or None, description), for the model description
+    and the docs: the coefficients' four Reals in the coefficient's unit (per degC^k for
+    the temperature coefficients), its flag, then the other parameters."""
+    declarations: dict[str, tuple[fmi.Unit | None, str]] = {}
     for c in COEFFICIENTS:
-        docs[c.name] = f"{c.description}: calibrated value at T_ref [{c.unit}]"
-        docs[c.name + "_uncertainty"] = f"{c.name}: calibration uncertainty, half-width of the uniform draw [{c.unit}]"
-        docs[c.name + "_corrected"] = f"{c.name}: corrected by the navigation side (SensorCorrection)"
-        for k, power in ((1, ""), (2, "^2"), (3, "^3")):
-            docs[f"{c.name}_t{k}"] = f"{c.name}: temperature coefficient of (T-T_ref)^{k} [{c.unit}/degC{power}]"
-    return {**docs, **_DESCRIPTIONS}
+        unit = c.unit.name
+        declarations[c.name] = (c.unit, f"{c.description}: calibrated value at T_ref [{unit}]")
+        declarations[c.name + "_uncertainty"] = (
+            c.unit, f"{c.name}: calibration uncertainty, half-width of the uniform draw [{unit}]")
+        declarations[c.name + "_corrected"] = (None, f"{c.name}: corrected by the navigation side (SensorCorrection)")
+        for k in (1, 2, 3):
+            per = c.unit / fmi.PER_DEGC ** k
+            declarations[f"{c.name}_t{k}"] = (per, f"{c.name}: temperature coefficient of (T-T_ref)^{k} [{per.name}]")
+    return {**declarations, **_DECLARATIONS}
+
+
+def fmu_parameters() -> dict[str, tuple[float | int | bool | str, str, fmi.Unit | None]]:
+    """The ISA parameters of an FMU: ``preset``, ``seed`` and every parameter of the
+    default preset, name → (start value, description, unit) (``Ports.parameters()``)."""
+    declarations = parameter_declarations()
+    values = {"preset": DEFAULT_PRESET, "seed": 0, **default_parameters()}
+    return {name: (value, declarations[name][1], declarations[name][0]) for name, value in values.items()}
 
 
 def preset_names() -> tuple[str, ...]:

@@ -175,7 +175,7 @@ def _parameters(component: Component, ports: type[Ports], seeds: Sequence[int] |
     unknown = sorted(set(component.parameters) - set(defaults))
     if unknown:
         raise BatchError(f"component {component.name!r}: unknown parameter(s) {', '.join(unknown)}")
-    values = {name: value for name, (value, _) in defaults.items()}
+    values = {name: value for name, (value, *_) in defaults.items()}
     for name, value in component.parameters.items():
         values[name] = type(values[name])(value)
     assigned = set(component.parameters)

@@ -28,6 +28,7 @@ import struct
 import sys
 import traceback
 import uuid
+import xml.etree.ElementTree as ET
 from typing import Callable
 
 import numpy as np
@@ -35,6 +36,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variab
 from pythonfmu.enums import Fmi2Status
 
 from .ports import Port, PortArrays, Ports, element_names
+from .units import BASE_UNITS, Unit
 
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
@@ -90,6 +92,7 @@ class BlockSlave(Fmi2Slave):
         self.outputs: dict[str, np.ndarray] = {}
         self.failure: str | None = None
         self.assigned: set[str] = set()  # parameters the importer set (the others keep their start value)
+        self.units: dict[int, Unit] = {}  # value reference → unit of the Real variables that have one
         self.hollow = False
         self.register_variable(Boolean(
             "hollow", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
@@ -108,8 +111,8 @@ class BlockSlave(Fmi2Slave):
         self.writes: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
         if self.ports is None:
             return
-        for name, (value, text) in self.ports.parameters().items():
-            self.parameter(name, value, text)
+        for name, (value, text, unit) in self.ports.parameters().items():
+            self.parameter(name, value, text, unit)
         #: the inputs as the ports take them, one run: (1, size) or (1,) views of flat arrays
         self.port_inputs = PortArrays(self.ports.inputs, 1)
         #: the outputs: the slave's own until the block exists, then the block's
@@ -122,16 +125,45 @@ class BlockSlave(Fmi2Slave):
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
         variables) instead of pythonfmu's random one, so that rebuilding an unchanged
-        FMU gives the same GUID."""
+        FMU gives the same GUID; the variables' units (:meth:`_add_units`)."""
         interface = self.modelName + "".join(
             f"|{v.name}:{v.value_reference}:{v.causality}:{v.variability}:{type(v).__name__}"
             for v in self.vars.values())
         self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "insfmu:" + interface)
-        return super().to_xml(model_options or {})
+        root = super().to_xml(model_options or {})
+        self._add_units(root)
+        return root
+
+    def _add_units(self, root: ET.Element) -> None:
+        """Each Real variable's ``unit`` attribute and the ``UnitDefinitions`` of the units
+        used (FMI 2.0: after ``CoSimulation``), with their ``BaseUnit`` where they have an
+        SI form. Two units of one name must be the same unit."""
+        definitions: dict[str, Unit] = {}
+        for element, variable in zip(root.find("ModelVariables"), self.vars.values()):
+            unit = self.units.get(variable.value_reference)
+            if unit is None:
+                continue
+            if definitions.setdefault(unit.name, unit) != unit:
+                raise ValueError(f"{self.modelName}: variable {variable.name!r} has unit {unit}, another "
+                                 f"variable {definitions[unit.name]}: one name, two units")
+            element.find("Real").set("unit", unit.name)
+        if not definitions:
+            return
+        table = ET.Element("UnitDefinitions")
+        for unit in definitions.values():
+            entry = ET.SubElement(table, "Unit", name=unit.name)
+            if unit.exponents is not None:
+                base = {name: str(e) for name, e in zip(BASE_UNITS, unit.exponents) if e}
+                base.update({"factor": repr(unit.factor)} if unit.factor != 1.0 else {})
+                base.update({"offset": repr(unit.offset)} if unit.offset else {})
+                ET.SubElement(entry, "BaseUnit", base)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, table)
 
     # -- interface declaration ------------------------------------------------------
-    def parameter(self, name: str, default: float | int | bool | str, description: str = "") -> None:
-        """A fixed parameter; its Python type (float, int, bool, str) sets the FMI type."""
+    def parameter(self, name: str, default: float | int | bool | str, description: str = "",
+                  unit: Unit | None = None) -> None:
+        """A fixed parameter; its Python type (float, int, bool, str) sets the FMI type; a
+        Real's ``unit``."""
         kind = type(default)
         if kind not in _FMI_TYPE:
             raise TypeError(f"parameter {name!r}: default {default!r} is not float, int, bool or str")
@@ -141,10 +173,19 @@ class BlockSlave(Fmi2Slave):
             self.parameters[name] = kind(value)
             self.assigned.add(name)
 
-        self.register_variable(_FMI_TYPE[kind](
+        variable = _FMI_TYPE[kind](
             name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             description=description or None,
-            getter=lambda name=name: self.parameters[name], setter=setter))
+            getter=lambda name=name: self.parameters[name], setter=setter)
+        self.register_variable(variable)
+        self._declare_unit(variable, unit)
+
+    def _declare_unit(self, variable, unit: Unit | None) -> None:
+        """Remember a Real variable's unit for :meth:`_add_units`."""
+        if unit is not None:
+            if not isinstance(variable, Real):
+                raise TypeError(f"variable {variable.name!r}: only a Real has a unit, not {unit.name!r}")
+            self.units[variable.value_reference] = unit
 
     def assigned_parameters(self) -> dict[str, float | int | bool | str]:
         """The parameters the importer set, whatever their value (a value set equal to the
@@ -152,19 +193,19 @@ class BlockSlave(Fmi2Slave):
         return {name: self.parameters[name] for name in self.assigned}
 
     def input(self, name: str, size: int | None = None, kind: type = float,
-              description: str = "") -> np.ndarray:
+              description: str = "", unit: Unit | None = None) -> np.ndarray:
         """An input (Real: continuous, Integer/Boolean: discrete); returns its buffer."""
         buffer = np.zeros(1 if size is None else size, dtype=kind)
         self.inputs[name] = buffer
-        self._register_elements(name, size, kind, buffer, Fmi2Causality.input, description)
+        self._register_elements(name, size, kind, buffer, Fmi2Causality.input, description, unit)
         return buffer
 
     def output(self, name: str, size: int | None = None, kind: type = float,
-               description: str = "") -> np.ndarray:
+               description: str = "", unit: Unit | None = None) -> np.ndarray:
         """An output (``initial=exact``; Integer/Boolean: discrete); returns its buffer."""
         buffer = np.zeros(1 if size is None else size, dtype=kind)
         self.outputs[name] = buffer
-        self._register_elements(name, size, kind, buffer, Fmi2Causality.output, description)
+        self._register_elements(name, size, kind, buffer, Fmi2Causality.output, description, unit)
         return buffer
 
     def _register_slots(self, side: str, name: str, port: Port, kind: type, first: int) -> None:
@@ -187,6 +228,7 @@ class BlockSlave(Fmi2Slave):
             variable = _FMI_TYPE[kind](element, causality=causality, variability=variability, initial=initial,
                                        description=port.description or None, getter=getter, setter=setter)
             self.register_variable(variable, nested=False)
+            self._declare_unit(variable, port.unit)
             self.element_slots[variable.value_reference] = (side, kind, column)
 
     # -- FMI get/set: one copy per call ------------------------------------------------
@@ -256,7 +298,7 @@ class BlockSlave(Fmi2Slave):
     def set_boolean(self, vrs, values):
         (self.writes[bool].get(tuple(vrs)) or self._write(vrs, bool))(*values)
 
-    def _register_elements(self, name, size, kind, buffer, causality, description):
+    def _register_elements(self, name, size, kind, buffer, causality, description, unit):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
         initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
         convert: Callable = {float: float, int: int, bool: bool}[kind]
@@ -267,9 +309,11 @@ class BlockSlave(Fmi2Slave):
             def setter(value, k=k):
                 buffer[k] = value
 
-            self.register_variable(_FMI_TYPE[kind](
+            variable = _FMI_TYPE[kind](
                 element, causality=causality, variability=variability, initial=initial,
-                description=description or None, getter=getter, setter=setter), nested=False)
+                description=description or None, getter=getter, setter=setter)
+            self.register_variable(variable, nested=False)
+            self._declare_unit(variable, unit)
 
     # -- the block through its ports ------------------------------------------------
     def initialise(self) -> None:

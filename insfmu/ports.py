@@ -30,14 +30,18 @@ from typing import Mapping
 
 import numpy as np
 
+from .units import Unit
+
 
 @dataclass(frozen=True)
 class Port:
-    """One input or output: ``size`` components (None: a scalar) of Python ``kind``."""
+    """One input or output: ``size`` components (None: a scalar) of Python ``kind``; a
+    float port's ``unit`` (:mod:`insfmu.units`)."""
 
     size: int | None = None
     kind: type = float
     description: str = ""
+    unit: Unit | None = None
 
 
 class PortViews(dict):
@@ -85,8 +89,9 @@ class Ports:
     outputs: dict[str, Port] = {}
 
     @classmethod
-    def parameters(cls) -> dict[str, tuple[float | int | bool | str, str]]:
-        """Parameter name → (start value, description), in FMU variable order."""
+    def parameters(cls) -> dict[str, tuple[float | int | bool | str, str, Unit | None]]:
+        """Parameter name → (start value, description, unit), in FMU variable order; the
+        unit (:mod:`insfmu.units`) of a Real, None for the other types."""
         raise NotImplementedError
 
     def __init__(self, parameters: Mapping, assigned: set[str], n_runs: int,

@@ -22,46 +22,48 @@ from __future__ import annotations
 from operator import itemgetter
 
 from insfmu.ports import Port, PortArrays, Ports, check_not_lagging, epoch, flat_inputs
-from imu_fmu.presets import DEFAULT_PRESET, default_parameters as isa_defaults, parameter_descriptions
+from insfmu.units import DEGC, M, M_S, M_S2, ONE, RAD, RAD_S, S
+from imu_fmu.presets import fmu_parameters as isa_parameters
 from nav_fmu import sensor_correction as correction
-from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DESCRIPTIONS, \
+from nav_fmu.handover import declarations as strapdown_declarations
+from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS, \
     SETTINGS, SensorCorrectionBlock
 from nav_fmu.strapdown import EPOCH_TOLERANCE, OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
     default_parameters as strapdown_defaults
 
-UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]"),
-               "dv": Port(3, float, "raw velocity increments of ISA {u} [m/s]"),
-               "temperature": Port(None, float, "measured temperature of ISA {u} [degC]"),
+UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]", RAD),
+               "dv": Port(3, float, "raw velocity increments of ISA {u} [m/s]", M_S),
+               "temperature": Port(None, float, "measured temperature of ISA {u} [degC]", DEGC),
                "saturated": Port(None, bool, "ISA {u} clamped an axis in its last sample"),
                "valid": Port(None, bool, "ISA {u}'s outputs are a new sample, not a dropout")}
+#: output → (description, unit of a Real)
 CORRECTION_DESCRIPTIONS = {
-    "dtheta_b": "corrected angle increments of the last sample, body axes [rad]",
-    "dv_b": "corrected velocity increments of the last sample, body axes [m/s]",
-    "omega_b": "dtheta_b / sample interval [rad/s]", "f_b": "dv_b / sample interval [m/s2]",
-    "t": "epoch of the end of the last sample [s]",
-    "converged": "the Newton-Raphson loop reached the tolerance for the units used",
-    "iterations": "iterations of the Newton-Raphson loop (worst unit used)",
-    "unit_failed_1": "ISA 1 is not used: failed (latched), saturated or not valid",
-    "unit_failed_2": "ISA 2 is not used: failed (latched), saturated or not valid",
-    "units_used": "ISAs averaged in the outputs"}
+    "dtheta_b": ("corrected angle increments of the last sample, body axes [rad]", RAD),
+    "dv_b": ("corrected velocity increments of the last sample, body axes [m/s]", M_S),
+    "omega_b": ("dtheta_b / sample interval [rad/s]", RAD_S), "f_b": ("dv_b / sample interval [m/s2]", M_S2),
+    "t": ("epoch of the end of the last sample [s]", S),
+    "converged": ("the Newton-Raphson loop reached the tolerance for the units used", None),
+    "iterations": ("iterations of the Newton-Raphson loop (worst unit used)", None),
+    "unit_failed_1": ("ISA 1 is not used: failed (latched), saturated or not valid", None),
+    "unit_failed_2": ("ISA 2 is not used: failed (latched), saturated or not valid", None),
+    "units_used": ("ISAs averaged in the outputs", None)}
 
 
 class SensorCorrectionPorts(Ports):
     model_name = "SensorCorrection"
     description = ("Sensor correction: inversion of the ISA output models with the calibrated coefficients "
                    "(Newton-Raphson), dual-ISA averaging and failure isolation (insfmu issue 5)")
-    inputs = {**{f"{name}_{u}": Port(port.size, port.kind, port.description.format(u=u))
+    inputs = {**{f"{name}_{u}": Port(port.size, port.kind, port.description.format(u=u), port.unit)
                  for u in (1, 2) for name, port in UNIT_INPUTS.items()},
-              "t_in": Port(None, float, "epoch of the inputs [s] (the ImuSensor's t output)")}
-    outputs = {name: Port(size, OUTPUT_KINDS.get(name, float), CORRECTION_DESCRIPTIONS[name])
+              "t_in": Port(None, float, "epoch of the inputs [s] (the ImuSensor's t output)", S)}
+    outputs = {name: Port(size, OUTPUT_KINDS.get(name, float), *CORRECTION_DESCRIPTIONS[name])
                for name, size in CORRECTION_OUTPUTS.items()}
 
     @classmethod
     def parameters(cls):
-        docs = parameter_descriptions()
-        return {**{name: (value, SETTING_DESCRIPTIONS[name]) for name, value in SETTINGS.items()},
-                "preset": (DEFAULT_PRESET, docs["preset"]),
-                **{name: (value, docs.get(name, "")) for name, value in isa_defaults().items()}}
+        return {**{name: (value, SETTING_DECLARATIONS[name][1], SETTING_DECLARATIONS[name][0])
+                   for name, value in SETTINGS.items()},
+                **{name: declared for name, declared in isa_parameters().items() if name != "seed"}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)
@@ -96,19 +98,20 @@ class SensorCorrectionPorts(Ports):
         self._flat = None if flat is None else (flat[float], flat[bool])
 
 
+#: output → (description, unit of a Real)
 STRAPDOWN_DESCRIPTIONS = {
-    "r_i": "position, ECI [m]", "v_i": "velocity, ECI [m/s]",
-    "dv_i": "velocity increment over the last INS interval, ECI [m/s] (GNSS resets excluded)",
-    "a_i": "acceleration, ECI, mean over the last interval [m/s2]",
-    "q_bi": "attitude quaternion ECI to body, scalar first",
-    "euler": "roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]",
-    "omega_ib_b": "attitude rate, body axes, mean over the last rate_window INS intervals [rad/s]",
-    "t": "epoch of the navigation outputs [s]",
-    "fixes_used": "GNSS fixes applied so far", "velocity_updates": "GNSS velocity updates so far",
-    "last_correction_r": "last position correction, ECI [m]",
-    "last_correction_v": "last velocity correction, ECI [m/s]",
-    "fix_latency": "arrival time minus epoch of the last fix used [s]",
-    "loop_iterations": "passes of the position-velocity-gravity loop in the last interval",
+    "r_i": ("position, ECI [m]", M), "v_i": ("velocity, ECI [m/s]", M_S),
+    "dv_i": ("velocity increment over the last INS interval, ECI [m/s] (GNSS resets excluded)", M_S),
+    "a_i": ("acceleration, ECI, mean over the last interval [m/s2]", M_S2),
+    "q_bi": ("attitude quaternion ECI to body, scalar first [1]", ONE),
+    "euler": ("roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]", RAD),
+    "omega_ib_b": ("attitude rate, body axes, mean over the last rate_window INS intervals [rad/s]", RAD_S),
+    "t": ("epoch of the navigation outputs [s]", S),
+    "fixes_used": ("GNSS fixes applied so far", None), "velocity_updates": ("GNSS velocity updates so far", None),
+    "last_correction_r": ("last position correction, ECI [m]", M),
+    "last_correction_v": ("last velocity correction, ECI [m/s]", M_S),
+    "fix_latency": ("arrival time minus epoch of the last fix used [s]", S),
+    "loop_iterations": ("passes of the position-velocity-gravity loop in the last interval", None),
 }
 
 
@@ -116,20 +119,21 @@ class StrapdownPorts(Ports):
     model_name = "Strapdown"
     description = ("Strapdown INS in ECI with coning/sculling compensation and GNSS hybridisation "
                    "(insfmu issue 5)")
-    inputs = {"dtheta_b": Port(3, float, "angle increment over the INS interval, body [rad]"),
-              "dv_b": Port(3, float, "velocity increment over the INS interval, body [m/s]"),
-              "t_imu": Port(None, float, "end of the increments' interval [s]"),
-              "fix_r_i": Port(3, float, "GNSS position fix, ECI [m]"),
-              "fix_v_i": Port(3, float, "GNSS velocity fix, ECI [m/s]"),
-              "fix_t": Port(None, float, "GNSS fix epoch [s]"),
+    inputs = {"dtheta_b": Port(3, float, "angle increment over the INS interval, body [rad]", RAD),
+              "dv_b": Port(3, float, "velocity increment over the INS interval, body [m/s]", M_S),
+              "t_imu": Port(None, float, "end of the increments' interval [s]", S),
+              "fix_r_i": Port(3, float, "GNSS position fix, ECI [m]", M),
+              "fix_v_i": Port(3, float, "GNSS velocity fix, ECI [m/s]", M_S),
+              "fix_t": Port(None, float, "GNSS fix epoch [s]", S),
               "fix_count": Port(None, int, "fixes released so far"),
               "fix_valid": Port(None, bool, "the fix is valid")}
-    outputs = {name: Port(size, kind, STRAPDOWN_DESCRIPTIONS[name])
+    outputs = {name: Port(size, kind, *STRAPDOWN_DESCRIPTIONS[name])
                for name, (size, kind) in STRAPDOWN_OUTPUTS.items()}
 
     @classmethod
     def parameters(cls):
-        return {name: (value, "") for name, value in strapdown_defaults().items()}
+        declared = strapdown_declarations()
+        return {name: (value, declared[name][1], declared[name][0]) for name, value in strapdown_defaults().items()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)

@@ -1,4 +1,5 @@
 """FMU build: every slave becomes an FMU that fmpy validates, reproducibly, with unique script names."""
+import math
 import shutil
 import subprocess
 import sys
@@ -48,6 +49,30 @@ def test_product_fmus_pass_fmpy_validation(tmp_path):
         pytest.skip("no product slave in the FMU folders yet")
     for fmu in build_all(tmp_path):
         assert validate_fmu(str(fmu)) == [], fmu.name
+
+
+def test_product_fmus_describe_every_variable_and_give_every_real_a_declared_unit(product_fmus):
+    """Every variable has a description; every Real a unit defined in UnitDefinitions that
+    its description names in brackets; the SI units have a BaseUnit (issue 14, item 6)."""
+    fmus = sorted(product_fmus.glob("*.fmu"))
+    assert [f.stem for f in fmus] == ["Gnss", "ImuSensor", "Mount", "SensorCorrection", "Strapdown", "Trajectory"]
+    for fmu in fmus:
+        model = read_model_description(str(fmu))
+        defined = {unit.name: unit for unit in model.unitDefinitions}
+        assert [v.name for v in model.modelVariables if not v.description] == [], fmu.name
+        reals = [v for v in model.modelVariables if v.type == "Real"]
+        assert [v.name for v in reals if v.unit not in defined] == [], fmu.name
+        assert [v.name for v in reals if f"[{v.unit}]" not in v.description] == [], fmu.name
+        assert set(defined) == {v.unit for v in reals}, fmu.name
+        for name in ("m", "m/s2", "rad/s", "s", "deg/h", "ppm", "ug", "degC"):
+            if name in defined:
+                assert defined[name].baseUnit is not None, (fmu.name, name)
+    imu = {u.name: u.baseUnit for u in read_model_description(str(product_fmus / "ImuSensor.fmu")).unitDefinitions}
+    assert (imu["m/s2"].m, imu["m/s2"].s, imu["m/s2"].factor) == (1, -2, 1.0)
+    assert (imu["deg/h"].rad, imu["deg/h"].s, imu["deg/h"].factor) == (1, -1, math.pi / 180 / 3600)
+    assert (imu["ug"].m, imu["ug"].s, imu["ug"].factor) == (1, -2, 1e-6 * 9.80665)
+    assert (imu["degC"].K, imu["degC"].offset) == (1, 273.15)
+    assert (imu["ppm"].factor, imu["deg/h/degC2"].K) == (1e-6, -2)
 
 
 def test_shared_script_names_are_refused(tmp_path):

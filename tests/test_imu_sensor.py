@@ -466,7 +466,7 @@ def test_the_ports_step_is_the_block_step():
     from insfmu.ports import PortArrays
 
     changes = {"gyro_arw_deg_rt_h": 0.3, "accel_bias_instability_ug": 30.0, "gyro_random_max_deg_h": 2.0}
-    defaults = {name: value for name, (value, _) in ImuSensorPorts.parameters().items()}
+    defaults = {name: value for name, (value, *_) in ImuSensorPorts.parameters().items()}
     adapter = ImuSensorPorts({**defaults, **changes, "seed": 8}, set(changes), 1, 0.0, None)
     block = ImuSensorBlock(changes, seed=8)
     inputs = PortArrays(ImuSensorPorts.inputs, 1)
