@@ -39,6 +39,7 @@ class GnssPorts(Ports):
     inputs = {"r_i": Port(3, float, "true position, ECI [m]", M), "v_i": Port(3, float, "true velocity, ECI [m/s]", M_S),
               "t": Port(None, float, "epoch of the truth inputs [s]", S)}
     outputs = {name: Port(size, kind, *DESCRIPTIONS[name]) for name, (size, kind) in OUTPUTS.items()}
+    variable_step = True   # fixes are tagged with the truth's epochs and released at the first step end past their latency
 
     @classmethod
     def parameters(cls):

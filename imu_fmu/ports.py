@@ -55,6 +55,7 @@ class MountPorts(Ports):
     outputs = {name: Port(size, float, SIGNALS[name][0] + ", at the ISA (filtered)", SIGNALS[name][1]) if name in SIGNALS
                else Port(size, float, "epoch of the outputs [s] (t_in passed on)", S)
                for name, size in MOUNT_OUTPUTS.items()}
+    variable_step = True   # the filter is discretised for each interval of the source's epochs
 
     @classmethod
     def parameters(cls):

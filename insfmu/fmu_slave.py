@@ -35,6 +35,7 @@ import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from . import fmu_state
 from .ports import Port, PortArrays, Ports, element_names
 from .units import BASE_UNITS, Unit
 
@@ -125,14 +126,24 @@ class BlockSlave(Fmi2Slave):
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
         variables) instead of pythonfmu's random one, so that rebuilding an unchanged
-        FMU gives the same GUID; the variables' units (:meth:`_add_units`)."""
+        FMU gives the same GUID; the capabilities of :meth:`_capabilities` and the
+        variables' units (:meth:`_add_units`)."""
         interface = self.modelName + "".join(
             f"|{v.name}:{v.value_reference}:{v.causality}:{v.variability}:{type(v).__name__}"
             for v in self.vars.values())
         self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "insfmu:" + interface)
-        root = super().to_xml(model_options or {})
+        root = super().to_xml({**self._capabilities(), **(model_options or {})})
         self._add_units(root)
         return root
+
+    def _capabilities(self) -> dict[str, bool]:
+        """The CoSimulation capabilities of a block's FMU: its state can be got, set and
+        serialised (:meth:`_get_fmu_state`); a variable communication step size where the
+        block declares it (``Ports.variable_step``). Test slaves keep pythonfmu's defaults."""
+        if self.ports is None:
+            return {}
+        return {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
+                "canHandleVariableCommunicationStepSize": self.ports.variable_step}
 
     def _add_units(self, root: ET.Element) -> None:
         """Each Real variable's ``unit`` attribute and the ``UnitDefinitions`` of the units
@@ -328,6 +339,56 @@ class BlockSlave(Fmi2Slave):
     def _step_hook(self, t: float, h: float, _inputs) -> None:
         """A test slave's step: its own ``step(t, h)``."""
         self.step(t, h)
+
+    # -- FMU state: fmi2GetFMUstate, fmi2SetFMUstate, fmi2(De)SerializeFMUstate ----------
+    #: what an FMU state holds: every attribute that changes after fmi2Instantiate (the
+    #: block behind its ports holds the rest: its arrays, generators, tables, histories)
+    STATE = ("parameters", "assigned", "hollow", "failure", "start_time", "stop_time",
+             "adapter", "port_inputs", "port_outputs")
+
+    def _get_fmu_state(self) -> bytes:
+        """The state, pickled with its numpy views kept (:mod:`insfmu.fmu_state`).
+
+        pythonfmu 0.7 (PySlaveInstance.cpp) keeps the returned object as the
+        fmi2FMUstate (the one reference it owns, released by fmi2FreeFMUstate) and hands
+        it to :meth:`_set_fmu_state` and to the static :meth:`_fmu_state_to_bytes`:
+        immutable bytes serve every fmi2SetFMUstate of the same state and serialise as
+        they are. A failure is logged (fmi2Error) and gives an empty state, which
+        fmi2SetFMUstate refuses: an exception must not reach pythonfmu."""
+        try:
+            return fmu_state.dumps((self.modelName, {name: getattr(self, name) for name in self.STATE}))
+        except Exception as error:
+            self.log(f"{self.instance_name}: fmi2GetFMUstate: {type(error).__name__}: {error}", Fmi2Status.error)
+            return b""
+
+    def _set_fmu_state(self, state: bytes) -> None:
+        """Restore a state of :meth:`_get_fmu_state` (of this FMU or another instance of its
+        model, serialised or not): fresh copies of its objects, then the FMI getters and
+        setters and the step rebound to them. A state that cannot be restored is logged
+        (fmi2Error) and changes nothing."""
+        try:
+            model, attributes = fmu_state.loads(state)
+            if model != self.modelName:
+                raise fmu_state.StateError(f"the state is one of {model!r}, not of {self.modelName!r}")
+        except Exception as error:
+            self.log(f"{self.instance_name}: fmi2SetFMUstate: {type(error).__name__}: {error}", Fmi2Status.error)
+            return
+        for name, value in attributes.items():
+            setattr(self, name, value)
+        self.stepping = (self._step_hook, None) if self.adapter is None else \
+            (self.adapter.step, self.port_inputs.views)
+        for cache in (*self.reads.values(), *self.writes.values()):
+            cache.clear()   # their memoryviews and columns are of the arrays replaced
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: bytes) -> bytes:
+        """fmi2SerializeFMUstate (pythonfmu calls it on the class, twice: size, then bytes)."""
+        return state
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> bytes:
+        """fmi2DeSerializeFMUstate: the bytes are the state."""
+        return data
 
     # -- FMI entry points ------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):

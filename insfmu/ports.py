@@ -76,7 +76,7 @@ class Ports:
     """A block's interface (class attributes) and its adapter (instance methods).
 
     Subclasses set ``model_name`` (the FMU's name), ``description``, ``inputs`` and
-    ``outputs`` (name → :class:`Port`, in FMU variable order), implement
+    ``outputs`` (name → :class:`Port`, in FMU variable order), ``variable_step``, implement
     :meth:`parameters` and the three instance methods; ``__init__`` sets ``self.out``,
     the :class:`PortArrays` that ``start`` and ``step`` return the views of.
     """
@@ -87,6 +87,9 @@ class Ports:
     description: str = ""
     inputs: dict[str, Port] = {}
     outputs: dict[str, Port] = {}
+    #: the block steps right with any sequence of step sizes, not only a fixed one (its
+    #: FMU declares canHandleVariableCommunicationStepSize)
+    variable_step: bool = False
 
     @classmethod
     def parameters(cls) -> dict[str, tuple[float | int | bool | str, str, Unit | None]]:

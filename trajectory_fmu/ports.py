@@ -3,7 +3,9 @@
 description of each), no inputs, the outputs of
 :class:`trajectory_fmu.trajectory.TrajectoryBlock` and the epoch ``t`` of the outputs,
 which downstream blocks tag their samples with. The block writes its outputs straight
-into the ports' flat output array (one row copy per step, no copy per output)."""
+into the ports' flat output array (one row copy per step, no copy per output). Any
+sequence of step sizes works: a step of another length integrates the steps ahead again
+from where the block is."""
 from __future__ import annotations
 
 from insfmu.ports import Port, PortArrays, Ports
@@ -107,6 +109,7 @@ class TrajectoryPorts(Ports):
     inputs = {}
     outputs = {**{name: Port(size, float, *OUTPUT_PORTS[name]) for name, size in OUTPUTS.items()},
                "t": Port(None, float, "time of the outputs [s]: downstream blocks tag with it", S)}
+    variable_step = True
 
     @classmethod
     def parameters(cls):
