@@ -1,4 +1,4 @@
-"""FMU state (issue 14, item 7): every FMU's fmi2GetFMUstate/fmi2SetFMUstate and
+"""FMU state and step size (issue 14, item 7): every FMU's fmi2GetFMUstate/fmi2SetFMUstate and
 fmi2(De)SerializeFMUstate restore everything a later doStep depends on.
 
 For each FMU, through fmpy's FMU2Slave and pythonfmu's library: run some steps with
@@ -6,11 +6,18 @@ realistic inputs (epochs at the step's end), save the state, record k more steps
 and run the same k steps again: the outputs are bit-identical. The windows are chosen so
 that the hidden state turns over in them: the Trajectory integrates its next table of
 steps, the ImuSensor takes its next draws in hand (and its streams their next chunk), the
-Gnss draws and releases fixes, the Strapdown applies fixes and a velocity update.
+Gnss draws and releases fixes, the Strapdown applies fixes and a velocity update. A
+serialised state restores a fresh instance, in this process and in another. Then the
+FMUs that declare canHandleVariableCommunicationStepSize give, with varying steps, what
+fixed steps give.
 """
 from __future__ import annotations
 
 import math
+import pickle
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -189,6 +196,40 @@ def test_a_serialised_state_restores_a_fresh_instance(product_fmus, name):
         assert fresh.errors() == []
     finally:
         fresh.close()
+
+
+RESTORE_ELSEWHERE = """
+import os, pickle, sys
+from pathlib import Path
+sys.path.insert(0, {tests!r})
+from test_fmu_state import CASES, _Fmu
+folder = Path({folder!r})
+for name, (parameters, inputs, h, before, after) in CASES.items():
+    fmu = _Fmu(Path({fmus!r}), name, {{}}, inputs)
+    state = fmu.fmu.deSerializeFMUstate((folder / f"{{name}}.state").read_bytes())
+    fmu.fmu.setFMUstate(state)
+    same = fmu.run(before, after, h) == pickle.loads((folder / f"{{name}}.rows").read_bytes())
+    print(name, "same" if same and not fmu.errors() else f"differs {{fmu.errors()}}")
+sys.stdout.flush()
+os._exit(0)   # pythonfmu's static destructors (README, Known limits)
+"""
+
+
+def test_a_serialised_state_restores_an_instance_in_another_process(product_fmus, tmp_path):
+    for name, (parameters, inputs, h, before, after) in CASES.items():
+        fmu = _Fmu(product_fmus, name, parameters, inputs)
+        try:
+            fmu.run(0, before, h)
+            state = fmu.fmu.getFMUstate()
+            (tmp_path / f"{name}.state").write_bytes(fmu.fmu.serializeFMUstate(state))
+            fmu.fmu.freeFMUstate(state)
+            (tmp_path / f"{name}.rows").write_bytes(pickle.dumps(fmu.run(before, after, h)))
+        finally:
+            fmu.close()
+    script = RESTORE_ELSEWHERE.format(tests=str(Path(__file__).parent), folder=str(tmp_path), fmus=str(product_fmus))
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split("\n")[:-1] == [f"{name} same" for name in CASES], done.stdout
 
 
 def test_a_state_of_another_model_is_refused_and_changes_nothing(product_fmus):
