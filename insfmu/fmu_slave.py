@@ -34,15 +34,18 @@ import struct
 import sys
 import traceback
 import uuid
+import xml.etree.ElementTree as ET
 from typing import Callable
 
 import numpy as np
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from . import fmu_state
 from .ports import Port, PortArrays, Ports, element_names
 from .pythonfmu_layer import HostLogger, keep_alive
 from .seeding import component_seed
+from .units import BASE_UNITS, Unit
 
 #: set while ``insfmu build`` builds FMUs: errors in a slave's ``__init__`` then propagate
 BUILDING = "INSFMU_BUILDING"
@@ -99,6 +102,7 @@ class BlockSlave(Fmi2Slave):
         self.outputs: dict[str, np.ndarray] = {}
         self.failure: str | None = None
         self.assigned: set[str] = set()  # parameters the importer set (the others keep their start value)
+        self.units: dict[int, Unit] = {}  # value reference → unit of the Real variables that have one
         self.hollow = False
         self.register_variable(Boolean(
             "hollow", causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
@@ -117,10 +121,11 @@ class BlockSlave(Fmi2Slave):
         self.writes: dict[type, dict[tuple, Callable]] = {float: {}, int: {}, bool: {}}
         #: the epoch inputs' (1,) views, NaN until an importer sets them
         self.epoch_views: list[np.ndarray] = []
+        self.own_clock = False   # an epoch input was NaN at initialisation
         if self.ports is None:
             return
-        for name, (value, text) in self.ports.parameters().items():
-            self.parameter(name, value, text)
+        for name, (value, text, unit) in self.ports.parameters().items():
+            self.parameter(name, value, text, unit)
         #: the inputs as the ports take them, one run: (1, size) or (1,) views of flat arrays
         self.port_inputs = PortArrays(self.ports.inputs, 1)
         #: the outputs: the slave's own until the block exists, then the block's
@@ -136,20 +141,58 @@ class BlockSlave(Fmi2Slave):
     def to_xml(self, model_options=None):
         """The model description, with a GUID derived from the interface (name and
         variables) instead of pythonfmu's random one, so that rebuilding an unchanged
-        FMU gives the same GUID; a NaN start value written as XML Schema's ``NaN``."""
+        FMU gives the same GUID; the capabilities of :meth:`_capabilities`, the variables'
+        units (:meth:`_add_units`), and a NaN start value written as XML Schema's ``NaN``."""
         interface = self.modelName + "".join(
             f"|{v.name}:{v.value_reference}:{v.causality}:{v.variability}:{type(v).__name__}"
             for v in self.vars.values())
         self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "insfmu:" + interface)
-        xml = super().to_xml(model_options or {})
-        for element in xml.iter("Real"):
+        root = super().to_xml({**self._capabilities(), **(model_options or {})})
+        self._add_units(root)
+        for element in root.iter("Real"):
             if element.get("start") == "nan":
                 element.set("start", "NaN")
-        return xml
+        return root
+
+    def _capabilities(self) -> dict[str, bool]:
+        """The CoSimulation capabilities of a block's FMU: its state can be got, set and
+        serialised (:meth:`_get_fmu_state`); a variable communication step size where the
+        block declares it (``Ports.variable_step``). Test slaves keep pythonfmu's defaults."""
+        if self.ports is None:
+            return {}
+        return {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
+                "canHandleVariableCommunicationStepSize": self.ports.variable_step}
+
+    def _add_units(self, root: ET.Element) -> None:
+        """Each Real variable's ``unit`` attribute and the ``UnitDefinitions`` of the units
+        used (FMI 2.0: after ``CoSimulation``), with their ``BaseUnit`` where they have an
+        SI form. Two units of one name must be the same unit."""
+        definitions: dict[str, Unit] = {}
+        for element, variable in zip(root.find("ModelVariables"), self.vars.values()):
+            unit = self.units.get(variable.value_reference)
+            if unit is None:
+                continue
+            if definitions.setdefault(unit.name, unit) != unit:
+                raise ValueError(f"{self.modelName}: variable {variable.name!r} has unit {unit}, another "
+                                 f"variable {definitions[unit.name]}: one name, two units")
+            element.find("Real").set("unit", unit.name)
+        if not definitions:
+            return
+        table = ET.Element("UnitDefinitions")
+        for unit in definitions.values():
+            entry = ET.SubElement(table, "Unit", name=unit.name)
+            if unit.exponents is not None:
+                base = {name: str(e) for name, e in zip(BASE_UNITS, unit.exponents) if e}
+                base.update({"factor": repr(unit.factor)} if unit.factor != 1.0 else {})
+                base.update({"offset": repr(unit.offset)} if unit.offset else {})
+                ET.SubElement(entry, "BaseUnit", base)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, table)
 
     # -- interface declaration ------------------------------------------------------
-    def parameter(self, name: str, default: float | int | bool | str, description: str = "") -> None:
-        """A fixed parameter; its Python type (float, int, bool, str) sets the FMI type."""
+    def parameter(self, name: str, default: float | int | bool | str, description: str = "",
+                  unit: Unit | None = None) -> None:
+        """A fixed parameter; its Python type (float, int, bool, str) sets the FMI type; a
+        Real's ``unit``."""
         kind = type(default)
         if kind not in _FMI_TYPE:
             raise TypeError(f"parameter {name!r}: default {default!r} is not float, int, bool or str")
@@ -159,10 +202,19 @@ class BlockSlave(Fmi2Slave):
             self.parameters[name] = kind(value)
             self.assigned.add(name)
 
-        self.register_variable(_FMI_TYPE[kind](
+        variable = _FMI_TYPE[kind](
             name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
             description=description or None,
-            getter=lambda name=name: self.parameters[name], setter=setter))
+            getter=lambda name=name: self.parameters[name], setter=setter)
+        self.register_variable(variable)
+        self._declare_unit(variable, unit)
+
+    def _declare_unit(self, variable, unit: Unit | None) -> None:
+        """Remember a Real variable's unit for :meth:`_add_units`."""
+        if unit is not None:
+            if not isinstance(variable, Real):
+                raise TypeError(f"variable {variable.name!r}: only a Real has a unit, not {unit.name!r}")
+            self.units[variable.value_reference] = unit
 
     def assigned_parameters(self) -> dict[str, float | int | bool | str]:
         """The parameters the importer set, whatever their value (a value set equal to the
@@ -170,19 +222,19 @@ class BlockSlave(Fmi2Slave):
         return {name: self.parameters[name] for name in self.assigned}
 
     def input(self, name: str, size: int | None = None, kind: type = float,
-              description: str = "") -> np.ndarray:
+              description: str = "", unit: Unit | None = None) -> np.ndarray:
         """An input (Real: continuous, Integer/Boolean: discrete); returns its buffer."""
         buffer = np.zeros(1 if size is None else size, dtype=kind)
         self.inputs[name] = buffer
-        self._register_elements(name, size, kind, buffer, Fmi2Causality.input, description)
+        self._register_elements(name, size, kind, buffer, Fmi2Causality.input, description, unit)
         return buffer
 
     def output(self, name: str, size: int | None = None, kind: type = float,
-               description: str = "") -> np.ndarray:
+               description: str = "", unit: Unit | None = None) -> np.ndarray:
         """An output (``initial=exact``; Integer/Boolean: discrete); returns its buffer."""
         buffer = np.zeros(1 if size is None else size, dtype=kind)
         self.outputs[name] = buffer
-        self._register_elements(name, size, kind, buffer, Fmi2Causality.output, description)
+        self._register_elements(name, size, kind, buffer, Fmi2Causality.output, description, unit)
         return buffer
 
     def _register_slots(self, side: str, name: str, port: Port, kind: type, first: int) -> None:
@@ -205,6 +257,7 @@ class BlockSlave(Fmi2Slave):
             variable = _FMI_TYPE[kind](element, causality=causality, variability=variability, initial=initial,
                                        description=port.description or None, getter=getter, setter=setter)
             self.register_variable(variable, nested=False)
+            self._declare_unit(variable, port.unit)
             self.element_slots[variable.value_reference] = (side, kind, column)
 
     # -- FMI get/set: one copy per call ------------------------------------------------
@@ -274,7 +327,7 @@ class BlockSlave(Fmi2Slave):
     def set_boolean(self, vrs, values):
         (self.writes[bool].get(tuple(vrs)) or self._write(vrs, bool))(*values)
 
-    def _register_elements(self, name, size, kind, buffer, causality, description):
+    def _register_elements(self, name, size, kind, buffer, causality, description, unit):
         variability = Fmi2Variability.continuous if kind is float else Fmi2Variability.discrete
         initial = Fmi2Initial.exact if causality == Fmi2Causality.output else None
         convert: Callable = {float: float, int: int, bool: bool}[kind]
@@ -285,9 +338,11 @@ class BlockSlave(Fmi2Slave):
             def setter(value, k=k):
                 buffer[k] = value
 
-            self.register_variable(_FMI_TYPE[kind](
+            variable = _FMI_TYPE[kind](
                 element, causality=causality, variability=variability, initial=initial,
-                description=description or None, getter=getter, setter=setter), nested=False)
+                description=description or None, getter=getter, setter=setter)
+            self.register_variable(variable, nested=False)
+            self._declare_unit(variable, unit)
 
     # -- the block through its ports ------------------------------------------------
     def block_parameters(self) -> dict[str, float | int | bool | str]:
@@ -309,10 +364,18 @@ class BlockSlave(Fmi2Slave):
         self.port_outputs = self.adapter.out  # from now on the FMI getters read the block's arrays
         for reads in self.reads.values():
             reads.clear()
-        if unset:   # an input may still be connected later: look at every step
-            self.stepping = (self._step_own_clock, self.port_inputs.views)
+        self.own_clock = bool(unset)   # an input may still be connected later: look at every step
+        self._bind_step()
+
+    def _bind_step(self) -> None:
+        """What doStep calls, on the current block and input arrays: the block's step
+        straight, or through :meth:`_step_own_clock` while an epoch input may be NaN."""
+        if self.ports is not None:
+            self.epoch_views = [self.port_inputs.views[name] for name in self.ports.epoch_inputs]
+        if self.adapter is None:
+            self.stepping = (self._step_hook, None)
         else:
-            self.stepping = (self.adapter.step, self.port_inputs.views)
+            self.stepping = (self._step_own_clock if self.own_clock else self.adapter.step, self.port_inputs.views)
 
     def _step_own_clock(self, t: float, h: float, inputs) -> None:
         """The block's step, with the epoch inputs still NaN (not connected) at t + h."""
@@ -333,6 +396,56 @@ class BlockSlave(Fmi2Slave):
     def _step_hook(self, t: float, h: float, _inputs) -> None:
         """A test slave's step: its own ``step(t, h)``."""
         self.step(t, h)
+
+    # -- FMU state: fmi2GetFMUstate, fmi2SetFMUstate, fmi2(De)SerializeFMUstate ----------
+    #: what an FMU state holds: every attribute that changes after fmi2Instantiate (the
+    #: block behind its ports holds the rest: its arrays, generators, tables, histories)
+    STATE = ("parameters", "assigned", "hollow", "failure", "start_time", "stop_time",
+             "adapter", "port_inputs", "port_outputs", "own_clock")
+
+    def _get_fmu_state(self) -> bytes:
+        """The state, pickled with its numpy views kept (:mod:`insfmu.fmu_state`).
+
+        pythonfmu 0.7 (PySlaveInstance.cpp) keeps the returned object as the
+        fmi2FMUstate (the one reference it owns, released by fmi2FreeFMUstate) and hands
+        it to :meth:`_set_fmu_state` and to the static :meth:`_fmu_state_to_bytes`:
+        immutable bytes serve every fmi2SetFMUstate of the same state and serialise as
+        they are. A failure fails the call (:meth:`_raise`), not the FMU."""
+        try:
+            return fmu_state.dumps((self.modelName, {name: getattr(self, name) for name in self.STATE}))
+        except Exception as error:
+            message = f"{self.instance_name}: fmi2GetFMUstate: {type(error).__name__}: {error}"
+        self._raise(message)
+
+    def _set_fmu_state(self, state: bytes) -> None:
+        """Restore a state of :meth:`_get_fmu_state` (of this FMU or another instance of its
+        model, serialised or not): fresh copies of its objects, then the FMI getters and
+        setters, the epoch inputs and the step rebound to them. A state that cannot be
+        restored fails the call (:meth:`_raise`) and changes nothing."""
+        try:
+            model, attributes = fmu_state.loads(state)
+            if model != self.modelName:
+                raise fmu_state.StateError(f"the state is one of {model!r}, not of {self.modelName!r}")
+        except Exception as error:
+            message = f"{self.instance_name}: fmi2SetFMUstate: {type(error).__name__}: {error}"
+        else:
+            for name, value in attributes.items():
+                setattr(self, name, value)
+            self._bind_step()
+            for cache in (*self.reads.values(), *self.writes.values()):
+                cache.clear()   # their memoryviews and columns are of the arrays replaced
+            return
+        self._raise(message)
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: bytes) -> bytes:
+        """fmi2SerializeFMUstate (pythonfmu calls it on the class, twice: size, then bytes)."""
+        return state
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> bytes:
+        """fmi2DeSerializeFMUstate: the bytes are the state."""
+        return data
 
     # -- FMI entry points ------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):

@@ -30,14 +30,18 @@ from typing import Mapping
 
 import numpy as np
 
+from .units import Unit
+
 
 @dataclass(frozen=True)
 class Port:
-    """One input or output: ``size`` components (None: a scalar) of Python ``kind``."""
+    """One input or output: ``size`` components (None: a scalar) of Python ``kind``; a
+    float port's ``unit`` (:mod:`insfmu.units`)."""
 
     size: int | None = None
     kind: type = float
     description: str = ""
+    unit: Unit | None = None
 
 
 class PortViews(dict):
@@ -72,7 +76,7 @@ class Ports:
     """A block's interface (class attributes) and its adapter (instance methods).
 
     Subclasses set ``model_name`` (the FMU's name), ``description``, ``inputs`` and
-    ``outputs`` (name → :class:`Port`, in FMU variable order), implement
+    ``outputs`` (name → :class:`Port`, in FMU variable order), ``variable_step``, implement
     :meth:`parameters` and the three instance methods; ``__init__`` sets ``self.out``,
     the :class:`PortArrays` that ``start`` and ``step`` return the views of.
     """
@@ -86,10 +90,14 @@ class Ports:
     #: the inputs that carry the epoch of the others (``t_in``): NaN in an FMU until set, the
     #: FMU's own step end then (:mod:`insfmu.fmu_slave`)
     epoch_inputs: tuple[str, ...] = ()
+    #: the block steps right with any sequence of step sizes, not only a fixed one (its
+    #: FMU declares canHandleVariableCommunicationStepSize)
+    variable_step: bool = False
 
     @classmethod
-    def parameters(cls) -> dict[str, tuple[float | int | bool | str, str]]:
-        """Parameter name → (start value, description), in FMU variable order."""
+    def parameters(cls) -> dict[str, tuple[float | int | bool | str, str, Unit | None]]:
+        """Parameter name → (start value, description, unit), in FMU variable order; the
+        unit (:mod:`insfmu.units`) of a Real, None for the other types."""
         raise NotImplementedError
 
     def __init__(self, parameters: Mapping, assigned: set[str], n_runs: int,

@@ -154,10 +154,10 @@ def _libcosim_values(source: str, times: tuple[float, ...], names: dict[str, lis
     for t in times:
         assert execution.simulate_until(round(t * 1e9))
         values = {}
-        for component, variables in names.items():
-            refs = {v.name.decode(): v.reference for v in execution.slave_variables(index[component])}
-            read = observer.last_real_values(index[component], [refs[v] for v in variables])
-            values.update({f"{component}.{v}": x for v, x in zip(variables, read)})
+        for slave, variables in names.items():
+            refs = {v.name.decode(): v.reference for v in execution.slave_variables(index[slave])}
+            read = observer.last_real_values(index[slave], [refs[v] for v in variables])
+            values.update({f"{slave}.{v}": x for v, x in zip(variables, read)})
         found.append(values)
     return found
 
