@@ -21,6 +21,14 @@ same meaning, so the errors are differences of like outputs (hat: navigation):
 run, N runs at one instant, ...); :func:`errors` from a run's recorded table
 (``result.csv`` columns ``Component.variable``), adding the time.
 
+**Epochs.** Each navigation output is compared with the truth at the epoch it is tagged
+with (the navigation's ``t``), not at the row's time: under Jacobi coupling (``--jacobi``,
+libcosim) the Strapdown, four blocks down the chain, holds at t the navigation of
+τ = t − 4h. :func:`errors` pairs each row's navigation with the row whose time is its
+epoch τ, exactly (the master records a Jacobi run's rows also 4 ticks after each
+recorded tick for that: :meth:`insfmu.schedule.Schedule.record_ticks`), and leaves out
+the navigation whose epoch has no row.
+
 Public: :func:`navigation_errors`, :func:`errors`, :func:`rsw_frame`, :func:`segments`,
 :func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`OUTPUTS`,
 :class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`.
@@ -118,17 +126,32 @@ def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndar
         rate_b=n["omega_ib_b"] - t["omega_ib_b"], velocity_increment_i=n["dv_i"] - t["dv_i"])
 
 
+#: a navigation epoch this far from a row's time [s] is that row's epoch
+EPOCH_TOLERANCE = 1e-9
+
+
 def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav: str = "Strapdown") -> Errors:
     """The errors of ``nav`` against ``truth`` in a result table (``columns`` name its
-    columns, ``Component.variable[k]``): :func:`navigation_errors` of the rows, with the
-    ``time`` column. A missing column is a KeyError naming it."""
-    def outputs(component):
-        return {name: _vector(columns, table, f"{component}.{name}", size) for name, size in OUTPUTS.items()}
+    columns, ``Component.variable[k]``): :func:`navigation_errors` of each row's
+    navigation against the truth of the row at its epoch ``{nav}.t`` (the same row unless
+    the navigation lags; a navigation whose epoch has no row is left out), with those
+    epochs as ``time``. A missing column is a KeyError naming it."""
+    def outputs(component, rows):
+        return {name: _vector(columns, table, f"{component}.{name}", size)[rows]
+                for name, size in OUTPUTS.items()}
 
     if "time" not in columns:
         raise KeyError("the result has no column time")
-    e = navigation_errors(outputs(truth), outputs(nav))
-    return Errors(time=table[:, columns.index("time")], **{f.name: getattr(e, f.name) for f in fields(e)})
+    time = table[:, columns.index("time")]
+    nav_rows = truth_rows = np.arange(len(time))
+    if f"{nav}.t" in columns:
+        epochs = table[:, columns.index(f"{nav}.t")]
+        if np.any(np.abs(epochs - time) > EPOCH_TOLERANCE):
+            at = np.clip(np.searchsorted(time, epochs - EPOCH_TOLERANCE), 0, len(time) - 1)
+            found = np.abs(time[at] - epochs) <= EPOCH_TOLERANCE
+            nav_rows, truth_rows = nav_rows[found], at[found]
+    e = navigation_errors(outputs(truth, truth_rows), outputs(nav, nav_rows))
+    return Errors(time=time[truth_rows], **{f.name: getattr(e, f.name) for f in fields(e)})
 
 
 def segments(columns: list[str], table: np.ndarray, nav: str = "Strapdown") -> dict[str, tuple[float, float]]:
@@ -198,12 +221,13 @@ def residual(isa: dict, name: str) -> float:
 
 
 def requirements(e: Errors | None, isa: dict | None) -> list[Requirement]:
-    """The DESIGN §7 table: attitude and rate maxima over the run (the rate from the
-    second row on: the first has no interval yet), and the checks of the configured ISA
+    """The DESIGN §7 table: attitude and rate maxima over the run (the rate after the
+    start epoch, which has no interval yet), and the checks of the configured ISA
     (``isa``: its effective parameters; None when the run has none)."""
     if e is None:
         return requirements_of_maxima(None, None, isa)
-    return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0), np.abs(e.rate_b[1:]).max(axis=0), isa)
+    return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0),
+                                  np.abs(e.rate_b[e.time > e.time[0]]).max(axis=0), isa)
 
 
 def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None,

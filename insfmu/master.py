@@ -460,7 +460,9 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     recorded = _recorded_columns(scenario, instances)
     _wire(scenario, instances, recorded)
     plan = _record_plan(recorded, instances)
-    n_rows = len(schedule.record_ticks())
+    # under Jacobi, rows also where the most lagging component holds each recorded epoch
+    record_ticks = schedule.record_ticks(max(schedule.jacobi_lags.values(), default=0) if jacobi else 0)
+    n_rows = len(record_ticks)
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))
     rows = 0
@@ -499,7 +501,10 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         record(0)
         startup = wallclock.perf_counter() - started
         # the inner loop: plain floats and lists prepared once (see insfmu/schedule.py)
-        n_ticks, record_every = schedule.n_ticks, schedule.record_every
+        n_ticks = schedule.n_ticks
+        recording = np.zeros(n_ticks + 1, dtype=bool)
+        recording[record_ticks] = True
+        recording = recording.tolist()
         h_base = float(schedule.base_step)
         due_cycle = [[(instances[name], schedule.periods[name], float(schedule.periods[name] * schedule.base_step))
                       for name in names] for names in schedule.due_cycle()]
@@ -518,7 +523,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
                     h = (n_ticks - tick) * h_base
                 instance.do_step(t, h)
                 instance.read_outputs(t + h)
-            if (tick + 1) % record_every == 0 or tick + 1 == n_ticks:
+            if recording[tick + 1]:
                 record(tick + 1)
             if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
                 progress(tick + 1, n_ticks)

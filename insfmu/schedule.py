@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 
 from .scenario import Connection, Scenario
@@ -38,6 +38,9 @@ class Schedule:
     order: tuple[str, ...]  # Gauss-Seidel order
     delayed: tuple[Connection, ...]  # connections that break a cycle
     record_every: int  # ticks between recorded rows
+    #: component → ticks its inputs' epochs lag under Jacobi coupling, where every
+    #: connection hands over the source's value of the previous step (:func:`jacobi_lags`)
+    jacobi_lags: dict[str, int] = field(default_factory=dict)
 
     def time(self, tick: int) -> float:
         """t_n = t_0 + n·h, rounded once from the exact value."""
@@ -53,10 +56,16 @@ class Schedule:
             return numerators / float(denominator)  # exact integers: one correctly rounded division
         return np.array([self.time(n) for n in range(self.n_ticks + 1)])
 
-    def record_ticks(self) -> np.ndarray:
-        """The ticks at which a row is recorded: every ``record_every``-th, and the last."""
+    def record_ticks(self, lag: int = 0) -> np.ndarray:
+        """The ticks at which a row is recorded: every ``record_every``-th, and the last;
+        with ``lag`` > 0 also ``lag`` ticks after each, so that a component whose outputs
+        hold the epoch ``lag`` ticks back (a Jacobi run) has a row at every recorded epoch
+        (the analysis compares it with the truth of that row)."""
         ticks = np.arange(0, self.n_ticks + 1, self.record_every)
-        return ticks if ticks[-1] == self.n_ticks else np.append(ticks, self.n_ticks)
+        ticks = ticks if ticks[-1] == self.n_ticks else np.append(ticks, self.n_ticks)
+        if lag > 0:
+            ticks = np.union1d(ticks, np.minimum(ticks + lag, self.n_ticks))
+        return ticks
 
     def due_cycle(self) -> list[list[str]]:
         """``due(n)`` for n in one cycle of the pattern (the least common multiple of the
@@ -151,4 +160,17 @@ def make_schedule(scenario: Scenario) -> Schedule:
     record_every = _ticks("the output interval", interval, base,
                           "choose an output interval that is a multiple of the base step")
     order, delayed = gauss_seidel_order([c.name for c in scenario.components], scenario.connections)
-    return Schedule(base, scenario.start_time, n_ticks, periods, order, delayed, record_every)
+    return Schedule(base, scenario.start_time, n_ticks, periods, order, delayed, record_every,
+                    jacobi_lags(order, scenario.connections, delayed, periods))
+
+
+def jacobi_lags(order: tuple[str, ...], connections: tuple[Connection, ...], delayed: tuple[Connection, ...],
+                periods: dict[str, int]) -> dict[str, int]:
+    """Ticks by which each component's inputs lag under Jacobi coupling: a source's value
+    reaches its destination one step of the source late, on top of the source's own lag
+    (``order`` is topological; a connection that breaks a cycle is not followed)."""
+    lags: dict[str, int] = {}
+    for name in order:
+        lags[name] = max((lags[c.start_element] + periods[c.start_element] for c in connections
+                          if c.end_element == name and c not in delayed and c.start_element in lags), default=0)
+    return lags

@@ -180,3 +180,20 @@ def test_report_writes_its_files_from_a_run_folder(offset_run, tmp_path, capsys)
 def test_report_of_a_folder_without_a_run_says_so(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     assert "no result.csv; run the scenario first" in capsys.readouterr().err
+
+
+def test_a_lagging_navigation_is_compared_with_the_truth_of_its_epoch():
+    """A navigation that holds, in each row, the true state of 4 rows back (a Jacobi
+    chain's lag) has zero errors at its epochs; rows whose epoch has no row are left out."""
+    time, truth = _truth(stop=40.0, h=2.0)
+    lagging = {name: np.roll(values, 4, axis=0) for name, values in truth.items()}
+    epochs = np.concatenate([np.zeros(4), time[:-4]])
+    columns, table = _table(time, truth, lagging, {"Strapdown.t": epochs})
+    e = analysis.errors(columns, table)
+    assert np.array_equal(e.time, epochs)
+    for name in ("position_i", "velocity_i", "attitude_b", "rate_b", "velocity_increment_i"):
+        assert np.abs(getattr(e, name)[4:]).max() == 0.0, name
+    # compared row by row instead, the same navigation is off by 4 rows of motion
+    table[:, columns.index("Strapdown.t")] = time
+    assert np.linalg.norm(analysis.errors(columns, table).position_i[4:], axis=1).min() > 1000.0
+

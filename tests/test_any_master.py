@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu import ssp
+from insfmu import analysis, ssp
 from insfmu.master import run
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -137,3 +137,20 @@ def test_the_chain_under_jacobi_takes_each_input_at_its_epoch(product_fmus):
     assert np.all(epochs[:5] == 0.0)   # held at the start, no interval
     for name in ("Strapdown.r_i[1]", "Strapdown.v_i[2]", "Strapdown.q_bi[4]"):
         assert np.array_equal(jacobi.column(name)[4:], gauss_seidel.column(name)[:-4]), name
+    # the report judges the Jacobi navigation against the truth of its own epoch: its
+    # errors are the Gauss-Seidel run's (to the bit before the first fix)
+    late, timely = (analysis.errors(["time", *r.columns], np.column_stack([r.time, r.values])) for r in
+                    (jacobi, gauss_seidel))
+    assert np.array_equal(late.time[4:], timely.time[:-4])   # rows 0-3 hold the start's epoch too
+    for name in ("position_i", "velocity_i", "attitude_b", "rate_b", "velocity_increment_i"):
+        assert np.array_equal(getattr(late, name)[4:], getattr(timely, name)[:-4]), name
+
+
+def test_a_jacobi_run_records_a_row_where_the_navigation_holds_each_recorded_epoch():
+    """Rows every 0.5 s, and 4 ticks after each: the Strapdown's epochs there are the
+    recorded times, and the report's errors are at exactly those."""
+    loaded = ssp.load(ROOT / "scenarios" / "aldebaran")
+    result = run(dataclasses.replace(loaded, stop_time=Fraction(2), output_interval=Fraction(1, 2)), jacobi=True)
+    assert result.time.tolist() == [0.0, 0.02, 0.5, 0.52, 1.0, 1.02, 1.5, 1.52, 2.0]
+    e = analysis.errors(["time", *result.columns], np.column_stack([result.time, result.values]))
+    assert e.time.tolist() == [0.0, 0.0, 0.5, 1.0, 1.5]   # the last 0.02 s of the run have no row

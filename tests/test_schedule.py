@@ -78,3 +78,14 @@ def test_due_cycle_repeats_the_due_pattern(tmp_path):
     cycle = schedule.due_cycle()
     assert len(cycle) == 1200  # lcm(1, 200, 400, 3)
     assert all(schedule.due(n) == cycle[n % len(cycle)] for n in range(schedule.n_ticks))
+
+
+def test_jacobi_lags_add_one_step_of_each_source_along_the_longest_path(tmp_path):
+    """a (0.1 s) → b (0.2 s) → c, and a → c: c's inputs from b are a step of a plus a step
+    of b late (3 ticks), from a 1; the longest counts. A Jacobi run records a row that
+    many ticks after each recorded tick too."""
+    s = _scenario(tmp_path, {"a": "0.1", "b": "0.2", "c": "0.1"}, ["a.y -> b.u", "b.y -> c.u", "a.y -> c.u"],
+                  stop="1", output_interval=Fraction(1, 2))
+    schedule = make_schedule(s)
+    assert schedule.jacobi_lags == {"a": 0, "b": 1, "c": 3}
+    assert schedule.record_ticks(3).tolist() == [0, 3, 5, 8, 10]   # the last row is the stop's
