@@ -180,10 +180,10 @@ def test_the_aldebaran_chain_runs_in_libcosim_as_under_insfmu_jacobi(tmp_path):
     log_output_level(CosimLogLevel.ERROR)
     for source in (str(folder), str(archive)):
         theirs = _libcosim_values(source, (30.0, 60.0), names)
-        for row, values in zip((1, 2), theirs):
-            assert ours.time[row] == 30.0 * row
+        for t, values in zip((30.0, 60.0), theirs):
+            row = ours.time.tolist().index(t)   # a Jacobi run has rows 4 ticks later too
             for name, value in values.items():
-                assert value == pytest.approx(ours.column(name)[row], rel=1e-12, abs=1e-9), (source, name, row)
+                assert value == pytest.approx(ours.column(name)[row], rel=1e-12, abs=1e-9), (source, name, t)
         assert theirs[1]["Strapdown.t"] == pytest.approx(60.0 - 4 * 0.005, abs=1e-9)   # four blocks, a step each
 
 
