@@ -144,6 +144,10 @@ def cmd_validate(args) -> int:
           f"order {' → '.join(schedule.order)}")
     for link in schedule.delayed:
         print(f"  cycle broken: {link} reads the previous communication point")
+    sampled = sorted({f"{c.end_element} samples {c.start_element}" for c in schedule.sampled})
+    if sampled:
+        print(f"  slower components step first and sample their source at the step start: {', '.join(sampled)}; "
+              f"order of the steps {' → '.join(schedule.step_order)}")
     return 0
 
 

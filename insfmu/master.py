@@ -460,8 +460,9 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     recorded = _recorded_columns(scenario, instances)
     _wire(scenario, instances, recorded)
     plan = _record_plan(recorded, instances)
-    # under Jacobi, rows also where the most lagging component holds each recorded epoch
-    record_ticks = schedule.record_ticks(max(schedule.jacobi_lags.values(), default=0) if jacobi else 0)
+    # rows also where the components whose epoch t is recorded hold each recorded epoch
+    lags = schedule.epoch_lags(jacobi)
+    record_ticks = schedule.record_ticks(max((lags[c] for c, v in recorded if v == "t"), default=0))
     n_rows = len(record_ticks)
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))

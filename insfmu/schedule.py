@@ -12,14 +12,23 @@ runs it (the fmpy master, later the batch engine), so that they step the blocks 
 * Gauss-Seidel order is the topological order of the connections (ties in the order the
   scenario lists the components). A cycle is broken deterministically: the first
   component of the cycle in scenario order goes first and reads its cyclic inputs from
-  the previous communication point; the connections so delayed are reported.
+  the previous communication point; the connections so delayed are reported. The
+  initialisation follows this order.
+* A connection from a faster source to a slower destination is **sampled**: at a tick
+  where both step, the destination steps first and reads the source's value at the
+  tick, before the source moves on (``step_order``). A slow block so samples a fast
+  signal at its own epochs k·step, as a sampler does and as Jacobi coupling does; read
+  after the source's step it would get the epoch k·step + the source's step. A Gnss
+  stepping at 1 s reads the truth of the epoch k, an ImuSensor at 5 ms behind a 1 ms
+  Mount the epochs k·5 ms. Every constraint then runs from a slower-or-equal component
+  to a faster-or-equal one, so no new cycle can form.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 from .scenario import Connection, Scenario
@@ -35,12 +44,14 @@ class Schedule:
     start_time: Fraction
     n_ticks: int
     periods: dict[str, int]  # component → k_i
-    order: tuple[str, ...]  # Gauss-Seidel order
+    order: tuple[str, ...]  # Gauss-Seidel order (the initialisation's)
     delayed: tuple[Connection, ...]  # connections that break a cycle
     record_every: int  # ticks between recorded rows
-    #: component → ticks its inputs' epochs lag under Jacobi coupling, where every
-    #: connection hands over the source's value of the previous step (:func:`jacobi_lags`)
-    jacobi_lags: dict[str, int] = field(default_factory=dict)
+    connections: tuple[Connection, ...]
+    #: connections from a faster source to a slower destination, read before the source steps
+    sampled: tuple[Connection, ...]
+    #: the order of the steps at a tick: ``order`` with each sampled destination before its source
+    step_order: tuple[str, ...]
 
     def time(self, tick: int) -> float:
         """t_n = t_0 + n·h, rounded once from the exact value."""
@@ -59,13 +70,20 @@ class Schedule:
     def record_ticks(self, lag: int = 0) -> np.ndarray:
         """The ticks at which a row is recorded: every ``record_every``-th, and the last;
         with ``lag`` > 0 also ``lag`` ticks after each, so that a component whose outputs
-        hold the epoch ``lag`` ticks back (a Jacobi run) has a row at every recorded epoch
+        hold the epoch ``lag`` ticks back (a Jacobi run, a sensor slower than its truth) has a row at every recorded epoch
         (the analysis compares it with the truth of that row)."""
         ticks = np.arange(0, self.n_ticks + 1, self.record_every)
         ticks = ticks if ticks[-1] == self.n_ticks else np.append(ticks, self.n_ticks)
         if lag > 0:
             ticks = np.union1d(ticks, np.minimum(ticks + lag, self.n_ticks))
         return ticks
+
+    def epoch_lags(self, jacobi: bool) -> dict[str, int]:
+        """Component → ticks by which the epoch its outputs hold lags the end of its step,
+        under Jacobi coupling (every input read before its source steps) or Gauss-Seidel
+        (only the sampled ones): :func:`epoch_lags`."""
+        return epoch_lags(self.order, self.connections, self.delayed, self.sampled if not jacobi else
+                          self.connections, self.periods)
 
     def due_cycle(self) -> list[list[str]]:
         """``due(n)`` for n in one cycle of the pattern (the least common multiple of the
@@ -78,8 +96,8 @@ class Schedule:
         return min(self.periods[name], self.n_ticks - tick)
 
     def due(self, tick: int) -> list[str]:
-        """Components that step at ``tick``, in Gauss-Seidel order."""
-        return [name for name in self.order if tick % self.periods[name] == 0]
+        """Components that step at ``tick``, in the order of their steps."""
+        return [name for name in self.step_order if tick % self.periods[name] == 0]
 
     def step_count(self, name: str) -> int:
         """How many times ``name`` is stepped over the run."""
@@ -159,18 +177,41 @@ def make_schedule(scenario: Scenario) -> Schedule:
     interval = scenario.output_interval if scenario.output_interval is not None else base
     record_every = _ticks("the output interval", interval, base,
                           "choose an output interval that is a multiple of the base step")
-    order, delayed = gauss_seidel_order([c.name for c in scenario.components], scenario.connections)
+    names = [c.name for c in scenario.components]
+    order, delayed = gauss_seidel_order(names, scenario.connections)
+    sampled = tuple(c for c in scenario.connections if periods[c.end_element] > periods[c.start_element])
+    step_order, _ = gauss_seidel_order(names, tuple(_reversed(c) if c in sampled else c
+                                                    for c in scenario.connections))
     return Schedule(base, scenario.start_time, n_ticks, periods, order, delayed, record_every,
-                    jacobi_lags(order, scenario.connections, delayed, periods))
+                    scenario.connections, sampled, step_order)
 
 
-def jacobi_lags(order: tuple[str, ...], connections: tuple[Connection, ...], delayed: tuple[Connection, ...],
-                periods: dict[str, int]) -> dict[str, int]:
-    """Ticks by which each component's inputs lag under Jacobi coupling: a source's value
-    reaches its destination one step of the source late, on top of the source's own lag
-    (``order`` is topological; a connection that breaks a cycle is not followed)."""
+def _reversed(c: Connection) -> Connection:
+    """``c`` as an ordering constraint the other way round: its destination steps first."""
+    return Connection(c.end_element, c.end_connector, c.start_element, c.start_connector)
+
+
+def epoch_lags(order: tuple[str, ...], connections: tuple[Connection, ...], delayed: tuple[Connection, ...],
+               read_before: tuple[Connection, ...], periods: dict[str, int]) -> dict[str, int]:
+    """Ticks by which the epoch each component's outputs hold lags the end of its step.
+
+    A component of period P reads an input at the start of its step [t, t + P]. Read
+    before the source steps at t (``read_before``: every connection under Jacobi
+    coupling, the sampled ones under Gauss-Seidel) it gets the source's epoch
+    t − lag(source), so lag = P + lag(source); read after the source's step
+    [t, t + P_s] it gets t + P_s − lag(source), so lag = P − P_s + lag(source). Under
+    Gauss-Seidel a chain at one rate has no lag; under Jacobi each block adds a step.
+
+    The epoch follows the inputs from sources as fast as the destination or faster (the
+    stream it integrates); a slower source hands over events that carry their own epochs
+    (a GNSS fix into the navigation), followed only when there is nothing else; the
+    longest path counts. ``order`` is topological; a connection that breaks a cycle is
+    not followed."""
     lags: dict[str, int] = {}
     for name in order:
-        lags[name] = max((lags[c.start_element] + periods[c.start_element] for c in connections
-                          if c.end_element == name and c not in delayed and c.start_element in lags), default=0)
+        inputs = [c for c in connections
+                  if c.end_element == name and c not in delayed and c.start_element in lags]
+        stream = [c for c in inputs if periods[c.start_element] <= periods[name]] or inputs
+        lags[name] = max((lags[c.start_element] + periods[name]
+                          - (0 if c in read_before else periods[c.start_element]) for c in stream), default=0)
     return lags

@@ -56,7 +56,9 @@ def test_libcosim_and_insfmu_run_our_ssp_alike(test_fmus, tmp_path):
     assert steps == ours.column("slow.n")[-1] == 4
     assert seen == pytest.approx(ours.column("slow.seen")[-1], abs=1e-12)
     assert seen == pytest.approx(math.sin(3.0 * 0.75), abs=1e-12)
-    assert gauss_seidel.column("slow.seen")[-1] == pytest.approx(math.sin(3.0 * 0.76), abs=1e-12)
+    # the slower Counter samples its faster source at its own step start under Gauss-Seidel
+    # too (insfmu/schedule.py), as libcosim does: the value of 0.75 s, not 0.76 s
+    assert gauss_seidel.column("slow.seen")[-1] == pytest.approx(math.sin(3.0 * 0.75), abs=1e-12)
 
 
 def _libcosim_last_values(folder, stop: float, wanted: dict[str, list[str]]) -> dict[str, float]:

@@ -81,11 +81,47 @@ def test_due_cycle_repeats_the_due_pattern(tmp_path):
 
 
 def test_jacobi_lags_add_one_step_of_each_source_along_the_longest_path(tmp_path):
-    """a (0.1 s) → b (0.2 s) → c, and a → c: c's inputs from b are a step of a plus a step
-    of b late (3 ticks), from a 1; the longest counts. A Jacobi run records a row that
-    many ticks after each recorded tick too."""
-    s = _scenario(tmp_path, {"a": "0.1", "b": "0.2", "c": "0.1"}, ["a.y -> b.u", "b.y -> c.u", "a.y -> c.u"],
-                  stop="1", output_interval=Fraction(1, 2))
+    """a → b → c → d, a → d (all 0.1 s): d's inputs from c are a step of a, b and c late
+    (3 ticks), from a 1; the longest counts. A Jacobi run records a row that many ticks
+    after each recorded tick too."""
+    s = _scenario(tmp_path, {"a": "0.1", "b": "0.1", "c": "0.1", "d": "0.1"},
+                  ["a.y -> b.u", "b.y -> c.u", "c.y -> d.u", "a.y -> d.u"], stop="1", output_interval=Fraction(1, 2))
     schedule = make_schedule(s)
-    assert schedule.jacobi_lags == {"a": 0, "b": 1, "c": 3}
+    assert schedule.epoch_lags(jacobi=True) == {"a": 0, "b": 1, "c": 2, "d": 3}
+    assert schedule.epoch_lags(jacobi=False) == {"a": 0, "b": 0, "c": 0, "d": 0}
     assert schedule.record_ticks(3).tolist() == [0, 3, 5, 8, 10]   # the last row is the stop's
+
+
+def test_epoch_lags_follow_the_stream_not_a_slower_source(tmp_path):
+    """a (0.1 s) → b (0.2 s) → c (0.1 s), a → c: b samples a at its step start under both
+    couplings, so at its step end it holds a's epoch of 2 ticks before; c's epoch follows
+    a, its stream (1 tick under Jacobi, none under Gauss-Seidel), not the slower b's events."""
+    s = _scenario(tmp_path, {"a": "0.1", "b": "0.2", "c": "0.1"}, ["a.y -> b.u", "b.y -> c.u", "a.y -> c.u"],
+                  stop="1")
+    assert make_schedule(s).epoch_lags(jacobi=True) == {"a": 0, "b": 2, "c": 1}
+    assert make_schedule(s).epoch_lags(jacobi=False) == {"a": 0, "b": 2, "c": 0}
+
+
+def test_a_sensor_slower_than_its_truth_lags_one_sensor_step(tmp_path):
+    """truth, mount (1 ms) → imu, correction, nav (5 ms): the imu samples the mount at its
+    step start, so every block behind it holds the epoch of 5 ticks before under
+    Gauss-Seidel; under Jacobi each block adds its step: 1, 6, 11, 16 ticks."""
+    s = _scenario(tmp_path, {"truth": "0.001", "mount": "0.001", "imu": "0.005", "sc": "0.005", "nav": "0.005"},
+                  ["truth.y -> mount.u", "mount.y -> imu.u", "imu.y -> sc.u", "sc.y -> nav.u"], stop="1")
+    schedule = make_schedule(s)
+    assert schedule.epoch_lags(jacobi=False) == {"truth": 0, "mount": 0, "imu": 5, "sc": 5, "nav": 5}
+    assert schedule.epoch_lags(jacobi=True) == {"truth": 0, "mount": 1, "imu": 6, "sc": 11, "nav": 16}
+
+
+def test_a_slower_destination_samples_its_faster_source_at_its_step_start(tmp_path):
+    """truth (5 ms) → gnss (0.1 s) → nav (5 ms), truth → nav: the initialisation follows the
+    connections; at a tick where the gnss steps it goes first, so that it reads the truth of
+    that tick's epoch; the connection it reads so is the only sampled one."""
+    s = _scenario(tmp_path, {"nav": "0.005", "gnss": "0.1", "truth": "0.005"},
+                  ["truth.y -> gnss.u", "gnss.y -> nav.u", "truth.y -> nav.v"], stop="1")
+    schedule = make_schedule(s)
+    assert schedule.order == ("truth", "gnss", "nav")
+    assert [str(c) for c in schedule.sampled] == ["truth.y -> gnss.u"]
+    assert schedule.due(0) == ["gnss", "truth", "nav"] and schedule.due(20) == ["gnss", "truth", "nav"]
+    assert schedule.due(1) == ["truth", "nav"]
+    assert schedule.epoch_lags(jacobi=True) == {"truth": 0, "gnss": 20, "nav": 1}   # nav follows the truth
