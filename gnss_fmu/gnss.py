@@ -8,18 +8,22 @@ share the fix schedule (epochs, latency, outages); each run has its own errors.
 any positive value accepted). The block is fed the truth ``r_i``, ``v_i`` *with its
 epoch* ``t`` (the Trajectory output ``t``). At each step it measures the truth it
 received if that epoch has reached the next k·interval, and tags the fix with the
-truth's own epoch, not with its step time: the tag is the epoch of the position it
-measured, exactly, whatever the master's order (under Gauss-Seidel the truth read by a
-step [t, t+h] is at t + h, under Jacobi at t). When the Gnss steps at the INS rate, or at
-any divisor of the fix interval, the truth epochs fall on k·interval and the tag is
-k·interval; otherwise the tag is the first truth epoch past it (still exact as a tag).
-Stepping at the INS rate is the recommended setting (the latency is resolved to one
-step).
+truth's own epoch, not with its step time: the tag ``fix_t`` is the epoch of the
+position it measured, exactly, whatever the master's order. Stepping at the fix
+interval or any divisor of it, the truth it reads is of the epoch k·step (our master
+hands a slower block its faster source's value at the step start, as Jacobi coupling
+and libcosim do: :mod:`insfmu.schedule`), so the tag is k·interval; otherwise the tag
+is the first truth epoch past it (still exact as a tag).
 
-**Latency.** A measured fix is released on the outputs (``fix_count`` incremented) at
-the end of the first step whose end time reaches tag + ``latency``: the navigation
-receives it ``latency`` after its epoch (rounded up to the Gnss step). The latency must
-be below the fix interval (one fix in flight at a time): 0 ≤ latency < fix_interval.
+**Latency.** The fix reaches the navigation ``latency`` after its epoch: the output
+``fix_arrival_t`` = ``fix_t`` + latency says when (the t_u of
+:mod:`nav_fmu.hybridisation`), and the Strapdown applies a fix when its own epoch has
+reached that arrival, not when it first sees it. The fix is released on the outputs
+(``fix_count`` incremented) at the end of the first step whose end reaches its arrival,
+so a master that hands values over at the step ends (Jacobi, libcosim) delivers it at
+most one Gnss step late; under Gauss-Seidel the navigation reads it in the same step
+and holds it until its arrival. The latency must be below the fix interval (one fix in
+flight at a time): 0 ≤ latency < fix_interval.
 
 **Errors** (ECI axes, independent per axis, our model; the source set them to zero for
 its hybridisation study): white noise plus a first-order Gauss-Markov process,
@@ -59,7 +63,7 @@ from insfmu.ssv import read_parameter_set
 DEFAULTS_FILE = Path(__file__).resolve().parent / "gnss.ssv"
 #: output name → (number of components or None, kind)
 OUTPUTS = {"fix_r_i": (3, float), "fix_v_i": (3, float), "fix_t": (None, float),
-           "fix_count": (None, int), "fix_valid": (None, bool)}
+           "fix_arrival_t": (None, float), "fix_count": (None, int), "fix_valid": (None, bool)}
 #: times closer than this [s] are equal (the master's float times carry rounding)
 TIME_TOLERANCE = 1e-9
 STREAMS = ("position_white", "position_markov", "velocity_white", "velocity_markov")
@@ -153,6 +157,7 @@ class GnssBlock:
             outputs[name][...] = 0
         self.outputs = dict(outputs)
         self.outputs["fix_t"][...] = t_start
+        self.outputs["fix_arrival_t"][...] = t_start
 
     # -- error model -------------------------------------------------------------------
     def _error(self, quantity: str, dt: float | None) -> np.ndarray:
@@ -192,8 +197,9 @@ class GnssBlock:
         within the tolerance) by ``now``."""
         out = self.outputs
         while self.in_flight and self.in_flight[0][4] <= now + TIME_TOLERANCE:
-            tag, r_fix, v_fix, valid, _ = self.in_flight.popleft()
+            tag, r_fix, v_fix, valid, arrival = self.in_flight.popleft()
             out["fix_t"][...] = tag
+            out["fix_arrival_t"][...] = arrival
             out["fix_valid"][...] = valid
             if valid:
                 out["fix_r_i"][...] = r_fix

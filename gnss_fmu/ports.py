@@ -1,9 +1,10 @@
 """The Gnss block's interface (:class:`insfmu.ports.Ports`): every parameter of
 ``gnss.ssv`` with that file's value as its start value; inputs the truth ``r_i[3]``,
 ``v_i[3]`` and its epoch ``t`` (connect the Trajectory's outputs of the same names);
-outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_count fix_valid``
-(:class:`gnss_fmu.gnss.GnssBlock`). Step it at the INS rate (or any divisor of
-``fix_interval``) so that the fix epochs and the latency fall on its steps."""
+outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_arrival_t fix_count fix_valid``
+(:class:`gnss_fmu.gnss.GnssBlock`). Step it at ``fix_interval`` or a divisor of it so
+that the fix epochs fall on its steps; a step that also divides the latency releases
+each fix at its arrival under any master (the shipped scenarios step it at 0.1 s)."""
 from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, GnssBlock, default_parameters
@@ -14,6 +15,7 @@ from insfmu.units import M, M_S, S
 DESCRIPTIONS = {
     "fix_r_i": ("GNSS position fix, ECI [m]", M), "fix_v_i": ("GNSS velocity fix, ECI [m/s]", M_S),
     "fix_t": ("epoch of the fix (the truth epoch it measured) [s]", S),
+    "fix_arrival_t": ("epoch at which the fix reaches the navigation: fix_t + latency [s]", S),
     "fix_count": ("fixes released so far (a new fix when it changes)", None),
     "fix_valid": ("the last released fix is valid (false in an outage)", None),
 }

@@ -26,7 +26,10 @@ increments of the sample [t_prev, t]: Δθ = θ(t) − θ(t_prev), Δν = ν(t) 
 from the epochs, never from the step size; it must be the sample period 1/sample_rate_hz
 (else ValueError: samples were missed, step the ImuSensor at its sample rate), or zero (a
 held input: the source has not moved, as at the first steps of a Jacobi run; no new
-sample, zero increments, ``valid`` false).
+sample, zero increments, ``valid`` false). The first sample may be shorter than the
+period: the epochs a master hands over can be offset from the start time by the lag of
+the source (a 1 ms truth read by a 5 ms sensor under Jacobi coupling gives 4, 9, 14 ms),
+and the model integrates any interval (its noise, decay factors and quantiser take Δt).
 
 **Output model of a sample** (per triad, per axis; rates are the sample means
 ω̄ = Δθ/Δt, f̄ = Δν/Δt, ᾱ = Δω/Δt):
@@ -336,7 +339,8 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
                 out_f[n, O_DV + k] = 0.0
             out_b[n, O_VALID] = False
         return DONE
-    if abs(dt - shared[S_PERIOD]) > INTERVAL_TOLERANCE * shared[S_PERIOD]:
+    if abs(dt - shared[S_PERIOD]) > INTERVAL_TOLERANCE * shared[S_PERIOD] and not (
+            config[C_SAMPLES] == 0 and dt < shared[S_PERIOD]):  # a short first sample is one
         return BAD_INTERVAL
     for d in range(len(DRAWS)):
         if config[C_DRAWS + d] > 0 and config[C_CURSOR + d] + config[C_DRAWS + d] > config[C_END + d]:

@@ -68,12 +68,20 @@ TIME, ENTRY, ENTRY_WIDTH = 0, 1, 12
 
 @dataclass
 class Fix:
-    """A GNSS fix for N runs: epoch ``t`` [s], ECI ``r_i``, ``v_i`` (N, 3), ``valid`` (N,)."""
+    """A GNSS fix for N runs: epoch ``t`` (t_m) [s], the epoch it reaches the navigation
+    ``arrival`` [s] (earlier than ``t``: on receipt), ECI ``r_i``, ``v_i`` (N, 3),
+    ``valid`` (N,)."""
 
     t: float
+    arrival: float
     r_i: np.ndarray
     v_i: np.ndarray
     valid: np.ndarray
+
+    @property
+    def due(self) -> float:
+        """The INS epoch from which the fix is applied: its epoch, or its arrival if later."""
+        return max(self.t, self.arrival)
 
 
 class History:
@@ -192,9 +200,10 @@ class Hybridisation:
             self.pending.append(fix)
 
     def update(self, history: History, now: float) -> bool:
-        """Apply the queued fixes whose epoch the INS has reached; True if the state changed."""
+        """Apply the queued fixes whose epoch and arrival the INS has reached
+        (:attr:`Fix.due`); True if the state changed."""
         changed = False
-        while self.pending and self.pending[0].t <= now + EPOCH_TOLERANCE:
+        while self.pending and self.pending[0].due <= now + EPOCH_TOLERANCE:
             self._apply(history, self.pending.pop(0), now)
             changed = True
         return changed

@@ -130,6 +130,8 @@ class StrapdownPorts(Ports):
               "fix_r_i": Port(3, float, "GNSS position fix, ECI [m]", M),
               "fix_v_i": Port(3, float, "GNSS velocity fix, ECI [m/s]", M_S),
               "fix_t": Port(None, float, "GNSS fix epoch [s]", S),
+              "fix_arrival_t": Port(None, float, "epoch from which the fix may be used (Gnss.fix_arrival_t; "
+                                                 "0: on receipt) [s]", S),
               "fix_count": Port(None, int, "fixes released so far"),
               "fix_valid": Port(None, bool, "the fix is valid")}
     outputs = {name: Port(size, kind, *STRAPDOWN_DESCRIPTIONS[name])

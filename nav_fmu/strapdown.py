@@ -35,7 +35,13 @@ corrected increments Δθ_k, Δν_k:
 
 Time: the increments on the input end at ``t_imu``; the state is at that epoch and
 Δt = t_imu − (previous epoch). A step whose ``t_imu`` has not advanced (the first step
-of a Jacobi master) propagates nothing.
+of a Jacobi master) propagates nothing. Every interval must be the increments' period
+(else a gap: samples were missed), but the first may be shorter (the sensor's first
+sample, when the epochs it received were offset by its source's lag, as for a 1 ms
+truth and a 5 ms sensor under Jacobi coupling: 4, 9, 14 ms): the second interval is then
+the period, unless it is a whole multiple of the first, which missed samples would give
+too (refused as a gap). The coning and sculling terms of the second interval assume
+equal intervals and are off by the first's shortfall, once.
 
 Initialisation (carrier hand-over): the state at the start time is ``initial_r_i``,
 ``initial_v_i``, ``initial_q_bi`` plus the errors ``initial_r_error_i`` [m],
@@ -90,7 +96,7 @@ OUTPUTS = {
     "loop_iterations": (None, int),
 }
 #: the fix inputs, as the Gnss block outputs them
-FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_count", "fix_valid")
+FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_arrival_t", "fix_count", "fix_valid")
 
 # The step kernel's arrays (StrapdownBlock): ``state`` (N + 1, WINDOW + 3 M), a row per run: r, v,
 # g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
@@ -227,8 +233,13 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         return BACKWARD
     if not dt > EPOCH_TOLERANCE:
         return NOT_ADVANCED
-    if shared[PERIOD] > 0.0 and abs(dt - shared[PERIOD]) > PERIOD_TOLERANCE * shared[PERIOD]:
-        return GAP
+    period = shared[PERIOD]
+    if period > 0.0 and abs(dt - period) > PERIOD_TOLERANCE * period:
+        ratio = dt / period
+        if counters[WINDOW_COUNT] == 1 and ratio > 1.0 and abs(ratio - round(ratio)) > PERIOD_TOLERANCE * ratio:
+            shared[PERIOD] = dt  # the first interval was a short first sample
+        else:
+            return GAP
     capacity = history.shape[0]
     if capacity == 0:
         return NO_HISTORY
@@ -509,7 +520,7 @@ class StrapdownBlock:
             self.v_i[...] = self.history.v[newest]
             self.g_i[...] = self.history.g[newest]
             self._set_state_outputs()
-        self.shared[NEXT_FIX] = hybridisation.pending[0].t if hybridisation.pending else math.inf
+        self.shared[NEXT_FIX] = hybridisation.pending[0].due if hybridisation.pending else math.inf
 
     def _make_history(self, dt: float) -> None:
         self.shared[PERIOD] = dt
@@ -526,8 +537,9 @@ class StrapdownBlock:
         if np.ptp(epochs) > EPOCH_TOLERANCE:
             raise ValueError(f"new GNSS fixes of different epochs {sorted(set(epochs))} in one step: the runs "
                              f"of a block share the fix schedule")
+        arrival = float(np.max(np.asarray(fix["fix_arrival_t"], dtype=float).reshape(self.n_runs)[new]))
         valid = new & np.asarray(fix["fix_valid"]).reshape(self.n_runs).astype(bool)
-        self.hybridisation.receive(Fix(float(epochs[0]),
+        self.hybridisation.receive(Fix(float(epochs[0]), arrival,
                                        np.asarray(fix["fix_r_i"], dtype=float).reshape(self.n_runs, 3).copy(),
                                        np.asarray(fix["fix_v_i"], dtype=float).reshape(self.n_runs, 3).copy(),
                                        valid))

@@ -140,7 +140,7 @@ def test_a_fix_between_ins_epochs_is_taken_at_its_epoch():
     epochs = np.arange(0, 11) * 0.1
     offset = np.array([[3.0, -4.0, 1.0]])
     history, hybridisation = _straight_line(epochs, offset)
-    hybridisation.receive(Fix(0.537, V * 0.537, V.copy(), np.array([True])))
+    hybridisation.receive(Fix(0.537, 0.537, V * 0.537, V.copy(), np.array([True])))
     assert hybridisation.update(history, epochs[-1])
     slots = history.slots()
     corrected = history.t[slots] >= 0.537
@@ -154,9 +154,9 @@ def test_a_fix_between_ins_epochs_is_taken_at_its_epoch():
 def test_a_fix_ahead_of_the_ins_waits_and_an_invalid_fix_is_ignored():
     epochs = np.arange(0, 6) * 0.1
     history, hybridisation = _straight_line(epochs, np.array([[1.0, 0.0, 0.0]]))
-    hybridisation.receive(Fix(0.7, V * 0.7, V.copy(), np.array([True])))
+    hybridisation.receive(Fix(0.7, 0.7, V * 0.7, V.copy(), np.array([True])))
     assert not hybridisation.update(history, epochs[-1])    # the INS is at 0.5 s
-    hybridisation.receive(Fix(0.3, V * 0.3, V.copy(), np.array([False])))
+    hybridisation.receive(Fix(0.3, 0.3, V * 0.3, V.copy(), np.array([False])))
     assert hybridisation.pending and len(hybridisation.pending) == 1
     history.push(0.6, V * 0.6 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
     history.push(0.7, V * 0.7 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
@@ -169,7 +169,7 @@ def test_a_fix_older_than_the_history_is_an_error_naming_history_duration():
     history, hybridisation = _straight_line(epochs, np.zeros((1, 3)))
     for t in np.arange(6, 20) * 0.1:                      # the ring keeps the last 7 epochs
         history.push(t, V * t, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
-    hybridisation.receive(Fix(0.2, V * 0.2, V.copy(), np.array([True])))
+    hybridisation.receive(Fix(0.2, 0.2, V * 0.2, V.copy(), np.array([True])))
     with pytest.raises(ValueError, match=r"older than the navigation history.*history_duration"):
         hybridisation.update(history, 1.9)
 

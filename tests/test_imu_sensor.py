@@ -353,6 +353,20 @@ def test_sample_interval_comes_from_the_epochs():
         assert not out["valid"][0] and np.all(out["dtheta"] == 0)
 
 
+def test_the_first_sample_may_be_short_later_ones_may_not():
+    """A 1 ms truth read by a 5 ms sensor under Jacobi coupling arrives at 4, 9, 14 ms: the
+    first sample covers the 4 ms it has (an ideal sensor returns the input's increments,
+    and its rate is the increment over 4 ms), later ones must be the period."""
+    block = sensor()
+    block.start(0.0, np.zeros(3), np.zeros(3), np.zeros(3))
+    out = block.step(0.004, np.full(3, 2e-3), np.ones(3), np.zeros(3))
+    assert out["valid"][0] and np.all(out["dtheta"] == 2e-3) and np.allclose(out["omega_meas"], 0.5, rtol=1e-12)
+    out = block.step(0.009, np.full(3, 4e-3), np.ones(3), np.zeros(3))
+    assert out["valid"][0] and np.allclose(out["dtheta"], 2e-3, rtol=1e-12) and out["t"][0] == 0.009
+    with pytest.raises(ValueError, match=r"sample interval 0\.003.* differs from the sample period .*0\.005 s"):
+        block.step(0.012, np.full(3, 5e-3), np.ones(3), np.zeros(3))
+
+
 # --- presets and parameters ---------------------------------------------------------------------
 def test_presets_are_complete_name_their_source_and_are_never_shared():
     names = set(default_parameters())

@@ -324,6 +324,27 @@ def test_late_increments_are_processed_at_their_epoch_a_held_one_is_no_interval_
     assert late.out.views["t"][0] == 0.01
 
 
+def test_a_short_first_interval_is_the_sensor_first_sample_a_whole_fraction_is_a_gap():
+    """Increments at 4, 9, 14 ms (a 5 ms sensor whose source lags 1 ms) are integrated: the
+    period is the second interval, and on zero increments the velocity changes by gravity
+    over each interval (g·Δt, within the variation of g over 14 ms); at 4 then 8 ms the
+    second interval is a whole multiple of the first, as one missed sample would give: a gap."""
+    block, inputs = _ports_and_inputs()
+    r0 = block.out.views["r_i"][0].copy()
+    g = np.linalg.norm(block.block.gravity(r0[None])[0])
+    for epoch, dt in ((0.004, 0.004), (0.009, 0.005), (0.014, 0.005)):
+        inputs.views["t_imu"][...] = epoch
+        block.step(epoch - 0.005, 0.005, inputs.views)
+        assert block.out.views["t"][0] == epoch
+        assert np.linalg.norm(block.out.views["dv_i"][0]) == pytest.approx(g * dt, rel=1e-6)
+    gap, inputs = _ports_and_inputs()
+    inputs.views["t_imu"][...] = 0.004
+    gap.step(0.0, 0.004, inputs.views)
+    inputs.views["t_imu"][...] = 0.012
+    with pytest.raises(ValueError, match=r"one period of 0.004 s: samples were missed"):
+        gap.step(0.004, 0.008, inputs.views)
+
+
 def test_ports_inputs_of_other_shapes_are_converted_and_a_wrong_run_count_is_an_error():
     """The kernel reads the inputs only when their shapes are the runs' (no read out of bounds)."""
     ports, inputs = _ports_and_inputs()
