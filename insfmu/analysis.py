@@ -135,7 +135,8 @@ def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav
     columns, ``Component.variable[k]``): :func:`navigation_errors` of each row's
     navigation against the truth of the row at its epoch ``{nav}.t`` (the same row unless
     the navigation lags; a navigation whose epoch has no row is left out), with those
-    epochs as ``time``. A missing column is a KeyError naming it."""
+    epochs as ``time``. A missing column is a KeyError naming it; a navigation none of
+    whose epochs after the start has a row, a ValueError."""
     def outputs(component, rows):
         return {name: _vector(columns, table, f"{component}.{name}", size)[rows]
                 for name, size in OUTPUTS.items()}
@@ -149,6 +150,12 @@ def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav
         if np.any(np.abs(epochs - time) > EPOCH_TOLERANCE):
             at = np.clip(np.searchsorted(time, epochs - EPOCH_TOLERANCE), 0, len(time) - 1)
             found = np.abs(time[at] - epochs) <= EPOCH_TOLERANCE
+            if len(time) > 1 and not np.any(found & (epochs > time[0] + EPOCH_TOLERANCE)):
+                raise ValueError(
+                    f"no epoch of {nav}.t after the start has a truth row (epochs {epochs[1]:.9g}, "
+                    f"{epochs[-1]:.9g} s …, rows at {time[1]:.9g}, {time[-1]:.9g} s …): the navigation "
+                    f"samples off the recorded grid (a sensor slower than its truth under Jacobi coupling "
+                    f"starts its grid at the truth's lag); record every tick of the truth (outputInterval)")
             nav_rows, truth_rows = nav_rows[found], at[found]
     e = navigation_errors(outputs(truth, truth_rows), outputs(nav, nav_rows))
     return Errors(time=time[truth_rows], **{f.name: getattr(e, f.name) for f in fields(e)})

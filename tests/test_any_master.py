@@ -126,8 +126,7 @@ print("failed", failed)
 def test_the_chain_under_jacobi_takes_each_input_at_its_epoch(product_fmus):
     """Jacobi coupling hands every connection over one step late: the Strapdown, four blocks
     down the chain, holds the navigation of t − 4 h at t, and it equals the Gauss-Seidel
-    navigation at that epoch, where the chain's inputs are the same numbers (the GNSS fixes
-    differ: the Gnss measures the truth of its step's start, so compare before the first)."""
+    navigation at that epoch, where the chain's inputs are the same numbers."""
     loaded = ssp.load(ROOT / "scenarios" / "aldebaran")
     scenario = dataclasses.replace(loaded, stop_time=Fraction(10), output_interval=Fraction(1, 200))
     jacobi, gauss_seidel = run(scenario, jacobi=True), run(scenario)
@@ -154,3 +153,67 @@ def test_a_jacobi_run_records_a_row_where_the_navigation_holds_each_recorded_epo
     assert result.time.tolist() == [0.0, 0.02, 0.5, 0.52, 1.0, 1.02, 1.5, 1.52, 2.0]
     e = analysis.errors(["time", *result.columns], np.column_stack([result.time, result.values]))
     assert e.time.tolist() == [0.0, 0.0, 0.5, 1.0, 1.5]   # the last 0.02 s of the run have no row
+
+
+# -- multi-rate: the Gnss at its own rate, a truth faster than the sensor ----------------------
+def _steps(scenario, steps: dict[str, str], stop: float, **kwargs):
+    """``scenario`` over 0–``stop`` s with the components' steps of ``steps`` [s] (the base
+    step their greatest common divisor)."""
+    return dataclasses.replace(scenario, stop_time=Fraction(stop), base_step=None, components=tuple(
+        dataclasses.replace(c, step=Fraction(steps[c.name])) if c.name in steps else c
+        for c in scenario.components), **kwargs)
+
+
+def _errors(result):
+    return analysis.errors(["time", *result.columns], np.column_stack([result.time, result.values]))
+
+
+def test_the_gnss_at_its_own_rate_gives_the_navigation_of_the_ins_rate(product_fmus):
+    """0–45 s (fixes from 35 s): the Gnss stepped at 5 ms, at 0.1 s (the scenario's) and at
+    1 s measures the truth of the epochs k s (a slower block samples its source at its step
+    start) and the Strapdown applies each fix at its arrival fix_t + 0.1 s, however early it
+    sees it: the navigation is the same to the bit, and under Jacobi coupling its errors
+    are the Gauss-Seidel ones at every epoch."""
+    loaded = ssp.load(ROOT / "scenarios" / "aldebaran")
+    runs = {step: run(_steps(loaded, {"Gnss": step}, 45)) for step in ("0.005", "0.1", "1")}
+    default = runs["0.1"]
+    assert default.column("Strapdown.fixes_used")[-1] == 10
+    assert default.column("Strapdown.fix_latency")[-1] == pytest.approx(0.1, abs=1e-9)
+    for step, other in runs.items():
+        for name in default.columns:
+            if name.startswith("Strapdown."):
+                assert np.array_equal(other.column(name), default.column(name)), (step, name)
+    late, timely = _errors(run(_steps(loaded, {}, 45), jacobi=True)), _errors(default)
+    common, i, j = np.intersect1d(late.time, timely.time, return_indices=True)
+    assert len(common) == len(timely.time) - 1   # the stop's epoch is reached 4 ticks after the stop
+    for name in ("position_i", "velocity_i", "attitude_b"):
+        assert np.array_equal(getattr(late, name)[i], getattr(timely, name)[j]), name
+
+
+def test_a_truth_faster_than_the_sensor_is_a_scenario_setting(product_fmus):
+    """The Trajectory and the Mount at 1 ms, the sensor and the navigation at 5 ms: under
+    Gauss-Seidel the ImuSensor samples the Mount at its step start (epochs k·5 ms, one step
+    behind the tick), the report pairs each navigation epoch with its truth, and the errors
+    are those of the 5 ms truth to 1e-9 m (the truth's integrals rounded at other steps);
+    a 300 Hz, 0.5 g engine line on the Mount, which a 5 ms truth cannot carry, reaches the
+    navigation as motion: its velocity changes by the line's integral, at most 2A/(2πf)
+    (the phase is drawn). Under
+    Jacobi the sensor's first sample is 4 ms (the Mount lags 1 ms), its grid 4 + 5k ms: off
+    the recorded one, which the report says instead of judging nothing."""
+    loaded = ssp.load(ROOT / "scenarios" / "aldebaran")
+    fast = {"Trajectory": "0.001", "Mount": "0.001"}
+    reference, fine = _errors(run(_steps(loaded, {}, 5))), _errors(run(_steps(loaded, fast, 5)))
+    common, i, j = np.intersect1d(reference.time, fine.time, return_indices=True)
+    assert len(common) == len(reference.time) - 1     # the stop's epoch is reached one step later
+    assert np.max(np.abs(fine.position_i[j] - reference.position_i[i])) < 1e-9
+    line = loaded.with_parameters({"Mount": {"vibration_sine_lines": "300 0.5 1 0 10"}})
+    shaken = _errors(run(_steps(line, fast, 5)))
+    common, i, j = np.intersect1d(reference.time, shaken.time, return_indices=True)
+    moved = np.max(np.abs(shaken.velocity_i[j] - reference.velocity_i[i]))
+    assert 1e-5 < moved < 2 * 0.5 * 9.80665 / (2 * np.pi * 300)
+    jacobi = run(_steps(line, fast, 5), jacobi=True)
+    epochs = jacobi.column("Strapdown.t")
+    moved = epochs[epochs > 0]
+    assert np.allclose(np.round((moved - 0.004) / 0.005) * 0.005 + 0.004, moved, rtol=0, atol=1e-9)
+    with pytest.raises(ValueError, match=r"no epoch of Strapdown.t after the start has a truth row"):
+        _errors(jacobi)

@@ -61,9 +61,9 @@ def test_slow_component_is_stepped_200_times_fewer_and_holds_its_input(test_fmus
     result = run(s)
     assert result.step_counts == {"fast": 20000, "slow": 100}
     assert np.array_equal(result.column("slow.n"), np.arange(101))
-    # Gauss-Seidel: at its step from t the counter read the source just stepped to t + 0.005 s
+    # Gauss-Seidel: the slower counter steps first and samples its source at its step start t
     t = np.arange(100.0)
-    assert np.allclose(result.column("slow.seen")[1:], np.sin(t + 0.005), rtol=0, atol=1e-12)
+    assert np.allclose(result.column("slow.seen")[1:], np.sin(t), rtol=0, atol=1e-12)
 
 
 def test_output_interval_sets_the_recorded_rows(test_fmus):

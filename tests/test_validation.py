@@ -92,7 +92,7 @@ def test_each_case_differs_from_the_default_only_by_what_it_claims(product_fmus)
         for c in scenario.components:
             d = default.component(c.name)
             assert c.connectors == d.connectors and c.source == d.source, (name, c.name)
-            assert c.step == (step or d.step), (name, c.name)
+            assert c.step == (d.step if c.name == "Gnss" else step or d.step), (name, c.name)  # its own rate
             # exactly the claimed parameters are bound, with the claimed values
             claimed = {p: str((FOLDER / name / v).resolve()) if ssp.is_file_parameter(p, v) else v
                        for p, v in case["overrides"].get(c.name, {}).items()}  # files: relative to the .ssd

@@ -8,7 +8,9 @@ commit the .ssd it writes:
 
 Chain: Trajectory → Mount → ImuSensor → SensorCorrection → Strapdown ← Gnss ← Trajectory,
 Quasar 3000 ISA, INS 200 Hz, GNSS 1 Hz fixes, temperature 0.5 Hz, default hybridisation
-(position update + velocity update every 4 fixes after 137 s), seed fixed.
+(position update + velocity update every 4 fixes after 137 s), seed fixed. The Gnss steps
+at its own rate, 0.1 s: a divisor of its fix interval and of its 0.1 s latency, so that
+each fix is released at its arrival under any master (``gnss_fmu/ports.py``).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ from insfmu.scenario import Component, Connection, Connector, Scenario
 HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"
 INS_STEP = Fraction("0.005")
+GNSS_STEP = Fraction("0.1")
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
             "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
@@ -48,7 +51,7 @@ def links() -> list[tuple[str, str, str, str]]:
     wiring += [("SensorCorrection", "t", "Strapdown", "t_imu")]
     wiring += [("Trajectory", a, "Gnss", a) for a in vector("r_i") + vector("v_i") + ["t"]]
     wiring += [("Gnss", a, "Strapdown", a) for a in vector("fix_r_i") + vector("fix_v_i")
-               + ["fix_t", "fix_count", "fix_valid"]]
+               + ["fix_t", "fix_arrival_t", "fix_count", "fix_valid"]]
     return wiring
 
 
@@ -62,7 +65,8 @@ def scenario() -> Scenario:
         variables = {v.name: v for v in read_model_description(str(source)).modelVariables}
         used = dict.fromkeys([a for s, a, _, _ in wiring if s == name] + [b for _, _, e, b in wiring if e == name])
         connectors = tuple(Connector(v, variables[v].causality, variables[v].type) for v in used)
-        components.append(Component(name, source, step=INS_STEP, connectors=connectors))
+        components.append(Component(name, source, step=GNSS_STEP if name == "Gnss" else INS_STEP,
+                                    connectors=connectors))
     return Scenario("aldebaran", tuple(components), tuple(Connection(*w) for w in wiring),
                     stop_time=Fraction(3390), output_interval=Fraction("0.5"), seed=20140601, recorded=RECORDED)
 

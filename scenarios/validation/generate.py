@@ -289,8 +289,8 @@ def cases() -> dict[str, dict]:
 
 
 def scenario(name: str, case: dict, default: Scenario) -> Scenario:
-    """``default`` with the case's parameters merged in, for a rate case every step and the
-    base step 1/f, and the case's own stop time if it has one."""
+    """``default`` with the case's parameters merged in, for a rate case every step but the
+    Gnss's (its own 0.1 s) and the base step 1/f, and the case's own stop time if it has one."""
     overrides = {component: {p: str((HERE / name / v).resolve()) if ssp.is_file_parameter(p, v) else v
                              for p, v in values.items()}
                  for component, values in case["overrides"].items()}  # files: relative to the case's .ssd
@@ -301,7 +301,7 @@ def scenario(name: str, case: dict, default: Scenario) -> Scenario:
     if case["rate_hz"] is not None:
         step = Fraction(1, case["rate_hz"])
         result = dataclasses.replace(result, base_step=step, components=tuple(
-            dataclasses.replace(c, step=step) for c in result.components))
+            c if c.name == "Gnss" else dataclasses.replace(c, step=step) for c in result.components))
     return result
 
 
