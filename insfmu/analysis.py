@@ -31,7 +31,7 @@ the navigation whose epoch has no row.
 
 Public: :func:`navigation_errors`, :func:`errors`, :func:`rsw_frame`, :func:`segments`,
 :func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`OUTPUTS`,
-:class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`.
+:class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`, :class:`UnpairedEpochs`.
 """
 from __future__ import annotations
 
@@ -130,13 +130,17 @@ def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndar
 EPOCH_TOLERANCE = 1e-9
 
 
+class UnpairedEpochs(ValueError):
+    """A result whose navigation epochs have no truth row to be judged against."""
+
+
 def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav: str = "Strapdown") -> Errors:
     """The errors of ``nav`` against ``truth`` in a result table (``columns`` name its
     columns, ``Component.variable[k]``): :func:`navigation_errors` of each row's
     navigation against the truth of the row at its epoch ``{nav}.t`` (the same row unless
     the navigation lags; a navigation whose epoch has no row is left out), with those
     epochs as ``time``. A missing column is a KeyError naming it; a navigation none of
-    whose epochs after the start has a row, a ValueError."""
+    whose epochs after the start has a row, :class:`UnpairedEpochs`."""
     def outputs(component, rows):
         return {name: _vector(columns, table, f"{component}.{name}", size)[rows]
                 for name, size in OUTPUTS.items()}
@@ -151,7 +155,7 @@ def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav
             at = np.clip(np.searchsorted(time, epochs - EPOCH_TOLERANCE), 0, len(time) - 1)
             found = np.abs(time[at] - epochs) <= EPOCH_TOLERANCE
             if len(time) > 1 and not np.any(found & (epochs > time[0] + EPOCH_TOLERANCE)):
-                raise ValueError(
+                raise UnpairedEpochs(
                     f"no epoch of {nav}.t after the start has a truth row (epochs {epochs[1]:.9g}, "
                     f"{epochs[-1]:.9g} s …, rows at {time[1]:.9g}, {time[-1]:.9g} s …): the navigation "
                     f"samples off the recorded grid (a sensor slower than its truth under Jacobi coupling "

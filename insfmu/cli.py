@@ -83,9 +83,14 @@ def cmd_run(args) -> int:
     write_run(out, result)
     _print_summary(result, out, rows=0 if args.report else 40)
     if args.report:
+        from .analysis import UnpairedEpochs
         from .report import build, text_tables
         print()
-        print(text_tables(build(out)))
+        try:
+            figures = build(out)
+        except UnpairedEpochs as error:
+            raise SspError(f"{out}: the run is written, but cannot be reported: {error}") from None
+        print(text_tables(figures))
         print(f"\nreport in {out / 'report.html'} (plots errors_*.png, figures report.json)")
     return 0
 
@@ -192,11 +197,12 @@ def _print_host_env() -> int:
 
 
 def cmd_report(args) -> int:
+    from .analysis import UnpairedEpochs
     from .report import build, text_tables
     from .ssp import SspError
     try:
         figures = build(Path(args.folder), truth=args.truth, nav=args.nav, isa=args.isa)
-    except (FileNotFoundError, KeyError) as error:
+    except (FileNotFoundError, KeyError, UnpairedEpochs) as error:
         raise SspError(f"{args.folder}: cannot report: {error.args[0]}") from None
     print(text_tables(figures))
     print(f"\nreport in {Path(args.folder) / 'report.html'} (plots errors_*.png, figures report.json)")

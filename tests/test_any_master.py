@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from insfmu import analysis, ssp
+from insfmu.cli import main
 from insfmu.master import run
+from insfmu.results import write_run
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -190,7 +192,7 @@ def test_the_gnss_at_its_own_rate_gives_the_navigation_of_the_ins_rate(product_f
         assert np.array_equal(getattr(late, name)[i], getattr(timely, name)[j]), name
 
 
-def test_a_truth_faster_than_the_sensor_is_a_scenario_setting(product_fmus):
+def test_a_truth_faster_than_the_sensor_is_a_scenario_setting(product_fmus, tmp_path, capsys):
     """The Trajectory and the Mount at 1 ms, the sensor and the navigation at 5 ms: under
     Gauss-Seidel the ImuSensor samples the Mount at its step start (epochs k·5 ms, one step
     behind the tick), the report pairs each navigation epoch with its truth, and the errors
@@ -215,5 +217,8 @@ def test_a_truth_faster_than_the_sensor_is_a_scenario_setting(product_fmus):
     epochs = jacobi.column("Strapdown.t")
     moved = epochs[epochs > 0]
     assert np.allclose(np.round((moved - 0.004) / 0.005) * 0.005 + 0.004, moved, rtol=0, atol=1e-9)
-    with pytest.raises(ValueError, match=r"no epoch of Strapdown.t after the start has a truth row"):
+    with pytest.raises(analysis.UnpairedEpochs, match=r"no epoch of Strapdown.t after the start has a truth row"):
         _errors(jacobi)
+    write_run(tmp_path / "jacobi", jacobi)
+    assert main(["report", str(tmp_path / "jacobi")]) == 2
+    assert "cannot report: no epoch of Strapdown.t after the start has a truth row" in capsys.readouterr().err
