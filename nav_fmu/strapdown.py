@@ -1,6 +1,8 @@
 """The Strapdown block: ECI strapdown navigation with GNSS hybridisation, for N runs.
 
-Free of FMI (DESIGN §10); ``strapdown_slave.py`` only copies values. One interval of
+Free of FMI (DESIGN §10); ``strapdown_slave.py`` only copies values. The equations read
+as numpy in :mod:`nav_fmu.strapdown_reference`, one function per step below: open it
+first; the kernel's comments name those functions. One interval of
 all runs is one call of the kernel :func:`step_kernel` (numba, :mod:`insfmu.jit`: a loop
 over the runs with scalar arithmetic, the same machine code for an FMU's one run and a
 batch's thousand); the GNSS fixes (1 Hz) are applied in numpy. The
@@ -259,15 +261,16 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     new_fixes = 0
     for n in range(n_runs):
         s = state[n]
+        # reference.rotation_vector, reference.body_velocity_increment
         p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
-        # velocity: C_ib(t_{k−1}) Δv_b
+        # velocity: C_ib(t_{k−1}) Δv_b (reference.specific_force_increment_i)
         q0, q1, q2, q3 = s[Q], s[Q + 1], s[Q + 2], s[Q + 3]
         w1, w2, w3 = -q1, -q2, -q3
         t0, t1, t2 = cross3(w1, w2, w3, b0, b1, b2)
         t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
         e0, e1, e2 = cross3(w1, w2, w3, t0, t1, t2)
         f0, f1, f2 = b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
-        # attitude: q(−φ) ⊗ q_bi, normalised
+        # attitude: q(−φ) ⊗ q_bi, normalised (reference.attitude_update)
         m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
         x1, x2, x3 = cross3(m1, m2, m3, q1, q2, q3)
         a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
@@ -277,7 +280,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
         a0, a1, a2, a3 = a0 / norm, a1 / norm, a2 / norm, a3 / norm
         s[Q], s[Q + 1], s[Q + 2], s[Q + 3] = a0, a1, a2, a3
-        # position, velocity, gravity
+        # position, velocity, gravity (reference.translate)
         v0, v1, v2 = s[V], s[V + 1], s[V + 2]
         (r0, r1, r2, u0, u1, u2, g0, g1, g2, passes) = translate_run(
             s[R], s[R + 1], s[R + 2], v0, v1, v2, s[G], s[G + 1], s[G + 2], f0, f1, f2,
@@ -288,7 +291,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         e = ENTRY + ENTRY_WIDTH * n
         entry[e], entry[e + 1], entry[e + 2], entry[e + 3], entry[e + 4], entry[e + 5] = r0, r1, r2, u0, u1, u2
         entry[e + 6], entry[e + 7], entry[e + 8], entry[e + 9], entry[e + 10], entry[e + 11] = g0, g1, g2, f0, f1, f2
-        # rate window: Σ Δθ over the last M intervals / Σ Δt
+        # rate window: Σ Δθ over the last M intervals / Σ Δt (reference.mean_rate)
         base = WINDOW + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
         out = out_f[n]
