@@ -2,7 +2,9 @@
 failure isolation.
 
 A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only copies
-values in and out. The step is one numba kernel (:mod:`insfmu.jit`), :func:`correction_kernel` (the
+values in and out. The equations read as numpy and scipy in
+:mod:`nav_fmu.sensor_correction_reference` (one function per step, solved by a root
+finder instead of Newton-Raphson): open it first. The step is one numba kernel (:mod:`insfmu.jit`), :func:`correction_kernel` (the
 FMU's flat inputs) or :func:`correction_kernel_arrays` (one array per input), that checks the
 epoch (a status back) and loops over the runs with scalar arithmetic: the same machine code for one run (the
 FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
@@ -318,7 +320,7 @@ def _gyro_r(c, k, omega, f, omega_m, optical, terms):
 
 @kernel(inline="always")
 def _gyro_residual(c, omega, f, omega_m, optical, terms):
-    """r = ω + e_g(ω, f) − ω_m."""
+    """r = ω + e_g(ω, f) − ω_m (reference.gyro_residual)."""
     return (_gyro_r(c, 0, omega, f, omega_m, optical, terms), _gyro_r(c, 1, omega, f, omega_m, optical, terms),
             _gyro_r(c, 2, omega, f, omega_m, optical, terms))
 
@@ -338,7 +340,8 @@ def _accel_r(c, k, f, omega, f_m, last, before, n_history, dt, terms):
 @kernel(inline="always")
 def _accel_residual(c, f, omega, f_m, last, before, n_history, dt, terms):
     """r = f + e_a(f, ω, α(ω)) − f_m, α from the recovered rates of the last two samples
-    (``last``, ``before``; module docstring)."""
+    (``last``, ``before``; module docstring; reference.accelerometer_residual,
+    reference.angular_acceleration)."""
     return (_accel_r(c, 0, f, omega, f_m, last, before, n_history, dt, terms),
             _accel_r(c, 1, f, omega, f_m, last, before, n_history, dt, terms),
             _accel_r(c, 2, f, omega, f_m, last, before, n_history, dt, terms))
@@ -347,7 +350,8 @@ def _accel_residual(c, f, omega, f_m, last, before, n_history, dt, terms):
 @kernel
 def _invert(cg, ca, omega_m, f_m, last, before, n_history, dt, tolerance, max_iterations, optical,
             gyro_terms, accel_terms):
-    """The solver of the module docstring for one run: (ω, f, converged, iterations)."""
+    """The solver of the module docstring for one run: (ω, f, converged, iterations)
+    (reference.true_rates)."""
     omega, f = omega_m, f_m
     limit_a = tolerance * (1.0 + _max_abs(f_m))
     limit_g = tolerance * (1.0 + _max_abs(omega_m))
