@@ -267,7 +267,7 @@ def _gyro_slope(c, k, w, terms):
 def _gyro_newton(c, omega, r, terms):
     """ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
     cross-axis term (misalignment, anisoinertia) is in ``terms``. [J_g | r] is solved in
-    the work columns W_JACOBIAN … W_JACOBIAN + 3 of ``c``."""
+    the work columns W_GYRO … W_GYRO + 3 of ``c``, after its coefficients."""
     jac = W_GYRO  # first work column
     s0, s1, s2 = _gyro_slope(c, 0, omega[0], terms), _gyro_slope(c, 1, omega[1], terms), \
         _gyro_slope(c, 2, omega[2], terms)
