@@ -11,6 +11,9 @@ source (§5.4) sets K = 1 and recommends ζ around 1 (no overshoot, no long dela
 default) is G(s) = K: the outputs are K times the inputs (plus vibration), and with K = 1
 and no vibration they are the inputs bit for bit.
 
+The reference: :mod:`imu_fmu.mount_reference` integrates the same equations numerically,
+one function per step: open it first.
+
 **Exact discretisation.** The state of one channel and axis is x = (y, ẏ, z): the filtered
 signal, its derivative and its running integral z = ∫y dt,
 
