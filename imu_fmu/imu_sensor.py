@@ -1,5 +1,11 @@
 """The ImuSensor block: one ISA (three gyros, three accelerometers on the body axes).
 
+**Read** :mod:`imu_fmu.imu_sensor_reference` **first**: the same sample in plain numpy, one
+function per step of the output model below, each with its equation and source. This module
+is the fast implementation of it (a kernel over packed arrays, whose comments name the
+reference function of each step); ``tests/test_imu_sensor_reference.py`` checks that the two
+agree bit for bit. Change the model in both, the reference first.
+
 A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mod:`insfmu.jit`),
 :func:`_step`, that loops over the runs with scalar arithmetic (the same machine code for
 one run, the FMU, and a thousand, the batch engine) and writes the outputs in place into a
@@ -35,18 +41,21 @@ and the model integrates any interval (its noise, decay factors and quantiser ta
 ω̄ = Δθ/Δt, f̄ = Δν/Δt, ᾱ = Δω/Δt):
 
 1. input mechanism: dead band then threshold on each sensor's own input
-   (:mod:`imu_fmu.limits`);
+   (:mod:`imu_fmu.limits`; reference ``input_limits``);
 2. deterministic errors of the output models — gyro :mod:`imu_fmu.gyro_model` (IEEE Std
    952/517 single-axis model, source Eq. 47), accelerometer
    :mod:`imu_fmu.accelerometer_model` (IEEE Std 1293 pendulous model, source Eq. 49) —
    with the run's *true* coefficients (:mod:`imu_fmu.calibration`) at the true temperature
-   T(t) (:mod:`imu_fmu.temperature`), plus the in-run bias law;
+   T(t) (:mod:`imu_fmu.temperature`), plus the in-run bias law (reference
+   ``deterministic_errors``, ``in_run_increment``);
 3. random errors (:mod:`imu_fmu.noise`): uniform dynamic error, white noise (ARW/VRW),
-   bias instability, rate random walk;
-4. failure bias step / noise burst;
-5. measurement range: the rate is clamped to ±range (flag ``saturated``);
-6. quantisation with residual carry (:mod:`imu_fmu.quantisation`);
-7. failure stuck / dropout.
+   bias instability, rate random walk (reference ``uniform_error``, ``white_noise``,
+   ``bias_instability``, ``rate_random_walk``);
+4. failure bias step / noise burst (reference ``failure_rate``);
+5. measurement range: the rate is clamped to ±range (flag ``saturated``; reference
+   ``saturate``);
+6. quantisation with residual carry (:mod:`imu_fmu.quantisation`; reference ``quantise``);
+7. failure stuck / dropout (reference ``failure_output``).
 
 The increment is Δθ_out = Δθ_in + e·Δt + n: the terms linear in the inputs (scale
 factor, misalignment, g-sensitivity, angular acceleration) are exact integrals over the
@@ -292,7 +301,8 @@ def _in_run_increment(law, a, tau, t_start, t_end, e_start, e_end):
 @kernel
 def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
     """The start of every run at the epoch t: the inputs held, the first temperature reading,
-    outputs without a sample. REFILL (nothing done) if the temperature draws in hand are too few."""
+    outputs without a sample. REFILL (nothing done) if the temperature draws in hand are too few.
+    Reference: ``ImuSensorReference.start``."""
     at = config[C_CURSOR + D_TEMPERATURE]
     if at + 1 > config[C_END + D_TEMPERATURE]:
         return REFILL
@@ -302,6 +312,7 @@ def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
             values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
             for s in range(2):
                 values[n, Q_TRIAD + Q_TRIAD_SIZE * s + Y_DECAY + k] = 1.0  # e^(−0/T)
+        # reference.true_temperature, reference.temperature_reading
         true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
                               shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
         values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, at])
@@ -327,6 +338,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     ``gyro_bank``, ``accel_bank``: the true coefficients (:meth:`imu_fmu.calibration.CoefficientBank.packed`);
     ``shared`` holds numpy's exp factors
     (temperature bump, asymptotic in-run law, bias-instability decay), computed before the call.
+    Reference: ``ImuSensorReference.step`` (the steps' functions are named where they are done).
     """
     last = shared[S_EPOCH]
     if math.isnan(last):
@@ -379,6 +391,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
                    omega[n, 2] - values[n, Q_OMEGA + 2])
         for k in range(3):
             values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+        # reference.true_temperature; the coefficients at it: CoefficientBank.at
         true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
                               shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
         delta_t = true - values[n, P_REFERENCE]
@@ -390,13 +403,14 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
         for k in range(3):
             j, m = (k + 1) % 3, (k + 2) % 3
             own = w[k]
-            if gyro_in_limits:
+            if gyro_in_limits:  # step 1: reference.input_limits
                 own = threshold(dead_band(own, values[n, P_TRIAD + X_DEAD_BAND + k]),
                                 values[n, P_TRIAD + X_THRESHOLD + k])
+            # step 2: reference.deterministic_errors
             gyro_error = gyro_axis_error(cg, k, own, w[j], w[m], a[0], a[1], a[2], optical, gyro_terms)
             gyro_in = own * dt if gyro_in_limits else d_theta[k]
             own = a[k]
-            if accel_in_limits:
+            if accel_in_limits:  # step 1: reference.input_limits
                 p = P_TRIAD + P_TRIAD_SIZE
                 own = threshold(dead_band(own, values[n, p + X_DEAD_BAND + k]), values[n, p + X_THRESHOLD + k])
             accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
@@ -406,43 +420,45 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
             for s in range(2):
                 increment, e = (gyro_in, gyro_error) if s == 0 else (accel_in, accel_error)
                 base, p, q = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s, Q_TRIAD + Q_TRIAD_SIZE * s
-                if config[base + T_UNIFORM]:
+                if config[base + T_UNIFORM]:  # step 3: reference.uniform_error
                     u = draws[n, config[C_CURSOR + D_UNIFORM + s] + k]
                     e = e + (values[n, p + X_WIDTH + k] * u - values[n, p + X_MAX + k])
-                if config[base + T_INSTABILITY]:
+                if config[base + T_INSTABILITY]:  # step 3: reference.bias_instability
                     first = processes + 3 * count * s + count * k
                     e = e + pairwise_sum(values, n, first, count)
                     sigma, z = P_SIGMA + 3 * count * s + count * k, config[C_CURSOR + D_INSTABILITY + s] + count * k
                     for i in range(count):
                         values[n, first + i] = shared[decay + i] * values[n, first + i] + \
                             (values[n, sigma + i] * shared[decay + count + i]) * draws[n, z + i]
-                if config[base + T_RRW]:
+                if config[base + T_RRW]:  # step 3: reference.rate_random_walk
                     start = values[n, q + Y_RRW + k]
                     end = start + values[n, p + X_RRW + k] * sqrt_dt * draws[n, config[C_CURSOR + D_RRW + s] + k]
                     values[n, q + Y_RRW + k] = end
                     e = e + 0.5 * (start + end)
                 out = increment + e * dt
-                law = config[base + T_LAW]
+                law = config[base + T_LAW]  # step 2: reference.in_run_increment
                 if law >= 0:
                     e_end = shared[config[C_IN_RUN] + 3 * (n_runs * s + n) + k]
                     out = out + _in_run_increment(law, values[n, p + X_AMPLITUDE + k], values[n, p + X_TIME + k],
                                                   t_start, t_end, values[n, q + Y_DECAY + k], e_end)
                     values[n, q + Y_DECAY + k] = e_end
-                if config[base + T_WHITE]:
+                if config[base + T_WHITE]:  # step 3: reference.white_noise
                     out = out + values[n, p + X_WHITE + k] * sqrt_dt * draws[n, config[C_CURSOR + D_WHITE + s] + k]
-                if rate_on and failure_triad == s:  # bias step or burst: its rate, 0 off its axes
+                # step 4: reference.failure_rate; bias step or burst: its rate, 0 off its axes
+                if rate_on and failure_triad == s:
                     extra = 0.0
                     if config[C_FAILURE_AXES + k]:
                         extra = shared[S_MAGNITUDE] if mode == _BIAS_STEP else \
                             shared[S_MAGNITUDE] * draws[n, config[C_CURSOR + D_FAILURE] + k]
                     out = out + extra * dt
-                out, clamped = saturate(out, values[n, p + X_RANGE + k] * dt)
+                out, clamped = saturate(out, values[n, p + X_RANGE + k] * dt)  # step 5: reference.saturate
                 saturated = saturated or clamped
-                if config[base + T_QUANTISER]:
+                if config[base + T_QUANTISER]:  # step 6: reference.quantise
                     out, values[n, q + Y_RESIDUAL + k] = quantise(out, values[n, q + Y_RESIDUAL + k],
                                                                   values[n, p + X_LSB + k], values[n, p + X_ON + k] != 0.0)
                 out_f[n, (O_DTHETA if s == 0 else O_DV) + k] = out
-        # stuck: the axis repeats its last healthy increment; dropout: nothing, not valid
+        # step 7: reference.failure_output; stuck: the axis repeats its last healthy increment; dropout: nothing,
+        # not valid
         column = O_DTHETA if failure_triad == 0 else O_DV
         for k in range(3):
             value = out_f[n, column + k]
@@ -456,7 +472,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
                 out_f[n, column + k] = 0.0
             out_f[n, O_OMEGA + k] = out_f[n, O_DTHETA + k] / dt
             out_f[n, O_F + k] = out_f[n, O_DV + k] / dt
-        if new_reading:
+        if new_reading:  # reference.temperature_reading
             values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, config[C_CURSOR + D_TEMPERATURE]])
         out_f[n, O_MEASURED], out_f[n, O_TRUE], out_f[n, O_T] = values[n, Q_MEASURED], true, t
         out_b[n, O_SATURATED], out_b[n, O_VALID] = saturated, not dropout
