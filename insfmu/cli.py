@@ -140,6 +140,28 @@ def _print_summary(result, out: Path, rows: int = 40) -> None:
     print(f"\nresults in {out}/ (result.csv, summary.json)")
 
 
+def cmd_campaign(args) -> int:
+    from . import campaign_cluster, campaign_file
+    from .batch import BatchError
+    campaign = campaign_file.load(args.file)
+    if args.workers < 1:
+        raise BatchError(f"--workers {args.workers}: give at least 1")
+    out = Path(args.out) if args.out else Path("results") / "campaigns" / campaign.name
+    where = "in this process" if args.in_process else args.scheduler or f"a LocalCluster of {args.workers} workers"
+    print(f"{campaign.path}: {len(campaign.cases)} cases × {campaign.draws} draws, "
+          f"{float(campaign.scenario.start_time):g}–{float(campaign.scenario.stop_time):g} s, on {where}",
+          file=sys.stderr)
+    summary = campaign_cluster.run(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                                   in_process=args.in_process, progress=sys.stderr.isatty())
+    print(f"{summary['run']} cases run, {summary['skipped']} already done, {len(summary['failed'])} failed, "
+          f"{summary['wall_time']:.1f} s; results in {out}/ (table.csv, table.parquet, plots/, cases/)")
+    if summary["failed"]:
+        print("failed cases (stored with their error; a rerun tries them again):\n"
+              + campaign_cluster.failed_message(summary), file=sys.stderr)
+        return 1
+    return 0
+
+
 def cmd_validate(args) -> int:
     from .schedule import make_schedule
     scenario = _load(args)
@@ -254,6 +276,15 @@ def parser() -> argparse.ArgumentParser:
     batch.add_argument("--set", action="append", metavar="Component.param=value",
                        help="override a parameter (repeatable)")
     batch.set_defaults(func=cmd_batch)
+    campaign = commands.add_parser(
+        "campaign", help="run a campaign file (sweeps, grids, Monte Carlo draws) on dask, case by case")
+    campaign.add_argument("file", help="a campaign file (TOML: insfmu/campaign_file.py)")
+    campaign.add_argument("--out", help="output folder (default: results/campaigns/<file name>)")
+    campaign.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default: 2)")
+    where = campaign.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", help="address of a running dask scheduler (tcp://host:8786) instead")
+    where.add_argument("--in-process", action="store_true", help="run the cases one by one in this process")
+    campaign.set_defaults(func=cmd_campaign)
     validate = commands.add_parser("validate", help="check a scenario against the schemas and the FMUs",
                                    epilog=EPILOG)
     validate.add_argument("scenario")

@@ -1,0 +1,157 @@
+"""Campaign files (issue 16): schema errors that name the file and the key, the same table
+on a 2-worker dask LocalCluster as in-process, reruns that do only what changed, failed
+cases stored and the rest run, a worker killed mid-campaign."""
+import json
+import os
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from insfmu import campaign_cluster, campaign_file
+from insfmu.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+ALDEBARAN = (ROOT / "scenarios" / "aldebaran").as_posix()
+
+
+def _file(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(f'[campaign]\nscenario = "{ALDEBARAN}"\n' + text)
+    return path
+
+
+SWEEP = '''stop_time = 2.0
+draws = 2
+base = false
+segments = ["whole run"]
+
+[[sweep]]
+parameter = ["ImuSensor.gyro_arw_deg_rt_h", "SensorCorrection.gyro_arw_deg_rt_h"]
+values = [0.0, 0.1, 1.0]
+'''
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[oops]\n", r"\[oops\]: unknown table; valid tables are"),
+    ("colour = 3\n", r"\[campaign\] colour: unknown key; valid keys are"),
+    ("draws = 0\n", r"\[campaign\] draws: 0: give at least 1"),
+    ("draws = true\n", r"\[campaign\] draws: True is a Boolean; give a <class 'int'>"),
+    ("stop_time = -1\n", r"\[campaign\] stop_time: -1 s is not after the scenario's start time 0 s"),
+    ("[set]\n\"Strapdown.nothing\" = 1\n", r"\[set\] Strapdown.nothing: 'Strapdown.nothing=1': Strapdown has no variable "
+                                           r"'nothing'; valid parameters:"),
+    ("[[sweep]]\nparameter = \"Gnss.fix_interval\"\nvalues = [\"one\"]\n",
+     r"\[\[sweep\]\] 1 values\[0\]: 'Gnss.fix_interval=one': 'one' is not a valid Real"),
+    ("[[sweep]]\nparameter = \"Gnss.fix_interval\"\nvalues = [1.0, 1.0]\n",
+     r"cases: 'Gnss.fix_interval=1.0' is listed twice"),
+    ("base = false\n", r"\[campaign\] base: false, and no \[\[sweep\]\] or \[\[grid\]\]: nothing to run"),
+    ("[[grid]]\n\"Gnss.fix_interval\" = []\n", r"\[\[grid\]\] 1: give one or more"),
+])
+def test_a_bad_campaign_file_is_refused_with_its_file_and_key(tmp_path, text, message):
+    path = _file(tmp_path, text)
+    with pytest.raises(campaign_file.CampaignFileError, match=message) as caught:
+        campaign_file.load(path)
+    assert str(caught.value).startswith(f"{path}: ")
+
+
+def test_a_bad_campaign_file_is_exit_2_before_anything_runs(tmp_path, capsys):
+    path = _file(tmp_path, "draws = 0\n")
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "[campaign] draws: 0: give at least 1" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweeps_and_grids_expand_into_their_cases(tmp_path):
+    path = _file(tmp_path, '''[[sweep]]
+parameter = "Gnss.fix_interval"
+values = [1.0, 2.0]
+
+[[grid]]
+"Gnss.latency" = [0.0, 0.2]
+"Strapdown.hybridisation" = ["position", "modified"]
+''')
+    campaign = campaign_file.load(path)
+    assert [c.name for c in campaign.cases] == [
+        "base", "Gnss.fix_interval=1.0", "Gnss.fix_interval=2.0",
+        "Gnss.latency=0.0;Strapdown.hybridisation=position", "Gnss.latency=0.0;Strapdown.hybridisation=modified",
+        "Gnss.latency=0.2;Strapdown.hybridisation=position", "Gnss.latency=0.2;Strapdown.hybridisation=modified"]
+    assert campaign.swept == ("Gnss.fix_interval", "Gnss.latency", "Strapdown.hybridisation")
+    assert campaign.cases[4].scenario(campaign.scenario).component("Strapdown").parameters["hybridisation"] == \
+        "modified"
+
+
+def test_a_local_cluster_gives_the_in_process_table_bit_for_bit(tmp_path):
+    """3 values × 2 draws over 0–2 s, once in this process, once on 2 dask workers; then a
+    rerun does no work, and a changed value reruns only its case."""
+    path = _file(tmp_path, SWEEP)
+    campaign = campaign_file.load(path)
+    alone = campaign_cluster.run(campaign, tmp_path / "alone", in_process=True)
+    spread = campaign_cluster.run(campaign, tmp_path / "spread", workers=2)
+    assert alone["run"] == spread["run"] == 3 and not alone["failed"] and not spread["failed"]
+    table = (tmp_path / "alone" / "table.csv").read_bytes()
+    assert table == (tmp_path / "spread" / "table.csv").read_bytes()
+    assert len(table.decode().splitlines()) == 1 + 3 * 2
+    assert campaign_cluster.run(campaign, tmp_path / "spread", workers=2)["run"] == 0
+    path.write_text(path.read_text().replace("values = [0.0, 0.1, 1.0]", "values = [0.0, 0.1, 2.0]"))
+    again = campaign_cluster.run(campaign_file.load(path), tmp_path / "spread", in_process=True)
+    assert (again["run"], again["skipped"]) == (1, 2)
+
+
+def test_a_failing_case_is_stored_with_its_error_and_the_others_run(tmp_path):
+    path = _file(tmp_path, '''stop_time = 1.0
+base = false
+
+[[sweep]]
+parameter = "Strapdown.loop_tolerance"
+values = [1e-6, -1.0]
+''')
+    summary = campaign_cluster.run(campaign_file.load(path), tmp_path / "out", in_process=True)
+    assert list(summary["failed"]) == ["Strapdown.loop_tolerance=-1.0"]
+    assert "loop_tolerance=-1.0 m: give a positive value" in summary["failed"]["Strapdown.loop_tolerance=-1.0"]
+    stored = {p.name.rsplit("-", 1)[0]: json.loads(p.read_text()) for p in (tmp_path / "out" / "cases").iterdir()}
+    assert stored["Strapdown.loop_tolerance=1e-06"]["error"] is None
+    assert len(stored["Strapdown.loop_tolerance=1e-06"]["rows"]) == 1
+    lines = (tmp_path / "out" / "table.csv").read_text().splitlines()
+    assert lines[0].endswith(",error") and "give a positive value" in lines[2]
+
+
+def test_a_worker_killed_mid_campaign_still_gives_every_case_once(tmp_path):
+    """Four cases of 0–20 s on 2 workers; once a case is running, its worker process is
+    killed (its nanny starts another): the scheduler runs the lost case again, and the
+    campaign ends with every case stored once."""
+    from dask.distributed import Client, LocalCluster
+
+    path = _file(tmp_path, SWEEP.replace("stop_time = 2.0", "stop_time = 20.0").replace(
+        "values = [0.0, 0.1, 1.0]", "values = [0.0, 0.1, 1.0, 2.0]"))
+    campaign = campaign_file.load(path)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(cluster)
+    killed = []
+
+    def kill_one():
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            busy = [worker for worker, tasks in client.processing().items() if tasks]
+            if busy:
+                time.sleep(0.5)
+                try:
+                    client.run(os._exit, 1, workers=[busy[0]])
+                except Exception:   # the worker died under the call: what was wanted
+                    pass
+                killed.append(busy[0])
+                return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_one)
+    killer.start()
+    try:
+        summary = campaign_cluster.run(campaign, tmp_path / "out", scheduler=cluster.scheduler_address)
+    finally:
+        killer.join()
+        client.close()
+        cluster.close()
+    assert killed and summary["failed"] == {} and summary["run"] == 4
+    stored = sorted(p.name.rsplit("-", 1)[0] for p in (tmp_path / "out" / "cases").iterdir())
+    assert stored == sorted(c.slug for c in campaign.cases)
+    assert len((tmp_path / "out" / "table.csv").read_text().splitlines()) == 1 + 4 * 2
