@@ -39,7 +39,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import analysis
+from . import analysis, scratch as process_scratch
 from .batch import BatchError, Lanes, run_lanes, run_seeds
 from .results import atomic_write
 from .scenario import Scenario
@@ -198,7 +198,7 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
     started = wallclock.perf_counter()
     schedule = make_schedule(scenario)
     groups = [list(g) for g in np.array_split(np.array(seeds), workers)]
-    folder = Path(tempfile.mkdtemp(prefix="insfmu_campaign_", dir=scratch))
+    folder = Path(tempfile.mkdtemp(prefix="campaign_", dir=scratch or process_scratch.root()))
     try:
         paths = [str(folder / f"envelope_{k}.npy") for k in range(workers)]
         if workers == 1:

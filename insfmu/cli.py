@@ -36,7 +36,7 @@ class Progress:
 
 def _load(args):
     from . import ssp
-    scenario = ssp.load(args.scenario)
+    scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False))
     overrides: dict = {}
     for text in getattr(args, "set", None) or []:
         component, parameter, value = ssp.parse_override(scenario, text)
@@ -150,7 +150,7 @@ def cmd_validate(args) -> int:
 def cmd_export(args) -> int:
     import zipfile
     from .ssp import export, load
-    path = export(load(args.scenario), args.out)
+    path = export(load(args.scenario, args.allow_outside_sources), args.out)
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
     print(f"{path}: {len(names)} files ({', '.join(names)}); runs under insfmu run and libcosim")
@@ -213,6 +213,12 @@ def cmd_regress(args) -> int:
     return 1 if problems else 0
 
 
+def _allow_outside_sources(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--allow-outside-sources", action="store_true",
+                         help="run FMUs that lie outside the scenario's folder (or archive) and the fmus/ folders "
+                              "above it (insfmu.ssp.source_roots)")
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(prog="insfmu", description=__doc__.splitlines()[0], epilog=EPILOG)
     commands = main.add_subparsers(dest="command", required=True)
@@ -231,6 +237,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel coupling")
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")
+    _allow_outside_sources(run)
     run.set_defaults(func=cmd_run)
     batch = commands.add_parser(
         "batch", help="Monte Carlo: N runs on the batch engine (the FMUs' block code, in-process, all runs at once)",
@@ -243,12 +250,14 @@ def parser() -> argparse.ArgumentParser:
     batch.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
     batch.add_argument("--set", action="append", metavar="Component.param=value",
                        help="override a parameter (repeatable)")
+    _allow_outside_sources(batch)
     batch.set_defaults(func=cmd_batch)
     validate = commands.add_parser("validate", help="check a scenario against the schemas and the FMUs",
                                    epilog=EPILOG)
     validate.add_argument("scenario")
     validate.add_argument("--set", action="append", metavar="Component.param=value")
     validate.add_argument("--stop-time")
+    _allow_outside_sources(validate)
     validate.set_defaults(func=cmd_validate)
     report = commands.add_parser("report", help="errors against the truth, requirement table, plots, report.html")
     report.add_argument("folder", help="a run's output folder (result.csv, summary.json)")
@@ -263,6 +272,7 @@ def parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="pack a scenario and its FMUs into one .ssp archive", epilog=EPILOG)
     export.add_argument("scenario")
     export.add_argument("out", help="the archive to write (name ending in .ssp)")
+    _allow_outside_sources(export)
     export.set_defaults(func=cmd_export)
     info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
     what = info.add_mutually_exclusive_group(required=True)
@@ -294,7 +304,10 @@ def leave(code: int) -> None:
     """Exit with ``code`` without the interpreter's finalisation. pythonfmu 0.7's library
     (loaded by every FMU run) at times corrupts the heap in its static destructors after
     Python has finalised, which turns a finished run's exit code into 134; callers have
-    written everything by then, and the streams are flushed here."""
+    written everything by then, and the streams are flushed here; the process's scratch
+    folder (:mod:`insfmu.scratch`) is removed here, as ``os._exit`` runs no ``atexit``."""
+    from .scratch import remove
+    remove()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

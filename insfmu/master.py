@@ -23,13 +23,10 @@ module only carries values between the FMUs:
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
 import fnmatch
 import logging
-import shutil
 import sys
-import tempfile
 import time as wallclock
 import zipfile
 from collections import deque
@@ -45,6 +42,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
                        fmi2Integer, fmi2Real, fmi2ValueReference, free)
 from fmpy.logging import addLoggerProxy
 
+from . import scratch
 from .scenario import Component, Scenario
 from .schedule import Schedule, make_schedule
 from .seeding import takes_run_seed
@@ -291,11 +289,11 @@ def _check_script_names(sources: list[Path]) -> None:
         seen[module] = source
 
 
-# Each FMU file is extracted once per process and its folder kept until the process ends:
+# Each FMU file is extracted once per process, in the process's scratch root (insfmu.scratch),
+# and its folder kept until the process ends:
 # pythonfmu imports the slave script once per process (sys.modules), and that module keeps
 # using files of the folder it came from, so a later run must find them where they were.
 _EXTRACTED: dict[tuple[Path, int, int], Path] = {}
-_WORKDIR: list[Path] = []
 
 
 def _unzipped(source: Path) -> Path:
@@ -303,10 +301,7 @@ def _unzipped(source: Path) -> Path:
     stat = source.stat()
     key = (source.resolve(), stat.st_mtime_ns, stat.st_size)
     if key not in _EXTRACTED:
-        if not _WORKDIR:
-            _WORKDIR.append(Path(tempfile.mkdtemp(prefix="insfmu_fmus_")))
-            atexit.register(shutil.rmtree, _WORKDIR[0], True)
-        folder = _WORKDIR[0] / f"{len(_EXTRACTED)}_{source.stem}"
+        folder = scratch.folder(f"fmu_{source.stem}_")
         extract(str(source), unzipdir=str(folder))
         module = _slave_module(source)
         loaded = sys.modules.get(module) if module else None

@@ -30,11 +30,9 @@ Public: :func:`load`, :func:`save`, :func:`check`, :func:`parse_override`, :clas
 """
 from __future__ import annotations
 
-import atexit
 import dataclasses
 import os
 import shutil
-import tempfile
 import zipfile
 from fractions import Fraction
 from functools import lru_cache
@@ -43,6 +41,7 @@ from pathlib import Path
 import fmpy
 from lxml import etree
 
+from . import scratch
 from .results import atomic_write
 from .scenario import Component, Connection, Connector, Scenario, Value
 from .schedule import ScheduleError, base_step
@@ -99,18 +98,58 @@ def _locate(path: Path) -> Path:
                            f"(found {[f.name for f in found]})")
         return found[0]
     if path.suffix == ".ssp":
-        if not zipfile.is_zipfile(path):
-            raise SspError(f"{path}: an .ssp must be a zip archive with SystemStructure.ssd at its root")
-        folder = Path(tempfile.mkdtemp(prefix="insfmu_ssp_"))
-        atexit.register(shutil.rmtree, folder, True)
-        with zipfile.ZipFile(path) as archive:
-            if "SystemStructure.ssd" not in archive.namelist():
-                raise SspError(f"{path}: the archive has no SystemStructure.ssd at its root")
-            archive.extractall(folder)
-        return folder / "SystemStructure.ssd"
+        return _extracted(path) / "SystemStructure.ssd"
     if path.suffix != ".ssd":
         raise SspError(f"{path}: not a scenario; valid are a folder, an .ssd file or an .ssp archive")
     return path
+
+
+#: what an ``.ssp`` may unpack to, checked on its directory before anything is extracted:
+#: at most this many members (six FMUs, their parameter files and data are a few dozen)
+ARCHIVE_MAX_MEMBERS = 1000
+#: at most this many bytes in all, uncompressed (the shipped chain is 9 MB; a replay file
+#: of a whole mission at 1 kHz is under 100 MB)
+ARCHIVE_MAX_BYTES = 512 * 2**20
+#: a member above ARCHIVE_RATIO_FLOOR bytes may expand at most this many times its
+#: compressed size: FMUs are zip files already (about 1:1), XML and CSV text compresses
+#: 3 to 20 times; a zip bomb expands a thousand times and more
+ARCHIVE_MAX_RATIO = 100
+ARCHIVE_RATIO_FLOOR = 2**20
+
+
+def _extracted(path: Path) -> Path:
+    """The folder (in the process's scratch root, :mod:`insfmu.scratch`) where the ``.ssp``
+    ``path`` is unpacked, after its directory passed :func:`_check_archive`."""
+    if not zipfile.is_zipfile(path):
+        raise SspError(f"{path}: an .ssp must be a zip archive with SystemStructure.ssd at its root")
+    folder = scratch.folder("ssp_")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            _check_archive(path, archive)
+            archive.extractall(folder)   # zipfile writes no more than each member's declared size
+    except (zipfile.BadZipFile, OSError, EOFError) as error:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise SspError(f"{path}: cannot unpack the archive: {error}") from None
+    return folder
+
+
+def _check_archive(path: Path, archive: zipfile.ZipFile) -> None:
+    """Refuse an archive above the limits ``ARCHIVE_*`` (member count, total size, a
+    member's compression ratio) or without ``SystemStructure.ssd`` at its root."""
+    members = archive.infolist()
+    if len(members) > ARCHIVE_MAX_MEMBERS:
+        raise SspError(f"{path}: {len(members)} members in the archive; at most {ARCHIVE_MAX_MEMBERS} are unpacked")
+    total = sum(m.file_size for m in members)
+    if total > ARCHIVE_MAX_BYTES:
+        raise SspError(f"{path}: the archive would unpack to {total / 2**20:.1f} MiB; at most "
+                       f"{ARCHIVE_MAX_BYTES / 2**20:.0f} MiB are unpacked")
+    for m in members:
+        if m.file_size > ARCHIVE_RATIO_FLOOR and m.file_size > ARCHIVE_MAX_RATIO * max(m.compress_size, 1):
+            raise SspError(f"{path}: member {m.filename!r} would expand {m.file_size / max(m.compress_size, 1):.0f} "
+                           f"times ({m.compress_size} to {m.file_size} bytes); at most {ARCHIVE_MAX_RATIO} times "
+                           f"for a member above {ARCHIVE_RATIO_FLOOR / 2**20:.0f} MiB (a zip bomb?)")
+    if "SystemStructure.ssd" not in archive.namelist():
+        raise SspError(f"{path}: the archive has no SystemStructure.ssd at its root")
 
 
 def _parse(path: Path, schema: str):
@@ -193,8 +232,9 @@ def _files_rewritten(scenario: Scenario, rewrite) -> Scenario:
         for c in scenario.components))
 
 
-def load(path: str | Path) -> Scenario:
-    """Read and check the scenario at ``path`` (folder, ``.ssd`` or ``.ssp``)."""
+def load(path: str | Path, allow_outside_sources: bool = False) -> Scenario:
+    """Read and check the scenario at ``path`` (folder, ``.ssd`` or ``.ssp``); its FMUs
+    must lie where :func:`source_roots` says unless ``allow_outside_sources``."""
     ssd = _locate(Path(path))
     root = _parse(ssd, "SystemStructureDescription.xsd")
     system = root.find(f"{SSD}System")
@@ -254,11 +294,37 @@ def load(path: str | Path) -> Scenario:
             record = run.find(f"{INSFMU}Record")
             if record is not None:
                 recorded = tuple(record.get("variables", "").split())
+    if not allow_outside_sources:
+        _check_sources(ssd, components, source_roots(Path(path), ssd))
     scenario = Scenario(name=root.get("name"), components=_run_seed_freed(components, seed), connections=connections,
                         start_time=start, stop_time=stop, base_step=base, output_interval=interval,
                         seed=seed, recorded=recorded, origin=ssd)
     check(scenario)
     return scenario
+
+
+def source_roots(path: Path, ssd: Path) -> list[Path]:
+    """The folders a scenario's FMU sources must lie in. An FMU is code that the process
+    loads and runs, so a scenario may not name any file on the machine: an ``.ssp``'s FMUs
+    lie in the archive; a folder's or an ``.ssd``'s in its own folder, or in a folder
+    ``fmus/`` of one of the folders above it — the project's layout, where
+    ``scenarios/aldebaran`` names ``../../fmus/Trajectory.fmu`` and ``make fmus`` builds
+    them, so a scenario inside a project runs the FMUs built in that project, and one
+    copied elsewhere (or downloaded) runs its own or none."""
+    folder = ssd.parent.resolve()
+    if path.suffix == ".ssp":
+        return [folder]
+    return [folder, *(above / "fmus" for above in folder.parents)]
+
+
+def _check_sources(ssd: Path, components: list[Component], roots: list[Path]) -> None:
+    """Every component's FMU lies in one of ``roots``; else :class:`SspError` naming it."""
+    for c in components:
+        if not any(c.source.is_relative_to(r) for r in roots):
+            raise SspError(f"{ssd}:{c.line}: component {c.name!r}: FMU source {c.source_text!r} is {c.source}, "
+                           f"outside the scenario's {'archive' if len(roots) == 1 else 'folder'}"
+                           f"{'' if len(roots) == 1 else ' and any fmus/ folder above it'}; an FMU is code this "
+                           f"process runs: put it there, or allow it with --allow-outside-sources")
 
 
 def _run_seed_freed(components: list[Component], seed: int) -> tuple[Component, ...]:

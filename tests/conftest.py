@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from insfmu.build import build_all
+from insfmu.scratch import remove as remove_scratch
 from insfmu.scenario import Component, Connection, Connector, Scenario
 
 SLAVES = Path(__file__).parent / "slaves"
@@ -22,18 +23,28 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     """Leave without the interpreter's finalisation (see insfmu.cli.entry: pythonfmu's
     library may corrupt the heap in its static destructors after Python has finalised,
-    turning a green session into exit code 134). Everything is reported by now."""
+    turning a green session into exit code 134). Everything is reported by now; the
+    session's scratch folder (insfmu.scratch) is removed first, as os._exit does not."""
     status = getattr(config, "_insfmu_exitstatus", None)
     if status is not None:
+        remove_scratch()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
 
 
+def fmus_folder(tmp_path_factory, name: str) -> Path:
+    """``<session tmp>/fmus/<name>``: inside the fmus/ folder above every test's tmp_path,
+    where a scenario may take its FMUs from (insfmu.ssp.source_roots)."""
+    folder = tmp_path_factory.getbasetemp() / "fmus" / name
+    folder.mkdir(parents=True)
+    return folder
+
+
 @pytest.fixture(scope="session")
 def test_fmus(tmp_path_factory) -> Path:
     """Folder holding Signal, Gain, Integrator, Counter and Faulty .fmu files."""
-    dest = tmp_path_factory.mktemp("test_fmus")
+    dest = fmus_folder(tmp_path_factory, "test")
     build_all(dest, [SLAVES])
     return dest
 
@@ -41,7 +52,7 @@ def test_fmus(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def product_fmus(tmp_path_factory) -> Path:
     """Folder holding the product FMUs of the four *_fmu folders, built for this session."""
-    dest = tmp_path_factory.mktemp("product_fmus")
+    dest = fmus_folder(tmp_path_factory, "product")
     build_all(dest)
     return dest
 

@@ -161,7 +161,9 @@ def test_file_parameters_are_relative_to_the_scenario_and_travel_with_an_ssp(tmp
     moved = ssp.save(original, tmp_path / "deeper" / "copy")
     written = re.search(r'name="replay_file">\s*<ssv:String value="([^"]+)"', moved.read_text())[1]
     assert not Path(written).is_absolute() and (moved.parent / written).resolve() == data
-    assert ssp.load(moved.parent).component("Trajectory").parameters["replay_file"] == str(data)
+    # the copy outside the project names the project's FMUs: allowed explicitly
+    assert ssp.load(moved.parent, allow_outside_sources=True).component("Trajectory").parameters["replay_file"] \
+        == str(data)
     packed = ssp.save(original, tmp_path / "replay.ssp")
     with zipfile.ZipFile(packed) as archive:
         assert archive.read(f"resources/{data.name}") == data.read_bytes()
