@@ -7,7 +7,9 @@ outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_count fix_valid``
 from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, GnssBlock, default_parameters
+from insfmu.domains import non_negative, positive, text
 from insfmu.ports import Port, PortArrays, Ports, epoch
+from insfmu.seeding import SEED
 from insfmu.units import M, M_S, S
 
 #: output → (description, unit of a Real)
@@ -17,19 +19,22 @@ DESCRIPTIONS = {
     "fix_count": ("fixes released so far (a new fix when it changes)", None),
     "fix_valid": ("the last released fix is valid (false in an outage)", None),
 }
-#: parameter → (unit of a Real or None, description), in the order of gnss.ssv
+#: a GNSS error's standard deviation: a receiver's errors are metres, 10 km is no fix
+SIGMA = non_negative(1e4, "a receiver's error is metres; 10 km (or 10 km/s) is no fix")
+#: parameter → (unit of a Real or None, description, domain), in the order of gnss.ssv
 PARAMETERS = {
-    "fix_interval": (S, "fixes at the epochs k * fix_interval (1, 2, 3 s = 1, 0.5, 0.33 Hz) [s]"),
-    "latency": (S, "from a fix's epoch to its release, 0 <= latency < fix_interval [s]"),
-    "position_white_sigma": (M, "white position error, standard deviation per ECI axis [m]"),
-    "position_markov_sigma": (M, "first-order Gauss-Markov position error, standard deviation per axis [m]"),
-    "position_markov_tau": (S, "correlation time of the Gauss-Markov position error [s]"),
-    "velocity_white_sigma": (M_S, "white velocity error, standard deviation per axis [m/s]"),
-    "velocity_markov_sigma": (M_S, "Gauss-Markov velocity error, standard deviation per axis [m/s]"),
-    "velocity_markov_tau": (S, "correlation time of the Gauss-Markov velocity error [s]"),
+    "fix_interval": (S, "fixes at the epochs k * fix_interval (1, 2, 3 s = 1, 0.5, 0.33 Hz) [s]", positive()),
+    "latency": (S, "from a fix's epoch to its release, 0 <= latency < fix_interval [s]",
+                non_negative(why="below fix_interval, checked when the block is built")),
+    "position_white_sigma": (M, "white position error, standard deviation per ECI axis [m]", SIGMA),
+    "position_markov_sigma": (M, "first-order Gauss-Markov position error, standard deviation per axis [m]", SIGMA),
+    "position_markov_tau": (S, "correlation time of the Gauss-Markov position error [s]", positive()),
+    "velocity_white_sigma": (M_S, "white velocity error, standard deviation per axis [m/s]", SIGMA),
+    "velocity_markov_sigma": (M_S, "Gauss-Markov velocity error, standard deviation per axis [m/s]", SIGMA),
+    "velocity_markov_tau": (S, "correlation time of the Gauss-Markov velocity error [s]", positive()),
     "outages": (None, "outage windows 'start end; start end' in absolute time [s]: a fix of epoch in "
-                      "[start, end) is not valid"),
-    "seed": (None, "random seed (the master derives it from the run seed and the component name)"),
+                      "[start, end) is not valid", text("read when the block is built")),
+    "seed": (None, "random seed (the master derives it from the run seed and the component name)", SEED),
 }
 
 
@@ -45,6 +50,10 @@ class GnssPorts(Ports):
     @classmethod
     def parameters(cls):
         return {name: (value, PARAMETERS[name][1], PARAMETERS[name][0]) for name, value in default_parameters().items()}
+
+    @classmethod
+    def domains(cls):
+        return {name: PARAMETERS[name][2] for name in default_parameters()}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)

@@ -83,7 +83,7 @@ from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS, FailureInjection, f
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.limits import dead_band, saturate, threshold
 from imu_fmu.noise import bias_instability_processes
-from imu_fmu.presets import resolve_parameters
+from imu_fmu.presets import BIAS_LAWS, resolve_parameters
 from imu_fmu.quantisation import quantise
 from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
 from insfmu.jit import kernel
@@ -99,7 +99,6 @@ OUTPUT_KINDS = {"saturated": bool, "valid": bool}
 STREAMS = ("calibration", "in_run", "temperature", "gyro_uniform", "accel_uniform", "gyro_white",
            "accel_white", "gyro_bias_instability", "accel_bias_instability", "gyro_rate_random_walk",
            "accel_rate_random_walk", "failure")
-BIAS_LAWS = ("constant", "linear", "asymptotic")
 #: relative tolerance on the sample interval
 INTERVAL_TOLERANCE = 1e-6
 

@@ -20,30 +20,39 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
+from insfmu.domains import boolean, integer, positive, real, text
 from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
+from insfmu.seeding import SEED
 from insfmu.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
-from imu_fmu.presets import fmu_parameters, resolve_parameters
+from imu_fmu.presets import fmu_parameters, parameter_domains, resolve_parameters
 
 #: the signals between the Trajectory, the Mount and the ImuSensor: (description, unit)
 SIGNALS = {"f_b": ("specific force, body [m/s2]", M_S2), "omega_ib_b": ("body angular rate [rad/s]", RAD_S),
            "domega_ib_b": ("body angular acceleration [rad/s2]", RAD_S2),
            "theta_b": ("running integral of omega_ib_b [rad]", RAD), "nu_b": ("running integral of f_b [m/s]", M_S)}
 EPOCH_IN = Port(None, float, "epoch of the inputs [s] (the source's t output)", S)
-#: Mount parameter → (unit of a Real or None, description)
+#: the static gain of a mount: it passes the motion (K > 0, 1 for a rigid one), amplified at
+#: most as a resonance would be
+MOUNT_GAIN = positive(10.0, "a mount's static gain, 1 when rigid; 10 is beyond any mount's")
+#: Mount parameter → (unit of a Real or None, description, domain)
 MOUNT_PARAMETERS = {
-    "rigid": (None, "true: G(s) = K, no dynamics (default)"),
-    "linear_gain": (ONE, "K of the specific-force channel [1]"),
-    "linear_natural_frequency_hz": (HZ, "wn/(2 pi) of the specific-force channel [Hz], > 0"),
-    "linear_damping_ratio": (ONE, "zeta of the specific-force channel [1], > 0"),
-    "angular_gain": (ONE, "K of the angular channel [1]"),
-    "angular_natural_frequency_hz": (HZ, "wn/(2 pi) of the angular channel [Hz], > 0"),
-    "angular_damping_ratio": (ONE, "zeta of the angular channel [1], > 0"),
-    "vibration_sine_lines": (None, "engine lines 'f_hz amplitude_g axis t_start_s t_end_s; ...' added to f_b"),
-    "vibration_psd": (None, "random vibration PSD break points 'f_hz psd_g2_hz; ...' (log-log), each axis"),
-    "vibration_psd_start_s": (S, "random vibration from [s]"), "vibration_psd_end_s": (S, "random vibration until [s]"),
-    "vibration_psd_lines": (None, "sinusoids of the random-phase multisine per axis"),
+    "rigid": (None, "true: G(s) = K, no dynamics (default)", boolean()),
+    "linear_gain": (ONE, "K of the specific-force channel [1]", MOUNT_GAIN),
+    "linear_natural_frequency_hz": (HZ, "wn/(2 pi) of the specific-force channel [Hz], > 0", positive()),
+    "linear_damping_ratio": (ONE, "zeta of the specific-force channel [1], > 0", positive()),
+    "angular_gain": (ONE, "K of the angular channel [1]", MOUNT_GAIN),
+    "angular_natural_frequency_hz": (HZ, "wn/(2 pi) of the angular channel [Hz], > 0", positive()),
+    "angular_damping_ratio": (ONE, "zeta of the angular channel [1], > 0", positive()),
+    "vibration_sine_lines": (None, "engine lines 'f_hz amplitude_g axis t_start_s t_end_s; ...' added to f_b",
+                             text("read when the block is built")),
+    "vibration_psd": (None, "random vibration PSD break points 'f_hz psd_g2_hz; ...' (log-log), each axis",
+                      text("read when the block is built")),
+    "vibration_psd_start_s": (S, "random vibration from [s]", real()),
+    "vibration_psd_end_s": (S, "random vibration until [s]", real()),
+    "vibration_psd_lines": (None, "sinusoids of the random-phase multisine per axis",
+                            integer(1, 100000, "each run holds their phases and steps each one")),
 }
 
 
@@ -64,6 +73,10 @@ class MountPorts(Ports):
                          None),
                 **{name: (value, MOUNT_PARAMETERS[name][1], MOUNT_PARAMETERS[name][0])
                    for name, value in mount_defaults().items()}}
+
+    @classmethod
+    def domains(cls):
+        return {"seed": SEED, **{name: MOUNT_PARAMETERS[name][2] for name in mount_defaults()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         from operator import itemgetter
@@ -127,6 +140,10 @@ class ImuSensorPorts(Ports):
     @classmethod
     def parameters(cls):
         return fmu_parameters()
+
+    @classmethod
+    def domains(cls):
+        return parameter_domains()
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         resolved = resolve_parameters({name: parameters[name] for name in assigned if name != "seed"})

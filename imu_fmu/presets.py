@@ -28,7 +28,8 @@ its parameters with the same function, so both sides see the same ISA.
 
 Public: :data:`PRESETS_DIR`, :data:`DEFAULT_PRESET`, :func:`preset_names`,
 :func:`preset_path`, :func:`read_preset`, :func:`default_parameters`,
-:func:`resolve_parameters`, :func:`parameter_declarations`, :func:`fmu_parameters`.
+:func:`resolve_parameters`, :func:`parameter_declarations`, :func:`parameter_domains`,
+:func:`fmu_parameters`.
 """
 from __future__ import annotations
 
@@ -36,66 +37,106 @@ from pathlib import Path
 from typing import Mapping
 
 from insfmu import units as fmi
+from insfmu.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
+from insfmu.seeding import SEED
 from insfmu.ssv import read_parameter_set
 from imu_fmu.calibration import COEFFICIENTS
+from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS
 
 PRESETS_DIR = Path(__file__).resolve().parent / "presets"
 DEFAULT_PRESET = "quasar3000"
 #: names that are FMU parameters but not preset contents
 NOT_IN_PRESETS = ("preset", "seed")
+#: the time laws of the in-run biases (imu_fmu.imu_sensor)
+BIAS_LAWS = ("constant", "linear", "asymptotic")
 #: the failure magnitude is in the failed triad's SI unit (``failure_sensor``): no one unit
 FAILURE_MAGNITUDE = fmi.Unit("rad/s or m/s2", None)
 
-#: unit (of a Real, else None) and description of the parameters that are not model coefficients
-_DECLARATIONS: dict[str, tuple[fmi.Unit | None, str]] = {
-    "sample_rate_hz": (fmi.HZ, "sample (INS) rate [Hz]; the ImuSensor's communication step must be 1/sample_rate_hz"),
-    "temperature_reference_c": (fmi.DEGC, "reference (zero-error) temperature T_ref of the coefficients [degC]"),
-    "temperature_setpoint_c": (fmi.DEGC, "controlled ISA temperature [degC]"),
+def _preset_files() -> tuple[str, ...]:
+    return tuple(sorted(p.stem for p in PRESETS_DIR.glob("*.ssv") if not p.stem.startswith("mount_")))
+
+
+# -- the domains' limits (insfmu.domains), in the datasheet units of the names
+#: a million datasheet units bounds every real ISA's error by far: 1e6 ppm is 100 %, 1e6 deg/h
+#: 280 deg/s, 1e6 ug 1 g, 1e6 urad 1 rad; beyond it a value is a slip (a unit, an exponent)
+MILLION = 1e6
+_MILLION_WHY = "a million datasheet units (1e6 ppm = 100 %, 1e6 deg/h = 280 deg/s, 1e6 ug = 1 g) bounds any ISA's error"
+COEFFICIENT = real(-MILLION, MILLION, _MILLION_WHY)
+UNCERTAINTY = non_negative(MILLION, "a half-width; " + _MILLION_WHY)
+ERROR_SIZE = non_negative(MILLION, _MILLION_WHY)
+#: an ISA temperature: above absolute zero, below 200 degC (military ISAs run from -55 to +85 degC)
+TEMPERATURE = real(-273.15, 200, "above absolute zero, below 200 degC (military ISAs operate in -55 to +85 degC)",
+                   low_open=True)
+#: a change of the ISA's temperature: 100 K is beyond any heat soak an operating ISA survives
+TEMPERATURE_CHANGE = real(-100, 100, "an ISA's temperature change in flight; 100 K is beyond what one survives")
+#: a rate of the ISA: 100 kHz, beyond any strapdown ISA's output rate (a few kHz)
+RATE_HZ = positive(1e5, "beyond any strapdown ISA's output rate (a few kHz)")
+
+#: unit (of a Real, else None), description and domain of the parameters that are not model coefficients
+_DECLARATIONS: dict[str, tuple[fmi.Unit | None, str, Domain]] = {
+    "sample_rate_hz": (fmi.HZ, "sample (INS) rate [Hz]; the ImuSensor's communication step must be 1/sample_rate_hz",
+                       RATE_HZ),
+    "temperature_reference_c": (fmi.DEGC, "reference (zero-error) temperature T_ref of the coefficients [degC]",
+                                TEMPERATURE),
+    "temperature_setpoint_c": (fmi.DEGC, "controlled ISA temperature [degC]", TEMPERATURE),
     "temperature_bump_c": (fmi.K, "amplitude of the heating bump around max dynamic pressure, a temperature "
-                                  "difference [K]"),
-    "temperature_bump_time_s": (fmi.S, "time of the bump's peak [s]"),
-    "temperature_bump_width_s": (fmi.S, "width (standard deviation) of the bump [s], > 0"),
-    "temperature_rate_hz": (fmi.HZ, "temperature acquisition rate [Hz]; its period must be a whole number of samples"),
+                                  "difference [K]", TEMPERATURE_CHANGE),
+    "temperature_bump_time_s": (fmi.S, "time of the bump's peak [s]", real()),
+    "temperature_bump_width_s": (fmi.S, "width (standard deviation) of the bump [s], > 0", positive()),
+    "temperature_rate_hz": (fmi.HZ, "temperature acquisition rate [Hz]; its period must be a whole number of samples",
+                            RATE_HZ),
     "temperature_max_error_c": (fmi.K, "maximum temperature measurement error (uniform draw), a temperature "
-                                       "difference [K], >= 0"),
-    "gyro_optical": (None, "optical gyros: every acceleration term of the gyro model is zero"),
-    "gyro_bias_in_run_law": (None, "in-run gyro bias time law: constant | linear | asymptotic"),
+                                       "difference [K], >= 0",
+                                non_negative(100, "a temperature difference; 100 K is no thermometer")),
+    "gyro_optical": (None, "optical gyros: every acceleration term of the gyro model is zero", boolean()),
+    "gyro_bias_in_run_law": (None, "in-run gyro bias time law: constant | linear | asymptotic", one_of(*BIAS_LAWS)),
     "gyro_bias_in_run_deg_h": (fmi.DEG_H, "in-run gyro bias amplitude A (true value drawn uniformly in +-A per axis) "
-                                          "[deg/h]"),
-    "gyro_bias_in_run_time_s": (fmi.S, "in-run gyro bias time T: linear A*t/T, asymptotic A*(1-exp(-t/T)) [s], > 0"),
-    "accel_bias_in_run_law": (None, "in-run accelerometer bias time law: constant | linear | asymptotic"),
-    "accel_bias_in_run_ug": (fmi.UG, "in-run accelerometer bias amplitude A (drawn uniformly in +-A per axis) [ug]"),
-    "accel_bias_in_run_time_s": (fmi.S, "in-run accelerometer bias time T [s], > 0"),
+                                          "[deg/h]", UNCERTAINTY),
+    "gyro_bias_in_run_time_s": (fmi.S, "in-run gyro bias time T: linear A*t/T, asymptotic A*(1-exp(-t/T)) [s], > 0",
+                                positive()),
+    "accel_bias_in_run_law": (None, "in-run accelerometer bias time law: constant | linear | asymptotic",
+                              one_of(*BIAS_LAWS)),
+    "accel_bias_in_run_ug": (fmi.UG, "in-run accelerometer bias amplitude A (drawn uniformly in +-A per axis) [ug]",
+                             UNCERTAINTY),
+    "accel_bias_in_run_time_s": (fmi.S, "in-run accelerometer bias time T [s], > 0", positive()),
     "gyro_random_max_deg_h": (fmi.DEG_H, "dynamic random error: per-sample gyro rate error uniform in +-max [deg/h], "
-                                         ">= 0"),
-    "accel_random_max_ug": (fmi.UG, "dynamic random error: per-sample accelerometer error uniform in +-max [ug], >= 0"),
-    "gyro_arw_deg_rt_h": (fmi.DEG_RT_H, "IEEE 952 angle random walk N [deg/sqrt(h)], >= 0"),
-    "gyro_bias_instability_deg_h": (fmi.DEG_H, "IEEE 952 gyro bias instability B (Allan floor 0.664 B) [deg/h], >= 0"),
-    "gyro_rrw_deg_h_rt_h": (fmi.DEG_H_RT_H, "IEEE 952 gyro rate random walk K [deg/h/sqrt(h)], >= 0"),
-    "accel_vrw_m_s_rt_h": (fmi.M_S_RT_H, "velocity random walk [m/s/sqrt(h)], >= 0"),
-    "accel_bias_instability_ug": (fmi.UG, "accelerometer bias instability B [ug], >= 0"),
-    "accel_rrw_ug_rt_h": (fmi.UG_RT_H, "accelerometer (acceleration) random walk K [ug/sqrt(h)], >= 0"),
-    "bias_instability_tau_min_s": (fmi.S, "shortest correlation time of the bias-instability model [s], > 0"),
-    "bias_instability_tau_max_s": (fmi.S, "longest correlation time of the bias-instability model [s], >= tau_min"),
-    "gyro_dead_band_deg_h": (fmi.DEG_H, "gyro dead band [deg/h], >= 0 (0: off)"),
-    "gyro_threshold_deg_h": (fmi.DEG_H, "gyro threshold [deg/h], >= 0 (0: off)"),
-    "accel_dead_band_ug": (fmi.UG, "accelerometer dead band [ug], >= 0 (0: off)"),
-    "accel_threshold_ug": (fmi.UG, "accelerometer threshold [ug], >= 0 (0: off)"),
-    "gyro_lsb_rad": (fmi.RAD, "angle increment resolution (LSB) [rad], >= 0 (0: not quantised)"),
-    "accel_lsb_m_s": (fmi.M_S, "velocity increment resolution (LSB) [m/s], >= 0 (0: not quantised)"),
-    "gyro_range_deg_s": (fmi.DEG_S, "gyro measurement range (saturation) [deg/s], > 0"),
-    "accel_range_g": (fmi.G, "accelerometer measurement range (saturation) [g], > 0"),
-    "failure_mode": (None, "failure injected: none | stuck | bias_step | noise_burst | dropout"),
-    "failure_sensor": (None, "failed triad: gyro | accel"),
-    "failure_axis": (None, "failed axis: 1, 2, 3 (x, y, z) or 0 (all)"),
-    "failure_time_s": (fmi.S, "failure onset [s]"),
-    "failure_duration_s": (fmi.S, "failure duration [s] (0: until the end)"),
+                                         ">= 0", ERROR_SIZE),
+    "accel_random_max_ug": (fmi.UG, "dynamic random error: per-sample accelerometer error uniform in +-max [ug], >= 0",
+                            ERROR_SIZE),
+    "gyro_arw_deg_rt_h": (fmi.DEG_RT_H, "IEEE 952 angle random walk N [deg/sqrt(h)], >= 0", ERROR_SIZE),
+    "gyro_bias_instability_deg_h": (fmi.DEG_H, "IEEE 952 gyro bias instability B (Allan floor 0.664 B) [deg/h], >= 0",
+                                    ERROR_SIZE),
+    "gyro_rrw_deg_h_rt_h": (fmi.DEG_H_RT_H, "IEEE 952 gyro rate random walk K [deg/h/sqrt(h)], >= 0", ERROR_SIZE),
+    "accel_vrw_m_s_rt_h": (fmi.M_S_RT_H, "velocity random walk [m/s/sqrt(h)], >= 0", ERROR_SIZE),
+    "accel_bias_instability_ug": (fmi.UG, "accelerometer bias instability B [ug], >= 0", ERROR_SIZE),
+    "accel_rrw_ug_rt_h": (fmi.UG_RT_H, "accelerometer (acceleration) random walk K [ug/sqrt(h)], >= 0", ERROR_SIZE),
+    "bias_instability_tau_min_s": (fmi.S, "shortest correlation time of the bias-instability model [s], > 0",
+                                   positive()),
+    "bias_instability_tau_max_s": (fmi.S, "longest correlation time of the bias-instability model [s], >= tau_min",
+                                   positive(why="at least bias_instability_tau_min_s, checked when the block is built")),
+    "gyro_dead_band_deg_h": (fmi.DEG_H, "gyro dead band [deg/h], >= 0 (0: off)", ERROR_SIZE),
+    "gyro_threshold_deg_h": (fmi.DEG_H, "gyro threshold [deg/h], >= 0 (0: off)", ERROR_SIZE),
+    "accel_dead_band_ug": (fmi.UG, "accelerometer dead band [ug], >= 0 (0: off)", ERROR_SIZE),
+    "accel_threshold_ug": (fmi.UG, "accelerometer threshold [ug], >= 0 (0: off)", ERROR_SIZE),
+    "gyro_lsb_rad": (fmi.RAD, "angle increment resolution (LSB) [rad], >= 0 (0: not quantised)",
+                     non_negative(1.0, "an increment's resolution, below a radian")),
+    "accel_lsb_m_s": (fmi.M_S, "velocity increment resolution (LSB) [m/s], >= 0 (0: not quantised)",
+                      non_negative(100.0, "an increment's resolution, below 100 m/s")),
+    "gyro_range_deg_s": (fmi.DEG_S, "gyro measurement range (saturation) [deg/s], > 0", positive()),
+    "accel_range_g": (fmi.G, "accelerometer measurement range (saturation) [g], > 0", positive()),
+    "failure_mode": (None, "failure injected: none | stuck | bias_step | noise_burst | dropout",
+                     one_of(*FAILURE_MODES)),
+    "failure_sensor": (None, "failed triad: gyro | accel", one_of(*FAILURE_SENSORS)),
+    "failure_axis": (None, "failed axis: 1, 2, 3 (x, y, z) or 0 (all)", one_of(0, 1, 2, 3)),
+    "failure_time_s": (fmi.S, "failure onset [s]", real()),
+    "failure_duration_s": (fmi.S, "failure duration [s] (0: until the end)", non_negative()),
     "failure_magnitude": (FAILURE_MAGNITUDE, "bias step, or noise-burst standard deviation per sample, of the failed "
                                              "triad: rad/s for the gyros, m/s2 for the accelerometers "
-                                             "[rad/s or m/s2]"),
+                                             "[rad/s or m/s2]",
+                          real(-1e4, 1e4, "rad/s or m/s2: beyond any sensor's range")),
     "preset": (None, "ISA preset the parameters start from (imu_fmu/presets/<preset>.ssv); changed parameters "
-                     "override it"),
-    "seed": (None, "run seed: the FMU draws from component_seed(seed, instance name) (insfmu.seeding)"),
+                     "override it", one_of(*_preset_files())),
+    "seed": (None, "run seed: the FMU draws from component_seed(seed, instance name) (insfmu.seeding)", SEED),
 }
 
 
@@ -113,7 +154,21 @@ def parameter_declarations() -> dict[str, tuple[fmi.Unit | None, str]]:
         for k in (1, 2, 3):
             per = c.unit / fmi.PER_DEGC ** k
             declarations[f"{c.name}_t{k}"] = (per, f"{c.name}: temperature coefficient of (T-T_ref)^{k} [{per.name}]")
-    return {**declarations, **_DECLARATIONS}
+    return {**declarations, **{name: (unit, text) for name, (unit, text, _) in _DECLARATIONS.items()}}
+
+
+def parameter_domains() -> dict[str, Domain]:
+    """Parameter name → domain (:mod:`insfmu.domains`), in the order of
+    :func:`parameter_declarations`: a coefficient's from its :data:`COEFFICIENT_BOUND`,
+    the others' from :data:`_DECLARATIONS`."""
+    domains: dict[str, Domain] = {}
+    for c in COEFFICIENTS:
+        domains[c.name] = COEFFICIENT
+        domains[c.name + "_uncertainty"] = UNCERTAINTY
+        domains[c.name + "_corrected"] = boolean()
+        for k in (1, 2, 3):
+            domains[f"{c.name}_t{k}"] = COEFFICIENT
+    return {**domains, **{name: declared[2] for name, declared in _DECLARATIONS.items()}}
 
 
 def fmu_parameters() -> dict[str, tuple[float | int | bool | str, str, fmi.Unit | None]]:
@@ -126,7 +181,7 @@ def fmu_parameters() -> dict[str, tuple[float | int | bool | str, str, fmi.Unit 
 
 def preset_names() -> tuple[str, ...]:
     """The ISA presets available (file stems in :data:`PRESETS_DIR`, ``mount_*`` excluded)."""
-    return tuple(sorted(p.stem for p in PRESETS_DIR.glob("*.ssv") if not p.stem.startswith("mount_")))
+    return _preset_files()
 
 
 def preset_path(name: str) -> Path:

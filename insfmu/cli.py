@@ -35,11 +35,15 @@ class Progress:
 
 
 def _load(args):
-    from . import ssp
+    """The scenario of ``args``, its ``--set`` and ``--stop-time`` applied, each value checked
+    against its domain (:mod:`insfmu.preflight`)."""
+    from . import preflight, ssp
     scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False))
+    preflight.check_bound(scenario)
     overrides: dict = {}
     for text in getattr(args, "set", None) or []:
         component, parameter, value = ssp.parse_override(scenario, text)
+        preflight.check_override(scenario, component, parameter, value, text)
         overrides.setdefault(component, {})[parameter] = value
     if overrides:
         scenario = scenario.with_parameters(overrides)
@@ -62,6 +66,7 @@ def cmd_build(args) -> int:
 
 def cmd_run(args) -> int:
     from .master import SimulationError, run
+    from .preflight import check
     from .results import write_failure, write_run
     from .schedule import make_schedule
     from .seeding import MAX_SEED
@@ -73,6 +78,7 @@ def cmd_run(args) -> int:
                            f"(the FMUs' parameter seed is an FMI Integer)")
         scenario = dataclasses.replace(scenario, seed=args.seed)
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
+    check(scenario)  # the run's size and every block built from its values
     out = Path(args.out) if args.out else Path("results") / scenario.name
     try:
         result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None)
@@ -93,12 +99,14 @@ def cmd_run(args) -> int:
 def cmd_batch(args) -> int:
     from .batch import BatchError
     from .campaign import run_campaign
+    from .preflight import check
     from .schedule import make_schedule
     scenario = _load(args)
     make_schedule(scenario)
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise BatchError(f"{name} {value}: give at least 1")
+    check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1))
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-batch"
     campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out, progress=sys.stderr.isatty())
     summary = campaign.summary()
@@ -136,14 +144,17 @@ def _print_summary(result, out: Path, rows: int = 40) -> None:
 
 
 def cmd_validate(args) -> int:
+    from .preflight import check
     from .schedule import make_schedule
     scenario = _load(args)
     schedule = make_schedule(scenario)
+    found = check(scenario)
     print(f"{scenario.origin}: valid; {len(scenario.components)} components, {len(scenario.connections)} "
           f"connections, base step {float(schedule.base_step):g} s, {schedule.n_ticks} ticks, "
           f"order {' → '.join(schedule.order)}")
     for link in schedule.delayed:
         print(f"  cycle broken: {link} reads the previous communication point")
+    print(f"  estimated: {found.memory / 2**20:.0f} MiB of memory, {found.seconds:.0f} s of wall time")
     return 0
 
 

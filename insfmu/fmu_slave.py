@@ -124,6 +124,10 @@ class BlockSlave(Fmi2Slave):
         self.own_clock = False   # an epoch input was NaN at initialisation
         if self.ports is None:
             return
+        undeclared = sorted(set(self.ports.parameters()) - set(self.ports.domains()))
+        if undeclared:   # raised at build time: a parameter is declared with its domain
+            raise TypeError(f"{self.ports.model_name}: parameter(s) {', '.join(undeclared)} have no domain "
+                            f"(insfmu.domains): declare one beside the unit and description")
         for name, (value, text, unit) in self.ports.parameters().items():
             self.parameter(name, value, text, unit)
         #: the inputs as the ports take them, one run: (1, size) or (1,) views of flat arrays
@@ -356,8 +360,11 @@ class BlockSlave(Fmi2Slave):
         return parameters
 
     def initialise(self) -> None:
-        """Build the block from :meth:`block_parameters`; the outputs at the start time (an
-        epoch input still NaN, not connected, is the start time there)."""
+        """Check the parameters against their domains (:meth:`insfmu.ports.Ports.check_parameters`:
+        the message the preflight gives), build the block from :meth:`block_parameters`; the
+        outputs at the start time (an epoch input still NaN, not connected, is the start
+        time there)."""
+        self.ports.check_parameters(self.parameters, self.instance_name)
         self.adapter = self.ports(self.block_parameters(), set(self.assigned), 1, self.start_time, self.stop_time)
         unset = [view for view in self.epoch_views if np.isnan(view[0])]
         self._clocked(unset, self.start_time, self.adapter.start, self.port_inputs.views)

@@ -24,7 +24,6 @@ module only carries values between the FMUs:
 from __future__ import annotations
 
 import ctypes
-import fnmatch
 import logging
 import sys
 import time as wallclock
@@ -43,7 +42,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
 from fmpy.logging import addLoggerProxy
 
 from . import scratch
-from .scenario import Component, Scenario
+from .scenario import Component, Scenario, recorded_outputs
 from .schedule import Schedule, make_schedule
 from .seeding import takes_run_seed
 
@@ -321,12 +320,11 @@ def _recorded_columns(scenario: Scenario, instances: dict[str, _Instance]) -> li
                for v in instance.model.modelVariables if v.causality == "output" and v.type in _TYPES]
     if not scenario.recorded:
         return outputs
-    chosen = [(c, v) for c, v in outputs
-              if any(fnmatch.fnmatchcase(f"{c}.{v}", pattern) for pattern in scenario.recorded)]
-    for pattern in scenario.recorded:
-        if not any(fnmatch.fnmatchcase(f"{c}.{v}", pattern) for c, v in outputs):
-            raise SimulationError(f"recorded variable pattern {pattern!r} matches no output of any component")
-    return chosen
+    pairs = {f"{c}.{v}": (c, v) for c, v in outputs}
+    chosen, unmatched = recorded_outputs(scenario.recorded, list(pairs))
+    if unmatched:
+        raise SimulationError(f"recorded variable pattern {unmatched[0]!r} matches no output of any component")
+    return [pairs[name] for name in chosen]
 
 
 def _instantiate(instance: _Instance) -> None:

@@ -20,6 +20,9 @@ named view per output, which the block's kernels write in place and ``start``/``
 return; the FMU hands FMI getters slices of the flat arrays (one copy per call, not one
 Python getter per variable), and its inputs arrive the same way.
 
+Each parameter is declared with its domain (:mod:`insfmu.domains`), which
+:meth:`Ports.check_parameters` checks.
+
 Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :class:`PortViews`,
 :func:`flat_inputs`, :func:`element_names`, :func:`epoch`.
 """
@@ -30,6 +33,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .domains import Domain, check_values
 from .units import Unit
 
 
@@ -99,6 +103,19 @@ class Ports:
         """Parameter name → (start value, description, unit), in FMU variable order; the
         unit (:mod:`insfmu.units`) of a Real, None for the other types."""
         raise NotImplementedError
+
+    @classmethod
+    def domains(cls) -> dict[str, Domain]:
+        """Parameter name → its :class:`insfmu.domains.Domain`, declared beside the
+        parameter's unit and description: every parameter has one (a test checks it)."""
+        raise NotImplementedError
+
+    @classmethod
+    def check_parameters(cls, values: Mapping, owner: str) -> None:
+        """:class:`insfmu.domains.DomainError` for the first of ``values`` (name → value)
+        outside its domain, naming it ``owner.name``: what the preflight and the FMU run."""
+        units = {name: unit.name for name, (_, _, unit) in cls.parameters().items() if unit is not None}
+        check_values(values, cls.domains(), units, owner)
 
     def __init__(self, parameters: Mapping, assigned: set[str], n_runs: int,
                  start_time: float, stop_time: float | None):

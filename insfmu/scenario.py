@@ -8,6 +8,7 @@ so that the schedule's integer arithmetic never sees a binary rounding error.
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -78,3 +79,12 @@ class Scenario:
             dataclasses.replace(c, parameters={**c.parameters, **overrides.get(c.name, {})})
             for c in self.components)
         return dataclasses.replace(self, components=components)
+
+
+def recorded_outputs(patterns: tuple[str, ...], outputs: list[str]) -> tuple[list[str], list[str]]:
+    """The ``"Component.variable"`` names of ``outputs`` that the record ``patterns``
+    (fnmatch, case-sensitive) choose, in the order of ``outputs``, and the patterns that
+    choose none (an error: a pattern that records nothing is a misspelling)."""
+    chosen = [name for name in outputs if any(fnmatch.fnmatchcase(name, p) for p in patterns)]
+    unmatched = [p for p in patterns if not any(fnmatch.fnmatchcase(name, p) for name in outputs)]
+    return chosen, unmatched

@@ -28,8 +28,12 @@ import zlib
 
 import numpy as np
 
+from .domains import integer
+
 #: the largest run seed: the FMU parameter ``seed`` is an FMI Integer (32-bit signed)
 MAX_SEED = 2**31 - 1
+#: the domain of every block's parameter ``seed`` (:mod:`insfmu.domains`)
+SEED = integer(0, MAX_SEED, "a run seed, a non-negative FMI Integer")
 
 
 def component_seed(seed: int, name: str) -> int:

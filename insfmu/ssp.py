@@ -43,7 +43,7 @@ from lxml import etree
 
 from . import scratch
 from .results import atomic_write
-from .scenario import Component, Connection, Connector, Scenario, Value
+from .scenario import Component, Connection, Connector, Scenario, Value, recorded_outputs
 from .schedule import ScheduleError, base_step
 from .seeding import MAX_SEED, takes_run_seed
 from .ssv import SSP_TYPES, SSV, SSV_NS, ParameterSetError, format_value, parse_parameter_set, read_parameter_set
@@ -389,6 +389,7 @@ def check(scenario: Scenario) -> None:
                                f"FMU variable is {v.type}")
         if c.step is not None and c.step <= 0:
             raise SspError(f"{where}: StepSizeHint {float(c.step):g} must be positive")
+    _check_record_patterns(scenario, variables)
     bound_inputs: dict[tuple[str, str], Connection] = {}
     for link in scenario.connections:
         for element, connector, kind in ((link.start_element, link.start_connector, "output"),
@@ -411,6 +412,17 @@ def check(scenario: Scenario) -> None:
         if key in bound_inputs:
             raise SspError(f"{_place(origin, link.line)}: input {key[0]}.{key[1]} is driven twice: by {bound_inputs[key]} and {link}")
         bound_inputs[key] = link
+
+
+def _check_record_patterns(scenario: Scenario, variables: dict[str, dict]) -> None:
+    """Every ``Record`` pattern chooses at least one output (a pattern that records nothing
+    is a misspelling, found before the run rather than after it)."""
+    outputs = [f"{c}.{name}" for c, fmu in variables.items() for name, v in fmu.items()
+               if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+    unmatched = recorded_outputs(scenario.recorded, outputs)[1]
+    if unmatched:
+        raise SspError(f"{scenario.origin or '<scenario>'}: Record pattern {unmatched[0]!r} matches no output; "
+                       f"outputs are named Component.variable, e.g. {_sample({o: None for o in outputs}, 6)}")
 
 
 def _place(origin, line: int | None) -> str:

@@ -11,11 +11,12 @@ trajectory family is not bundled with the Strapdown).
 :func:`release_state` also serves tests and studies that start the navigation on another
 motion or at another time: it returns the ``initial_*`` parameters of the truth at ``t``.
 
-Public: :func:`release_state`, :func:`default_values`, :func:`declarations`, :func:`render`,
+Public: :func:`release_state`, :func:`default_values`, :func:`declarations`, :func:`domains`, :func:`render`,
 :func:`write_defaults`, :data:`HANDOVER`, :data:`SETTINGS`.
 """
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -23,48 +24,80 @@ from typing import Mapping
 from xml.sax.saxutils import quoteattr
 
 from insfmu import units as fmi
+from insfmu.domains import Domain, boolean, integer, one_of, positive, real
+from insfmu.earth import GRAVITY_ORDERS
 from insfmu.ports import element_names
 from insfmu.ssv import format_value
+from nav_fmu.coning import CONING_ORDERS
+from nav_fmu.hybridisation import HYBRIDISATION_MODES
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
 
-#: the hand-over state, from the truth: (name, elements, unit, description)
-HANDOVER: tuple[tuple[str, int, fmi.Unit, str], ...] = (
-    ("initial_r_i", 3, fmi.M, "hand-over position, ECI [m]: the Aldebaran release (truth at t = 0)"),
-    ("initial_v_i", 3, fmi.M_S, "hand-over velocity, ECI [m/s]"),
-    ("initial_q_bi", 4, fmi.ONE, "hand-over attitude, ECI to body, scalar first [1]"),
+# -- the domains' limits (insfmu.domains)
+#: an ECI position within 100,000 km of the Earth's centre (the geostationary orbit is at 42,164 km)
+POSITION = real(-1e8, 1e8, "within 100,000 km of the Earth's centre")
+#: a speed bound to the Earth: below the escape speed at its surface
+VELOCITY = real(-12000, 12000, "a body bound to the Earth stays below the escape speed, 11.2 km/s")
+#: the hand-over comes from the carrier's navigation, good to metres: 100 km or 100 m/s is not
+#: an initial error but another trajectory (and leaves the hybridisation's linear model)
+POSITION_ERROR = real(-1e5, 1e5, "a hand-over error; 100 km is another trajectory, not an initial error")
+VELOCITY_ERROR = real(-100, 100, "a hand-over error (source table 11: 0 to 2 m/s); 100 m/s is another trajectory")
+ATTITUDE_ERROR = real(-math.pi, math.pi, "a rotation vector's angle, up to half a turn (source tables 12-13: 0 to "
+                                         "0.1 rad)")
+
+#: the hand-over state, from the truth: (name, elements, unit, description, domain)
+HANDOVER: tuple[tuple[str, int, fmi.Unit, str, Domain], ...] = (
+    ("initial_r_i", 3, fmi.M, "hand-over position, ECI [m]: the Aldebaran release (truth at t = 0)", POSITION),
+    ("initial_v_i", 3, fmi.M_S, "hand-over velocity, ECI [m/s]", VELOCITY),
+    ("initial_q_bi", 4, fmi.ONE, "hand-over attitude, ECI to body, scalar first [1]",
+     real(-1, 1, "an element of a unit quaternion")),
 )
 #: every parameter but the hand-over state: (name, elements or None for a scalar, default,
-#: unit of a Real or None, description)
-SETTINGS: tuple[tuple[str, int | None, float | int | bool | str, fmi.Unit | None, str], ...] = (
-    ("initial_r_error_i", 3, 0.0, fmi.M, "initial position error, ECI [m]"),
-    ("initial_v_error_i", 3, 0.0, fmi.M_S, "initial velocity error, ECI [m/s] (source table 11: 0 to 2 m/s)"),
+#: unit of a Real or None, description, domain)
+SETTINGS: tuple[tuple[str, int | None, float | int | bool | str, fmi.Unit | None, str, Domain], ...] = (
+    ("initial_r_error_i", 3, 0.0, fmi.M, "initial position error, ECI [m]", POSITION_ERROR),
+    ("initial_v_error_i", 3, 0.0, fmi.M_S, "initial velocity error, ECI [m/s] (source table 11: 0 to 2 m/s)",
+     VELOCITY_ERROR),
     ("initial_attitude_error_b", 3, 0.0, fmi.RAD, "initial attitude error, rotation vector of the navigation body "
                                                   "frame from the true one, body axes [rad] (source tables 12-13: "
-                                                  "0 to 0.1)"),
-    ("coning", None, "savage", None, "none | 2-sample | 3-sample | savage (nav_fmu/coning.py)"),
+                                                  "0 to 0.1)", ATTITUDE_ERROR),
+    ("coning", None, "savage", None, "none | 2-sample | 3-sample | savage (nav_fmu/coning.py)",
+     one_of(*CONING_ORDERS)),
     ("rate_window", None, 10, None, "attitude-rate output omega_ib_b: mean over the last rate_window INS intervals "
                                     "(1: the last Δθ/Δt; quantisation error LSB/(rate_window·Δt), lag "
-                                    "rate_window·Δt/2)"),
+                                    "rate_window·Δt/2)",
+     integer(1, 100000, "INS intervals held per run")),
     ("gravity_order", None, 2, None, "navigation gravity: 2 = J2 (the requirement), 4 = J2..J4 "
-                                     "(insfmu.earth.gravity_i)"),
-    ("loop_tolerance", None, 1e-09, fmi.M, "position-velocity-gravity loop: stop when the position moves less [m]"),
-    ("loop_max_iterations", None, 5, None, "position-velocity-gravity loop: at most this many passes"),
-    ("hybridisation", None, "position", None, "free (free-inertial) | position (design 1) | modified (design 2)"),
-    ("velocity_update", None, True, None, "design 3: velocity from the position corrections (not in free mode)"),
-    ("t_velocity_update", None, 137.0, fmi.S, "t_v [s]: velocity updates from fixes of this epoch on (source 6.5.4)"),
-    ("velocity_update_fixes", None, 4, None, "position corrections per velocity update (source 6.5.3)"),
+                                     "(insfmu.earth.gravity_i)", one_of(*GRAVITY_ORDERS)),
+    ("loop_tolerance", None, 1e-09, fmi.M, "position-velocity-gravity loop: stop when the position moves less [m]",
+     positive()),
+    ("loop_max_iterations", None, 5, None, "position-velocity-gravity loop: at most this many passes",
+     integer(1, 1000, "passes per INS interval")),
+    ("hybridisation", None, "position", None, "free (free-inertial) | position (design 1) | modified (design 2)",
+     one_of(*HYBRIDISATION_MODES)),
+    ("velocity_update", None, True, None, "design 3: velocity from the position corrections (not in free mode)",
+     boolean()),
+    ("t_velocity_update", None, 137.0, fmi.S, "t_v [s]: velocity updates from fixes of this epoch on (source 6.5.4)",
+     real(why="a time past the stop time is allowed: no velocity update")),
+    ("velocity_update_fixes", None, 4, None, "position corrections per velocity update (source 6.5.3)",
+     integer(1, None)),
     ("history_duration", None, 4.0, fmi.S, "INS history kept for the fixes' re-propagation [s]; above the GNSS "
-                                           "latency"),
+                                           "latency", positive()),
 )
 
 
 def declarations() -> dict[str, tuple[fmi.Unit | None, str]]:
     """Every parameter's FMI name (``name[k]`` for a vector's elements) → (unit of a Real
     or None, description), in the order of ``strapdown.ssv``."""
-    entries = [(name, size, unit, text) for name, size, unit, text in HANDOVER] + \
-        [(name, size, unit, text) for name, size, _, unit, text in SETTINGS]
+    entries = [(name, size, unit, text) for name, size, unit, text, _ in HANDOVER] + \
+        [(name, size, unit, text) for name, size, _, unit, text, _ in SETTINGS]
     return {element: (unit, text) for name, size, unit, text in entries for element in element_names(name, size)}
+
+
+def domains() -> dict[str, Domain]:
+    """Every parameter's FMI name → its domain (:mod:`insfmu.domains`)."""
+    entries = [(name, size, domain) for name, size, *_, domain in (*HANDOVER, *SETTINGS)]
+    return {element: domain for name, size, domain in entries for element in element_names(name, size)}
 
 
 def release_state(trajectory_parameters: Mapping | None = None, t: float = 0.0) -> dict[str, float]:
@@ -90,7 +123,7 @@ def release_state(trajectory_parameters: Mapping | None = None, t: float = 0.0) 
 
 def default_values() -> dict[str, float | int | bool | str]:
     """The whole default set: the release state then :data:`SETTINGS`."""
-    return {**release_state(), **{element: value for name, size, value, _, _ in SETTINGS
+    return {**release_state(), **{element: value for name, size, value, *_ in SETTINGS
                                   for element in element_names(name, size)}}
 
 

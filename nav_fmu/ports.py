@@ -26,9 +26,9 @@ from operator import itemgetter
 
 from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from insfmu.units import DEGC, M, M_S, M_S2, ONE, RAD, RAD_S, S
-from imu_fmu.presets import fmu_parameters as isa_parameters
+from imu_fmu.presets import fmu_parameters as isa_parameters, parameter_domains as isa_domains
 from nav_fmu import sensor_correction as correction
-from nav_fmu.handover import declarations as strapdown_declarations
+from nav_fmu.handover import declarations as strapdown_declarations, domains as strapdown_domains
 from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS, \
     SETTINGS, SensorCorrectionBlock
 from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
@@ -68,6 +68,11 @@ class SensorCorrectionPorts(Ports):
         return {**{name: (value, SETTING_DECLARATIONS[name][1], SETTING_DECLARATIONS[name][0])
                    for name, value in SETTINGS.items()},
                 **{name: declared for name, declared in isa_parameters().items() if name != "seed"}}
+
+    @classmethod
+    def domains(cls):
+        return {**{name: SETTING_DECLARATIONS[name][2] for name in SETTINGS},
+                **{name: domain for name, domain in isa_domains().items() if name != "seed"}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)
@@ -139,6 +144,10 @@ class StrapdownPorts(Ports):
     def parameters(cls):
         declared = strapdown_declarations()
         return {name: (value, declared[name][1], declared[name][0]) for name, value in strapdown_defaults().items()}
+
+    @classmethod
+    def domains(cls):
+        return strapdown_domains()
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)

@@ -107,6 +107,7 @@ from imu_fmu.calibration import coefficients_at, calibrated_banks, real_paramete
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.presets import resolve_parameters
 from insfmu import units as fmi
+from insfmu.domains import integer, one_of, positive
 from insfmu.jit import kernel
 from insfmu.ports import Port, PortArrays
 
@@ -119,17 +120,19 @@ SETTINGS = {
     "disagreement_dv_m_s": 3 * 0.04572,                    # 3 LSB of the requirement's speed increment
     "persistence_samples": 3,
 }
-#: setting → (unit of a Real or None, description)
+#: setting → (unit of a Real or None, description, domain)
 SETTING_DECLARATIONS = {
-    "n_units": (None, "number of ISAs read: 1 or 2 (inputs *_1, *_2)"),
+    "n_units": (None, "number of ISAs read: 1 or 2 (inputs *_1, *_2)", one_of(1, 2)),
     "tolerance": (fmi.ONE, "Newton-Raphson tolerance on the model residuals, relative with a floor of 1 SI unit "
-                           "[1], > 0"),
-    "max_iterations": (None, "iteration cap of the accelerometer/gyro Newton-Raphson loop, >= 1"),
+                           "[1], > 0", positive(1e-3, "a relative tolerance; above 1e-3 the correction is not one")),
+    "max_iterations": (None, "iteration cap of the accelerometer/gyro Newton-Raphson loop, >= 1",
+                       integer(1, 1000, "Newton-Raphson converges in a few; the cap bounds a sample's cost")),
     "disagreement_dtheta_rad": (fmi.RAD, "two-ISA check: corrected angle increments differing by more than this "
-                                         "disagree [rad], > 0"),
+                                         "disagree [rad], > 0", positive()),
     "disagreement_dv_m_s": (fmi.M_S, "two-ISA check: corrected velocity increments differing by more than this "
-                                     "disagree [m/s], > 0"),
-    "persistence_samples": (None, "two-ISA check: samples of disagreement in a row before a unit is isolated, >= 1"),
+                                     "disagree [m/s], > 0", positive()),
+    "persistence_samples": (None, "two-ISA check: samples of disagreement in a row before a unit is isolated, >= 1",
+                            integer(1, None)),
 }
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta_b": 3, "dv_b": 3, "omega_b": 3, "f_b": 3, "t": None, "converged": None, "iterations": None,
