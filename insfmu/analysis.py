@@ -29,7 +29,11 @@ epoch τ, exactly (the master records a Jacobi run's rows also 4 ticks after eac
 recorded tick for that: :meth:`insfmu.schedule.Schedule.record_ticks`), and leaves out
 the navigation whose epoch has no row.
 
-Public: :func:`navigation_errors`, :func:`errors`, :func:`rsw_frame`, :func:`segments`,
+**Not finite.** No figure is computed from a value that is not finite: :func:`errors`
+refuses a table with NaN or ±inf in the columns it reads, and a :class:`Requirement` with
+a non-finite value cannot be made (:class:`NonFiniteError` in both cases).
+
+Public: :func:`navigation_errors`, :func:`errors`, :func:`first_non_finite`, :class:`NonFiniteError`, :func:`rsw_frame`, :func:`segments`,
 :func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`OUTPUTS`,
 :class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`.
 """
@@ -68,6 +72,17 @@ class Errors(NavigationErrors):
     """The errors of a run at ``time`` (T,); each error array (T, 3)."""
 
     time: np.ndarray
+
+
+class NonFiniteError(ValueError):
+    """A value that is not finite where a figure would be computed from it: none is."""
+
+
+def first_non_finite(values: np.ndarray) -> int | None:
+    """The index along the first axis of the first entry of ``values`` that is not finite
+    (NaN, ±inf), or None."""
+    bad = ~np.isfinite(values)
+    return int(np.argwhere(bad)[0][0]) if bad.any() else None
 
 
 def _vector(columns: list[str], table: np.ndarray, name: str, size: int = 3) -> np.ndarray:
@@ -143,6 +158,7 @@ def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav
     if "time" not in columns:
         raise KeyError("the result has no column time")
     time = table[:, columns.index("time")]
+    _refuse_non_finite(columns, table, ["time", f"{nav}.t", *(f"{c}.{n}" for c in (truth, nav) for n in OUTPUTS)])
     nav_rows = truth_rows = np.arange(len(time))
     if f"{nav}.t" in columns:
         epochs = table[:, columns.index(f"{nav}.t")]
@@ -152,6 +168,19 @@ def errors(columns: list[str], table: np.ndarray, truth: str = "Trajectory", nav
             nav_rows, truth_rows = nav_rows[found], at[found]
     e = navigation_errors(outputs(truth, truth_rows), outputs(nav, nav_rows))
     return Errors(time=time[truth_rows], **{f.name: getattr(e, f.name) for f in fields(e)})
+
+
+def _refuse_non_finite(columns: list[str], table: np.ndarray, names: list[str]) -> None:
+    """:class:`NonFiniteError` naming the first column of ``names`` (a vector's elements
+    too) and the time of its first value that is not finite."""
+    time = table[:, columns.index("time")]
+    for k, column in enumerate(columns):
+        if column == "time" or column in names or column.split("[")[0] in names:
+            row = first_non_finite(table[:, k])
+            if row is not None:
+                at = "" if column == "time" else f" at t = {time[row]:.9g} s"
+                raise NonFiniteError(f"{column} = {table[row, k]}{at}: no error, figure or requirement is "
+                                     f"computed from a value that is not finite")
 
 
 def segments(columns: list[str], table: np.ndarray, nav: str = "Strapdown") -> dict[str, tuple[float, float]]:
@@ -192,6 +221,11 @@ class Requirement:
     limit: float
     unit: str
     value: float | None  # None: not measurable from what was run
+
+    def __post_init__(self):
+        if self.value is not None and not math.isfinite(self.value):
+            raise NonFiniteError(f"requirement {self.name!r}: its value {self.value} is not finite; no verdict "
+                                 f"is given on it")
 
     @property
     def margin(self) -> float | None:

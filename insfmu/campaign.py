@@ -62,8 +62,9 @@ class FigureReducer:
     (an array (rows, lanes, len(ENVELOPE)), e.g. a memmap), if given."""
 
     def __init__(self, n_lanes: int, t_start: float, t_end: float, truth: str = "Trajectory",
-                 nav: str = "Strapdown", envelope: np.ndarray | None = None):
+                 nav: str = "Strapdown", envelope: np.ndarray | None = None, seeds: Sequence[int] | None = None):
         self.truth, self.nav, self.envelope = truth, nav, envelope
+        self.seeds = list(seeds) if seeds is not None else list(range(n_lanes))   # for messages
         self.t_start, self.t_end = t_start, t_end
         self.spans = {"whole run": (t_start, t_end)}
         if t_end > WINDOW[1]:
@@ -80,8 +81,16 @@ class FigureReducer:
             if component not in lanes.blocks:
                 raise BatchError(f"the campaign figures need the components {self.truth!r} (truth) and "
                                  f"{self.nav!r} (navigation); the scenario has {', '.join(lanes.blocks)}")
-        e = analysis.navigation_errors({n: lanes.output(self.truth, n) for n in analysis.OUTPUTS},
-                                       {n: lanes.output(self.nav, n) for n in analysis.OUTPUTS})
+        truth = {n: lanes.output(self.truth, n) for n in analysis.OUTPUTS}
+        nav = {n: lanes.output(self.nav, n) for n in analysis.OUTPUTS}
+        for component, outputs in ((self.truth, truth), (self.nav, nav)):
+            for name, values in outputs.items():
+                lane = analysis.first_non_finite(values)
+                if lane is not None:
+                    run = "every run" if len(values) < len(self.seeds) else f"the run of seed {self.seeds[lane]}"
+                    raise BatchError(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first value "
+                                     f"that is not; no figure or pass_fraction is computed from it)")
+        e = analysis.navigation_errors(truth, nav)
         position = np.linalg.norm(e.position_i, axis=-1)
         velocity = np.linalg.norm(e.velocity_i, axis=-1)
         increment = np.linalg.norm(e.velocity_increment_i, axis=-1)
@@ -138,7 +147,8 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
     schedule = make_schedule(scenario)
     envelope = np.lib.format.open_memmap(envelope_path, mode="w+", dtype=np.float32,
                                          shape=(len(schedule.record_ticks()), len(seeds), len(ENVELOPE)))
-    reducer = FigureReducer(len(seeds), float(scenario.start_time), float(scenario.stop_time), envelope=envelope)
+    reducer = FigureReducer(len(seeds), float(scenario.start_time), float(scenario.stop_time), envelope=envelope,
+                            seeds=seeds)
     progress = None
     if show_progress:
         from .cli import Progress

@@ -199,11 +199,12 @@ def _print_host_env() -> int:
 
 
 def cmd_report(args) -> int:
+    from .analysis import NonFiniteError
     from .report import build, text_tables
     from .ssp import SspError
     try:
         figures = build(Path(args.folder), truth=args.truth, nav=args.nav, isa=args.isa)
-    except (FileNotFoundError, KeyError) as error:
+    except (FileNotFoundError, KeyError, NonFiniteError) as error:
         raise SspError(f"{args.folder}: cannot report: {error.args[0]}") from None
     print(text_tables(figures))
     print(f"\nreport in {Path(args.folder) / 'report.html'} (plots errors_*.png, figures report.json)")

@@ -19,7 +19,10 @@ module only carries values between the FMUs:
   recorded are read at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
-  (a step the FMU refused) ends the run the same way, never as a traceback.
+  (a step the FMU refused) ends the run the same way, never as a traceback;
+* a recorded value that is not finite (NaN, ±inf) fails the run the same way, naming the
+  variable and the time of the first one (checked every :data:`FINITE_CHECK_ROWS` rows
+  and at the end).
 """
 from __future__ import annotations
 
@@ -50,6 +53,9 @@ log = logging.getLogger(__name__)
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 #: FMI type → (ctypes element, fmpy getter, fmpy setter)
+#: recorded rows checked for non-finite values at once (about 0.1 µs a row then; the run
+#: fails at most this many rows after the first bad value, and names that value)
+FINITE_CHECK_ROWS = 256
 _TYPES = {"Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
           "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
           "Boolean": (fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean")}
@@ -469,6 +475,23 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         for columns, source, index in plan:
             values[rows, columns] = source[index]
         rows += 1
+        if rows - checked >= FINITE_CHECK_ROWS:
+            check_finite()
+
+    checked = 0   # rows found finite so far
+
+    def check_finite():
+        """Fail the run at the first recorded value that is not finite (the rows after it
+        are dropped): no result is ever computed from NaN."""
+        nonlocal rows, checked
+        bad = ~np.isfinite(values[checked:rows])
+        if bad.any():
+            row, column = np.argwhere(bad)[0]
+            rows = checked + row + 1
+            raise SimulationError(f"the outputs went non-finite: {recorded[column][0]}.{recorded[column][1]} = "
+                                  f"{values[rows - 1, column]} at t = {times[rows - 1]:.9g} s (the first recorded "
+                                  f"value that is not finite); the run stops there")
+        checked = rows
 
     def result() -> Result:
         return Result(scenario, schedule, [f"{c}.{v}" for c, v in recorded], times[:rows].copy(),
@@ -520,6 +543,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
                 record(tick + 1)
             if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
                 progress(tick + 1, n_ticks)
+        check_finite()
         for instance in order:
             instance.call("fmi2Terminate", stop, instance.fmu.terminate)
     except SimulationError as error:
