@@ -87,7 +87,8 @@ class FigureReducer:
             for name, values in outputs.items():
                 lane = analysis.first_non_finite(values)
                 if lane is not None:
-                    run = "every run" if len(values) < len(self.seeds) else f"the run of seed {self.seeds[lane]}"
+                    shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
+                    run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
                     raise BatchError(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first value "
                                      f"that is not; no figure or pass_fraction is computed from it)")
         e = analysis.navigation_errors(truth, nav)

@@ -71,14 +71,18 @@ class Domain:
         else:
             text = _KIND_NAMES[self.kind]
             if self.low is not None or self.high is not None:
-                low = "-inf" if self.low is None else f"{self.low:g}"
-                high = "inf" if self.high is None else f"{self.high:g}"
+                low = "-inf" if self.low is None else _bound(self.low, self.kind)
+                high = "inf" if self.high is None else _bound(self.high, self.kind)
                 text += (f" in {'(' if self.low_open or self.low is None else '['}{low}, {high}"
                          f"{')' if self.high_open or self.high is None else ']'}")
                 text += f" {unit}" if unit else ""
             elif unit and self.kind is float:
                 text += f" (in {unit})"
         return text + (f" ({self.why})" if self.why else "")
+
+
+def _bound(value: float, kind: type) -> str:
+    return str(int(value)) if kind is int else f"{value:g}"
 
 
 def real(low: float | None = None, high: float | None = None, why: str = "", *,

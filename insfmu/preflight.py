@@ -54,6 +54,9 @@ BATCH_SECONDS_PER_LANE_SAMPLE = 1.2e-6
 BATCH_BASE_BYTES, BATCH_LANE_BYTES = 256 * 2**20, 2**20
 #: the batch's envelope quantities per run and recorded tick (float32 on disk)
 ENVELOPE_QUANTITIES = 14
+#: the master's memory per tick [bytes]: the tick times as an array (8) and as a list of
+#: floats (8 + 24), the recording flags as an array and a list (1 + 8), rounded up
+MASTER_BYTES_PER_TICK = 56
 
 
 def _where(scenario: Scenario, component: Component) -> str:
@@ -191,7 +194,7 @@ def estimate(scenario: Scenario, runs: int = 1, workers: int = 1) -> Estimate:
     steps = sum(schedule.step_count(name) for name in schedule.periods)
     if runs == 1:
         columns = _recorded_columns(scenario)
-        memory = 8.0 * 2 * (schedule.n_ticks + 1) + 8.0 * 2 * 2 * rows * (columns + 1)
+        memory = MASTER_BYTES_PER_TICK * (schedule.n_ticks + 1) + 8.0 * 2 * rows * (columns + 1)
         return Estimate(1, memory, 0.0, MASTER_SECONDS_PER_STEP * steps)
     per_worker = -(-runs // max(1, workers))
     memory = max(1, workers) * (BATCH_BASE_BYTES + BATCH_LANE_BYTES * per_worker) + 8.0 * (schedule.n_ticks + 1)

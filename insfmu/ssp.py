@@ -122,13 +122,15 @@ def _extracted(path: Path) -> Path:
     ``path`` is unpacked, after its directory passed :func:`_check_archive`."""
     if not zipfile.is_zipfile(path):
         raise SspError(f"{path}: an .ssp must be a zip archive with SystemStructure.ssd at its root")
-    folder = scratch.folder("ssp_")
+    folder = None
     try:
         with zipfile.ZipFile(path) as archive:
             _check_archive(path, archive)
+            folder = scratch.folder("ssp_")
             archive.extractall(folder)   # zipfile writes no more than each member's declared size
     except (zipfile.BadZipFile, OSError, EOFError) as error:
-        shutil.rmtree(folder, ignore_errors=True)
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
         raise SspError(f"{path}: cannot unpack the archive: {error}") from None
     return folder
 
@@ -347,6 +349,11 @@ def _fmu_variables(component: Component, where: str) -> dict:
         raise SspError(f"{where}: {component.source} is not a readable FMU: {error}") from None
     if model.coSimulation is None:
         raise SspError(f"{where}: {component.source} is not a co-simulation FMU")
+    binary = f"binaries/{fmpy.platform}/{model.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    with zipfile.ZipFile(component.source) as archive:
+        if binary not in archive.namelist():
+            raise SspError(f"{where}: {component.source} has no binary for this platform ({binary}); it holds "
+                           f"{[n for n in archive.namelist() if n.startswith('binaries/') and not n.endswith('/')]}")
     return {v.name: v for v in model.modelVariables}
 
 

@@ -197,3 +197,34 @@ def test_a_lagging_navigation_is_compared_with_the_truth_of_its_epoch():
     table[:, columns.index("Strapdown.t")] = time
     assert np.linalg.norm(analysis.errors(columns, table).position_i[4:], axis=1).min() > 1000.0
 
+
+
+def test_a_table_with_nan_gives_no_error_and_names_the_first_bad_value(offset_run):
+    _, (columns, table) = offset_run
+    bad = table.copy()
+    bad[50, columns.index("Strapdown.v_i[2]")] = np.nan
+    bad[60, columns.index("Trajectory.r_i[1]")] = np.inf
+    with pytest.raises(analysis.NonFiniteError, match=r"^Trajectory.r_i\[1\] = inf at t = 120 s: no error, figure "
+                                                      r"or requirement is computed from a value that is not finite"):
+        analysis.errors(columns, bad)
+    bad[60, columns.index("Trajectory.r_i[1]")] = 0.0
+    with pytest.raises(analysis.NonFiniteError, match=r"^Strapdown.v_i\[2\] = nan at t = 100 s"):
+        analysis.errors(columns, bad)
+
+
+def test_a_requirement_is_never_judged_on_nan():
+    with pytest.raises(analysis.NonFiniteError, match="requirement 'attitude roll': its value nan is not finite"):
+        analysis.requirements_of_maxima(np.array([np.nan, 0.0, 0.0]), None, None)
+    assert [r.passed for r in analysis.requirements_of_maxima(np.zeros(3), np.zeros(3), None)][:6] == [True] * 6
+
+
+def test_report_of_a_run_with_nan_is_refused(offset_run, tmp_path, capsys):
+    _, (columns, table) = offset_run
+    bad = table.copy()
+    bad[3:, columns.index("Strapdown.q_bi[1]")] = np.nan
+    np.savetxt(tmp_path / "result.csv", bad, fmt="%.17g", delimiter=",", header=",".join(columns), comments="")
+    (tmp_path / "summary.json").write_text(json.dumps({"components": {}}))
+    assert main(["report", str(tmp_path)]) == 2
+    assert "cannot report: Strapdown.q_bi[1] = nan at t = 6 s: no error, figure or requirement" \
+        in capsys.readouterr().err
+    assert not (tmp_path / "report.json").exists() and not (tmp_path / "report.html").exists()

@@ -161,3 +161,29 @@ def test_batch_cli_writes_one_row_per_run_and_prints_the_spread(tmp_path, capsys
     assert (tmp_path / "envelopes.csv").read_text().count("\n") == 1 + 3  # header, rows at 0, 0.5, 1 s
     for name in ENVELOPE_PLOTS:
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+
+
+def test_a_run_whose_outputs_go_non_finite_gives_no_figure():
+    """The figure reducer refuses a lane whose navigation is NaN, naming its seed, the
+    variable and the time; a shared truth that is not finite is every run's."""
+    from types import SimpleNamespace
+    from insfmu.analysis import OUTPUTS
+    from insfmu.batch import Lanes
+
+    def outputs(n):
+        values = {name: np.zeros((n, size)) for name, size in OUTPUTS.items()}
+        values["q_bi"][:, 0] = 1.0
+        values["r_i"][:, 0], values["v_i"][:, 1] = 7e6, 7e3   # an orbit: the RSW frame is defined
+        return values
+
+    truth, nav = outputs(1), {**outputs(3), "fixes_used": np.zeros(3), "velocity_updates": np.zeros(3)}
+    lanes = Lanes(3, {"Trajectory": SimpleNamespace(out=truth), "Strapdown": SimpleNamespace(out=nav)})
+    reducer = FigureReducer(3, 0.0, 10.0, seeds=[7, 8, 9])
+    reducer.record(0, 0.0, lanes)
+    nav["v_i"][1, 2] = np.nan
+    with pytest.raises(BatchError, match=r"^the run of seed 8: Strapdown.v_i is not finite at t = 2.5 s \(the first "
+                                         r"value that is not; no figure or pass_fraction is computed from it\)$"):
+        reducer.record(1, 2.5, lanes)
+    truth["r_i"][0, 0] = np.inf
+    with pytest.raises(BatchError, match=r"^every run: Trajectory.r_i is not finite at t = 3 s"):
+        reducer.record(2, 3.0, lanes)

@@ -153,3 +153,24 @@ leave(0)  # as the CLI leaves: pythonfmu's library may corrupt the heap at final
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     assert float(done.stdout) == 5.0
+
+
+def test_outputs_that_go_non_finite_fail_the_run_naming_the_first(test_fmus):
+    """y = 1e308 (1 + sin t) overflows to inf once sin t > 0.797: first at t = 1.0 on a 0.1 s
+    grid; the partial result ends with that row."""
+    s = scenario([component(test_fmus, "src", "Signal", "0.1", {"amplitude": 1e308, "offset": 1e308},
+                            outputs=("y",))], stop="2000")
+    with pytest.raises(SimulationError, match=r"^the outputs went non-finite: src.y = inf at t = 1 s \(the first "
+                                              r"recorded value that is not finite\); the run stops there$") as error:
+        run(s)
+    partial = error.value.partial
+    assert partial.time[-1] == pytest.approx(1.0) and np.isinf(partial.values[-1, 0])
+    assert np.isfinite(partial.values[:-1]).all() and len(partial.time) == 11
+
+
+def test_the_non_finite_check_finds_a_value_in_the_last_rows_too(test_fmus):
+    """Fewer rows than one check block (FINITE_CHECK_ROWS): the check at the end finds it."""
+    s = scenario([component(test_fmus, "src", "Signal", "0.1", {"amplitude": 1e308, "offset": 1e308},
+                            outputs=("y",))], stop="1.5")
+    with pytest.raises(SimulationError, match="src.y = inf at t = 1 s"):
+        run(s)
