@@ -2,6 +2,7 @@
 and one message per kind of bad input."""
 import dataclasses
 import math
+import os
 import re
 import shutil
 import zipfile
@@ -12,6 +13,7 @@ import pytest
 from lxml import etree
 
 from insfmu import ssp
+from insfmu.cli import main
 from insfmu.master import run
 from insfmu.scenario import Connector
 from insfmu.seeding import component_seed
@@ -241,3 +243,72 @@ def test_export_refuses_two_files_of_one_name(test_fmus, tmp_path):
                                        rf"and {other}/Gain.fmu; give them different names"):
         ssp.export(s, tmp_path / "clash.ssp")
     assert not (tmp_path / "clash.ssp").exists()
+
+
+# -- .ssp limits and FMU sources (issue 15, bounded resources) --------------------------
+def _archive(path: Path, members: dict[str, bytes]) -> Path:
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    return path
+
+
+def _unpacked_folders() -> list[Path]:
+    from insfmu import scratch
+    return sorted(scratch.root().glob("ssp_*"))
+
+
+def test_a_zip_bomb_is_refused_before_anything_is_unpacked(tmp_path):
+    """A member of 64 MiB of zeros deflates to 64 KiB (1000 times): refused from the
+    archive's directory, nothing written."""
+    bomb = _archive(tmp_path / "bomb.ssp", {"SystemStructure.ssd": b"<x/>", "resources/zeros.bin": bytes(64 * 2**20)})
+    before = _unpacked_folders()
+    with pytest.raises(SspError, match=r"bomb.ssp: member 'resources/zeros.bin' would expand \d+ times "
+                                       r"\(\d+ to 67108864 bytes\); at most 100 times for a member above 1 MiB"):
+        ssp.load(bomb)
+    assert _unpacked_folders() == before
+
+
+def test_an_archive_of_too_many_members_or_bytes_is_refused(tmp_path, monkeypatch):
+    many = _archive(tmp_path / "many.ssp", {"SystemStructure.ssd": b"<x/>",
+                                            **{f"resources/{k}.txt": b"" for k in range(1000)}})
+    with pytest.raises(SspError, match="many.ssp: 1001 members in the archive; at most 1000 are unpacked"):
+        ssp.load(many)
+    monkeypatch.setattr(ssp, "ARCHIVE_MAX_BYTES", 2**20)   # the shipped limit is 512 MiB: too slow to write here
+    big = _archive(tmp_path / "big.ssp", {"SystemStructure.ssd": b"<x/>", "resources/data.csv": os.urandom(2**20)})
+    with pytest.raises(SspError, match=r"big.ssp: the archive would unpack to 1.0 MiB; at most 1 MiB are unpacked"):
+        ssp.load(big)
+
+
+def test_the_shipped_scenario_as_an_ssp_is_within_the_limits(tmp_path):
+    packed = ssp.save(ssp.load(Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"),
+                      tmp_path / "aldebaran.ssp")
+    assert [c.source.name for c in ssp.load(packed).components][:2] == ["Trajectory.fmu", "Mount.fmu"]
+
+
+def test_an_fmu_outside_the_scenario_folder_is_refused_unless_allowed(test_fmus, tmp_path, capsys):
+    """The test FMUs lie in <session tmp>/fmus/test: inside a fmus/ folder above tmp_path,
+    allowed; a copy of the FMU in another folder above is not."""
+    elsewhere = tmp_path.parent / f"{tmp_path.name}_elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "Signal.fmu").write_bytes((test_fmus / "Signal.fmu").read_bytes())
+    s = scenario([component(elsewhere, "src", "Signal", "0.5", outputs=("y",))], stop="1")
+    folder = ssp.save(s, tmp_path / "s").parent
+    assert main(["validate", str(folder)]) == 2
+    error = capsys.readouterr().err
+    assert f"component 'src': FMU source '../../{elsewhere.name}/Signal.fmu' is {elsewhere / 'Signal.fmu'}, outside " \
+           f"the scenario's folder and any fmus/ folder above it; an FMU is code this process runs: put it there, " \
+           f"or allow it with --allow-outside-sources" in error
+    assert main(["validate", str(folder), "--allow-outside-sources"]) == 0
+    inside = ssp.save(scenario([component(test_fmus, "src", "Signal", "0.5", outputs=("y",))], stop="1"),
+                      tmp_path / "t").parent
+    assert main(["validate", str(inside)]) == 0
+
+
+def test_an_ssp_whose_fmu_lies_outside_the_archive_is_refused(test_fmus, tmp_path):
+    s = scenario([component(test_fmus, "src", "Signal", "0.5", outputs=("y",))], stop="1")
+    text = ssp._text(ssp.to_xml(s, {"src": str(test_fmus / "Signal.fmu")}))
+    archive = _archive(tmp_path / "outside.ssp", {"SystemStructure.ssd": text})
+    with pytest.raises(SspError, match=r"component 'src': FMU source '.*/Signal.fmu' is .*, outside the scenario's "
+                                       r"archive; an FMU is code this process runs"):
+        ssp.load(archive)
