@@ -65,7 +65,9 @@ class Domain:
                     or (self.high is not None and (value > self.high or (self.high_open and value == self.high))))
 
     def describe(self, unit: str = "") -> str:
-        """What would be valid: "a finite number in (0, 12000] m/s (why)"."""
+        """What would be valid: "a finite number in (0, 12000] m/s (why)" (``unit`` "1", a
+        pure number, is not written)."""
+        unit = "" if unit == "1" else unit
         if self.choices:
             text = "one of " + ", ".join(repr(c) if isinstance(c, str) else str(c) for c in self.choices)
         else:

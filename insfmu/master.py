@@ -52,10 +52,10 @@ from .seeding import takes_run_seed
 log = logging.getLogger(__name__)
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
-#: FMI type → (ctypes element, fmpy getter, fmpy setter)
-#: recorded rows checked for non-finite values at once (about 0.1 µs a row then; the run
-#: fails at most this many rows after the first bad value, and names that value)
+#: recorded rows checked for non-finite values at once (a fraction of a µs a row then; the
+#: run fails at most this many rows after the first bad value, and names that value)
 FINITE_CHECK_ROWS = 256
+#: FMI type → (ctypes element, fmpy getter, fmpy setter)
 _TYPES = {"Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
           "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
           "Boolean": (fmi2Boolean, "fmi2GetBoolean", "fmi2SetBoolean")}
@@ -465,6 +465,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))
     rows = 0
+    checked = 0   # rows found finite so far
     startup = 0.0
 
     def record(tick: int):
@@ -477,8 +478,6 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         rows += 1
         if rows - checked >= FINITE_CHECK_ROWS:
             check_finite()
-
-    checked = 0   # rows found finite so far
 
     def check_finite():
         """Fail the run at the first recorded value that is not finite (the rows after it

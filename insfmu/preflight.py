@@ -103,9 +103,10 @@ def _checked(ports: type[Ports], values: dict, owner: str, where: str) -> None:
         raise ssp.SspError(f"{where}: {error}") from None
 
 
-def check(scenario: Scenario, runs: int = 1, workers: int = 1) -> "Estimate":
-    """Everything a run needs before it starts: the run's size (:func:`estimate`), then
-    every block built from its values (:func:`build_blocks`); its estimate."""
+def check(scenario: Scenario, runs: int | None = None, workers: int = 1) -> "Estimate":
+    """Everything a run (``runs`` None: through the FMUs) or a batch of ``runs`` on
+    ``workers`` needs before it starts: its size (:func:`estimate`), then every block built
+    from its values (:func:`build_blocks`); the estimate."""
     found = estimate(scenario, runs, workers)
     found.refuse_above_limits(scenario)
     build_blocks(scenario)
@@ -153,9 +154,10 @@ def build_blocks(scenario: Scenario) -> None:
 @dataclass(frozen=True)
 class Estimate:
     """What a run (or a batch of ``runs``) is estimated to need: ``memory`` [bytes, peak],
-    ``scratch`` [bytes on the temporary folder's disk] and ``seconds`` of wall time."""
+    ``scratch`` [bytes on the temporary folder's disk] and ``seconds`` of wall time; ``runs``
+    None for a run through the FMUs."""
 
-    runs: int
+    runs: int | None
     memory: float
     scratch: float
     seconds: float
@@ -164,7 +166,7 @@ class Estimate:
         """:class:`SspError` if the estimate is above a limit: :data:`MEMORY_FRACTION` of
         the physical memory, the free space of the temporary folder, :data:`WALL_TIME_LIMIT`."""
         what = f"{scenario.origin or scenario.name}: {float(scenario.stop_time - scenario.start_time):g} s" + \
-            (f" × {self.runs} runs" if self.runs > 1 else "")
+            (f" × {self.runs} runs" if self.runs is not None else "")
         memory = MEMORY_FRACTION * _physical_memory()
         if self.memory > memory:
             raise ssp.SspError(f"{what} would need about {self.memory / 2**30:.3g} GiB of memory; the limit is "
@@ -183,19 +185,19 @@ def _physical_memory() -> float:
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
-def estimate(scenario: Scenario, runs: int = 1, workers: int = 1) -> Estimate:
-    """The memory, scratch space and wall time of ``runs`` runs of ``scenario``, from its
-    schedule: through the FMUs (``runs`` = 1) the tick times, the recorded rows × columns
+def estimate(scenario: Scenario, runs: int | None = None, workers: int = 1) -> Estimate:
+    """The memory, scratch space and wall time of ``scenario``, from its schedule: through
+    the FMUs (``runs`` None) the tick times, the recorded rows × columns
     (twice: the result copies them) and a doStep cost; on the batch engine ``workers``
     processes of :data:`BATCH_BASE_BYTES` + :data:`BATCH_LANE_BYTES` per run, the float32
     envelope file and a cost per run and IMU sample."""
     schedule = make_schedule(scenario)
     rows = schedule.n_ticks // schedule.record_every + 2
-    steps = sum(schedule.step_count(name) for name in schedule.periods)
-    if runs == 1:
+    if runs is None:
+        steps = sum(schedule.step_count(name) for name in schedule.periods)
         columns = _recorded_columns(scenario)
         memory = MASTER_BYTES_PER_TICK * (schedule.n_ticks + 1) + 8.0 * 2 * rows * (columns + 1)
-        return Estimate(1, memory, 0.0, MASTER_SECONDS_PER_STEP * steps)
+        return Estimate(None, memory, 0.0, MASTER_SECONDS_PER_STEP * steps)
     per_worker = -(-runs // max(1, workers))
     memory = max(1, workers) * (BATCH_BASE_BYTES + BATCH_LANE_BYTES * per_worker) + 8.0 * (schedule.n_ticks + 1)
     samples = max(schedule.step_count(name) for name in schedule.periods)

@@ -78,7 +78,7 @@ except FMICallException as error:
     done = _python(script)
     assert done.returncode == 0, done.stderr[-2000:]
     # fmpy's logger prints the message, although simulate_fmu did not set loggingOn
-    assert "gnss parameter fix_interval=-1.0 s: give a positive interval" in done.stdout
+    assert "Gnss.fix_interval = -1.0: give a finite number in (0, inf) s" in done.stdout   # its domain
     assert "raised: fmi2ExitInitializationMode failed with status 4 (fatal)" in done.stdout
 
 
@@ -119,7 +119,7 @@ print("failed", failed)
     assert done.returncode == 0, f"exit {done.returncode}: {done.stderr[-2000:]}"
     assert "failed 200" in done.stdout
     assert "samples were missed; step the Strapdown at least every 0.005 s" in done.stdout
-    assert "loop_tolerance=-1.0 m: give a positive value" in done.stdout
+    assert "loop_tolerance = -1.0: give a finite number in (0, inf) m" in done.stdout   # its domain
     assert "cannot step after the failure" in done.stdout
 
 

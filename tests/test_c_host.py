@@ -191,7 +191,7 @@ def test_c_host_reports_a_failing_fmu_with_its_log(host, case, tmp_path):
     done = run_host(host, tmp_path, setup_text(fmus, parameters, environment.libpython, bad),
                     environment.variables())
     assert done.returncode == 1, f"host.c exited {done.returncode}:\n{done.stderr[-3000:]}"
-    assert "failure_axis=7" in done.stderr  # the FMU's message, through host.c's logger
+    assert "ImuSensor.failure_axis = 7: give one of 0, 1, 2, 3" in done.stderr  # the FMU's message, through host.c's logger
     # the failing call's own status (pythonfmu 0.7 gives a Python slave's failure as fmi2Fatal)
     assert "log ImuSensor [fmi2Error, logStatusError]: ImuSensor: fmi2ExitInitializationMode" in done.stderr
     assert "host: ImuSensor: fmi2ExitInitializationMode at t = 0 returned fmi2Fatal" in done.stderr

@@ -105,7 +105,7 @@ def test_hybridised_chain_through_the_master_matches_the_block(fmus):
 
 def test_bad_configuration_is_reported_at_initialisation(fmus):
     with pytest.raises(SimulationError, match=r"(?s)'Strapdown': fmi2ExitInitializationMode.*"
-                                              r"t_velocity_update=nan s: give a finite time"):
+                                              r"Strapdown.t_velocity_update = nan: give a finite number \(in s\)"):
         chain(fmus, {"t_velocity_update": float("nan")}, stop="2")
     chain(fmus, {}, stop="2")   # t_velocity_update = 137 s past the stop time: not an error
     with pytest.raises(SimulationError, match=r"(?s)'Gnss': fmi2ExitInitializationMode.*latency=1.5 s"):

@@ -81,12 +81,12 @@ def test_jacobi_start_has_no_new_sample_then_the_increments_lag(product_fmus):
 
 
 def test_unknown_preset_is_reported_at_initialisation(product_fmus):
-    with pytest.raises(SimulationError, match=r"(?s)'Imu': fmi2ExitInitializationMode.*preset='warp': unknown preset"):
+    with pytest.raises(SimulationError, match=r"(?s)'Imu': fmi2ExitInitializationMode.*Imu.preset = 'warp': give one of 'ariane5_class'"):
         run(chain(product_fmus, {"preset": "warp"}, stop="0.01"))
 
 
 def test_bad_mount_damping_is_reported_at_initialisation(product_fmus):
-    with pytest.raises(SimulationError, match=r"(?s)'Mount': fmi2ExitInitializationMode.*linear_damping_ratio=-1\.0"):
+    with pytest.raises(SimulationError, match=r"(?s)'Mount': fmi2ExitInitializationMode.*Mount.linear_damping_ratio = -1\.0: give a finite number in \(0, inf\)"):
         run(chain(product_fmus, {}, {"linear_damping_ratio": -1.0}, stop="0.01"))
 
 

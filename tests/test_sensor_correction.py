@@ -245,7 +245,7 @@ def test_fmu_chain_with_ideal_sensors_gives_back_the_truth_increments(product_fm
 
 def test_fmu_reports_a_bad_parameter_at_initialisation(product_fmus):
     components = [component(product_fmus, "Correction", "SensorCorrection", "0.005", {"n_units": 3})]
-    with pytest.raises(SimulationError, match=r"(?s)'Correction': fmi2ExitInitializationMode.*n_units=3"):
+    with pytest.raises(SimulationError, match=r"(?s)'Correction': fmi2ExitInitializationMode.*Correction.n_units = 3: give one of 1, 2"):
         run(scenario(components, (), "0.01"))
 
 
