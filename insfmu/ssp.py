@@ -300,9 +300,16 @@ def load(path: str | Path, allow_outside_sources: bool = False) -> Scenario:
         _check_sources(ssd, components, source_roots(Path(path), ssd))
     scenario = Scenario(name=root.get("name"), components=_run_seed_freed(components, seed), connections=connections,
                         start_time=start, stop_time=stop, base_step=base, output_interval=interval,
-                        seed=seed, recorded=recorded, origin=ssd)
+                        seed=seed, recorded=recorded, origin=_origin(Path(path), ssd))
     check(scenario)
     return scenario
+
+
+def _origin(path: Path, ssd: Path) -> Path:
+    """Where messages say the scenario is: its ``.ssd``, or for an ``.ssp`` the archive's
+    ``SystemStructure.ssd`` (``x.ssp/SystemStructure.ssd``: the unpacked copy is gone
+    when the process is)."""
+    return path / "SystemStructure.ssd" if path.suffix == ".ssp" else ssd
 
 
 def source_roots(path: Path, ssd: Path) -> list[Path]:

@@ -283,7 +283,9 @@ def test_an_archive_of_too_many_members_or_bytes_is_refused(tmp_path, monkeypatc
 def test_the_shipped_scenario_as_an_ssp_is_within_the_limits(tmp_path):
     packed = ssp.save(ssp.load(Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"),
                       tmp_path / "aldebaran.ssp")
-    assert [c.source.name for c in ssp.load(packed).components][:2] == ["Trajectory.fmu", "Mount.fmu"]
+    loaded = ssp.load(packed)
+    assert [c.source.name for c in loaded.components][:2] == ["Trajectory.fmu", "Mount.fmu"]
+    assert loaded.origin == packed / "SystemStructure.ssd"   # messages name the archive, not its unpacked copy
 
 
 def test_an_fmu_outside_the_scenario_folder_is_refused_unless_allowed(test_fmus, tmp_path, capsys):
