@@ -35,11 +35,15 @@ class Progress:
 
 
 def _load(args):
-    from . import ssp
-    scenario = ssp.load(args.scenario)
+    """The scenario of ``args``, its ``--set`` and ``--stop-time`` applied, each value checked
+    against its domain (:mod:`insfmu.preflight`)."""
+    from . import preflight, ssp
+    scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False))
+    preflight.check_bound(scenario)
     overrides: dict = {}
     for text in getattr(args, "set", None) or []:
         component, parameter, value = ssp.parse_override(scenario, text)
+        preflight.check_override(scenario, component, parameter, value, text)
         overrides.setdefault(component, {})[parameter] = value
     if overrides:
         scenario = scenario.with_parameters(overrides)
@@ -62,6 +66,7 @@ def cmd_build(args) -> int:
 
 def cmd_run(args) -> int:
     from .master import SimulationError, run
+    from .preflight import check
     from .results import write_failure, write_run
     from .schedule import make_schedule
     from .seeding import MAX_SEED
@@ -73,6 +78,7 @@ def cmd_run(args) -> int:
                            f"(the FMUs' parameter seed is an FMI Integer)")
         scenario = dataclasses.replace(scenario, seed=args.seed)
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
+    check(scenario)  # the run's size and every block built from its values
     out = Path(args.out) if args.out else Path("results") / scenario.name
     try:
         result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None)
@@ -98,12 +104,14 @@ def cmd_run(args) -> int:
 def cmd_batch(args) -> int:
     from .batch import BatchError
     from .campaign import run_campaign
+    from .preflight import check
     from .schedule import make_schedule
     scenario = _load(args)
     make_schedule(scenario)
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise BatchError(f"{name} {value}: give at least 1")
+    check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1))
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-batch"
     campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out, progress=sys.stderr.isatty())
     summary = campaign.summary()
@@ -163,9 +171,11 @@ def cmd_campaign(args) -> int:
 
 
 def cmd_validate(args) -> int:
+    from .preflight import check
     from .schedule import make_schedule
     scenario = _load(args)
     schedule = make_schedule(scenario)
+    found = check(scenario)
     print(f"{scenario.origin}: valid; {len(scenario.components)} components, {len(scenario.connections)} "
           f"connections, base step {float(schedule.base_step):g} s, {schedule.n_ticks} ticks, "
           f"order {' → '.join(schedule.order)}")
@@ -175,13 +185,14 @@ def cmd_validate(args) -> int:
     if sampled:
         print(f"  slower components step first and sample their source at the step start: {', '.join(sampled)}; "
               f"order of the steps {' → '.join(schedule.step_order)}")
+    print(f"  estimated: {found.memory / 2**20:.0f} MiB of memory, {found.seconds:.0f} s of wall time")
     return 0
 
 
 def cmd_export(args) -> int:
     import zipfile
     from .ssp import export, load
-    path = export(load(args.scenario), args.out)
+    path = export(load(args.scenario, args.allow_outside_sources), args.out)
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
     print(f"{path}: {len(names)} files ({', '.join(names)}); runs under insfmu run and libcosim")
@@ -219,12 +230,12 @@ def _print_host_env() -> int:
 
 
 def cmd_report(args) -> int:
-    from .analysis import UnpairedEpochs
+    from .analysis import NonFiniteError, UnpairedEpochs
     from .report import build, text_tables
     from .ssp import SspError
     try:
         figures = build(Path(args.folder), truth=args.truth, nav=args.nav, isa=args.isa)
-    except (FileNotFoundError, KeyError, UnpairedEpochs) as error:
+    except (FileNotFoundError, KeyError, NonFiniteError, UnpairedEpochs) as error:
         raise SspError(f"{args.folder}: cannot report: {error.args[0]}") from None
     print(text_tables(figures))
     print(f"\nreport in {Path(args.folder) / 'report.html'} (plots errors_*.png, figures report.json)")
@@ -245,6 +256,12 @@ def cmd_regress(args) -> int:
     return 1 if problems else 0
 
 
+def _allow_outside_sources(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--allow-outside-sources", action="store_true",
+                         help="run FMUs that lie outside the scenario's folder (or archive) and the fmus/ folders "
+                              "above it (insfmu.ssp.source_roots)")
+
+
 def parser() -> argparse.ArgumentParser:
     main = argparse.ArgumentParser(prog="insfmu", description=__doc__.splitlines()[0], epilog=EPILOG)
     commands = main.add_subparsers(dest="command", required=True)
@@ -263,6 +280,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel coupling")
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")
+    _allow_outside_sources(run)
     run.set_defaults(func=cmd_run)
     batch = commands.add_parser(
         "batch", help="Monte Carlo: N runs on the batch engine (the FMUs' block code, in-process, all runs at once)",
@@ -275,6 +293,7 @@ def parser() -> argparse.ArgumentParser:
     batch.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
     batch.add_argument("--set", action="append", metavar="Component.param=value",
                        help="override a parameter (repeatable)")
+    _allow_outside_sources(batch)
     batch.set_defaults(func=cmd_batch)
     campaign = commands.add_parser(
         "campaign", help="run a campaign file (sweeps, grids, Monte Carlo draws) on dask, case by case")
@@ -290,6 +309,7 @@ def parser() -> argparse.ArgumentParser:
     validate.add_argument("scenario")
     validate.add_argument("--set", action="append", metavar="Component.param=value")
     validate.add_argument("--stop-time")
+    _allow_outside_sources(validate)
     validate.set_defaults(func=cmd_validate)
     report = commands.add_parser("report", help="errors against the truth, requirement table, plots, report.html")
     report.add_argument("folder", help="a run's output folder (result.csv, summary.json)")
@@ -304,6 +324,7 @@ def parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="pack a scenario and its FMUs into one .ssp archive", epilog=EPILOG)
     export.add_argument("scenario")
     export.add_argument("out", help="the archive to write (name ending in .ssp)")
+    _allow_outside_sources(export)
     export.set_defaults(func=cmd_export)
     info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
     what = info.add_mutually_exclusive_group(required=True)
@@ -335,7 +356,10 @@ def leave(code: int) -> None:
     """Exit with ``code`` without the interpreter's finalisation. pythonfmu 0.7's library
     (loaded by every FMU run) at times corrupts the heap in its static destructors after
     Python has finalised, which turns a finished run's exit code into 134; callers have
-    written everything by then, and the streams are flushed here."""
+    written everything by then, and the streams are flushed here; the process's scratch
+    folder (:mod:`insfmu.scratch`) is removed here, as ``os._exit`` runs no ``atexit``."""
+    from .scratch import remove
+    remove()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

@@ -19,17 +19,16 @@ module only carries values between the FMUs:
   recorded are read at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
-  (a step the FMU refused) ends the run the same way, never as a traceback.
+  (a step the FMU refused) ends the run the same way, never as a traceback;
+* a recorded value that is not finite (NaN, ±inf) fails the run the same way, naming the
+  variable and the time of the first one (checked every :data:`FINITE_CHECK_ROWS` rows
+  and at the end).
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
-import fnmatch
 import logging
-import shutil
 import sys
-import tempfile
 import time as wallclock
 import zipfile
 from collections import deque
@@ -45,13 +44,17 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
                        fmi2Integer, fmi2Real, fmi2ValueReference, free)
 from fmpy.logging import addLoggerProxy
 
-from .scenario import Component, Scenario
+from . import scratch
+from .scenario import Component, Scenario, recorded_outputs
 from .schedule import Schedule, make_schedule
 from .seeding import takes_run_seed
 
 log = logging.getLogger(__name__)
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+#: recorded rows checked for non-finite values at once (a fraction of a µs a row then; the
+#: run fails at most this many rows after the first bad value, and names that value)
+FINITE_CHECK_ROWS = 256
 #: FMI type → (ctypes element, fmpy getter, fmpy setter)
 _TYPES = {"Real": (fmi2Real, "fmi2GetReal", "fmi2SetReal"),
           "Integer": (fmi2Integer, "fmi2GetInteger", "fmi2SetInteger"),
@@ -291,11 +294,11 @@ def _check_script_names(sources: list[Path]) -> None:
         seen[module] = source
 
 
-# Each FMU file is extracted once per process and its folder kept until the process ends:
+# Each FMU file is extracted once per process, in the process's scratch root (insfmu.scratch),
+# and its folder kept until the process ends:
 # pythonfmu imports the slave script once per process (sys.modules), and that module keeps
 # using files of the folder it came from, so a later run must find them where they were.
 _EXTRACTED: dict[tuple[Path, int, int], Path] = {}
-_WORKDIR: list[Path] = []
 
 
 def _unzipped(source: Path) -> Path:
@@ -303,10 +306,7 @@ def _unzipped(source: Path) -> Path:
     stat = source.stat()
     key = (source.resolve(), stat.st_mtime_ns, stat.st_size)
     if key not in _EXTRACTED:
-        if not _WORKDIR:
-            _WORKDIR.append(Path(tempfile.mkdtemp(prefix="insfmu_fmus_")))
-            atexit.register(shutil.rmtree, _WORKDIR[0], True)
-        folder = _WORKDIR[0] / f"{len(_EXTRACTED)}_{source.stem}"
+        folder = scratch.folder(f"fmu_{source.stem}_")
         extract(str(source), unzipdir=str(folder))
         module = _slave_module(source)
         loaded = sys.modules.get(module) if module else None
@@ -326,12 +326,11 @@ def _recorded_columns(scenario: Scenario, instances: dict[str, _Instance]) -> li
                for v in instance.model.modelVariables if v.causality == "output" and v.type in _TYPES]
     if not scenario.recorded:
         return outputs
-    chosen = [(c, v) for c, v in outputs
-              if any(fnmatch.fnmatchcase(f"{c}.{v}", pattern) for pattern in scenario.recorded)]
-    for pattern in scenario.recorded:
-        if not any(fnmatch.fnmatchcase(f"{c}.{v}", pattern) for c, v in outputs):
-            raise SimulationError(f"recorded variable pattern {pattern!r} matches no output of any component")
-    return chosen
+    pairs = {f"{c}.{v}": (c, v) for c, v in outputs}
+    chosen, unmatched = recorded_outputs(scenario.recorded, list(pairs))
+    if unmatched:
+        raise SimulationError(f"recorded variable pattern {unmatched[0]!r} matches no output of any component")
+    return [pairs[name] for name in chosen]
 
 
 def _instantiate(instance: _Instance) -> None:
@@ -467,6 +466,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))
     rows = 0
+    checked = 0   # rows found finite so far
     startup = 0.0
 
     def record(tick: int):
@@ -477,6 +477,21 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         for columns, source, index in plan:
             values[rows, columns] = source[index]
         rows += 1
+        if rows - checked >= FINITE_CHECK_ROWS:
+            check_finite()
+
+    def check_finite():
+        """Fail the run at the first recorded value that is not finite (the rows after it
+        are dropped): no result is ever computed from NaN."""
+        nonlocal rows, checked
+        bad = ~np.isfinite(values[checked:rows])
+        if bad.any():
+            row, column = np.argwhere(bad)[0]
+            rows = checked + row + 1
+            raise SimulationError(f"the outputs went non-finite: {recorded[column][0]}.{recorded[column][1]} = "
+                                  f"{values[rows - 1, column]} at t = {times[rows - 1]:.9g} s (the first recorded "
+                                  f"value that is not finite); the run stops there")
+        checked = rows
 
     def result() -> Result:
         return Result(scenario, schedule, [f"{c}.{v}" for c, v in recorded], times[:rows].copy(),
@@ -528,6 +543,7 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
                 record(tick + 1)
             if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
                 progress(tick + 1, n_ticks)
+        check_finite()
         for instance in order:
             instance.call("fmi2Terminate", stop, instance.fmu.terminate)
     except SimulationError as error:
