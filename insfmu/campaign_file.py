@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
-from . import ssp
+from . import preflight, ssp
 from .scenario import Scenario
 
 TABLES = {"campaign", "set", "sweep", "grid"}
@@ -106,9 +106,11 @@ def _override(path: Path, where: str, base: Scenario, name: str, value) -> tuple
         _fail(path, where, f"{name} = {value!r}: give a number, a string or a Boolean")
     text = ("true" if value else "false") if isinstance(value, bool) else str(value)
     try:
-        return ssp.parse_override(base, f"{name}={text}")
+        component, parameter, typed = ssp.parse_override(base, f"{name}={text}")
+        preflight.check_override(base, component, parameter, typed, f"{name}={text}")
     except ssp.SspError as error:
         _fail(path, where, str(error).replace("--set ", "", 1))
+    return component, parameter, typed
 
 
 def _parameters(path: Path, where: str, value) -> list[str]:
@@ -138,6 +140,7 @@ def load(path: str | Path) -> CampaignFile:
             _fail(path, f"[campaign] {key}", f"unknown key; valid keys are {sorted(CAMPAIGN_KEYS)}")
         _typed(path, f"[campaign] {key}", value, CAMPAIGN_KEYS[key], f"a {CAMPAIGN_KEYS[key]}")
     base = ssp.load((path.parent / settings["scenario"]).resolve())
+    preflight.check_bound(base)
     if "stop_time" in settings:
         stop = Fraction(str(settings["stop_time"]))
         if stop <= base.start_time:

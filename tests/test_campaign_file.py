@@ -37,6 +37,7 @@ values = [0.0, 0.1, 1.0]
     ("[oops]\n", r"\[oops\]: unknown table; valid tables are"),
     ("colour = 3\n", r"\[campaign\] colour: unknown key; valid keys are"),
     ("draws = 0\n", r"\[campaign\] draws: 0: give at least 1"),
+    ("[set]\n\"Strapdown.loop_tolerance\" = -1.0\n", r"\[set\] Strapdown.loop_tolerance: .*-1"),
     ("draws = true\n", r"\[campaign\] draws: True is a Boolean; give a <class 'int'>"),
     ("stop_time = -1\n", r"\[campaign\] stop_time: -1 s is not after the scenario's start time 0 s"),
     ("[set]\n\"Strapdown.nothing\" = 1\n", r"\[set\] Strapdown.nothing: 'Strapdown.nothing=1': Strapdown has no variable "
@@ -99,21 +100,23 @@ def test_a_local_cluster_gives_the_in_process_table_bit_for_bit(tmp_path):
 
 
 def test_a_failing_case_is_stored_with_its_error_and_the_others_run(tmp_path):
+    """A sensor sampled at 400 Hz on the scenario's 5 ms steps is a valid value that fails
+    at its first sample: stored with its error, the 200 Hz case runs."""
     path = _file(tmp_path, '''stop_time = 1.0
 base = false
 
 [[sweep]]
-parameter = "Strapdown.loop_tolerance"
-values = [1e-6, -1.0]
+parameter = "ImuSensor.sample_rate_hz"
+values = [200.0, 400.0]
 ''')
     summary = campaign_cluster.run(campaign_file.load(path), tmp_path / "out", in_process=True)
-    assert list(summary["failed"]) == ["Strapdown.loop_tolerance=-1.0"]
-    assert "loop_tolerance=-1.0 m: give a positive value" in summary["failed"]["Strapdown.loop_tolerance=-1.0"]
+    assert list(summary["failed"]) == ["ImuSensor.sample_rate_hz=400.0"]
+    assert "differs from the sample period" in summary["failed"]["ImuSensor.sample_rate_hz=400.0"]
     stored = {p.name.rsplit("-", 1)[0]: json.loads(p.read_text()) for p in (tmp_path / "out" / "cases").iterdir()}
-    assert stored["Strapdown.loop_tolerance=1e-06"]["error"] is None
-    assert len(stored["Strapdown.loop_tolerance=1e-06"]["rows"]) == 1
+    assert stored["ImuSensor.sample_rate_hz=200.0"]["error"] is None
+    assert len(stored["ImuSensor.sample_rate_hz=200.0"]["rows"]) == 1
     lines = (tmp_path / "out" / "table.csv").read_text().splitlines()
-    assert lines[0].endswith(",error") and "give a positive value" in lines[2]
+    assert lines[0].endswith(",error") and "differs from the sample period" in lines[2]
 
 
 def test_a_worker_killed_mid_campaign_still_gives_every_case_once(tmp_path):
