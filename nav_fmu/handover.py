@@ -67,6 +67,10 @@ SETTINGS: tuple[tuple[str, int | None, float | int | bool | str, fmi.Unit | None
                                     "(1: the last Δθ/Δt; quantisation error LSB/(rate_window·Δt), lag "
                                     "rate_window·Δt/2)",
      integer(1, 100000, "INS intervals held per run")),
+    ("rate_extrapolation", None, False, None, "attitude-rate output carried from the window's midpoint to its end, "
+                                              "for a vehicle spinning about x whose turns are inertial: linearly "
+                                              "about x, the transverse part turned by the spin (nav_fmu/strapdown.py)",
+     boolean()),
     ("gravity_order", None, 2, None, "navigation gravity: 2 = J2 (the requirement), 4 = J2..J4 "
                                      "(insfmu.earth.gravity_i)", one_of(*GRAVITY_ORDERS)),
     ("loop_tolerance", None, 1e-09, fmi.M, "position-velocity-gravity loop: stop when the position moves less [m]",

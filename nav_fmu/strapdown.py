@@ -53,14 +53,34 @@ q_b′i = q(−δφ) ⊗ q_bi.
 
 Outputs (ECI, Cartesian): r_i, v_i, dv_i (the propagated velocity change over the last
 interval, Δv_sf,i + gravity; GNSS resets excluded), a_i = dv_i/Δt (mean over the
-interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b = ΣΔθ/ΣΔt
-over the last ``rate_window`` intervals (the mean rate: with quantised increments one
-interval's Δθ/Δt is off by up to one LSB/Δt — π·2⁻¹⁵ rad at 200 Hz is 1.1 °/s — while
-the quantiser's carry bounds the error of the sum by one LSB, so M intervals give
-LSB/(M Δt), for a lag of about M Δt/2), t, and the hybridisation diagnostics fixes_used,
-velocity_updates, last_correction_r, last_correction_v, fix_latency; loop_iterations
-(passes of the last interval's loop). Before the first interval dv_i, a_i and omega_ib_b
-are zero.
+interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b (below), t,
+and the hybridisation diagnostics fixes_used, velocity_updates, last_correction_r,
+last_correction_v, fix_latency; loop_iterations (passes of the last interval's loop).
+Before the first interval dv_i, a_i and omega_ib_b are zero.
+
+**Attitude rate.** The mean ω̄ = ΣΔθ/ΣΔt over the last M = ``rate_window`` intervals
+(T = ΣΔt): with quantised increments one interval's Δθ/Δt is off by up to one LSB/Δt —
+π·2⁻¹⁵ rad at 200 Hz is 1.1 °/s — while the quantiser's carry bounds the error of the sum
+by one LSB, so M intervals give LSB/(M Δt). The mean is the rate at the window's
+midpoint, T/2 late; with ``rate_extrapolation`` (off by default; the Aldebaran scenario
+sets it) it is carried to the window's end for the two motions that make that lag large
+on a launcher that spins about its x axis and turns about axes fixed in inertial space
+(:func:`rate_at_window_end`):
+
+* about the spin axis x, linearly by half a window, ω_x(t) = ω̄_x + (ω̄_x(t) − ω̄_x(t − T))/2
+  (exact for a constant angular acceleration; its noise is 1.1 times the mean's);
+* the transverse part, a turn rate fixed in inertial space that the body axes see
+  turning at −ω_x: its window mean is the midpoint value times sinc(ω_x T/2), so it is
+  turned by −ω_x T/2 about x and divided by that sinc (exact for a constant spin).
+
+It assumes that vehicle: a transverse rate fixed in the body axes while spinning (a
+rotation about a fixed tilted body axis) is turned wrongly, by ω_x T/2 (0.57 °/s for
+0.2 rad/s across 2 rad/s at T = 50 ms). What stays: a transverse rate's own change over
+half a window, and a step of the rate
+(infinite angular acceleration: the mission profile's rate steps at 5 s and 145 s are
+followed within one window, T = 50 ms). Over the mission at every tick the error is then
+0.22 / 0.15 / 0.11 °/s in roll / pitch / yaw outside those 50 ms (the window mean alone:
+0.57 / 1.0 / 0.9 °/s).
 
 Parameters not given take their defaults from ``strapdown.ssv`` beside this module; an
 unknown name is an error. Vector parameters are FMI-style elements ``name[1]`` … (a
@@ -100,8 +120,9 @@ OUTPUTS = {
 #: the fix inputs, as the Gnss block outputs them
 FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_arrival_t", "fix_count", "fix_valid")
 
-# The step kernel's arrays (StrapdownBlock): ``state`` (N + 1, WINDOW + 3 M), a row per run: r, v,
-# g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer);
+# The step kernel's arrays (StrapdownBlock): ``state`` (N + 1, WINDOW + 4 M), a row per run: r, v,
+# g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer) and
+# the last M window means about x (for the extrapolation);
 R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
 # and a last row ``shared`` (one array argument less): the coning coefficients, the loop tolerance,
 # the epoch of the state, the epoch of the first queued GNSS fix (∞: none), the increments' period
@@ -109,8 +130,8 @@ R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
 C1, C2, TOLERANCE, EPOCH, NEXT_FIX, PERIOD, WINDOW_DT = range(7)
 # ``counters`` ints: the settings, the counters, the history's [head, count], the output columns,
 # then from RUNS two per run: the last fix_count seen, and whether this step brought a new fix
-(CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, STORED, WINDOW_COUNT, HEAD, COUNT,
- OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, RUNS) = range(18)
+(CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, EXTRAPOLATE, STORED, WINDOW_COUNT, HEAD, COUNT,
+ OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, RUNS) = range(19)
 LAST_COUNT, NEW = 0, 1
 # what the step kernel did: an interval (with flags: a new fix arrived, the first queued fix is
 # due), or nothing, because the inputs have other shapes, the interval is not the increments'
@@ -205,6 +226,21 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
             dv_sf_i[n, 0], dv_sf_i[n, 1], dv_sf_i[n, 2], dt, order, tolerance, max_iterations)
 
 
+@kernel(inline="always")
+def rate_at_window_end(w0, w1, w2, s, previous, window_dt, full_windows):
+    """The window's mean rate (w0, w1, w2), the rate at its midpoint, carried to its end
+    (module docstring, "Attitude rate"): about the spin axis x extrapolated linearly by
+    half a window from the mean of the window before (``s[previous]``, replaced by this
+    one; not extrapolated until two whole windows are in, ``full_windows``), the
+    transverse part turned by −ω_x·T/2 about x and divided by sinc(ω_x·T/2)."""
+    before = s[previous] if full_windows else w0
+    s[previous] = w0
+    half = 0.5 * w0 * window_dt
+    gain = 1.0 / (1.0 - half * half / 6.0) if abs(half) < 1e-4 else half / math.sin(half)
+    c, si = math.cos(half), math.sin(half)
+    return w0 + 0.5 * (w0 - before), gain * (w1 * c + w2 * si), gain * (w2 * c - w1 * si)
+
+
 @kernel
 def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
@@ -257,6 +293,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     coning = state[:, CONING:CONING + CONING_WIDTH]
     o_r, o_v, o_dv, o_a = counters[OUT_R], counters[OUT_V], counters[OUT_DV], counters[OUT_A]
     o_q, o_euler, o_omega = counters[OUT_Q], counters[OUT_EULER], counters[OUT_OMEGA]
+    extrapolate, full_windows = counters[EXTRAPOLATE] != 0, counters[WINDOW_COUNT] + 1 >= 2 * window
     entry = history[head]
     new_fixes = 0
     for n in range(n_runs):
@@ -300,6 +337,10 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
             for j in range(1, window):
                 total = total + s[WINDOW + 3 * j + k]
             out[o_omega + k] = total / window_dt
+        if extrapolate:   # to the window's end (reference.rate_at_window_end)
+            out[o_omega], out[o_omega + 1], out[o_omega + 2] = rate_at_window_end(
+                out[o_omega], out[o_omega + 1], out[o_omega + 2], s, WINDOW + 3 * window + slot, window_dt,
+                full_windows)
         # outputs
         out[o_r], out[o_r + 1], out[o_r + 2] = r0, r1, r2
         out[o_v], out[o_v + 1], out[o_v + 2] = u0, u1, u2
@@ -389,7 +430,7 @@ class StrapdownBlock:
             raise ValueError(f"strapdown parameter rate_window={self.rate_window}: give at least 1 interval")
 
         # the step kernel's arrays (layouts: the module's constants)
-        self.kernel_state = np.zeros((n + 1, WINDOW + 3 * window))
+        self.kernel_state = np.zeros((n + 1, WINDOW + 4 * window))
         self.state, self.shared = self.kernel_state[:n], self.kernel_state[n, :WINDOW_DT + window]
         self.r_i, self.v_i, self.g_i = self.state[:, R:R + 3], self.state[:, V:V + 3], self.state[:, G:G + 3]
         self.q_bi = self.state[:, Q:Q + 4]
@@ -399,6 +440,7 @@ class StrapdownBlock:
                                      self.counters[STORED:STORED + 1])
         self.shared[[C1, C2, TOLERANCE, EPOCH, NEXT_FIX]] = (self.coning.c1, self.coning.c2, self.tolerance,
                                                             float(t_start), math.inf)
+        self.counters[EXTRAPOLATE] = bool(p["rate_extrapolation"])
         self.counters[[CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE]] = (self.coning.code, self.gravity_order,
                                                                        self.max_iterations, window)
         self.history: History | None = None   # sized at the first interval, from Δt

@@ -13,7 +13,8 @@ from that interval's corrected increments Δθ_k, Δν_k, body axes):
 2. :func:`attitude_update`: q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}), normalised;
 3. :func:`specific_force_increment_i`: Δv_sf,i = C_ib(t_{k−1}) Δv_b;
 4. :func:`translate`: the trapezoid position-velocity-gravity loop;
-5. :func:`mean_rate` and :func:`euler_angles`: the rate and attitude outputs.
+5. :func:`mean_rate`, :func:`rate_at_window_end` and :func:`euler_angles`: the rate and
+   attitude outputs.
 
 Free-inertial navigation only: the GNSS hybridisation is numpy already
 (:mod:`nav_fmu.hybridisation`), and the block applies it between kernel calls.
@@ -111,6 +112,21 @@ def mean_rate(d_thetas: list[np.ndarray], dts: list[float]) -> np.ndarray:
     return np.sum(d_thetas, axis=0) / np.sum(dts)
 
 
+def rate_at_window_end(mean: np.ndarray, mean_before: np.ndarray, window_length: float) -> np.ndarray:
+    """The window mean (the rate at the window's midpoint) carried to the window's end, for
+    a vehicle spinning about x whose turns are about inertial axes: ω_x + (ω̄_x − ω̄_x(t − T))/2
+    about x (``mean_before``: the mean of the window before), and the transverse part, which
+    the body axes see turning at −ω_x, turned by −ω_x T/2 about x and divided by
+    sinc(ω_x T/2), its attenuation by the mean."""
+    half = 0.5 * mean[:, 0] * window_length
+    gain = half / np.sin(half, out=np.ones_like(half), where=half != 0)
+    gain[half == 0] = 1.0
+    y, z = mean[:, 1], mean[:, 2]
+    return np.column_stack([mean[:, 0] + 0.5 * (mean[:, 0] - mean_before[:, 0]),
+                            gain * (y * np.cos(half) + z * np.sin(half)),
+                            gain * (z * np.cos(half) - y * np.sin(half))])
+
+
 def euler_angles(q_bi: np.ndarray) -> np.ndarray:
     """(roll, pitch, yaw) of the body w.r.t. the ECI axes, z-y-x: C_bi = C_x(φ) C_y(θ) C_z(ψ),
     so C_ib is the intrinsic z-y-x rotation by (ψ, θ, φ) (scipy's ``as_euler('ZYX')``, an
@@ -133,6 +149,9 @@ class StrapdownReference:
         self.nu_history: list[np.ndarray] = []
         self.rate_thetas: list[np.ndarray] = []
         self.rate_dts: list[float] = []
+        self.extrapolate = bool(block.parameters["rate_extrapolation"])
+        self.means: list[np.ndarray] = []          # window means, newest first (the extrapolation's)
+        self.intervals = 0
 
     def step(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, dt: float) -> dict[str, np.ndarray]:
         """One interval of length ``dt`` [s] with the increments (N, 3); its outputs."""
@@ -151,6 +170,11 @@ class StrapdownReference:
         self.rate_thetas = [d_theta_b.copy(), *self.rate_thetas][:self.window]
         self.rate_dts = [dt, *self.rate_dts][:self.window]
         dv_i = self.v_i - v_before
+        omega = mean_rate(self.rate_thetas, self.rate_dts)
+        self.means = [omega, *self.means][:self.window + 1]
+        self.intervals += 1
+        if self.extrapolate:   # from the mean of the whole window before, once there is one
+            before = self.means[self.window] if self.intervals >= 2 * self.window else omega
+            omega = rate_at_window_end(omega, before, float(np.sum(self.rate_dts)))
         return {"r_i": self.r_i, "v_i": self.v_i, "dv_i": dv_i, "a_i": dv_i / dt, "q_bi": self.q_bi,
-                "euler": euler_angles(self.q_bi), "omega_ib_b": mean_rate(self.rate_thetas, self.rate_dts),
-                "loop_iterations": passes}
+                "euler": euler_angles(self.q_bi), "omega_ib_b": omega, "loop_iterations": passes}

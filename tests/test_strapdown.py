@@ -375,3 +375,40 @@ def test_a_fix_ahead_of_the_ins_is_applied_at_the_step_that_reaches_its_epoch():
         assert out["fixes_used"][0] == (1 if k >= 8 else 0), k
         if k == 8:
             assert np.abs(out["r_i"][0] - fix_r).max() < 0.01   # reset to the fix at its epoch
+
+
+def test_the_rate_carried_to_the_window_end_follows_a_spin_with_an_inertial_turn():
+    """Spin Ω = π rad/s about x and a turn rate w = 0.2 rad/s fixed in inertial space, which
+    the body axes see turning at −Ω: ω_b(t) = (Ω, w cos(φ − Ωt), w sin(φ − Ωt)), its exact
+    increments. The window mean (T = 50 ms) is the midpoint's rate times sinc(ΩT/2), off by
+    about wΩT/2 = 0.016 rad/s at the window's end; carried to the end it is the true rate
+    to 1e-9 rad/s."""
+    spin, turn, phase, h, window = np.pi, 0.2, 0.3, 0.005, 10
+
+    def angle(t):   # ∫ω_b dt from 0
+        return np.array([spin * t, -turn / spin * (np.sin(phase - spin * t) - np.sin(phase)),
+                         turn / spin * (np.cos(phase - spin * t) - np.cos(phase))])
+
+    mean = StrapdownBlock({**FREE, "rate_window": window})
+    carried = StrapdownBlock({**FREE, "rate_window": window, "rate_extrapolation": True})
+    for k in range(1, 100):
+        d_theta = (angle(k * h) - angle((k - 1) * h))[None]
+        lagging, ended = (b.step(d_theta, np.zeros((1, 3)), k * h)["omega_ib_b"][0] for b in (mean, carried))
+    t = 99 * h
+    truth = np.array([spin, turn * np.cos(phase - spin * t), turn * np.sin(phase - spin * t)])
+    assert np.linalg.norm(lagging - truth) == pytest.approx(turn * spin * window * h / 2, rel=0.05)
+    assert np.max(np.abs(ended - truth)) < 1e-9
+
+
+def test_the_rate_carried_to_the_window_end_follows_a_constant_spin_acceleration():
+    """ω_x = α t (α = 40 °/s², the final spin-up): the mean lags by αT/2 (0.017 rad/s at
+    T = 50 ms); carried linearly by half a window from the window before, it is α t_k to
+    rounding once two whole windows are in."""
+    alpha, h, window = np.radians(40.0), 0.005, 10
+    mean = StrapdownBlock({**FREE, "rate_window": window})
+    carried = StrapdownBlock({**FREE, "rate_window": window, "rate_extrapolation": True})
+    for k in range(1, 60):
+        d_theta = np.array([[0.5 * alpha * ((k * h) ** 2 - ((k - 1) * h) ** 2), 0.0, 0.0]])
+        lagging, ended = (b.step(d_theta, np.zeros((1, 3)), k * h)["omega_ib_b"][0, 0] for b in (mean, carried))
+    assert alpha * 59 * h - lagging == pytest.approx(alpha * window * h / 2, rel=1e-9)
+    assert ended == pytest.approx(alpha * 59 * h, rel=1e-12)

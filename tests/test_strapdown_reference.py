@@ -45,13 +45,17 @@ def _parameters(order: str, gravity_order: int, window: int) -> dict:
     return values
 
 
-CASES = list(itertools.product(CONING_ORDERS, (2, 4), (1, 3), (1, 10), ("coning", "tiny")))
+CASES = list(itertools.product(CONING_ORDERS, (2, 4), (1, 3), (1, 10), ("coning", "tiny"))) + [
+    ("savage", 2, 3, window, motion, True) for window in (1, 10) for motion in ("coning", "tiny")]
 
 
-@pytest.mark.parametrize("order, gravity_order, n_runs, window, motion", CASES)
-def test_the_step_kernel_integrates_what_the_reference_says(order, gravity_order, n_runs, window, motion):
+@pytest.mark.parametrize("order, gravity_order, n_runs, window, motion, extrapolate",
+                         [case if len(case) == 6 else (*case, False) for case in CASES])
+def test_the_step_kernel_integrates_what_the_reference_says(order, gravity_order, n_runs, window, motion,
+                                                            extrapolate):
     d_theta, d_nu = _increments(motion, n_runs, 400, seed=len(order) + n_runs + window)
-    block = StrapdownBlock(_parameters(order, gravity_order, window), n_runs)
+    block = StrapdownBlock({**_parameters(order, gravity_order, window), "rate_extrapolation": extrapolate},
+                           n_runs)
     reference = StrapdownReference(block)
     epochs = H * np.arange(1, 401) - (0.002 if motion == "tiny" else 0.0)   # "tiny": a 3 ms first sample
     for k, epoch in enumerate(epochs):

@@ -24,6 +24,9 @@ HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"
 INS_STEP = Fraction("0.005")
 GNSS_STEP = Fraction("0.1")
+#: bound values: the rate output carried to the window's end, for a launcher that spins about x
+#: and turns about inertial axes (nav_fmu/strapdown.py, "Attitude rate")
+PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
             "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
@@ -66,7 +69,7 @@ def scenario() -> Scenario:
         used = dict.fromkeys([a for s, a, _, _ in wiring if s == name] + [b for _, _, e, b in wiring if e == name])
         connectors = tuple(Connector(v, variables[v].causality, variables[v].type) for v in used)
         components.append(Component(name, source, step=GNSS_STEP if name == "Gnss" else INS_STEP,
-                                    connectors=connectors))
+                                    parameters=PARAMETERS.get(name, {}), connectors=connectors))
     return Scenario("aldebaran", tuple(components), tuple(Connection(*w) for w in wiring),
                     stop_time=Fraction(3390), output_interval=Fraction("0.5"), seed=20140601, recorded=RECORDED)
 
