@@ -12,6 +12,15 @@ references deliberately and prints what changed.
 
 The references are the project's own earlier output: they catch unintended change, they
 are not a check of the physics (the physics tests compare with independent results).
+
+Across machines: a reference is compared to a tolerance, never bit for bit. Another CPU
+may give other last bits of transcendental functions (numpy dispatches them to SIMD
+variants by CPU, glibc's libm to FMA variants, OpenBLAS its kernels), an ulp-level
+difference inside the chain; the tolerances (``1e-9 + 1e-9·|x|``, the truth's
+``1e-9 + 1e-12·|x|``, event counters exact) are some 30 times the change that 4 ulp of one
+input make over each window (``tests/test_regression.py``), while a change of the model
+(a shock 0.1 m/s larger) shows at once. Integer outputs (fix and update counters) depend
+only on the tick grid, which is integer arithmetic.
 """
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """Shared fixtures: the test FMUs of tests/slaves, built once per session, and scenario helpers."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from fractions import Fraction
@@ -77,3 +78,37 @@ def step_flat_and_separate(adapters, flat, separate, first: bool, t: float, h: f
             adapter.start(inputs)
         else:
             adapter.step(t, h, inputs)
+
+
+#: Relative tolerance for numbers computed with transcendental functions and compared with
+#: numbers another machine computed and committed: numpy dispatches sin, cos, exp, log,
+#: power to SIMD variants by CPU (SVML on AVX-512, within 4 ulp), glibc's libm picks FMA
+#: variants by CPU, and OpenBLAS picks its kernels (summation order) by CPU, so the last
+#: bits of such values are not portable. 1e-9 is some 10⁷ ulp: far above an ulp chain
+#: through a closed-form value, far below any change a test or a reader would care about.
+ACROSS_MACHINES = 1e-9
+
+
+def assert_close_tree(found, expected, rel: float = ACROSS_MACHINES, where: str = "") -> None:
+    """``found == expected`` for nested dicts, lists, tuples and dataclasses (their compared
+    fields), except that two
+    floats need only agree to ``rel`` relative (an exact zero stays exact); the message names
+    the first place that differs."""
+    if dataclasses.is_dataclass(found) and not isinstance(found, type):
+        assert type(found) is type(expected), f"{where}: {type(found).__name__} vs {type(expected).__name__}"
+        for f in (f for f in dataclasses.fields(found) if f.compare):
+            assert_close_tree(getattr(found, f.name), getattr(expected, f.name), rel, f"{where}.{f.name}")
+    elif isinstance(found, dict):
+        assert isinstance(expected, dict) and list(found) == list(expected), \
+            f"{where}: keys {list(found)[:8]} vs {list(expected)[:8] if isinstance(expected, dict) else expected!r}"
+        for key in found:
+            assert_close_tree(found[key], expected[key], rel, f"{where}[{key!r}]")
+    elif isinstance(found, (list, tuple)):
+        assert type(found) is type(expected) and len(found) == len(expected), f"{where}: {found!r} vs {expected!r}"
+        for k, (a, b) in enumerate(zip(found, expected)):
+            assert_close_tree(a, b, rel, f"{where}[{k}]")
+    elif isinstance(found, float) and isinstance(expected, float):
+        assert abs(found - expected) <= rel * max(abs(found), abs(expected)), \
+            f"{where}: {found!r} vs {expected!r} (more than {rel:g} relative apart)"
+    else:
+        assert found == expected, f"{where}: {found!r} vs {expected!r}"

@@ -14,11 +14,13 @@ import pytest
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 from scipy.spatial.transform import Rotation
 
+from conftest import assert_close_tree
 from insfmu.attitude import quat_multiply, quat_to_rotvec
 from insfmu.earth import OMEGA_EARTH, gravity_i
+from insfmu.ssv import read_parameter_set
 from nav_fmu.coning import CONING_ORDERS, ConingSculling, coning_drift_rate, sculling_drift_rate
 from nav_fmu.euler import euler_zyx
-from nav_fmu.handover import default_values, release_state, render
+from nav_fmu.handover import default_values, render
 from nav_fmu.strapdown import DEFAULTS_FILE, StrapdownBlock, quat_of_rotation_vector
 from nav_fmu.study import fit_power_law, frequency_sweep, navigate, navigate_many
 
@@ -32,14 +34,17 @@ DELTA_H0 = 7.0               # m: the source's initial altitude error (DESIGN §
 
 # -- defaults and conventions --------------------------------------------------------------
 def test_defaults_file_is_generated_from_the_truth_release_state():
-    """strapdown.ssv is what nav_fmu.handover generates now: one source of truth."""
-    assert DEFAULTS_FILE.read_text(encoding="utf-8") == render(default_values()), \
-        "strapdown.ssv is stale: run `python -m nav_fmu.handover`"
-    state = release_state()
+    """strapdown.ssv is what nav_fmu.handover generates now: one source of truth. The file
+    was written on another machine: its text is what ``render`` makes of its values, and
+    its values are the release state computed here to ACROSS_MACHINES (the state comes from
+    sines and cosines, whose last bits depend on the CPU)."""
+    written = read_parameter_set(DEFAULTS_FILE)
+    assert DEFAULTS_FILE.read_text(encoding="utf-8") == render(written)
+    assert_close_tree(written, default_values(), where="strapdown.ssv (stale? run `python -m nav_fmu.handover`)")
     block = StrapdownBlock({}, 1)
     out = block.outputs_at_start()
-    assert np.array_equal(out["r_i"][0], [state[f"initial_r_i[{k}]"] for k in (1, 2, 3)])
-    assert np.array_equal(out["v_i"][0], [state[f"initial_v_i[{k}]"] for k in (1, 2, 3)])
+    assert np.array_equal(out["r_i"][0], [written[f"initial_r_i[{k}]"] for k in (1, 2, 3)])
+    assert np.array_equal(out["v_i"][0], [written[f"initial_v_i[{k}]"] for k in (1, 2, 3)])
     assert np.linalg.norm(out["r_i"][0]) == pytest.approx(6378140.0 + 12000.0)   # DESIGN §4 release
     assert np.linalg.norm(out["v_i"][0]) == pytest.approx(208.0 * math.cos(math.pi / 4) * math.sqrt(2))
 

@@ -5,7 +5,9 @@ import json
 from fractions import Fraction
 from pathlib import Path
 
+import numpy as np
 import pytest
+from conftest import assert_close_tree
 from fmpy import read_model_description
 
 from insfmu import ssp, validation_report
@@ -59,13 +61,23 @@ def test_every_case_has_its_folder_and_nothing_else():
 
 
 def test_committed_scenarios_are_what_the_generator_writes():
+    """cases.json and the case folders, written on another machine, against the generator
+    here: exact but for computed numbers (the replay's release state, the spline bounds),
+    which agree to ACROSS_MACHINES; the spline bounds come from third differences of the
+    gravity (some six digits cancel), so to 1e-3."""
     generator = _generator()
-    assert json.loads(json.dumps(generator.cases())) == CASES
+    generated = json.loads(json.dumps(generator.cases()))
+    committed = json.loads(json.dumps(CASES))
+    bounds = {name: case.pop("spline_error_bounds") for name, case in generated.items() if "spline_error_bounds" in case}
+    assert bounds, "the replay case states its spline bounds"
+    assert_close_tree(bounds, {name: committed[name].pop("spline_error_bounds") for name in bounds}, rel=1e-3,
+                      where="spline_error_bounds")
+    assert_close_tree(generated, committed, where="cases.json")
     default = ssp.load(DEFAULT)
     for name, case in CASES.items():
         expected = generator.scenario(name, case, default)
         found = ssp.load(FOLDER / name)
-        assert _plain(found) == _plain(expected), name
+        assert_close_tree(_plain(found), _plain(expected), where=name)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -170,7 +182,6 @@ def test_jobs_share_the_cases_and_write_one_report_equal_to_one_process(product_
 
 
 # -- the replay of a recorded orbit (family "replay") ------------------------------------
-import numpy as np  # noqa: E402  (appended section)
 
 REPLAY = "replay_orbit_i79"
 
@@ -194,8 +205,16 @@ def _zonal_potential(r_i):
 def test_recorded_orbit_in_the_repo_is_what_the_generator_writes(tmp_path):
     generator = _generator()
     first, second = generator.write_orbit(tmp_path / "a.csv"), generator.write_orbit(tmp_path / "b.csv")
+    assert first.read_bytes() == second.read_bytes()  # same machine: bit for bit
+    # the committed file was written on another machine, whose CPU may move the propagation's
+    # last bits and so, rarely, a printed digit (1e-7 m, 1e-10 m/s): same layout and times,
+    # values to ten printed digits, 1e-6 m and 1e-9 m/s, the bounds the test below holds for a
+    # far larger change (a propagation at other tolerances and steps)
+    here, there = np.loadtxt(first, delimiter=",", skiprows=1), np.loadtxt(generator.ORBIT_CSV, delimiter=",", skiprows=1)
+    assert here.shape == there.shape and np.array_equal(here[:, 0], there[:, 0])
+    assert np.abs(here[:, 1:4] - there[:, 1:4]).max() <= 1e-6
+    assert np.abs(here[:, 4:] - there[:, 4:]).max() <= 1e-9
     committed = generator.ORBIT_CSV.read_bytes()
-    assert first.read_bytes() == second.read_bytes() == committed
     assert len(committed) < 700_000
     lines = committed.decode("ascii").splitlines()
     assert lines[0] == "time,x,y,z,vx,vy,vz" and len(lines) == 1 + 6001
