@@ -19,21 +19,29 @@ So what stays in memory is the state of the lanes and a few numbers per run; the
 holds rows × runs × 14 float32 (the full mission at 1000 runs: 0.4 GB) until the
 envelopes are written, then it is deleted.
 
-Public: :func:`run_campaign`, :class:`Campaign`, :class:`FigureReducer`,
+Given an output folder, the campaign claims it (:mod:`insfmu.outfolder`) and keeps each
+finished group's part in ``parts/`` until the end: a worker that dies is reported with the
+runs it lost (:class:`LostRuns`), the folder marked failed, and the same command again
+runs only those runs.
+
+Public: :func:`run_campaign`, :class:`Campaign`, :class:`FigureReducer`, :class:`LostRuns`,
 :data:`ENVELOPE`, :data:`PERCENTILES`.
 """
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import os
 import pickle
 import resource
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
 import time as wallclock
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -41,6 +49,8 @@ import numpy as np
 
 from . import analysis
 from .batch import BatchError, Lanes, run_lanes, run_seeds
+from .interrupts import StopRequest
+from .outfolder import OutputFolder
 from .results import atomic_write
 from .scenario import Scenario
 from .schedule import make_schedule
@@ -133,8 +143,10 @@ def _isa(scenario: Scenario, component: str = "ImuSensor") -> dict | None:
     return isa_parameters(next((c.parameters for c in scenario.components if c.name == component), None))
 
 
-def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, show_progress: bool) -> dict:
-    """One worker: its lanes' figures, envelope rows written to ``envelope_path``."""
+def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, show_progress: bool,
+               stop: StopRequest | None = None) -> dict:
+    """One group of lanes: its figures, envelope rows written to ``envelope_path``; with
+    ``stop``, :class:`LostRuns` at the first recorded tick after its signal."""
     schedule = make_schedule(scenario)
     envelope = np.lib.format.open_memmap(envelope_path, mode="w+", dtype=np.float32,
                                          shape=(len(schedule.record_ticks()), len(seeds), len(ENVELOPE)))
@@ -143,11 +155,33 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
     if show_progress:
         from .cli import Progress
         progress = Progress()
-    timings = run_lanes(scenario, seeds, [reducer], progress=progress)
+    observers = [reducer] if stop is None else [reducer, _Stopper(stop, seeds)]
+    timings = run_lanes(scenario, seeds, observers, progress=progress)
     envelope.flush()
     isa = _isa(scenario)
     timings["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"figures": [reducer.figures(k, isa) for k in range(len(seeds))], "timings": timings}
+
+
+class LostRuns(BatchError):
+    """Runs of a campaign that did not finish (a worker died, or a signal stopped them);
+    ``signal`` is the signal's number if one did, else 0. The message says which runs."""
+
+    def __init__(self, message: str, signal: int = 0):
+        super().__init__(message)
+        self.signal = signal
+
+
+class _Stopper:
+    """An observer of :func:`insfmu.batch.run_lanes` that stops the lanes at the first
+    recorded tick after ``stop``'s signal."""
+
+    def __init__(self, stop: StopRequest, seeds: Sequence[int]):
+        self.stop, self.seeds = stop, seeds
+
+    def record(self, row: int, time: float, lanes) -> None:
+        if self.stop.signal:
+            raise LostRuns(f"interrupted at t = {time:g} s by {self.stop.name}", self.stop.signal)
 
 
 @dataclass
@@ -161,6 +195,7 @@ class Campaign:
     wall_time: float
     worker_timings: list[dict]           #: per worker: wall_time, startup_time, peak_memory_mib, ...
     imu_samples: int                     #: IMU samples stepped over all runs
+    kept: list[int] = field(default_factory=list)  #: seeds whose runs came from an earlier, stopped run
 
     def summary(self) -> dict:
         """Distributions over the runs of the figures (max, 95th percentile, median) and
@@ -188,59 +223,142 @@ def _spread(values) -> dict:
 
 def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers: int | None = None,
                  out: Path | None = None, progress: bool = False,
-                 scratch: Path | None = None) -> Campaign:
+                 scratch: Path | None = None, stop: StopRequest | None = None) -> Campaign:
     """Run ``runs`` lanes of ``scenario`` (run seeds ``seed``, ``seed`` + 1, …; default the
-    scenario's seed) on ``workers`` processes; write the results to ``out`` if given."""
+    scenario's seed) on ``workers`` processes; write the results to ``out`` if given.
+
+    With ``out``, the folder is claimed first (:class:`insfmu.outfolder.OutputFolder`), and
+    each group of lanes keeps its part (figures and envelope rows) in ``out/parts`` once it
+    is done: if a worker dies or ``stop``'s signal comes, the folder is marked failed with
+    the runs lost (:class:`LostRuns`), and the same campaign again runs only those. Without
+    ``out`` the parts go to a temporary folder (in ``scratch``)."""
     seeds = run_seeds(scenario.seed if seed is None else seed, runs)
     workers = min(runs, workers or os.cpu_count() or 1)
     if workers < 1:
         raise BatchError(f"workers={workers}: give at least one")
-    started = wallclock.perf_counter()
-    schedule = make_schedule(scenario)
-    groups = [list(g) for g in np.array_split(np.array(seeds), workers)]
-    folder = Path(tempfile.mkdtemp(prefix="insfmu_campaign_", dir=scratch))
-    try:
-        paths = [str(folder / f"envelope_{k}.npy") for k in range(workers)]
-        if workers == 1:
-            parts = [_run_group(scenario, [int(s) for s in groups[0]], paths[0], progress)]
-        else:
-            parts = _in_processes(scenario, groups, paths, folder, progress)
-        envelopes = _percentiles([np.load(p, mmap_mode="r") for p in paths])
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-    campaign = Campaign(seeds, [f for part in parts for f in part["figures"]],
-                        schedule.times()[schedule.record_ticks()],
-                        envelopes, wallclock.perf_counter() - started,
-                        [part["timings"] for part in parts],
-                        runs * schedule.step_count(_imu_component(scenario, schedule)))
-    if out is not None:
-        write_campaign(Path(out), scenario, campaign)
+    stop = stop or StopRequest()
+    if out is None:
+        folder = Path(tempfile.mkdtemp(prefix="insfmu_campaign_", dir=scratch))
+        try:
+            return _campaign(scenario, seeds, workers, folder, progress, stop)
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+    out = Path(out)
+    with OutputFolder(out, f"insfmu batch {scenario.name}") as claimed:
+        try:
+            campaign = _campaign(scenario, seeds, workers, out / PARTS, progress, stop)
+        except LostRuns as error:
+            claimed.failed(str(error))
+            raise
+        write_campaign(out, scenario, campaign)
+        shutil.rmtree(out / PARTS)
+        claimed.done()
     return campaign
 
 
-def _in_processes(scenario: Scenario, groups, paths, folder: Path, progress: bool) -> list[dict]:
+#: the subfolder of a campaign's output folder that holds its finished groups' parts
+PARTS = "parts"
+
+
+def _campaign(scenario: Scenario, seeds: list[int], workers: int, parts: Path, progress: bool,
+              stop: StopRequest) -> Campaign:
+    """The campaign of ``seeds`` in ``workers`` groups, each group's part in ``parts``
+    (a part already there from an earlier run of the same campaign is taken as it is)."""
+    started = wallclock.perf_counter()
+    schedule = make_schedule(scenario)
+    groups = [[int(s) for s in g] for g in np.array_split(np.array(seeds), workers)]
+    keys = [_group_key(scenario, group) for group in groups]
+    parts.mkdir(parents=True, exist_ok=True)
+    for stale in (p for p in parts.iterdir() if p.stem not in keys):
+        stale.unlink()
+    todo = [k for k, key in enumerate(keys) if not (parts / f"{key}.result").is_file()]
+    kept = [s for k, group in enumerate(groups) if k not in todo for s in group]
+    if kept:
+        print(f"{_runs_text(kept, seeds)} kept from an earlier run of this batch ({parts}); running the others",
+              file=sys.stderr)
+    if workers == 1 and todo:
+        key = keys[0]
+        try:
+            part = _run_group(scenario, groups[0], str(parts / f"{key}.npy"), progress, stop)
+        except LostRuns as error:
+            raise LostRuns(f"{error}: {_runs_text(groups[0], seeds)} lost; the same command again runs them",
+                           error.signal) from None
+        atomic_write(parts / f"{key}.result", lambda s: pickle.dump(part, s), binary=True)
+    elif todo:
+        _in_processes(scenario, [groups[k] for k in todo], [keys[k] for k in todo], parts, seeds, progress, stop)
+    results = [pickle.loads((parts / f"{key}.result").read_bytes()) for key in keys]
+    envelopes = _percentiles([np.load(parts / f"{key}.npy", mmap_mode="r") for key in keys])
+    return Campaign(seeds, [f for part in results for f in part["figures"]],
+                    schedule.times()[schedule.record_ticks()],
+                    envelopes, wallclock.perf_counter() - started,
+                    [part["timings"] for part in results],
+                    len(seeds) * schedule.step_count(_imu_component(scenario, schedule)), kept)
+
+
+def _group_key(scenario: Scenario, seeds: list[int]) -> str:
+    """What a group's part depends on: the scenario, its seeds and the block code."""
+    text = f"{scenario!r}|{seeds}|{_code_digest()}"
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """SHA-256 of the code the batch engine runs (the insfmu package and the FMU families)."""
+    from .build import FAMILIES, ROOT
+    digest = hashlib.sha256()
+    for package in ("insfmu", *FAMILIES):
+        for path in sorted((ROOT / package).rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts:
+                digest.update(path.relative_to(ROOT).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _runs_text(group: list[int], seeds: list[int]) -> str:
+    """``runs 2–3 (seeds 44–45)``: a group's run indices and seeds."""
+    first, last = group[0] - seeds[0], group[-1] - seeds[0]
+    runs = f"run {first}" if first == last else f"runs {first}–{last}"
+    return f"{runs} (seed{'s' if first != last else ''} {group[0]}{'' if first == last else f'–{group[-1]}'})"
+
+
+def _in_processes(scenario: Scenario, groups, keys, parts: Path, seeds: list[int], progress: bool,
+                  stop: StopRequest) -> None:
     """Each group of lanes in its own ``python -m insfmu.campaign`` process (a fresh
     interpreter: no re-import of the caller's main module, as multiprocessing's spawn
-    needs, and no copy of a parent that may hold FMUs, as fork would make)."""
+    needs, and no copy of a parent that may hold FMUs, as fork would make), its part
+    written to ``parts``; all are waited for, so that every group that can finish does.
+    :class:`LostRuns` names the groups that did not, and why."""
     jobs = []
-    for k, (group, path) in enumerate(zip(groups, paths)):
-        spec = folder / f"group_{k}.pickle"
-        spec.write_bytes(pickle.dumps((scenario, [int(s) for s in group], path, progress and k == 0)))
-        jobs.append((spec, subprocess.Popen([sys.executable, "-m", "insfmu.campaign", str(spec)],
-                                            stderr=None if progress and k == 0 else subprocess.PIPE)))
-    parts = []
-    for spec, job in jobs:
-        _, error = job.communicate()
-        if job.returncode != 0:
-            tail = (error or b"").decode("utf-8", "replace").strip().splitlines()[-5:]
-            raise BatchError(f"campaign worker {spec.stem} ended with exit code {job.returncode}: "
-                             + " | ".join(tail))
-        parts.append(pickle.loads(spec.with_suffix(".result").read_bytes()))
-    return parts
+    for k, (group, key) in enumerate(zip(groups, keys)):
+        spec = parts / f"{key}.pickle"
+        spec.write_bytes(pickle.dumps((scenario, group, str(parts / f"{key}.npy"), progress and k == 0)))
+        with open(parts / f"{key}.log", "wb") as log:
+            jobs.append((group, key, subprocess.Popen([sys.executable, "-m", "insfmu.campaign", str(spec)],
+                                                      stderr=None if progress and k == 0 else log)))
+    while any(job.poll() is None for _, _, job in jobs):
+        if stop.signal:
+            for _, _, job in jobs:
+                job.terminate()
+        wallclock.sleep(0.1)
+    lost = [f"{_runs_text(group, seeds)}: {_ended(job.returncode, parts / f'{key}.log')}"
+            for group, key, job in jobs if not (parts / f"{key}.result").is_file()]
+    if lost:
+        done = sum(1 for _, key, _ in jobs if (parts / f"{key}.result").is_file())
+        cause = f"interrupted by {stop.name}; " if stop.signal else ""
+        raise LostRuns(f"{cause}{len(lost)} of {len(jobs)} campaign workers did not finish, their runs are lost: "
+                       + "; ".join(lost) + f". The finished groups ({done}) are kept in {parts}: the same command "
+                       "again runs only the lost runs", stop.signal)
+
+
+def _ended(code: int, log: Path) -> str:
+    """How a worker ended: its exit code or signal, and the last lines it wrote."""
+    how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
+    tail = log.read_text(errors="replace").strip().splitlines()[-3:] if log.is_file() else []
+    return f"the worker ended ({how})" + (": " + " | ".join(tail) if tail else "")
 
 
 def _worker(spec: Path) -> None:
-    """The body of a worker process: the lanes of ``spec``, the result beside it."""
+    """The body of a worker process: the lanes of ``spec``, the result beside it (written
+    atomically: its presence means the group is done)."""
     scenario, seeds, path, progress = pickle.loads(spec.read_bytes())
     try:
         result = _run_group(scenario, seeds, path, progress)
@@ -248,7 +366,7 @@ def _worker(spec: Path) -> None:
         sys.stderr.write(f"{error}\n")
         sys.stderr.flush()
         os._exit(1)
-    spec.with_suffix(".result").write_bytes(pickle.dumps(result))
+    atomic_write(spec.with_suffix(".result"), lambda s: pickle.dump(result, s), binary=True)
 
 
 def _imu_component(scenario: Scenario, schedule) -> str:

@@ -61,8 +61,10 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .master import SimulationError, run
-    from .results import write_failure, write_run
+    from .interrupts import EXIT_CODES, caught
+    from .master import Interrupted, SimulationError, check_fmus, run
+    from .outfolder import OutputFolder, default_folder
+    from .results import write_run
     from .schedule import make_schedule
     from .seeding import MAX_SEED
     from .ssp import SspError
@@ -73,34 +75,66 @@ def cmd_run(args) -> int:
                            f"(the FMUs' parameter seed is an FMI Integer)")
         scenario = dataclasses.replace(scenario, seed=args.seed)
     make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
-    out = Path(args.out) if args.out else Path("results") / scenario.name
-    try:
-        result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None)
-    except SimulationError as error:
-        write_failure(out, str(error), error.partial)
-        print(f"insfmu run: the simulation failed (details in {out / 'failure.txt'}):\n{error}", file=sys.stderr)
-        return 1
-    write_run(out, result)
-    _print_summary(result, out, rows=0 if args.report else 40)
-    if args.report:
-        from .report import build, text_tables
-        print()
-        print(text_tables(build(out)))
-        print(f"\nreport in {out / 'report.html'} (plots errors_*.png, figures report.json)")
+    check_fmus(scenario)
+    out = default_folder(args.out, scenario.name)
+    with OutputFolder(out, f"insfmu run {scenario.name}") as folder, caught() as stop:
+        try:
+            result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None,
+                         stop=stop)
+        except SimulationError as error:
+            return _failed_run(folder, error, EXIT_CODES[error.signal] if isinstance(error, Interrupted) else 1)
+        try:
+            write_run(out, result)
+        except OSError as error:
+            return _failed_run(folder, SimulationError(f"the run finished but its results could not be written "
+                                                       f"to {out}: {error}", result), 1)
+        folder.done()
+        _print_summary(result, out, rows=0 if args.report else 40)
+        if args.report:
+            from .report import build, text_tables
+            print()
+            print(text_tables(build(out)))
+            print(f"\nreport in {out / 'report.html'} (plots errors_*.png, figures report.json)")
     return 0
+
+
+def _failed_run(folder, error, code: int) -> int:
+    """Mark ``folder`` failed with ``error`` (its rows, if any, in result.partial.csv),
+    say so on standard error; returns ``code``."""
+    from .results import write_partial
+    try:
+        write_partial(folder.path, error.partial)
+    except OSError as problem:
+        error = RuntimeError(f"{error}\n(and result.partial.csv could not be written: {problem})")
+    folder.failed(str(error))
+    what = "the simulation failed" if code == 1 else "stopped"
+    print(f"insfmu run: {what} (details in {folder.path / 'failure.txt'}):\n{error}", file=sys.stderr)
+    return code
 
 
 def cmd_batch(args) -> int:
     from .batch import BatchError
-    from .campaign import run_campaign
+    from .campaign import LostRuns, run_campaign
+    from .interrupts import EXIT_CODES, caught
+    from .outfolder import default_folder
     from .schedule import make_schedule
     scenario = _load(args)
     make_schedule(scenario)
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise BatchError(f"{name} {value}: give at least 1")
-    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}-batch"
-    campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out, progress=sys.stderr.isatty())
+    out = default_folder(args.out, scenario.name, "-batch")
+    with caught() as stop:
+        try:
+            campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out,
+                                    progress=sys.stderr.isatty(), stop=stop)
+        except LostRuns as error:
+            print(f"insfmu batch: {error} (in {out / 'failure.txt'})", file=sys.stderr)
+            return EXIT_CODES.get(error.signal, 1)
+        except OSError as error:
+            print(f"insfmu batch: the results could not be written to {out}: {error} (the folder is marked "
+                  f"failed)", file=sys.stderr)
+            return 1
     summary = campaign.summary()
     print(f"{scenario.name}: {len(campaign.seeds)} runs (seeds {campaign.seeds[0]}…{campaign.seeds[-1]}), "
           f"{float(scenario.start_time):g}–{float(scenario.stop_time):g} s, {campaign.wall_time:.1f} s wall, "
@@ -188,12 +222,18 @@ def _print_host_env() -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import build, text_tables
+    from .outfolder import OutputFolder, check_outcome
+    from .report import REPORT_FILES, build, text_tables
     from .ssp import SspError
-    try:
-        figures = build(Path(args.folder), truth=args.truth, nav=args.nav, isa=args.isa)
-    except (FileNotFoundError, KeyError) as error:
-        raise SspError(f"{args.folder}: cannot report: {error.args[0]}") from None
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise SspError(f"{folder}: no such run folder; run the scenario first (insfmu run SCENARIO --out {folder})")
+    check_outcome(folder, "run")
+    with OutputFolder(folder, "insfmu report", clear=REPORT_FILES, marks=False):
+        try:
+            figures = build(folder, truth=args.truth, nav=args.nav, isa=args.isa)
+        except (FileNotFoundError, KeyError) as error:
+            raise SspError(f"{args.folder}: cannot report: {error.args[0]}") from None
     print(text_tables(figures))
     print(f"\nreport in {Path(args.folder) / 'report.html'} (plots errors_*.png, figures report.json)")
     return 0
@@ -201,12 +241,21 @@ def cmd_report(args) -> int:
 
 def cmd_regress(args) -> int:
     from . import regression
+    from .master import SimulationError
     fmus = Path(args.fmus) if args.fmus else None
-    if args.update:
-        for line in regression.update(fmus):
-            print(line)
-        return 0
-    problems = regression.check(fmus)
+    try:
+        if args.update:
+            for line in regression.update(fmus):
+                print(line)
+            return 0
+        problems = regression.check(fmus)
+    except regression.RegressionError as error:
+        print(f"insfmu regress: {error}", file=sys.stderr)
+        return 2
+    except SimulationError as error:
+        unchanged = " (no reference was written)" if args.update else ""
+        print(f"insfmu regress: a case failed{unchanged}:\n{error}", file=sys.stderr)
+        return 1
     for line in problems:
         print(line, file=sys.stderr)
     print(f"{len(regression.cases())} regression cases: {'FAILED' if problems else 'as referenced'}")
@@ -277,14 +326,19 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from .batch import BatchError
     from .build import BuildError
+    from .bundles import BundleError
+    from .outfolder import OutputError
     from .schedule import ScheduleError
     from .ssp import SspError
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SspError, ScheduleError, BuildError, BatchError) as error:
+    except (SspError, ScheduleError, BuildError, BatchError, BundleError, OutputError) as error:
         print(f"insfmu {args.command}: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside a run's ticks (a run stops between them: insfmu.interrupts)
+        print(f"insfmu {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): nothing to report
         sys.stderr.close()
         return 0

@@ -28,7 +28,6 @@ import ctypes
 import fnmatch
 import logging
 import shutil
-import sys
 import tempfile
 import time as wallclock
 import zipfile
@@ -45,6 +44,8 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
                        fmi2Integer, fmi2Real, fmi2ValueReference, free)
 from fmpy.logging import addLoggerProxy
 
+from . import bundles
+from .interrupts import StopRequest
 from .scenario import Component, Scenario
 from .schedule import Schedule, make_schedule
 from .seeding import takes_run_seed
@@ -64,6 +65,16 @@ class SimulationError(RuntimeError):
     def __init__(self, message: str, partial: "Result | None" = None):
         super().__init__(message)
         self.partial = partial
+
+
+class Interrupted(SimulationError):
+    """The run stopped between two ticks on a signal (``stop`` of :func:`run`);
+    ``signal`` is its number."""
+
+    def __init__(self, stop: StopRequest, time: float):
+        super().__init__(f"interrupted at t = {time:.9g} s by {stop.name}: every component had stepped to "
+                         f"t, the rows recorded up to then are kept")
+        self.signal = stop.signal
 
 
 @dataclass
@@ -285,7 +296,7 @@ def _check_script_names(sources: list[Path]) -> None:
         if module is None:
             continue
         if module in seen:
-            raise SimulationError(
+            raise bundles.BundleError(
                 f"{seen[module]} and {source} are pythonfmu FMUs whose slave scripts share the name "
                 f"{module!r}.py; pythonfmu cannot load both in one process: rename one script")
         seen[module] = source
@@ -308,16 +319,17 @@ def _unzipped(source: Path) -> Path:
             atexit.register(shutil.rmtree, _WORKDIR[0], True)
         folder = _WORKDIR[0] / f"{len(_EXTRACTED)}_{source.stem}"
         extract(str(source), unzipdir=str(folder))
-        module = _slave_module(source)
-        loaded = sys.modules.get(module) if module else None
-        if loaded is not None and getattr(loaded, "__file__", None):
-            script = folder / "resources" / f"{module}.py"
-            if Path(loaded.__file__).read_bytes() != script.read_bytes():
-                raise SimulationError(
-                    f"{source}: its slave script {module}.py differs from the one this process already "
-                    f"loaded from {loaded.__file__}; pythonfmu cannot reload a slave: run it in a new process")
         _EXTRACTED[key] = folder
     return _EXTRACTED[key]
+
+
+def check_fmus(scenario: Scenario) -> None:
+    """Refuse a scenario whose FMUs cannot run their own code in this process: two slave
+    scripts of one name or bundled code that differs from what the process already runs
+    (:class:`insfmu.bundles.BundleError`)."""
+    sources = sorted({c.source for c in scenario.components})
+    _check_script_names(sources)
+    bundles.check(sources)
 
 
 def _recorded_columns(scenario: Scenario, instances: dict[str, _Instance]) -> list[tuple[str, str]]:
@@ -363,12 +375,15 @@ def _parameters(component: Component, instance: _Instance, seed: int) -> dict:
 
 
 def run(scenario: Scenario, jacobi: bool = False,
-        progress: Callable[[int, int], None] | None = None, measure: bool = False) -> Result:
+        progress: Callable[[int, int], None] | None = None, measure: bool = False,
+        stop: StopRequest | None = None) -> Result:
     """Run ``scenario`` through its FMUs; see the module docstring for the algorithm.
-    ``measure``: time each component's doStep and exchange (``Result.timings``)."""
+    ``measure``: time each component's doStep and exchange (``Result.timings``);
+    ``stop``: looked at between ticks, once its signal is set the run ends with
+    :class:`Interrupted` (:func:`insfmu.interrupts.caught`)."""
     schedule = make_schedule(scenario)
     sources = sorted({c.source for c in scenario.components})
-    _check_script_names(sources)
+    check_fmus(scenario)
     started = wallclock.perf_counter()
     unzipped = {s: _unzipped(s) for s in sources}
     models = {s: read_model_description(str(s)) for s in sources}
@@ -379,7 +394,7 @@ def run(scenario: Scenario, jacobi: bool = False,
         if measure:
             for instance in instances.values():
                 instance.measure()
-        return _simulate(scenario, schedule, instances, jacobi, progress, started)
+        return _simulate(scenario, schedule, instances, jacobi, progress, started, stop or StopRequest())
     finally:
         for instance in instances.values():
             instance.free()
@@ -456,7 +471,7 @@ def _record_plan(recorded, instances):
 
 
 def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Instance], jacobi: bool,
-              progress, started: float) -> Result:
+              progress, started: float, interrupt: StopRequest) -> Result:
     recorded = _recorded_columns(scenario, instances)
     _wire(scenario, instances, recorded)
     plan = _record_plan(recorded, instances)
@@ -494,6 +509,8 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
             instance.call("fmi2SetupExperiment", t0, instance.fmu.setupExperiment, None, t0, stop)
             instance.call("fmi2EnterInitializationMode", t0, instance.fmu.enterInitializationMode)
             _set_parameters(instance, _parameters(c, instance, scenario.seed), t0)
+            if interrupt.signal:
+                raise Interrupted(interrupt, t0)
         for instance in order:
             instance.write_inputs(t0)
             instance.call("fmi2ExitInitializationMode", t0, instance.fmu.exitInitializationMode)
@@ -512,6 +529,8 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         every = max(1, n_ticks // 200)
         for tick in range(n_ticks):
             t = tick_times[tick]
+            if interrupt.signal:
+                raise Interrupted(interrupt, t)
             due = due_cycle[tick % cycle]
             if jacobi:
                 for instance, _, _ in due:
@@ -530,5 +549,6 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
         for instance in order:
             instance.call("fmi2Terminate", stop, instance.fmu.terminate)
     except SimulationError as error:
-        raise SimulationError(str(error), result()) from None
+        error.partial = result()
+        raise
     return result()

@@ -35,6 +35,7 @@ import numpy as np
 
 from . import ssp
 from .master import run
+from .outfolder import FAILURE, INCOMPLETE, OutputError, OutputFolder, check_outcome
 from .results import read_csv, write_csv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -93,8 +94,29 @@ def compare(case: Case, columns: list[str], table: np.ndarray, reference: Path) 
     return problems
 
 
+class RegressionError(ValueError):
+    """A reference folder that cannot be compared with: the message says why."""
+
+
+def check_references(folder: Path = REFERENCE) -> None:
+    """Refuse a reference folder that is not one whole set: a failed or unfinished
+    ``--update`` (:func:`insfmu.outfolder.check_outcome`), a case without its reference or
+    a reference without its case."""
+    try:
+        check_outcome(folder, "reference")
+    except OutputError as error:
+        raise RegressionError(str(error)) from None
+    names = {case.name for case in cases(folder)}
+    found = {path.stem for path in Path(folder).glob("*.csv")}
+    if names != found:
+        raise RegressionError(f"{folder}: the references do not match cases.json: cases without a reference "
+                             f"{sorted(names - found)}, references without a case {sorted(found - names)}; "
+                             f"write them with insfmu regress --update")
+
+
 def check(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
     """Re-run every case; the messages of what differs (empty: all as referenced)."""
+    check_references(folder)
     problems = []
     for case in cases(folder):
         result = simulate(case, fmus)
@@ -104,17 +126,22 @@ def check(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
 
 
 def update(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
-    """Rewrite every reference; returns what changed, per case."""
+    """Rewrite every reference; returns what changed, per case. Every case is run before
+    any reference is written, so a failing case leaves all of them as they were; the
+    writing holds the folder (:class:`insfmu.outfolder.OutputFolder`), so that a failure
+    there marks it failed."""
+    results = {case.name: simulate(case, fmus) for case in cases(folder)}
     changes = []
     for case in cases(folder):
-        result = simulate(case, fmus)
-        path = folder / f"{case.name}.csv"
+        result, path = results[case.name], folder / f"{case.name}.csv"
         if path.exists():
             table = np.column_stack([result.time, result.values])
             found = compare(case, ["time", *result.columns], table, path)
             changes += found or [f"{case.name}: unchanged within its tolerances"]
         else:
             changes.append(f"{case.name}: new reference")
-        write_csv(path, result)
+    with OutputFolder(folder, "insfmu regress --update", clear=(".*.tmp", FAILURE, INCOMPLETE)) as claimed:
+        for name, result in results.items():
+            write_csv(folder / f"{name}.csv", result)
+        claimed.done()
     return changes
-

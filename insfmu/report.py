@@ -27,6 +27,8 @@ import numpy as np
 from . import analysis
 from .results import atomic_write, read_csv
 
+#: the files the report writes into a run's folder (glob patterns)
+REPORT_FILES = ("errors_*.png", "report.json", "report.html")
 #: mission phases of DESIGN §4, from the trajectory parameters: (label, start key, end key)
 PHASES = [("free fall", None, "t_stage1_start"), ("stage 1", "t_stage1_start", "t_stage1_end"),
           ("stage 2", "t_stage1_end", "t_stage2_end"), ("coast", "t_stage2_end", "t_stage3_start"),

@@ -4,8 +4,9 @@
 then one ``Component.variable`` column per recorded output, values written so that they
 read back bit for bit (``%.17g``). ``summary.json`` holds the scenario, seed, steps,
 wall time and per-component call counts. Each file is written to a temporary name and
-renamed, so a file with the final name is always complete; a failed run writes
-``failure.txt`` and ``result.partial.csv`` instead and leaves earlier results untouched.
+renamed, so a file with the final name is always complete (a full disk fails the write
+and leaves no file of that name); a failed run writes ``result.partial.csv``, and its
+folder (:mod:`insfmu.outfolder`) holds ``failure.txt`` instead of the results.
 """
 from __future__ import annotations
 
@@ -23,12 +24,15 @@ from .master import Result
 
 
 def atomic_write(path: Path, write, binary: bool = False) -> None:
-    """``write(stream)`` into a temporary file beside ``path``, then rename it to ``path``."""
+    """``write(stream)`` into a temporary file beside ``path``, flushed to the disk, then
+    renamed to ``path``: a failure (a full disk) leaves no file of that name."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with (os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="")) as stream:
             write(stream)
+            stream.flush()
+            os.fsync(stream.fileno())  # a full disk may only say so here (delayed allocation)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; results are ordinary files
@@ -83,7 +87,7 @@ def write_run(out: Path, result: Result) -> None:
     atomic_write(out / "summary.json", lambda s: json.dump(summary(result), s, indent=2))
 
 
-def write_failure(out: Path, message: str, partial: Result | None) -> None:
+def write_partial(out: Path, partial: Result | None) -> None:
+    """``result.partial.csv``: the rows a failed run recorded, if any."""
     if partial is not None and len(partial.time):
         write_csv(out / "result.partial.csv", partial)
-    atomic_write(out / "failure.txt", lambda s: s.write(message + "\n"))

@@ -32,6 +32,7 @@ import numpy as np
 from insfmu import ssp
 from insfmu.batch import run_lanes, run_seeds
 from insfmu.campaign import FigureReducer
+from insfmu.outfolder import OutputError, OutputFolder, check_outcome
 from insfmu.results import atomic_write
 from insfmu.scenario import Scenario
 
@@ -572,8 +573,11 @@ def run_in_jobs(names: list[str], jobs: int, argv: list[str], out: Path, folder:
                                   "--out", str(part), "--checkpoints", str(Path(out) / "cases"), "--cases", *group])
                 for group, part in zip(groups, parts) if group]
     codes = [child.wait() for child in children]
-    if any(codes):
-        raise RuntimeError(f"validation worker(s) failed with exit codes {codes}; their output is above")
+    lost = [f"{', '.join(g)} (exit code {code})" for g, code in zip([g for g in groups if g], codes) if code]
+    if lost:
+        raise RuntimeError(f"validation worker(s) failed, their output is above: {'; '.join(lost)}. The cases "
+                           f"they finished are kept in {Path(out) / 'cases'}: the same command again runs only "
+                           f"the others")
     reports = [json.loads((part / "validation.json").read_text()) for part, g in zip(parts, groups) if g]
     cases = {n: c for r in reports for n, c in r["cases"].items()}
     report = {**reports[0], "cases": {n: cases[n] for n in names}}
@@ -622,37 +626,45 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rerender", action="store_true",
                         help="run nothing: recompute the findings of OUT/validation.json and rewrite the report")
     args = parser.parse_args(argv)
-    if args.rerender:
-        report = rerender(args.out)
-        print(f"rewrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
-        return 0
-    overrides: dict[str, dict] = {}
     try:
-        chosen = select(args.cases, load_cases())
-    except ValueError as error:
+        if args.rerender:
+            check_outcome(args.out, "validation")
+            with OutputFolder(args.out, "validation runner --rerender", clear=(".*.tmp",)) as folder:
+                rerender(args.out)
+                folder.done()
+            print(f"rewrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
+            return 0
+        chosen, overrides = _settings(args)
+        with OutputFolder(args.out, f"validation runner {' '.join(args.cases or ['(all cases)'])}") as folder:
+            if args.jobs > 1:
+                report = run_in_jobs(chosen, args.jobs, argv_of(args), args.out)
+            else:
+                report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
+                                   progress=lambda text: print(text, flush=True), checkpoints=args.checkpoints)
+            folder.done()
+    except ValueError as error:  # bad input, an output folder that cannot be used (OutputError)
         print(f"error: {error}", file=sys.stderr)
         return 2
-    if args.sets:
-        reference = ssp.load(CASES / chosen[0])
-        for text in args.sets:
-            try:
-                component, parameter, value = ssp.parse_override(reference, text)
-            except ssp.SspError as error:
-                print(f"error: {error}", file=sys.stderr)
-                return 2
-            overrides.setdefault(component, {})[parameter] = value
-    if args.jobs < 1:
-        print(f"error: --jobs {args.jobs}: give at least 1", file=sys.stderr)
-        return 2
-    if args.jobs > 1:
-        report = run_in_jobs(chosen, args.jobs, argv_of(args), args.out)
-    else:
-        report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
-                           progress=lambda text: print(text, flush=True), checkpoints=args.checkpoints)
+    except RuntimeError as error:  # a worker failed: the folder is marked failed
+        print(f"error: {error}", file=sys.stderr)
+        return 1
     for f in report["findings"]:
         print(f"{f['name']}: trend {_fmt(f['trend_agrees'])}, magnitude {_fmt(f['magnitude_agrees'])}")
     print(f"wrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
     return 0
+
+
+def _settings(args) -> tuple[list[str], dict[str, dict]]:
+    """The cases and extra parameters of ``args``, checked (ValueError: what is wrong)."""
+    chosen = select(args.cases, load_cases())
+    overrides: dict[str, dict] = {}
+    reference = ssp.load(CASES / chosen[0]) if args.sets else None
+    for text in args.sets:
+        component, parameter, value = ssp.parse_override(reference, text)
+        overrides.setdefault(component, {})[parameter] = value
+    if args.jobs < 1:
+        raise ValueError(f"--jobs {args.jobs}: give at least 1")
+    return chosen, overrides
 
 
 def argv_of(args) -> list[str]:
