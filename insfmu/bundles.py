@@ -57,7 +57,10 @@ def _bundled_files(source: Path, mtime_ns: int, size: int) -> dict[str, str]:
 
 
 @lru_cache(maxsize=4096)
-def _file_digest(path: Path, mtime_ns: int) -> str | None:
+def _loaded_digest(path: Path) -> str | None:
+    """SHA-256 of the file of an imported module, read once per process: Python does not
+    import a module again when its file changes, so the first reading stands for the
+    code the process runs."""
     try:
         return hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError:
@@ -86,28 +89,28 @@ def _differs_from_loaded(inside: str, digest: str) -> Path | None:
     loaded = _loaded_copy(inside)
     if loaded is None:
         return None
-    mtime = loaded.stat().st_mtime_ns if loaded.exists() else 0
-    return None if _file_digest(loaded, mtime) == digest else loaded
+    return None if _loaded_digest(loaded) == digest else loaded
 
 
 def check(sources: list[Path]) -> None:
     """Refuse (:class:`BundleError`) the first of ``sources`` that bundles a file which
-    differs from the copy of an FMU loaded before in this process, or from the module this
-    process has imported under that name; register the others' files."""
+    differs from the module this process has imported under that name, or from the copy
+    of an FMU loaded before in this process or listed before it; if none is refused, the
+    files of all are registered as loaded."""
+    known = dict(_REGISTERED)
     for source in sources:
         files = bundled_files(source)
         for inside, digest in files.items():
-            seen = _REGISTERED.get(inside)
-            if seen is not None and seen[0] != digest:
-                raise BundleError(
-                    f"{source} and {seen[1]} bundle different copies of {inside}: one process runs one copy "
-                    f"of each module, so {source} would run {seen[1]}'s; rebuild both from one source tree "
-                    f"(make fmus) or run them in separate processes")
             loaded = _differs_from_loaded(inside, digest)
             if loaded is not None:
                 raise BundleError(
                     f"{source} bundles a copy of {inside} that differs from {loaded}, which this process has "
                     f"already imported and would run instead; rebuild the FMU from this source tree "
                     f"(make fmus) or run it in a process of its own")
-        for inside, digest in files.items():
-            _REGISTERED.setdefault(inside, (digest, Path(source)))
+            seen = known.setdefault(inside, (digest, Path(source)))
+            if seen[0] != digest:
+                raise BundleError(
+                    f"{source} and {seen[1]} bundle different copies of {inside}: one process runs one copy "
+                    f"of each module, so {source} would run {seen[1]}'s; rebuild both from one source tree "
+                    f"(make fmus) or run them in separate processes")
+    _REGISTERED.update(known)

@@ -19,7 +19,11 @@ module only carries values between the FMUs:
   recorded are read at the recorded ticks;
 * an FMI status above warning stops the run with a :class:`SimulationError` that names
   the component, the call, the time and the component's last log messages; fmi2Discard
-  (a step the FMU refused) ends the run the same way, never as a traceback.
+  (a step the FMU refused) ends the run the same way, never as a traceback;
+* a signal recorded by :func:`insfmu.interrupts.caught` ends the run between two ticks
+  with :class:`Interrupted` (the rows so far in its ``partial``);
+* an FMU is loaded only if its bundled code is the code the process runs
+  (:func:`check_fmus`, :mod:`insfmu.bundles`).
 """
 from __future__ import annotations
 
