@@ -1,0 +1,115 @@
+"""Clean faults (issue 15): SIGINT and SIGTERM stop `insfmu run` between ticks with exit
+130 / 143, result.partial.csv and a failure.txt that says where; a batch whose worker dies
+names the runs lost, marks its folder failed, and the same command again runs only those."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from insfmu import ssp
+from insfmu.results import read_csv
+
+from conftest import component, scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+BATCH_FILES = ["batch.json", "envelope_attitude.png", "envelope_position.png", "envelope_velocity.png",
+               "envelopes.csv", "runs.csv"]
+
+
+def insfmu(*argv: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "insfmu.cli", *argv], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+
+
+def wait_for(condition, seconds: float = 120.0, what: str = "") -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+@pytest.fixture
+def long_chain(test_fmus, tmp_path):
+    """Signal → Counter over 20,000 s at 5 ms: minutes of ticks, never finished here."""
+    s = scenario([component(test_fmus, "fast", "Signal", "0.005", {"omega": 0.5}, outputs=("y",)),
+                  component(test_fmus, "slow", "Counter", "1", inputs=("u",))],
+                 ["fast.y -> slow.u"], "20000", output_interval=Fraction("0.5"))
+    return ssp.save(s, tmp_path / "long")
+
+
+@pytest.mark.parametrize("number, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_a_run_between_ticks(long_chain, tmp_path, number, code):
+    """Ctrl-C was fmi2Fatal of whichever FMU stepped, and once exit 0."""
+    out = tmp_path / "out"
+    job = insfmu("run", str(long_chain), "--out", str(out))
+    wait_for(lambda: (out / "incomplete.txt").is_file(), what="the run to claim its folder")
+    time.sleep(2.0)  # into the ticks
+    job.send_signal(number)
+    _, err = job.communicate(timeout=60)
+    assert job.returncode == code, err
+    assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "result.partial.csv"]
+    failure = (out / "failure.txt").read_text()
+    found = re.match(rf"interrupted at t = ([0-9.]+) s by {signal.Signals(number).name}: every component had "
+                     r"stepped to t, the rows recorded up to then are kept", failure)
+    assert found and "fmi2Fatal" not in failure and "Traceback" not in err, failure + err
+    header, table = read_csv(out / "result.partial.csv")
+    assert header[:3] == ["time", "fast.y", "slow.n"]
+    assert 0 < table[-1, 0] <= float(found.group(1)) < 20000
+    assert np.array_equal(table[:, 0], np.arange(len(table)) * 0.5)
+    assert f"insfmu run: stopped (details in {out / 'failure.txt'})" in err
+
+
+def _children(pid: int) -> list[int]:
+    text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    return [int(p) for p in text.split()]
+
+
+def test_a_batch_that_lost_a_worker_says_which_runs_and_a_rerun_does_only_those(tmp_path):
+    """A killed batch left the previous batch's files with no failure marker."""
+    out = tmp_path / "batch"
+    argv = ["batch", "scenarios/aldebaran", "--runs", "4", "--workers", "2", "--stop-time", "40", "--out", str(out)]
+    whole = insfmu(*argv)
+    assert whole.wait(timeout=600) == 0, whole.stderr.read()
+    previous = (out / "runs.csv").read_text()
+    assert sorted(p.name for p in out.iterdir()) == BATCH_FILES
+    seed = int(previous.splitlines()[1].split(",")[1])
+
+    job = insfmu(*argv)
+    wait_for(lambda: len(_children(job.pid)) == 2, what="two campaign workers")
+    os.kill(_children(job.pid)[1], signal.SIGKILL)  # the second group: runs 2–3
+    _, err = job.communicate(timeout=600)
+    assert job.returncode == 1, err
+    lost = (f"1 of 2 campaign workers did not finish, their runs are lost: runs 2–3 (seeds {seed + 2}–{seed + 3}): "
+            f"the worker ended (killed by SIGKILL)")
+    assert lost in err and lost in (out / "failure.txt").read_text()
+    assert "the same command again runs only the lost runs" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "parts"]  # the previous batch is gone
+
+    again = insfmu(*argv)
+    _, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err
+    assert f"runs 0–1 (seeds {seed}–{seed + 1}) kept from an earlier run of this batch" in err
+    assert sorted(p.name for p in out.iterdir()) == BATCH_FILES
+    assert (out / "runs.csv").read_text() == previous  # bit for bit the uninterrupted batch
+
+
+def test_a_signal_stops_a_batch_and_names_the_runs_lost(tmp_path):
+    out = tmp_path / "batch"
+    job = insfmu("batch", "scenarios/aldebaran", "--runs", "2", "--workers", "2", "--stop-time", "600",
+                 "--out", str(out))
+    wait_for(lambda: len(_children(job.pid)) == 2, what="two campaign workers")
+    job.send_signal(signal.SIGTERM)
+    _, err = job.communicate(timeout=300)
+    assert job.returncode == 143, err
+    failure = (out / "failure.txt").read_text()
+    assert failure.startswith("interrupted by SIGTERM; 2 of 2 campaign workers did not finish, their runs are "
+                              "lost: run 0 (seed ")
+    assert "run 1 (seed " in failure and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "parts"]
