@@ -64,7 +64,7 @@ def cmd_run(args) -> int:
     from .interrupts import EXIT_CODES, caught
     from .master import Interrupted, SimulationError, check_fmus, run
     from .outfolder import OutputFolder, default_folder
-    from .results import write_run
+    from .results import estimated_csv_bytes, write_run
     from .schedule import make_schedule
     from .seeding import MAX_SEED
     from .ssp import SspError
@@ -74,10 +74,11 @@ def cmd_run(args) -> int:
             raise SspError(f"--seed {args.seed}: give an integer in [0, {MAX_SEED}] "
                            f"(the FMUs' parameter seed is an FMI Integer)")
         scenario = dataclasses.replace(scenario, seed=args.seed)
-    make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
+    schedule = make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
     check_fmus(scenario)
     out = default_folder(args.out, scenario.name)
-    with OutputFolder(out, f"insfmu run {scenario.name}") as folder, caught() as stop:
+    needs = (estimated_csv_bytes(scenario, schedule, args.jacobi), "result.csv")
+    with OutputFolder(out, f"insfmu run {scenario.name}", needs=needs) as folder, caught() as stop:
         try:
             result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None,
                          stop=stop)

@@ -6,7 +6,8 @@ simulates:
 
 * the folder must be a folder (or creatable) and writable: the lock file and the
   ``incomplete.txt`` marker are written there first, so a file, an unwritable place or a
-  full disk are refused with a message before any work;
+  full disk are refused with a message before any work (and :func:`check_free_space`
+  refuses a disk with less room than the results need);
 * the lock (``flock`` on ``.insfmu.lock``, held until the command ends and the file then
   removed; released by the system if the process dies) refuses a second command into the
   same folder;
@@ -22,7 +23,7 @@ runner's ``--rerender``) refuse a folder that holds a failure, an unfinished com
 the files of two kinds of command.
 
 Public: :class:`OutputFolder`, :class:`OutputError`, :func:`folder_name`,
-:func:`default_folder`, :func:`check_outcome`, :func:`remove_files`, :data:`OUTCOME_FILES`,
+:func:`default_folder`, :func:`check_outcome`, :func:`check_free_space`, :func:`remove_files`, :data:`OUTCOME_FILES`,
 :data:`KIND_FILES`.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ from __future__ import annotations
 import fcntl
 import os
 import re
+import shutil
 import time
 from pathlib import Path
 
@@ -70,10 +72,12 @@ class OutputFolder:
     and, with ``marks``, marked incomplete until :meth:`done` or :meth:`failed`, an
     exception that leaves the block unfinished being written as the failure. Without
     ``marks`` (``insfmu report``, which adds to a run's folder) only the lock and the
-    clearing apply."""
+    clearing apply. ``needs``: (bytes, what for) the command will write, refused before
+    anything is cleared if the disk has less room (:func:`check_free_space`)."""
 
-    def __init__(self, path: Path, command: str, clear: tuple[str, ...] = (), marks: bool = True):
-        self.path, self.command, self.marks = Path(path), command, marks
+    def __init__(self, path: Path, command: str, clear: tuple[str, ...] = (), marks: bool = True,
+                 needs: tuple[int, str] | None = None):
+        self.path, self.command, self.marks, self.needs = Path(path), command, marks, needs
         self.clear = clear or OUTCOME_FILES
         self.lock_fd: int | None = None
         self.finished = False
@@ -82,6 +86,8 @@ class OutputFolder:
         self._make()
         self._lock()
         try:
+            if self.needs is not None:
+                check_free_space(self.path, *self.needs)
             remove_files(self.path, self.clear)
             if self.marks:
                 self._write(INCOMPLETE, f"{self.command} started at {time.strftime('%Y-%m-%d %H:%M:%S %z')} "
@@ -158,6 +164,15 @@ class OutputFolder:
         except OSError as error:
             raise OutputError(f"{self.path / name}: cannot write ({error.strerror}); "
                               f"give a writable folder with free space (--out DIR)") from None
+
+
+def check_free_space(folder: Path, needed: int, what: str) -> None:
+    """Refuse (:class:`OutputError`) a ``folder`` whose disk has less than ``needed``
+    bytes free for ``what``."""
+    free = shutil.disk_usage(folder).free
+    if free < needed:
+        raise OutputError(f"{folder}: {what} needs up to {needed / 1e6:,.1f} MB and the disk has "
+                          f"{free / 1e6:,.1f} MB free; free some space or give another folder (--out DIR)")
 
 
 def _same_file(fd: int, path: Path) -> bool:

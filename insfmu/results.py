@@ -10,6 +10,7 @@ folder (:mod:`insfmu.outfolder`) holds ``failure.txt`` instead of the results.
 """
 from __future__ import annotations
 
+import fnmatch
 import json
 import os
 import platform
@@ -21,6 +22,8 @@ import numpy as np
 
 from . import __version__
 from .master import Result
+from .scenario import Scenario
+from .schedule import Schedule
 
 
 def atomic_write(path: Path, write, binary: bool = False) -> None:
@@ -40,6 +43,26 @@ def atomic_write(path: Path, write, binary: bool = False) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+#: bytes per value of result.csv at most: ``%.17g`` (sign, 17 digits, point, exponent) and a comma
+VALUE_BYTES = 25
+
+
+def estimated_csv_bytes(scenario: Scenario, schedule: Schedule, jacobi: bool = False) -> int:
+    """An upper bound of the size of ``scenario``'s ``result.csv``: rows × (columns + 1) ×
+    :data:`VALUE_BYTES`, the columns counted from the FMUs' model descriptions (the
+    outputs the scenario's record patterns match, or every output)."""
+    from .ssp import model_description
+    columns = 0
+    for component in scenario.components:
+        for v in model_description(component.source).modelVariables:
+            name = f"{component.name}.{v.name}"
+            if v.causality == "output" and v.type != "String" and (
+                    not scenario.recorded or any(fnmatch.fnmatchcase(name, p) for p in scenario.recorded)):
+                columns += 1
+    rows = len(schedule.record_ticks(max(schedule.jacobi_lags.values(), default=0) if jacobi else 0))
+    return rows * (columns + 1) * VALUE_BYTES
 
 
 def write_csv(path: Path, result: Result) -> None:
