@@ -16,8 +16,9 @@ the truth and navigation outputs of all lanes into the errors of
   tick block by tick block.
 
 So what stays in memory is the state of the lanes and a few numbers per run; the disk
-holds rows × runs × 14 float32 (the full mission at 1000 runs: 0.4 GB) until the
-envelopes are written, then it is deleted.
+holds rows × runs × 14 float32 (the full mission at 1000 runs: 0.4 GB; in the output
+folder's ``parts/``, else a temporary folder) until the envelopes are written, then it is
+deleted.
 
 Given an output folder, the campaign claims it (:mod:`insfmu.outfolder`) and keeps each
 finished group's part in ``parts/`` until the end: a worker that dies is reported with the
@@ -41,7 +42,7 @@ import subprocess
 import sys
 import tempfile
 import time as wallclock
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -155,7 +156,7 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
     if show_progress:
         from .cli import Progress
         progress = Progress()
-    observers = [reducer] if stop is None else [reducer, _Stopper(stop, seeds)]
+    observers = [reducer] if stop is None else [reducer, _Stopper(stop)]
     timings = run_lanes(scenario, seeds, observers, progress=progress)
     envelope.flush()
     isa = _isa(scenario)
@@ -176,8 +177,8 @@ class _Stopper:
     """An observer of :func:`insfmu.batch.run_lanes` that stops the lanes at the first
     recorded tick after ``stop``'s signal."""
 
-    def __init__(self, stop: StopRequest, seeds: Sequence[int]):
-        self.stop, self.seeds = stop, seeds
+    def __init__(self, stop: StopRequest):
+        self.stop = stop
 
     def record(self, row: int, time: float, lanes) -> None:
         if self.stop.signal:
@@ -195,7 +196,6 @@ class Campaign:
     wall_time: float
     worker_timings: list[dict]           #: per worker: wall_time, startup_time, peak_memory_mib, ...
     imu_samples: int                     #: IMU samples stepped over all runs
-    kept: list[int] = field(default_factory=list)  #: seeds whose runs came from an earlier, stopped run
 
     def summary(self) -> dict:
         """Distributions over the runs of the figures (max, 95th percentile, median) and
@@ -244,7 +244,8 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
         finally:
             shutil.rmtree(folder, ignore_errors=True)
     out = Path(out)
-    with OutputFolder(out, f"insfmu batch {scenario.name}") as claimed:
+    needs = (_estimated_bytes(scenario, len(seeds)), "the batch (its envelope parts and files)")
+    with OutputFolder(out, f"insfmu batch {scenario.name}", needs=needs) as claimed:
         try:
             campaign = _campaign(scenario, seeds, workers, out / PARTS, progress, stop)
         except LostRuns as error:
@@ -256,8 +257,17 @@ def run_campaign(scenario: Scenario, runs: int, seed: int | None = None, workers
     return campaign
 
 
+def _estimated_bytes(scenario: Scenario, runs: int) -> int:
+    """An upper bound of what a campaign writes: the envelope parts (float32 per recorded
+    row, run and quantity) and envelopes.csv (25 bytes per value)."""
+    rows = len(make_schedule(scenario).record_ticks())
+    return rows * runs * len(ENVELOPE) * 4 + rows * (1 + len(ENVELOPE) * len(PERCENTILES)) * 25
+
+
 #: the subfolder of a campaign's output folder that holds its finished groups' parts
 PARTS = "parts"
+#: a worker's exit code for a scenario the batch engine refuses (BatchError)
+BAD_INPUT = 2
 
 
 def _campaign(scenario: Scenario, seeds: list[int], workers: int, parts: Path, progress: bool,
@@ -292,7 +302,7 @@ def _campaign(scenario: Scenario, seeds: list[int], workers: int, parts: Path, p
                     schedule.times()[schedule.record_ticks()],
                     envelopes, wallclock.perf_counter() - started,
                     [part["timings"] for part in results],
-                    len(seeds) * schedule.step_count(_imu_component(scenario, schedule)), kept)
+                    len(seeds) * schedule.step_count(_imu_component(scenario, schedule)))
 
 
 def _group_key(scenario: Scenario, seeds: list[int]) -> str:
@@ -339,6 +349,9 @@ def _in_processes(scenario: Scenario, groups, keys, parts: Path, seeds: list[int
             for _, _, job in jobs:
                 job.terminate()
         wallclock.sleep(0.1)
+    refused = [_tail(parts / f"{key}.log") for _, key, job in jobs if job.returncode == BAD_INPUT]
+    if refused:  # the same for every group: the scenario cannot be batched
+        raise BatchError(refused[0])
     lost = [f"{_runs_text(group, seeds)}: {_ended(job.returncode, parts / f'{key}.log')}"
             for group, key, job in jobs if not (parts / f"{key}.result").is_file()]
     if lost:
@@ -352,8 +365,13 @@ def _in_processes(scenario: Scenario, groups, keys, parts: Path, seeds: list[int
 def _ended(code: int, log: Path) -> str:
     """How a worker ended: its exit code or signal, and the last lines it wrote."""
     how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exit code {code}"
-    tail = log.read_text(errors="replace").strip().splitlines()[-3:] if log.is_file() else []
-    return f"the worker ended ({how})" + (": " + " | ".join(tail) if tail else "")
+    tail = _tail(log)
+    return f"the worker ended ({how})" + (f": {tail}" if tail else "")
+
+
+def _tail(log: Path) -> str:
+    """The last lines a worker wrote to standard error, joined by `` | ``."""
+    return " | ".join(log.read_text(errors="replace").strip().splitlines()[-3:]) if log.is_file() else ""
 
 
 def _worker(spec: Path) -> None:
@@ -365,7 +383,7 @@ def _worker(spec: Path) -> None:
     except BatchError as error:
         sys.stderr.write(f"{error}\n")
         sys.stderr.flush()
-        os._exit(1)
+        os._exit(BAD_INPUT)
     atomic_write(spec.with_suffix(".result"), lambda s: pickle.dump(result, s), binary=True)
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ssp
-from .master import run
+from .master import SimulationError, run
 from .outfolder import FAILURE, INCOMPLETE, OutputError, OutputFolder, check_outcome
 from .results import read_csv, write_csv
 
@@ -69,7 +69,10 @@ def simulate(case: Case, fmus: Path | None = None, overrides: dict | None = None
     if fmus is not None:
         scenario = dataclasses.replace(scenario, components=tuple(
             dataclasses.replace(c, source=Path(fmus) / c.source.name) for c in scenario.components))
-    return run(dataclasses.replace(scenario, stop_time=case.stop_time))
+    try:
+        return run(dataclasses.replace(scenario, stop_time=case.stop_time))
+    except SimulationError as error:
+        raise SimulationError(f"regression case {case.name}: {error}", error.partial) from None
 
 
 def compare(case: Case, columns: list[str], table: np.ndarray, reference: Path) -> list[str]:

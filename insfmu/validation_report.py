@@ -648,6 +648,9 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as error:  # a worker failed: the folder is marked failed
         print(f"error: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # the batch engine has no FMU: safe to stop anywhere; the folder is marked failed
+        print(f"error: interrupted; the finished cases are kept in {args.out / 'cases'}", file=sys.stderr)
+        return 130
     for f in report["findings"]:
         print(f"{f['name']}: trend {_fmt(f['trend_agrees'])}, magnitude {_fmt(f['magnitude_agrees'])}")
     print(f"wrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
