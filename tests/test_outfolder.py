@@ -8,19 +8,23 @@ import dataclasses
 import errno
 import json
 import os
+import re
+from collections import namedtuple
 from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from insfmu import master, outfolder, regression, results, ssp, validation_report
+from insfmu import campaign, master, outfolder, regression, results, ssp, validation_report
 from insfmu.cli import main
 from insfmu.outfolder import OutputError, OutputFolder, check_outcome, folder_name
 
 from conftest import component, scenario
 
+ROOT = Path(__file__).resolve().parent.parent
 RUN_FILES = ["result.csv", "summary.json"]
+shutil_usage = namedtuple("usage", "total used free")
 FAILED_FILES = ["failure.txt", "result.partial.csv"]
 
 
@@ -222,3 +226,23 @@ def test_validation_runner_claims_its_folder_before_it_runs(tmp_path, capsys, mo
     (out / "failure.txt").write_text("validation worker(s) failed")
     assert validation_report.main(["--out", str(out), "--rerender"]) == 2
     assert "holds a failed run (failure.txt: validation worker(s) failed)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["run", "batch"])
+def test_a_disk_without_room_for_the_results_is_refused_before_the_simulation(chain, tmp_path, capsys,
+                                                                             monkeypatch, command):
+    """A full disk: the whole simulation ran, then a traceback, and the work was lost."""
+    good, _ = chain
+    monkeypatch.setattr(outfolder.shutil, "disk_usage", lambda path: shutil_usage(total=10**9, used=10**9 - 1000,
+                                                                                  free=1000))
+    no_simulation(monkeypatch)
+    monkeypatch.setattr(campaign, "run_lanes", lambda *a, **k: pytest.fail("the batch ran"))
+    out = tmp_path / "out"
+    scenario_path = str(good) if command == "run" else str(ROOT / "scenarios" / "aldebaran")
+    argv = [command, scenario_path, "--out", str(out)] + (["--runs", "2", "--stop-time", "10"] if command == "batch" else [])
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    what = "result.csv" if command == "run" else "the batch (its envelope parts and files)"
+    assert re.search(rf"insfmu {command}: {re.escape(str(out))}: {re.escape(what)} needs up to [0-9.,]+ MB and the "
+                     r"disk has 0.0 MB free; free some space", err), err
+    assert names(out) == []
