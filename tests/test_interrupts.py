@@ -1,6 +1,7 @@
 """Clean faults (issue 15): SIGINT and SIGTERM stop `insfmu run` between ticks with exit
 130 / 143, result.partial.csv and a failure.txt that says where; a batch whose worker dies
 names the runs lost, marks its folder failed, and the same command again runs only those."""
+import dataclasses
 import os
 import re
 import signal
@@ -113,3 +114,36 @@ def test_a_signal_stops_a_batch_and_names_the_runs_lost(tmp_path):
                               "lost: run 0 (seed ")
     assert "run 1 (seed " in failure and "Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "parts"]
+
+
+def test_a_signal_stops_a_batch_in_this_process_at_a_recorded_tick(tmp_path):
+    """One worker runs in the calling process: it stops at the first recorded tick after
+    the signal, the folder marked failed with the run lost."""
+    from insfmu.campaign import LostRuns, run_campaign
+    from insfmu.interrupts import StopRequest
+    short = dataclasses.replace(ssp.load(ROOT / "scenarios" / "aldebaran"), stop_time=Fraction(2))
+    stop = StopRequest()
+    stop.signal = signal.SIGINT
+    out = tmp_path / "batch"
+    with pytest.raises(LostRuns) as raised:
+        run_campaign(short, 1, workers=1, out=out, stop=stop)
+    message = (f"interrupted at t = 0 s by SIGINT: run 0 (seed {short.seed}) lost; the same command again runs "
+               "them")
+    assert str(raised.value) == message and raised.value.signal == signal.SIGINT
+    assert (out / "failure.txt").read_text() == message + "\n"
+    assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "parts"]
+
+
+def test_a_second_run_into_the_folder_of_a_running_one_is_refused(long_chain, tmp_path):
+    """Two runs into one folder both exited 0 and one result was lost."""
+    out = tmp_path / "out"
+    first = insfmu("run", str(long_chain), "--out", str(out))
+    wait_for(lambda: (out / "incomplete.txt").is_file(), what="the first run to claim its folder")
+    second = insfmu("run", str(long_chain), "--out", str(out))
+    _, err = second.communicate(timeout=60)
+    assert second.returncode == 2
+    assert f"insfmu run: {out}: insfmu run test (pid {first.pid}) is writing into this folder" in err
+    first.send_signal(signal.SIGINT)
+    assert first.wait(timeout=60) == 130  # the first run's outcome alone (rows, if it had recorded any)
+    assert {p.name for p in out.iterdir()} - {"result.partial.csv"} == {"failure.txt"}
+    assert (out / "failure.txt").read_text().startswith("interrupted at t = ")
