@@ -3,7 +3,9 @@
 names the runs lost, marks its folder failed, and the same command again runs only those."""
 import dataclasses
 import os
+import pty
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -45,16 +47,38 @@ def long_chain(test_fmus, tmp_path):
     return ssp.save(s, tmp_path / "long")
 
 
+def read_terminal(fd: int, until, seconds: float = 120.0) -> str:
+    """What a process wrote to the terminal ``fd``, read until ``until(text)`` or its end."""
+    text, deadline = b"", time.monotonic() + seconds
+    while not until(text.decode(errors="replace")):
+        assert time.monotonic() < deadline, f"timed out; the terminal showed {text[-300:]!r}"
+        if select.select([fd], [], [], 0.1)[0]:
+            try:
+                chunk = os.read(fd, 4096)
+            except OSError:  # EIO: the process closed the terminal
+                break
+            if not chunk:
+                break
+            text += chunk
+    return text.decode(errors="replace")
+
+
 @pytest.mark.parametrize("number, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_stops_a_run_between_ticks(long_chain, tmp_path, number, code):
-    """Ctrl-C was fmi2Fatal of whichever FMU stepped, and once exit 0."""
+    """Ctrl-C was fmi2Fatal of whichever FMU stepped, and once exit 0. The run's standard
+    error is a terminal, so that its progress bar says when it is in the ticks."""
     out = tmp_path / "out"
-    job = insfmu("run", str(long_chain), "--out", str(out))
-    wait_for(lambda: (out / "incomplete.txt").is_file(), what="the run to claim its folder")
-    time.sleep(2.0)  # into the ticks
-    job.send_signal(number)
-    _, err = job.communicate(timeout=60)
-    assert job.returncode == code, err
+    terminal, child = pty.openpty()
+    job = subprocess.Popen([sys.executable, "-m", "insfmu.cli", "run", str(long_chain), "--out", str(out)],
+                           stdout=subprocess.PIPE, stderr=child, text=True, cwd=ROOT)
+    os.close(child)
+    try:
+        read_terminal(terminal, lambda text: re.search(r"\]\s+[1-9]\d* %", text))  # 1 % of the ticks done
+        job.send_signal(number)
+        err = read_terminal(terminal, lambda text: False)
+    finally:
+        os.close(terminal)
+    assert job.wait(timeout=60) == code, err
     assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "result.partial.csv"]
     failure = (out / "failure.txt").read_text()
     found = re.match(rf"interrupted at t = ([0-9.]+) s by {signal.Signals(number).name}: every component had "
@@ -62,7 +86,7 @@ def test_a_signal_stops_a_run_between_ticks(long_chain, tmp_path, number, code):
     assert found and "fmi2Fatal" not in failure and "Traceback" not in err, failure + err
     header, table = read_csv(out / "result.partial.csv")
     assert header[:3] == ["time", "fast.y", "slow.n"]
-    assert 0 < table[-1, 0] <= float(found.group(1)) < 20000
+    assert 200 <= table[-1, 0] <= float(found.group(1)) < 20000  # past 1 % of the run
     assert np.array_equal(table[:, 0], np.arange(len(table)) * 0.5)
     assert f"insfmu run: stopped (details in {out / 'failure.txt'})" in err
 
