@@ -12,6 +12,15 @@ references deliberately and prints what changed.
 
 The references are the project's own earlier output: they catch unintended change, they
 are not a check of the physics (the physics tests compare with independent results).
+
+Across machines: a reference is compared to a tolerance, never bit for bit. Another CPU
+may give other last bits of transcendental functions (numpy dispatches them to SIMD
+variants by CPU, glibc's libm to FMA variants, OpenBLAS its kernels), an ulp-level
+difference inside the chain; the tolerances (``1e-9 + 1e-9·|x|``, the truth's
+``1e-9 + 1e-12·|x|``, event counters exact) are some 30 times the change that 4 ulp of one
+input make over each window (``tests/test_regression.py``), while a change of the model
+(a shock 0.1 m/s larger) shows at once. Integer outputs (fix and update counters) depend
+only on the tick grid, which is integer arithmetic.
 """
 from __future__ import annotations
 
@@ -25,7 +34,8 @@ from pathlib import Path
 import numpy as np
 
 from . import ssp
-from .master import run
+from .master import SimulationError, run
+from .outfolder import FAILURE, INCOMPLETE, OutputError, OutputFolder, check_outcome
 from .results import read_csv, write_csv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -59,7 +69,10 @@ def simulate(case: Case, fmus: Path | None = None, overrides: dict | None = None
     if fmus is not None:
         scenario = dataclasses.replace(scenario, components=tuple(
             dataclasses.replace(c, source=Path(fmus) / c.source.name) for c in scenario.components))
-    return run(dataclasses.replace(scenario, stop_time=case.stop_time))
+    try:
+        return run(dataclasses.replace(scenario, stop_time=case.stop_time))
+    except SimulationError as error:
+        raise SimulationError(f"regression case {case.name}: {error}", error.partial) from None
 
 
 def compare(case: Case, columns: list[str], table: np.ndarray, reference: Path) -> list[str]:
@@ -84,8 +97,29 @@ def compare(case: Case, columns: list[str], table: np.ndarray, reference: Path) 
     return problems
 
 
+class RegressionError(ValueError):
+    """A reference folder that cannot be compared with: the message says why."""
+
+
+def check_references(folder: Path = REFERENCE) -> None:
+    """Refuse a reference folder that is not one whole set: a failed or unfinished
+    ``--update`` (:func:`insfmu.outfolder.check_outcome`), a case without its reference or
+    a reference without its case."""
+    try:
+        check_outcome(folder, "reference")
+    except OutputError as error:
+        raise RegressionError(str(error)) from None
+    names = {case.name for case in cases(folder)}
+    found = {path.stem for path in Path(folder).glob("*.csv")}
+    if names != found:
+        raise RegressionError(f"{folder}: the references do not match cases.json: cases without a reference "
+                             f"{sorted(names - found)}, references without a case {sorted(found - names)}; "
+                             f"write them with insfmu regress --update")
+
+
 def check(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
     """Re-run every case; the messages of what differs (empty: all as referenced)."""
+    check_references(folder)
     problems = []
     for case in cases(folder):
         result = simulate(case, fmus)
@@ -95,17 +129,22 @@ def check(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
 
 
 def update(fmus: Path | None = None, folder: Path = REFERENCE) -> list[str]:
-    """Rewrite every reference; returns what changed, per case."""
+    """Rewrite every reference; returns what changed, per case. Every case is run before
+    any reference is written, so a failing case leaves all of them as they were; the
+    writing holds the folder (:class:`insfmu.outfolder.OutputFolder`), so that a failure
+    there marks it failed."""
+    results = {case.name: simulate(case, fmus) for case in cases(folder)}
     changes = []
     for case in cases(folder):
-        result = simulate(case, fmus)
-        path = folder / f"{case.name}.csv"
+        result, path = results[case.name], folder / f"{case.name}.csv"
         if path.exists():
             table = np.column_stack([result.time, result.values])
             found = compare(case, ["time", *result.columns], table, path)
             changes += found or [f"{case.name}: unchanged within its tolerances"]
         else:
             changes.append(f"{case.name}: new reference")
-        write_csv(path, result)
+    with OutputFolder(folder, "insfmu regress --update", clear=(".*.tmp", FAILURE, INCOMPLETE)) as claimed:
+        for name, result in results.items():
+            write_csv(folder / f"{name}.csv", result)
+        claimed.done()
     return changes
-
