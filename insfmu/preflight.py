@@ -26,8 +26,6 @@ Public: :func:`check_bound`, :func:`check_override`, :func:`check`, :func:`estim
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 
 from . import ssp
@@ -52,8 +50,6 @@ BATCH_SECONDS_PER_LANE_SAMPLE = 1.2e-6
 #: memory of the batch engine per worker and per run [bytes] (BENCHMARKS.md: 505 MiB per
 #: worker at 500 runs, 200 MiB at one)
 BATCH_BASE_BYTES, BATCH_LANE_BYTES = 256 * 2**20, 2**20
-#: the batch's envelope quantities per run and recorded tick (float32 on disk)
-ENVELOPE_QUANTITIES = 14
 #: the master's memory per tick [bytes]: the tick times as an array (8) and as a list of
 #: floats (8 + 24), the recording flags as an array and a list (1 + 8), rounded up
 MASTER_BYTES_PER_TICK = 56
@@ -153,18 +149,17 @@ def build_blocks(scenario: Scenario) -> None:
 
 @dataclass(frozen=True)
 class Estimate:
-    """What a run (or a batch of ``runs``) is estimated to need: ``memory`` [bytes, peak],
-    ``scratch`` [bytes on the temporary folder's disk] and ``seconds`` of wall time; ``runs``
-    None for a run through the FMUs."""
+    """What a run (or a batch of ``runs``) is estimated to need: ``memory`` [bytes, peak]
+    and ``seconds`` of wall time; ``runs`` None for a run through the FMUs. (The disk its
+    results need is checked where they go: :class:`insfmu.outfolder.OutputFolder`.)"""
 
     runs: int | None
     memory: float
-    scratch: float
     seconds: float
 
     def refuse_above_limits(self, scenario: Scenario) -> None:
         """:class:`SspError` if the estimate is above a limit: :data:`MEMORY_FRACTION` of
-        the physical memory, the free space of the temporary folder, :data:`WALL_TIME_LIMIT`."""
+        the physical memory, :data:`WALL_TIME_LIMIT`."""
         what = f"{scenario.origin or scenario.name}: {float(scenario.stop_time - scenario.start_time):g} s" + \
             (f" × {self.runs} runs" if self.runs is not None else "")
         memory = MEMORY_FRACTION * _physical_memory()
@@ -172,10 +167,6 @@ class Estimate:
             raise ssp.SspError(f"{what} would need about {self.memory / 2**30:.3g} GiB of memory; the limit is "
                                f"{memory / 2**30:.3g} GiB ({MEMORY_FRACTION:.0%} of this machine's): shorten the "
                                f"stop time, record less (outputInterval, Record) or run fewer runs")
-        free = shutil.disk_usage(tempfile.gettempdir()).free
-        if self.scratch > free:
-            raise ssp.SspError(f"{what} would need about {self.scratch / 2**30:.3g} GiB in {tempfile.gettempdir()}; "
-                               f"{free / 2**30:.3g} GiB are free")
         if self.seconds > WALL_TIME_LIMIT:
             raise ssp.SspError(f"{what} would take about {self.seconds / 86400:.3g} days; the limit is "
                                f"{WALL_TIME_LIMIT / 86400:g} days: shorten the stop time or run fewer runs")
@@ -186,23 +177,22 @@ def _physical_memory() -> float:
 
 
 def estimate(scenario: Scenario, runs: int | None = None, workers: int = 1) -> Estimate:
-    """The memory, scratch space and wall time of ``scenario``, from its schedule: through
-    the FMUs (``runs`` None) the tick times, the recorded rows × columns
-    (twice: the result copies them) and a doStep cost; on the batch engine ``workers``
-    processes of :data:`BATCH_BASE_BYTES` + :data:`BATCH_LANE_BYTES` per run, the float32
-    envelope file and a cost per run and IMU sample."""
+    """The memory and wall time of ``scenario``, from its schedule: through the FMUs
+    (``runs`` None) the tick times, the recorded rows × columns (twice: the result copies
+    them) and a doStep cost; on the batch engine ``workers`` processes of
+    :data:`BATCH_BASE_BYTES` + :data:`BATCH_LANE_BYTES` per run and a cost per run and
+    IMU sample."""
     schedule = make_schedule(scenario)
     rows = schedule.n_ticks // schedule.record_every + 2
     if runs is None:
         steps = sum(schedule.step_count(name) for name in schedule.periods)
         columns = _recorded_columns(scenario)
         memory = MASTER_BYTES_PER_TICK * (schedule.n_ticks + 1) + 8.0 * 2 * rows * (columns + 1)
-        return Estimate(None, memory, 0.0, MASTER_SECONDS_PER_STEP * steps)
+        return Estimate(None, memory, MASTER_SECONDS_PER_STEP * steps)
     per_worker = -(-runs // max(1, workers))
     memory = max(1, workers) * (BATCH_BASE_BYTES + BATCH_LANE_BYTES * per_worker) + 8.0 * (schedule.n_ticks + 1)
     samples = max(schedule.step_count(name) for name in schedule.periods)
-    return Estimate(runs, memory, 4.0 * ENVELOPE_QUANTITIES * rows * runs,
-                    BATCH_SECONDS_PER_LANE_SAMPLE * samples * per_worker)
+    return Estimate(runs, memory, BATCH_SECONDS_PER_LANE_SAMPLE * samples * per_worker)
 
 
 def _recorded_columns(scenario: Scenario) -> int:

@@ -61,7 +61,7 @@ def estimated_csv_bytes(scenario: Scenario, schedule: Schedule, jacobi: bool = F
             if v.causality == "output" and v.type != "String" and (
                     not scenario.recorded or any(fnmatch.fnmatchcase(name, p) for p in scenario.recorded)):
                 columns += 1
-    rows = len(schedule.record_ticks(max(schedule.jacobi_lags.values(), default=0) if jacobi else 0))
+    rows = len(schedule.record_ticks(max(schedule.epoch_lags(jacobi).values(), default=0)))  # at most
     return rows * (columns + 1) * VALUE_BYTES
 
 

@@ -40,7 +40,7 @@ def test_two_fmus_with_different_copies_of_a_module_are_refused(test_fmus, tmp_p
     signal = changed_copy(test_fmus / "Signal.fmu", tmp_path / "a", module, "GAIN = 1\n")
     counter = changed_copy(test_fmus / "Counter.fmu", tmp_path / "b", module, "GAIN = 2\n")
     out = tmp_path / "out"
-    assert main(["run", str(chain(signal, counter, tmp_path, "s")), "--out", str(out)]) == 2
+    assert main(["run", str(chain(signal, counter, tmp_path, "s")), "--out", str(out), "--allow-outside-sources"]) == 2
     err = capsys.readouterr().err
     first, second = sorted([signal, counter])
     assert (f"insfmu run: {second} and {first} bundle different copies of {module}: one process runs one copy of "
@@ -52,7 +52,7 @@ def test_an_fmu_whose_copy_differs_from_an_imported_module_is_refused(test_fmus,
     changed = changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/units.py",
                            Path(insfmu.units.__file__).read_text() + "# changed\n")
     assert main(["run", str(chain(changed, test_fmus / "Counter.fmu", tmp_path, "s")), "--out",
-                 str(tmp_path / "out")]) == 2
+                 str(tmp_path / "out"), "--allow-outside-sources"]) == 2
     assert (f"{changed} bundles a copy of insfmu/units.py that differs from {insfmu.units.__file__}, which this "
             f"process has already imported and would run instead") in capsys.readouterr().err
 
