@@ -53,6 +53,22 @@ def test_a_good_replay_file_passes(product_fmus, tmp_path, capsys):
     assert main(["validate", str(replay_scenario(product_fmus, tmp_path, GOOD))]) == 0, capsys.readouterr().err
 
 
+def test_replay_data_shorter_than_the_run_is_refused_and_data_up_to_the_stop_runs(product_fmus, tmp_path, capsys):
+    """Data over 0–6.3 s: a 12 s run is refused before it starts (it failed at 6.3 s); a run
+    to 6.3 s, whose last step ends at 6.2 + 0.1 = 6.300000000000001 s, past the data by a
+    rounding error, runs to its end."""
+    import math
+    r, w = 7e6, 1e-3   # a circle (a straight line has no attitude of its velocity frame)
+    turning = [HEADER] + [f"{0.7 * k:.1f},{r * math.cos(w * 0.7 * k)},{r * math.sin(w * 0.7 * k)},0,"
+                          f"{-r * w * math.sin(w * 0.7 * k)},{r * w * math.cos(w * 0.7 * k)},0" for k in range(10)]
+    folder = replay_scenario(product_fmus, tmp_path, turning)
+    assert main(["validate", str(folder), "--stop-time", "12"]) == 2
+    assert (f"the replay file {tmp_path / 'flight.csv'} covers [0.0, 6.3] s, the run [0.0, 12.0] s: give data over "
+            f"the whole run or a stop time within it") in capsys.readouterr().err
+    assert main(["run", str(folder), "--stop-time", "6.3", "--out", str(tmp_path / "out")]) == 0, \
+        capsys.readouterr().err
+
+
 @pytest.mark.parametrize("assignment, message", [
     ("Trajectory.t_stage1_end=1", "ValueError: Aldebaran phase times must satisfy t_stage1_start < t_stage1_end"),
     ("Gnss.latency=5", "ValueError: gnss parameter latency=5.0 s: valid latencies are 0 <= latency < fix_interval"),

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from insfmu.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
 from insfmu.earth import GRAVITY_ORDERS
 from insfmu.ports import Port, PortArrays, Ports
@@ -176,6 +178,13 @@ class TrajectoryPorts(Ports):
         self.out = PortArrays(self.outputs, n_runs)
         # the block writes its rows (outputs in this order, then t) into the flat array
         self.block = TrajectoryBlock(parameters, n_runs=n_runs, row=self.out.flat[float])
+        motion = self.block.motion
+        first = getattr(motion, "t_start", -np.inf)
+        if start_time < first or (stop_time is not None and stop_time > motion.t_end * (1 + 1e-12)):
+            source = f"the replay file {motion.path}" if hasattr(motion, "path") else f"the motion {parameters['motion']!r}"
+            raise ValueError(f"Trajectory: {source} covers [{first!r}, {motion.t_end!r}] s, the run "
+                             f"[{start_time!r}, {stop_time!r}] s: give data over the whole run or a stop time "
+                             f"within it")
         self.start_time = start_time
         self.views = self.out.views
 

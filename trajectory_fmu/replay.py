@@ -45,6 +45,10 @@ MIN_ROWS = 4
 QUATERNION_NORM_TOLERANCE = 1e-3
 
 
+#: relative distance beyond the data's ends still taken as the end (the epochs' rounding)
+END_TOLERANCE = 1e-12
+
+
 class ReplayFileError(ValueError):
     """A replay file that cannot be used; the message says where, what and what is valid."""
 
@@ -122,7 +126,7 @@ class Replay(Motion):
         self.path = Path(path)
         columns = read_replay_csv(self.path)
         self.times = columns["time"]
-        self.t_end = float(self.times[-1])
+        self.t_start, self.t_end = float(self.times[0]), float(self.times[-1])
         self.position = CubicSpline(self.times, np.stack([columns[k] for k in "xyz"], -1))
         self.velocity = CubicSpline(self.times, np.stack([columns[k] for k in ("vx", "vy", "vz")], -1))
         self.attitude = None
@@ -134,7 +138,9 @@ class Replay(Motion):
     def evaluate(self, t):
         t = run_times(t, self.n_runs)
         flat = t.reshape(-1)
-        outside = (flat < self.times[0]) | (flat > self.times[-1])
+        # the master's step ends carry a rounding error: within END_TOLERANCE of an end is on it
+        slack = END_TOLERANCE * max(1.0, abs(self.t_end))
+        outside = (flat < self.times[0] - slack) | (flat > self.t_end + slack)
         if np.any(outside):
             raise ValueError(f"{self.path}: time {float(flat[outside][0])!r} is outside the replay data "
                              f"[{float(self.times[0])!r}, {float(self.times[-1])!r}]")
