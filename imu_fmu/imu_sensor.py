@@ -10,8 +10,8 @@ A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mo
 :func:`_step`, that loops over the runs with scalar arithmetic (the same machine code for
 one run, the FMU, and a thousand, the batch engine) and writes the outputs in place into a
 :class:`insfmu.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
-copies values in and out. Its arguments are few arrays (numba's dispatch costs some 60 ns per
-array at one run): the epoch, the three inputs, the coefficient bank, and packed arrays of
+copies values in and out. Its arguments are few arrays (numba's dispatch costs per array
+argument at one run): the epoch, the three inputs, the coefficient bank, and packed arrays of
 switches and counters, of the block's values and of each run's (layouts: the module's
 constants); it checks the epochs itself and returns a status, from which the block raises
 the errors. It reads the noise draws from one array holding the next few hundred samples'

@@ -1,9 +1,9 @@
 """Compiled kernels: :func:`kernel`, numba's ``@njit`` as insfmu uses it.
 
-A block's per-step arithmetic on 3-vectors costs about 1 µs per numpy call at one run,
-some 300 calls per tick for the chain (BENCHMARKS.md); a kernel that loops over the run
-axis does the same arithmetic in a few µs for one run and keeps numpy's speed for a
-thousand. Every block runs its kernels for any number of runs, so an FMU (one run) and a
+A block's per-step arithmetic on 3-vectors as numpy calls costs a call's overhead each,
+hundreds of calls per tick for the chain at one run (BENCHMARKS.md); a kernel that loops
+over the run axis does the same arithmetic at compiled speed for one run and keeps
+numpy's speed for a thousand. Every block runs its kernels for any number of runs, so an FMU (one run) and a
 batch lane run the same machine code.
 
 * ``error_model="numpy"``: a division by zero gives inf/nan as in numpy, not an exception;

@@ -48,6 +48,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2Boolean, fmi2CallbackAllocateMemor
 from fmpy.logging import addLoggerProxy
 
 from . import bundles, scratch
+from .fmi_calls import bare_function
 from .interrupts import StopRequest
 from .scenario import Component, Scenario, recorded_outputs
 from .schedule import Schedule, make_schedule
@@ -167,7 +168,6 @@ class _Instance:
         self.inputs: dict[str, _Buffer] = {}
         #: the inputs gathered from several sources: (to, from) byte views, one per run
         self.transfers: list[tuple[memoryview, memoryview]] = []
-        self.functions = self.fmu._functions
         self.reads: list[_Buffer] = []  # set by _wire
         self.writes: list[_Buffer] = []
         # the hot calls (bind_calls): (buffer, function, its arguments) and fmi2DoStep's
@@ -237,13 +237,12 @@ class _Instance:
         self._read(self.recorded_only.values(), time)
 
     def bind_calls(self) -> None:
-        """The loop's FMI calls, once the instance exists: fmpy's functions of the FMU
-        without their ``argtypes``, with ctypes arguments built once (``argtypes`` convert
-        every argument at every call: 780 against 390 ns a call here, BENCHMARKS.md)."""
+        """The loop's FMI calls, once the instance exists: the FMU's bare C functions
+        (:func:`insfmu.fmi_calls.bare_function`) with ctypes arguments built once."""
         component = ctypes.c_void_p(self.fmu.component)
 
         def bare(name):
-            return self.fmu.dll._FuncPtr(ctypes.cast(self.functions[name], ctypes.c_void_p).value)
+            return bare_function(self.fmu, name)
 
         self.read_calls = [(b, bare(b.get_name), (component, b.vr, ctypes.c_size_t(b.n), b.raw)) for b in self.reads]
         self.write_calls = [(b, bare(b.set_name), (component, b.vr, ctypes.c_size_t(b.n), b.raw)) for b in self.writes]
@@ -275,8 +274,8 @@ class _Instance:
         for to, of in self.transfers:
             to[:] = of
         for buffer, function, arguments in self.write_calls:
-            # an FMU keeps its inputs: values set already need not cross again (a bytes copy
-            # compares in 120 ns, faster than comparing two memoryviews without one: 190 ns)
+            # an FMU keeps its inputs: values set already need not cross again (comparing a
+            # bytes copy is cheaper than comparing two memoryviews: BENCHMARKS.md)
             now = bytes(buffer.raw)
             if now != buffer.sent:
                 status = function(*arguments)
@@ -410,7 +409,7 @@ def _wire(scenario: Scenario, instances: dict[str, _Instance], recorded: list[tu
     destination's order. So the inputs of one type that come from one source are a slice
     of its output buffer, which the input buffer aliases; where they come from several,
     each run from one source is one copy between byte views (a memoryview slice
-    assignment: 130 against 400 ns for ``ctypes.memmove``)."""
+    assignment, cheaper than ``ctypes.memmove``: BENCHMARKS.md)."""
     def kind(component: str, variable: str) -> str:
         return instances[component].variables[variable].type
 

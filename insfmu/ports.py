@@ -138,7 +138,7 @@ def flat_inputs(inputs: Mapping[str, np.ndarray], ports: Mapping[str, Port]) -> 
     """The flat arrays (kind → (N, n)) that ``inputs`` are the views of, when they are the
     :class:`PortViews` of a :class:`PortArrays` of ``ports`` (an FMU's inputs); else None
     (the batch engine's inputs: one array each). A block's kernel can then take one array
-    per kind instead of one per input, at about 60 ns of call per array argument."""
+    per kind instead of one per input (numba's dispatch costs per array argument)."""
     column = getattr(inputs, "column", None)
     if column is None or column != PortArrays(ports, 0).column:
         return None
