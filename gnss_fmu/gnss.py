@@ -46,8 +46,12 @@ parameters never change another's draws; one seed per run gives run k the draws 
 one-run block seeded alike (the batch engine's lanes). Draws are made at every epoch, inside outages
 too, so the draws do not depend on the outage windows.
 
+**Presets** (``preset``): ``insfmu``, the errors above (``gnss.ssv``, the default), and
+``source``, fixes without error as the source's hybridisation study had them
+(``presets/source.ssv``); parameters set beside a preset override it.
+
 Public: :class:`GnssBlock`, :func:`parse_outages`, :func:`default_parameters`,
-:data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
+:func:`preset_parameters`, :data:`PRESETS`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
 
@@ -61,6 +65,8 @@ from insfmu.random_streams import RandomStreams
 from insfmu.ssv import read_parameter_set
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "gnss.ssv"
+#: preset → its parameter set: ours (errors of a real receiver) and the source's (no error)
+PRESETS = {"insfmu": DEFAULTS_FILE, "source": Path(__file__).resolve().parent / "presets" / "source.ssv"}
 #: output name → (number of components or None, kind)
 OUTPUTS = {"fix_r_i": (3, float), "fix_v_i": (3, float), "fix_t": (None, float),
            "fix_arrival_t": (None, float), "fix_count": (None, int), "fix_valid": (None, bool)}
@@ -72,6 +78,13 @@ STREAMS = ("position_white", "position_markov", "velocity_white", "velocity_mark
 def default_parameters() -> dict:
     """A fresh copy of the default parameter set (``gnss.ssv``)."""
     return read_parameter_set(DEFAULTS_FILE)
+
+
+def preset_parameters(preset: str, given: Mapping) -> dict:
+    """The parameters of ``preset`` (:data:`PRESETS`) with those ``given`` over them."""
+    if preset not in PRESETS:
+        raise ValueError(f"gnss parameter preset={preset!r}: valid presets are {', '.join(map(repr, PRESETS))}")
+    return {**read_parameter_set(PRESETS[preset]), **given}
 
 
 def parse_outages(text: str) -> list[tuple[float, float]]:

@@ -7,8 +7,8 @@ that the fix epochs fall on its steps; a step that also divides the latency rele
 each fix at its arrival under any master (the shipped scenarios step it at 0.1 s)."""
 from __future__ import annotations
 
-from gnss_fmu.gnss import OUTPUTS, GnssBlock, default_parameters
-from insfmu.domains import non_negative, positive, text
+from gnss_fmu.gnss import OUTPUTS, PRESETS, GnssBlock, default_parameters, preset_parameters
+from insfmu.domains import one_of, non_negative, positive, text
 from insfmu.ports import Port, PortArrays, Ports, epoch
 from insfmu.seeding import SEED
 from insfmu.units import M, M_S, S
@@ -40,6 +40,12 @@ PARAMETERS = {
 }
 
 
+#: the preset parameter: (unit, description, domain)
+PRESET = (None, "parameter set the others start from: insfmu (our receiver's errors, gnss.ssv) or source (no "
+                "error, the source's study; presets/source.ssv); parameters set beside it override it",
+          one_of(*PRESETS))
+
+
 class GnssPorts(Ports):
     model_name = "Gnss"
     epoch_inputs = ("t",)
@@ -51,16 +57,21 @@ class GnssPorts(Ports):
 
     @classmethod
     def parameters(cls):
-        return {name: (value, PARAMETERS[name][1], PARAMETERS[name][0]) for name, value in default_parameters().items()}
+        return {"preset": ("insfmu", PRESET[1], PRESET[0]),
+                **{name: (value, PARAMETERS[name][1], PARAMETERS[name][0])
+                   for name, value in default_parameters().items()}}
 
     @classmethod
     def domains(cls):
-        return {name: PARAMETERS[name][2] for name in default_parameters()}
+        return {"preset": PRESET[2], **{name: PARAMETERS[name][2] for name in default_parameters()}}
 
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)
         self.views = self.out.views
-        self.block = GnssBlock(parameters, n_runs, start_time, outputs=self.views)  # writes into the views
+        # the preset's values, then those the importer set; the seed always as the FMU derived it
+        given = {name: parameters[name] for name in assigned if name != "preset"}
+        values = preset_parameters(str(parameters["preset"]), {**given, "seed": parameters["seed"]})
+        self.block = GnssBlock(values, n_runs, start_time, outputs=self.views)  # writes into the views
 
     def start(self, inputs):
         self.block.outputs_at_start(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"))

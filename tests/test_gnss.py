@@ -146,3 +146,30 @@ def test_a_zero_latency_fix_at_the_start_is_on_the_initial_outputs():
     block = GnssBlock({**PERFECT, "latency": 0.0}, 1, 0.0)
     out = block.outputs_at_start(*truth(0.0), 0.0)
     assert out["fix_count"][0] == 1 and out["fix_valid"][0] and out["fix_t"][0] == 0.0
+
+
+def test_the_source_preset_gives_exact_fixes_and_parameters_beside_it_override_it():
+    """preset=source: the truth itself at every fix (the source's study had no GNSS error);
+    a parameter set beside the preset wins; an unknown preset is refused by name."""
+    from gnss_fmu.ports import GnssPorts
+    from insfmu.ports import PortArrays
+
+    defaults = {name: value for name, (value, _, _) in GnssPorts.parameters().items()}
+
+    def last_fix(values, assigned):
+        ports = GnssPorts({**defaults, **values}, assigned, 1, 0.0, 100.0)
+        inputs = PortArrays(GnssPorts.inputs, 1)
+        for k in range(400):
+            t = 0.1 * k
+            inputs.views["r_i"][...], inputs.views["v_i"][...], inputs.views["t"][...] = [7e6 + t, 0, 0], [1, 0, 0], t
+            out = ports.start(inputs.views) if k == 0 else ports.step(t - 0.1, 0.1, inputs.views)
+        return out["fix_t"][0], out["fix_r_i"][0].copy(), out["fix_count"][0]
+
+    t, r, count = last_fix({"preset": "source"}, {"preset"})
+    assert (t, count) == (39.0, 40) and np.array_equal(r, [7e6 + 39.0, 0, 0])
+    t, r, _ = last_fix({"preset": "source", "position_white_sigma": 3.0}, {"preset", "position_white_sigma"})
+    assert 0 < np.max(np.abs(r - [7e6 + 39.0, 0, 0])) < 30
+    _, noisy, _ = last_fix({}, set())
+    assert np.max(np.abs(noisy - [7e6 + 39.0, 0, 0])) > 0.1       # the insfmu preset: a receiver's errors
+    with pytest.raises(ValueError, match="gnss parameter preset='perfect': valid presets are 'insfmu', 'source'"):
+        GnssPorts({**defaults, "preset": "perfect"}, {"preset"}, 1, 0.0, 100.0)
