@@ -241,6 +241,60 @@ def rate_at_window_end(w0, w1, w2, s, previous, window_dt, full_windows):
     return w0 + 0.5 * (w0 - before), gain * (w1 * c + w2 * si), gain * (w2 * c - w1 * si)
 
 
+@kernel(inline="always")
+def _interval(dt, shared, counters):
+    """What the interval ``dt`` since the state's epoch is (module docstring, "Time"):
+    BACKWARD, NOT_ADVANCED (a held input), GAP (samples missed), or STEPPED; a short first
+    interval makes the second the period."""
+    if dt < -EPOCH_TOLERANCE or dt != dt:
+        return BACKWARD
+    if not dt > EPOCH_TOLERANCE:
+        return NOT_ADVANCED
+    period = shared[PERIOD]
+    if period > 0.0 and abs(dt - period) > PERIOD_TOLERANCE * period:
+        ratio = dt / period
+        if counters[WINDOW_COUNT] == 1 and ratio > 1.0 and abs(ratio - round(ratio)) > PERIOD_TOLERANCE * ratio:
+            shared[PERIOD] = dt  # the first interval was a short first sample
+        else:
+            return GAP
+    return STEPPED
+
+
+@kernel(inline="always")
+def _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2):
+    """Δv_sf,i = C_ib(t_{k−1}) Δv_b = q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, written as
+    v + 2 q0 (q × v) + 2 q × (q × v) (reference.specific_force_increment_i)."""
+    w1, w2, w3 = -q1, -q2, -q3
+    t0, t1, t2 = cross3(w1, w2, w3, b0, b1, b2)
+    t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
+    e0, e1, e2 = cross3(w1, w2, w3, t0, t1, t2)
+    return b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
+
+
+@kernel(inline="always")
+def _attitude_update(q0, q1, q2, q3, p0, p1, p2):
+    """q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}), normalised (reference.attitude_update)."""
+    m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
+    x1, x2, x3 = cross3(m1, m2, m3, q1, q2, q3)
+    a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
+    a1 = m0 * q1 + q0 * m1 + x1
+    a2 = m0 * q2 + q0 * m2 + x2
+    a3 = m0 * q3 + q0 * m3 + x3
+    norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
+    return a0 / norm, a1 / norm, a2 / norm, a3 / norm
+
+
+@kernel(inline="always")
+def _mean_rate(s, window, window_dt, out, o_omega):
+    """ω̄ = Σ Δθ over the last M intervals (the ring ``s[WINDOW:]``) / Σ Δt into the
+    output row (reference.mean_rate)."""
+    for k in range(3):
+        total = s[WINDOW + k]
+        for j in range(1, window):
+            total = total + s[WINDOW + 3 * j + k]
+        out[o_omega + k] = total / window_dt
+
+
 @kernel
 def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
@@ -267,17 +321,9 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         return BAD_INPUTS
     t_imu = epoch[0]
     dt = t_imu - shared[EPOCH]
-    if dt < -EPOCH_TOLERANCE or dt != dt:
-        return BACKWARD
-    if not dt > EPOCH_TOLERANCE:
-        return NOT_ADVANCED
-    period = shared[PERIOD]
-    if period > 0.0 and abs(dt - period) > PERIOD_TOLERANCE * period:
-        ratio = dt / period
-        if counters[WINDOW_COUNT] == 1 and ratio > 1.0 and abs(ratio - round(ratio)) > PERIOD_TOLERANCE * ratio:
-            shared[PERIOD] = dt  # the first interval was a short first sample
-        else:
-            return GAP
+    status = _interval(dt, shared, counters)
+    if status != STEPPED:
+        return status
     capacity = history.shape[0]
     if capacity == 0:
         return NO_HISTORY
@@ -300,22 +346,9 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         s = state[n]
         # reference.rotation_vector, reference.body_velocity_increment
         p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
-        # velocity: C_ib(t_{k−1}) Δv_b (reference.specific_force_increment_i)
         q0, q1, q2, q3 = s[Q], s[Q + 1], s[Q + 2], s[Q + 3]
-        w1, w2, w3 = -q1, -q2, -q3
-        t0, t1, t2 = cross3(w1, w2, w3, b0, b1, b2)
-        t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
-        e0, e1, e2 = cross3(w1, w2, w3, t0, t1, t2)
-        f0, f1, f2 = b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
-        # attitude: q(−φ) ⊗ q_bi, normalised (reference.attitude_update)
-        m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
-        x1, x2, x3 = cross3(m1, m2, m3, q1, q2, q3)
-        a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
-        a1 = m0 * q1 + q0 * m1 + x1
-        a2 = m0 * q2 + q0 * m2 + x2
-        a3 = m0 * q3 + q0 * m3 + x3
-        norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
-        a0, a1, a2, a3 = a0 / norm, a1 / norm, a2 / norm, a3 / norm
+        f0, f1, f2 = _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2)
+        a0, a1, a2, a3 = _attitude_update(q0, q1, q2, q3, p0, p1, p2)
         s[Q], s[Q + 1], s[Q + 2], s[Q + 3] = a0, a1, a2, a3
         # position, velocity, gravity (reference.translate)
         v0, v1, v2 = s[V], s[V + 1], s[V + 2]
@@ -328,15 +361,11 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         e = ENTRY + ENTRY_WIDTH * n
         entry[e], entry[e + 1], entry[e + 2], entry[e + 3], entry[e + 4], entry[e + 5] = r0, r1, r2, u0, u1, u2
         entry[e + 6], entry[e + 7], entry[e + 8], entry[e + 9], entry[e + 10], entry[e + 11] = g0, g1, g2, f0, f1, f2
-        # rate window: Σ Δθ over the last M intervals / Σ Δt (reference.mean_rate)
+        # the rate window's ring, then its mean
         base = WINDOW + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
         out = out_f[n]
-        for k in range(3):
-            total = s[WINDOW + k]
-            for j in range(1, window):
-                total = total + s[WINDOW + 3 * j + k]
-            out[o_omega + k] = total / window_dt
+        _mean_rate(s, window, window_dt, out, o_omega)
         if extrapolate:   # to the window's end (reference.rate_at_window_end)
             out[o_omega], out[o_omega + 1], out[o_omega + 2] = rate_at_window_end(
                 out[o_omega], out[o_omega + 1], out[o_omega + 2], s, WINDOW + 3 * window + slot, window_dt,
