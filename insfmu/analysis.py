@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .attitude import cross, quat_conjugate, quat_multiply, quat_to_rotvec
+from .attitude import cross, quat_conjugate, quat_multiply, quat_to_rotvec, rotate
 
 DEG = math.pi / 180.0
 
@@ -65,6 +65,7 @@ class NavigationErrors:
     attitude_b: np.ndarray  #: roll, pitch, yaw errors, true body axes [rad]
     rate_b: np.ndarray  #: attitude-rate errors δω_ib_b [rad/s]
     velocity_increment_i: np.ndarray  #: δΔv_i, ECI [m/s]
+    velocity_increment_b: np.ndarray  #: δΔv_b = C_bi δΔv_i, the true body (sensor) axes [m/s]
 
 
 @dataclass(frozen=True)
@@ -124,7 +125,7 @@ def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndar
 
         δr_i = r̂_i − r_i,  δv_i = v̂_i − v_i,  δr_rsw = C_rsw,i(r_i, v_i) δr_i,
         δv_rsw = C_rsw,i δv_i,  δθ_b = rotvec(q̂_bi ⊗ q_bi*),  δω_ib_b = ω̂_ib_b − ω_ib_b,
-        δΔv_i = Δv̂_i − Δv_i  (issue 6),
+        δΔv_i = Δv̂_i − Δv_i  (issue 6),  δΔv_b = C_bi δΔv_i (the sensor axes, true attitude),
 
     the RSW frame that of the truth (module docstring; C_rsw,i from :func:`rsw_frame`),
     δθ_b the rotation from the true to the navigation body axes (DESIGN §3 "to b from i"
@@ -133,12 +134,13 @@ def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndar
     """
     t, n = _outputs(truth, "truth"), _outputs(nav, "navigation")
     rsw = rsw_frame(t["r_i"], t["v_i"])
-    d_r, d_v = n["r_i"] - t["r_i"], n["v_i"] - t["v_i"]
+    d_r, d_v, d_dv = n["r_i"] - t["r_i"], n["v_i"] - t["v_i"], n["dv_i"] - t["dv_i"]
     return NavigationErrors(
         position_i=d_r, velocity_i=d_v,
         position_rsw=np.einsum("...ij,...j->...i", rsw, d_r), velocity_rsw=np.einsum("...ij,...j->...i", rsw, d_v),
         attitude_b=quat_to_rotvec(quat_multiply(n["q_bi"], quat_conjugate(t["q_bi"]))),
-        rate_b=n["omega_ib_b"] - t["omega_ib_b"], velocity_increment_i=n["dv_i"] - t["dv_i"])
+        rate_b=n["omega_ib_b"] - t["omega_ib_b"], velocity_increment_i=d_dv,
+        velocity_increment_b=rotate(t["q_bi"], d_dv))
 
 
 #: a navigation epoch this far from a row's time [s] is that row's epoch
@@ -251,7 +253,7 @@ class Requirement:
 REQUIREMENTS = [
     ("attitude roll", 0.75, "deg"), ("attitude pitch", 0.5, "deg"), ("attitude yaw", 0.5, "deg"),
     ("attitude rate roll", 0.5, "deg/s"), ("attitude rate pitch", 0.3, "deg/s"), ("attitude rate yaw", 0.3, "deg/s"),
-    ("speed increment (accelerometer LSB)", 0.04572, "m/s"),
+    ("speed increment (per interval, sensor axes)", 0.04572, "m/s"),
     ("attitude increment (gyro LSB)", math.pi * 2 ** -15, "rad"),
     ("gyro drift", 0.5, "deg/h"), ("gyro scale factor", 30.0, "ppm"),
     ("accelerometer bias", 1.61, "mg"), ("accelerometer scale factor", 300.0, "ppm"),
@@ -266,25 +268,30 @@ def residual(isa: dict, name: str) -> float:
 
 
 def requirements(e: Errors | None, isa: dict | None) -> list[Requirement]:
-    """The DESIGN §7 table: attitude and rate maxima over the run (the rate after the
-    start epoch, which has no interval yet), and the checks of the configured ISA
-    (``isa``: its effective parameters; None when the run has none)."""
+    """The DESIGN §7 table: attitude, rate and speed-increment maxima over the run (the
+    last two after the start epoch, which has no interval yet; the speed increment per
+    sensor axis, the actual error of one interval's Δv), and the checks of the configured
+    ISA (``isa``: its effective parameters; None when the run has none)."""
     if e is None:
         return requirements_of_maxima(None, None, isa)
-    return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0),
-                                  np.abs(e.rate_b[e.time > e.time[0]]).max(axis=0), isa)
+    after = e.time > e.time[0]
+    speed = float(np.abs(e.velocity_increment_b[after]).max()) if after.any() else None
+    return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0), np.abs(e.rate_b[after]).max(axis=0), isa,
+                                  speed)
 
 
 def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None,
-                           isa: dict | None) -> list[Requirement]:
-    """The DESIGN §7 table from max |roll|, |pitch|, |yaw| [rad] and max |δω| per axis
-    [rad/s] (None: not measured) and the ISA's parameters."""
+                           isa: dict | None, speed_increment: float | None = None) -> list[Requirement]:
+    """The DESIGN §7 table from max |roll|, |pitch|, |yaw| [rad], max |δω| per axis
+    [rad/s], max |δΔv_b| over the sensor axes [m/s] (None: not measured) and the ISA's
+    parameters. The attitude increment is judged on the gyro's LSB: a run records no
+    per-interval Δθ error."""
     values: dict[str, float | None] = {}
     for k, axis in enumerate(("roll", "pitch", "yaw")):
         values[f"attitude {axis}"] = None if attitude is None else float(attitude[k] / DEG)
         values[f"attitude rate {axis}"] = None if rate is None else float(rate[k] / DEG)
+    values["speed increment (per interval, sensor axes)"] = speed_increment
     if isa is not None:
-        values["speed increment (accelerometer LSB)"] = isa.get("accel_lsb_m_s")
         values["attitude increment (gyro LSB)"] = isa.get("gyro_lsb_rad")
         values["gyro drift"] = residual(isa, "gyro_bias_deg_h")
         values["gyro scale factor"] = residual(isa, "gyro_scale_factor_ppm")

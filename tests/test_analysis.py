@@ -149,7 +149,14 @@ def test_segments_and_requirement_verdicts(offset_run):
     assert rows["attitude rate yaw"].value == pytest.approx(0.001 * 180 / math.pi)
     assert rows["gyro drift"].value == 0.045 and rows["gyro drift"].passed            # corrected: the uncertainty
     assert rows["accelerometer bias"].value == pytest.approx(0.523) and rows["accelerometer bias"].passed  # not corrected
-    assert rows["speed increment (accelerometer LSB)"].passed is False                  # 0.1 m/s > 0.04572
+    # the speed increment: the actual per-interval error in the true sensor axes (scipy's rotation of
+    # DV_OFFSET_I + DV_SPIKE_I at the spike's row), passes below 0.04572 m/s
+    e = analysis.errors(columns, table)
+    spike = int(np.flatnonzero(e.time == DV_SPIKE_T)[0])
+    q = table[spike, [columns.index(f"Trajectory.q_bi[{k}]") for k in (1, 2, 3, 4)]]
+    in_sensor_axes = Rotation.from_quat(q, scalar_first=True).apply(DV_OFFSET_I + DV_SPIKE_I)   # C_bi δΔv_i
+    speed = rows["speed increment (per interval, sensor axes)"]
+    assert speed.value == pytest.approx(np.abs(in_sensor_axes).max(), rel=1e-9) and speed.passed
     assert rows["attitude increment (gyro LSB)"].passed and rows["attitude increment (gyro LSB)"].margin == 0.0
     assert rows["gyro scale factor"].value == 0.0
 
