@@ -186,16 +186,20 @@ def _print_summary(result, out: Path, rows: int = 40) -> None:
 def cmd_campaign(args) -> int:
     from . import campaign_cluster, campaign_file
     from .batch import BatchError
+    from .outfolder import OutputFolder, folder_name
     campaign = campaign_file.load(args.file)
     if args.workers < 1:
         raise BatchError(f"--workers {args.workers}: give at least 1")
-    out = Path(args.out) if args.out else Path("results") / "campaigns" / campaign.name
+    out = Path(args.out) if args.out else Path("results") / "campaigns" / folder_name(campaign.name)
     where = "in this process" if args.in_process else args.scheduler or f"a LocalCluster of {args.workers} workers"
     print(f"{campaign.path}: {len(campaign.cases)} cases × {campaign.draws} draws, "
           f"{float(campaign.scenario.start_time):g}–{float(campaign.scenario.stop_time):g} s, on {where}",
           file=sys.stderr)
-    summary = campaign_cluster.run(campaign, out, workers=args.workers, scheduler=args.scheduler,
-                                   in_process=args.in_process, progress=sys.stderr.isatty())
+    # claimed as a run's folder is, but its stored cases kept: a rerun resumes from them
+    with OutputFolder(out, f"insfmu campaign {campaign.name}", clear=("table.csv", "table.parquet")) as folder:
+        summary = campaign_cluster.run(campaign, out, workers=args.workers, scheduler=args.scheduler,
+                                       in_process=args.in_process, progress=sys.stderr.isatty())
+        folder.done()
     print(f"{summary['run']} cases run, {summary['skipped']} already done, {len(summary['failed'])} failed, "
           f"{summary['wall_time']:.1f} s; results in {out}/ (table.csv, table.parquet, plots/, cases/)")
     if summary["failed"]:

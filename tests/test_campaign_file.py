@@ -158,3 +158,16 @@ def test_a_worker_killed_mid_campaign_still_gives_every_case_once(tmp_path):
     stored = sorted(p.name.rsplit("-", 1)[0] for p in (tmp_path / "out" / "cases").iterdir())
     assert stored == sorted(c.slug for c in campaign.cases)
     assert len((tmp_path / "out" / "table.csv").read_text().splitlines()) == 1 + 4 * 2
+
+
+def test_the_campaign_command_claims_its_folder_and_keeps_the_stored_cases(tmp_path, capsys):
+    """Through the command: the folder is locked and marked while it runs, a rerun finds
+    the stored cases (nothing runs) and writes the table again."""
+    path = _file(tmp_path, SWEEP.replace("values = [0.0, 0.1, 1.0]", "values = [0.0]"))
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--in-process"]) == 0
+    assert "1 cases run, 0 already done, 0 failed" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["cases", "plots", "table.csv",
+                                                                                    "table.parquet"]
+    assert main(["campaign", str(path), "--out", str(out), "--in-process"]) == 0
+    assert "0 cases run, 1 already done" in capsys.readouterr().out
