@@ -17,9 +17,13 @@ Storage, in the output folder:
   its worker is run again by dask (``retries``);
 * ``table.csv`` and ``table.parquet``: a row per case and draw (case, swept parameters,
   draw, seed, figures), in the file's case order; ``plots/`` each figure against each
-  swept parameter (median and range of the draws).
+  swept parameter (median and range of the draws);
+* ``budget.csv``: for each ``[[budget]]``, the largest value found that meets every
+  requirement in every draw, and the smallest that does not (:func:`bisect`, its cases
+  stored as the others).
 
-Public: :func:`run`, :func:`run_case`, :func:`table_columns`, :data:`FIGURES_PLOTTED`.
+Public: :func:`run`, :func:`run_case`, :func:`bisect`, :func:`table_columns`, :func:`write_table`,
+:func:`write_budgets`, :data:`FIGURES_PLOTTED`.
 """
 from __future__ import annotations
 
@@ -33,7 +37,7 @@ import numpy as np
 
 from .batch import run_lanes, run_seeds
 from .campaign import FigureReducer, _isa
-from .campaign_file import CampaignFile, Case, code_digest, definition, definition_key
+from .campaign_file import Budget, CampaignFile, Case, code_digest, definition, definition_key
 from .results import atomic_write
 from .scenario import Scenario
 
@@ -86,37 +90,109 @@ def _stored(path: Path, expected: dict) -> dict | None:
 def run(campaign: CampaignFile, out: Path, workers: int = 2, scheduler: str | None = None,
         in_process: bool = False, progress: bool = False) -> dict:
     """Run the cases of ``campaign`` not stored yet in ``out``; write the table and the
-    plots. Returns {"run": cases run, "skipped": cases found, "failed": {case: error},
-    "wall_time": s}."""
+    plots; then the budgets (:func:`bisect`, in this process). Returns {"run": cases run,
+    "skipped": cases found, "failed": {case: error}, "budgets": [...], "wall_time": s}."""
     started = wallclock.perf_counter()
     out = Path(out)
     (out / "cases").mkdir(parents=True, exist_ok=True)
-    code = code_digest()
-    seeds = run_seeds(campaign.seed, campaign.draws)
-    plan = []                    # (case, definition, path, stored result or None)
-    for case in campaign.cases:
-        wanted = definition(campaign, case, code)
-        path = out / "cases" / f"{case.slug}-{definition_key(wanted)}.json"
-        plan.append((case, wanted, path, _stored(path, wanted)))
-    pending = [(case, wanted, path) for case, wanted, path, stored in plan if stored is None]
-    results = {case.name: stored for case, _, _, stored in plan if stored is not None}
-
-    def keep(case: Case, wanted: dict, path: Path, result: dict) -> None:
-        stored = {"definition": wanted, **result}
-        text = json.dumps(stored, indent=1) + "\n"
-        atomic_write(path, lambda stream: stream.write(text))
-        results[case.name] = stored
-
-    payloads = [(case.scenario(campaign.scenario), seeds, campaign.segments) for case, _, _ in pending]
-    if in_process:
-        for (case, wanted, path), payload in _bar(list(zip(pending, payloads)), progress):
-            keep(case, wanted, path, _task(payload))
-    elif pending:
-        _on_dask(pending, payloads, keep, workers, scheduler, progress)
-    write_table(out, campaign, [results[case.name] for case in campaign.cases])
+    store = _Store(campaign, out)
+    results, ran = store.run(campaign.cases, workers, scheduler, in_process, progress)
+    if campaign.cases:
+        write_table(out, campaign, [results[case.name] for case in campaign.cases])
+    budgets = [bisect(campaign, budget, store) for budget in campaign.budgets]
+    if budgets:
+        write_budgets(out, budgets)
     failed = {name: r["error"] for name, r in results.items() if r["error"] is not None}
-    return {"run": len(pending), "skipped": len(plan) - len(pending), "failed": failed,
+    return {"run": ran, "skipped": len(campaign.cases) - ran, "failed": failed, "budgets": budgets,
             "wall_time": wallclock.perf_counter() - started}
+
+
+class _Store:
+    """The cases of a campaign in ``out/cases``: each run once per definition."""
+
+    def __init__(self, campaign: CampaignFile, out: Path):
+        self.campaign, self.out = campaign, out
+        self.code, self.seeds = code_digest(), run_seeds(campaign.seed, campaign.draws)
+
+    def run(self, cases, workers: int = 2, scheduler: str | None = None, in_process: bool = True,
+            progress: bool = False) -> tuple[dict[str, dict], int]:
+        """The results of ``cases`` by name (stored ones read, the others run and stored),
+        and how many were run."""
+        plan = []                    # (case, definition, path, stored result or None)
+        for case in cases:
+            wanted = definition(self.campaign, case, self.code)
+            path = self.out / "cases" / f"{case.slug}-{definition_key(wanted)}.json"
+            plan.append((case, wanted, path, _stored(path, wanted)))
+        pending = [(case, wanted, path) for case, wanted, path, stored in plan if stored is None]
+        results = {case.name: stored for case, _, _, stored in plan if stored is not None}
+
+        def keep(case: Case, wanted: dict, path: Path, result: dict) -> None:
+            stored = {"definition": wanted, **result}
+            text = json.dumps(stored, indent=1) + "\n"
+            atomic_write(path, lambda stream: stream.write(text))
+            results[case.name] = stored
+
+        payloads = [(case.scenario(self.campaign.scenario), self.seeds, self.campaign.segments)
+                    for case, _, _ in pending]
+        if in_process:
+            for (case, wanted, path), payload in _bar(list(zip(pending, payloads)), progress):
+                keep(case, wanted, path, _task(payload))
+        elif pending:
+            _on_dask(pending, payloads, keep, workers, scheduler, progress)
+        return results, len(pending)
+
+
+def _passes(result: dict) -> tuple[bool, str | None]:
+    """Whether a case met every measured requirement in every draw, and the first it missed."""
+    if result["error"] is not None:
+        return False, result["error"]
+    for row in result["rows"]:
+        for key, value in row.items():
+            if key.startswith("requirement.") and key.endswith(".passed") and value is False:
+                return False, key[len("requirement."):-len(".passed")]
+    return True, None
+
+
+def bisect(campaign: CampaignFile, budget: Budget, store: _Store) -> dict:
+    """The largest value of ``budget``'s parameters that meets every requirement in every
+    draw: both ends checked (low must pass, high must fail), then ``steps`` halvings of the
+    interval, assuming the requirements pass below a threshold and fail above it. Returns
+    {"parameter", "passes" (the largest value passing), "fails" (the smallest failing),
+    "missed" (the requirement missed there), "evaluations"}."""
+    where = f"{campaign.path}: [[budget]] {budget.parameters[0]}"
+
+    def verdict(value: float) -> tuple[bool, str | None]:
+        case = budget.case(campaign.scenario, value, campaign.path, where)
+        results, _ = store.run([case])
+        return _passes(results[case.name])
+
+    evaluations = 2
+    low_ok, low_missed = verdict(budget.low)
+    high_ok, high_missed = verdict(budget.high)
+    outcome = {"parameter": budget.parameters[0], "low": budget.low, "high": budget.high}
+    if not low_ok:
+        return {**outcome, "passes": None, "fails": budget.low, "missed": low_missed, "evaluations": evaluations,
+                "note": "low already misses a requirement"}
+    if high_ok:
+        return {**outcome, "passes": budget.high, "fails": None, "missed": None, "evaluations": evaluations,
+                "note": "high still meets every requirement"}
+    passes, fails, missed = budget.low, budget.high, high_missed
+    for _ in range(budget.steps):
+        middle = 0.5 * (passes + fails)
+        ok, why = verdict(middle)
+        evaluations += 1
+        if ok:
+            passes = middle
+        else:
+            fails, missed = middle, why
+    return {**outcome, "passes": passes, "fails": fails, "missed": missed, "evaluations": evaluations, "note": ""}
+
+
+def write_budgets(out: Path, budgets: list[dict]) -> None:
+    """``budget.csv``: the allowable error budget, a row per [[budget]]."""
+    columns = ["parameter", "low", "high", "passes", "fails", "missed", "evaluations", "note"]
+    lines = [",".join(columns)] + [",".join(_csv(b.get(c)) for c in columns) for b in budgets]
+    atomic_write(out / "budget.csv", lambda stream: stream.write("\n".join(lines) + "\n"))
 
 
 def _bar(items, progress: bool, total: int | None = None):

@@ -23,11 +23,17 @@ table and the key, the value and what is valid), before anything runs::
     "ImuSensor.accel_bias_ug" = [50.0, 350.0]
     "Gnss.fix_interval" = [1.0, 2.0]
 
+    [[budget]]                     # the largest value meeting every requirement in every draw
+    parameter = ["ImuSensor.gyro_arw_deg_rt_h", "SensorCorrection.gyro_arw_deg_rt_h"]
+    low = 0.0                      # a value that passes, and one that fails
+    high = 10.0
+    steps = 6                      # bisections: the budget to (high − low) / 2^steps (default 6)
+
 A case is the base scenario with its overrides; its *definition* (the scenario's
 content, the project's code, the overrides, the window, the draws and the seed) is what
 a rerun compares to decide whether a stored result still holds (:func:`definition`).
 
-Public: :func:`load`, :class:`CampaignFile`, :class:`Case`, :func:`definition`,
+Public: :func:`load`, :class:`CampaignFile`, :class:`Case`, :class:`Budget`, :func:`definition`,
 :func:`code_digest`, :class:`CampaignFileError`.
 """
 from __future__ import annotations
@@ -45,7 +51,8 @@ from pathlib import Path
 from . import preflight, ssp
 from .scenario import Scenario
 
-TABLES = {"campaign", "set", "sweep", "grid"}
+TABLES = {"campaign", "set", "sweep", "grid", "budget"}
+BUDGET_KEYS = {"parameter", "low", "high", "steps"}
 CAMPAIGN_KEYS = {"scenario": str, "stop_time": (int, float), "draws": int, "seed": int, "segments": list,
                  "base": bool}
 #: the packages whose code a case's result depends on (the batch engine runs it directly)
@@ -77,6 +84,22 @@ class Case:
 
 
 @dataclass(frozen=True)
+class Budget:
+    """A bisection for the largest value of ``parameters`` (each given the value) that meets
+    every requirement in every draw, between ``low`` and ``high`` in ``steps`` halvings."""
+
+    parameters: tuple[str, ...]
+    low: float
+    high: float
+    steps: int
+
+    def case(self, base: Scenario, value: float, path: Path, where: str) -> Case:
+        """The case of ``value``."""
+        return Case(f"budget {self.parameters[0]}={value!r}",
+                    tuple(_override(path, where, base, name, value) for name in self.parameters))
+
+
+@dataclass(frozen=True)
 class CampaignFile:
     path: Path
     name: str
@@ -86,6 +109,7 @@ class CampaignFile:
     segments: tuple[str, ...] | None
     cases: tuple[Case, ...]
     swept: tuple[str, ...]        #: "Component.parameter" of every sweep and grid, in order
+    budgets: tuple[Budget, ...] = ()
 
 
 def _fail(path: Path, where: str, message: str):
@@ -183,10 +207,31 @@ def load(path: str | Path) -> CampaignFile:
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         _fail(path, "cases", f"{repeated[0]!r} is listed twice; each case once")
-    if not cases:
-        _fail(path, "[campaign] base", "false, and no [[sweep]] or [[grid]]: nothing to run")
+    budgets = tuple(_budget(path, f"[[budget]] {k}", base, entry)
+                    for k, entry in enumerate(document.get("budget", []), 1))
+    if not cases and not budgets:
+        _fail(path, "[campaign] base", "false, and no [[sweep]], [[grid]] or [[budget]]: nothing to run")
     return CampaignFile(path, path.stem, base, draws, settings.get("seed", base.seed),
-                        None if segments is None else tuple(segments), tuple(cases), tuple(swept))
+                        None if segments is None else tuple(segments), tuple(cases), tuple(swept), budgets)
+
+
+def _budget(path: Path, where: str, base: Scenario, entry: dict) -> Budget:
+    """A checked [[budget]] entry: its parameters exist and take both ends."""
+    unknown = sorted(set(entry) - BUDGET_KEYS)
+    if unknown or not {"parameter", "low", "high"} <= set(entry):
+        _fail(path, where, f"keys {sorted(entry)}: give parameter, low, high and optionally steps")
+    names = _parameters(path, f"{where} parameter", entry["parameter"])
+    low = _typed(path, f"{where} low", entry["low"], (int, float), "a number")
+    high = _typed(path, f"{where} high", entry["high"], (int, float), "a number")
+    steps = _typed(path, f"{where} steps", entry.get("steps", 6), int, "an integer")
+    if not low < high:
+        _fail(path, where, f"low = {low!r} is not below high = {high!r}")
+    if not 1 <= steps <= 30:
+        _fail(path, f"{where} steps", f"{steps!r}: give 1 to 30 halvings")
+    budget = Budget(tuple(names), float(low), float(high), steps)
+    for value in (budget.low, budget.high):
+        budget.case(base, value, path, where)   # both ends in the parameters' domains
+    return budget
 
 
 def code_digest(root: Path | None = None) -> str:

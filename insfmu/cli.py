@@ -200,8 +200,13 @@ def cmd_campaign(args) -> int:
         summary = campaign_cluster.run(campaign, out, workers=args.workers, scheduler=args.scheduler,
                                        in_process=args.in_process, progress=sys.stderr.isatty())
         folder.done()
+    for budget in summary["budgets"]:
+        print(f"budget {budget['parameter']}: passes at {budget['passes']!r}, fails at {budget['fails']!r}"
+              f"{' (' + budget['missed'] + ')' if budget['missed'] else ''}, {budget['evaluations']} evaluations"
+              f"{'; ' + budget['note'] if budget['note'] else ''}")
     print(f"{summary['run']} cases run, {summary['skipped']} already done, {len(summary['failed'])} failed, "
-          f"{summary['wall_time']:.1f} s; results in {out}/ (table.csv, table.parquet, plots/, cases/)")
+          f"{summary['wall_time']:.1f} s; results in {out}/ (table.csv, table.parquet, plots/, cases/"
+          f"{', budget.csv' if summary['budgets'] else ''})")
     if summary["failed"]:
         print("failed cases (stored with their error; a rerun tries them again):\n"
               + campaign_cluster.failed_message(summary), file=sys.stderr)

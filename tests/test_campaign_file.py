@@ -7,6 +7,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from insfmu import campaign_cluster, campaign_file
@@ -46,7 +47,7 @@ values = [0.0, 0.1, 1.0]
      r"\[\[sweep\]\] 1 values\[0\]: 'Gnss.fix_interval=one': 'one' is not a valid Real"),
     ("[[sweep]]\nparameter = \"Gnss.fix_interval\"\nvalues = [1.0, 1.0]\n",
      r"cases: 'Gnss.fix_interval=1.0' is listed twice"),
-    ("base = false\n", r"\[campaign\] base: false, and no \[\[sweep\]\] or \[\[grid\]\]: nothing to run"),
+    ("base = false\n", r"\[campaign\] base: false, and no \[\[sweep\]\], \[\[grid\]\] or \[\[budget\]\]: nothing to run"),
     ("[[grid]]\n\"Gnss.fix_interval\" = []\n", r"\[\[grid\]\] 1: give one or more"),
 ])
 def test_a_bad_campaign_file_is_refused_with_its_file_and_key(tmp_path, text, message):
@@ -171,3 +172,30 @@ def test_the_campaign_command_claims_its_folder_and_keeps_the_stored_cases(tmp_p
                                                                                     "table.parquet"]
     assert main(["campaign", str(path), "--out", str(out), "--in-process"]) == 0
     assert "0 cases run, 1 already done" in capsys.readouterr().out
+
+
+def test_a_budget_finds_the_largest_initial_roll_error_the_requirement_allows(tmp_path):
+    """Over 0–10 s the roll error is the initial one (the attitude is never corrected, the gyro
+    drift adds micro-radians): the bisection on initial_attitude_error_b[1] in [0, 0.05] rad
+    must bracket the roll requirement, 0.75° = 0.01309 rad, within 0.05/2^6 rad; a rerun
+    runs no case again."""
+    path = _file(tmp_path, '''stop_time = 10.0
+base = false
+
+[[budget]]
+parameter = "Strapdown.initial_attitude_error_b[1]"
+low = 0.0
+high = 0.05
+steps = 6
+''')
+    summary = campaign_cluster.run(campaign_file.load(path), tmp_path / "out")
+    budget, = summary["budgets"]
+    limit = np.radians(0.75)
+    assert budget["passes"] < limit < budget["fails"]
+    assert budget["fails"] - budget["passes"] == pytest.approx(0.05 / 2 ** 6, rel=1e-12)
+    assert budget["missed"] == "attitude roll" and budget["evaluations"] == 8
+    lines = (tmp_path / "out" / "budget.csv").read_text().splitlines()
+    assert lines[0] == "parameter,low,high,passes,fails,missed,evaluations,note" and len(lines) == 2
+    cases = len(list((tmp_path / "out" / "cases").iterdir()))
+    assert campaign_cluster.run(campaign_file.load(path), tmp_path / "out")["budgets"] == [budget]
+    assert len(list((tmp_path / "out" / "cases").iterdir())) == cases == 8
