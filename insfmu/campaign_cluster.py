@@ -142,20 +142,23 @@ class _Store:
         return results, len(pending)
 
 
-def _passes(result: dict) -> tuple[bool, str | None]:
-    """Whether a case met every measured requirement in every draw, and the first it missed."""
+def _passes(result: dict, judged: tuple[str, ...] | None = None) -> tuple[bool, str | None]:
+    """Whether a case met every measured requirement (of ``judged``, None: all) in every
+    draw, and the first it missed."""
     if result["error"] is not None:
         return False, result["error"]
     for row in result["rows"]:
         for key, value in row.items():
-            if key.startswith("requirement.") and key.endswith(".passed") and value is False:
-                return False, key[len("requirement."):-len(".passed")]
+            name = key[len("requirement."):-len(".passed")]
+            if key.startswith("requirement.") and key.endswith(".passed") and value is False and (
+                    judged is None or name in judged):
+                return False, name
     return True, None
 
 
 def bisect(campaign: CampaignFile, budget: Budget, store: _Store) -> dict:
-    """The largest value of ``budget``'s parameters that meets every requirement in every
-    draw: both ends checked (low must pass, high must fail), then ``steps`` halvings of the
+    """The largest value of ``budget``'s parameters that meets every requirement judged
+    (``budget.requirements``, default all) in every draw: both ends checked (low must pass, high must fail), then ``steps`` halvings of the
     interval, assuming the requirements pass below a threshold and fail above it. Returns
     {"parameter", "passes" (the largest value passing), "fails" (the smallest failing),
     "missed" (the requirement missed there), "evaluations"}."""
@@ -164,7 +167,7 @@ def bisect(campaign: CampaignFile, budget: Budget, store: _Store) -> dict:
     def verdict(value: float) -> tuple[bool, str | None]:
         case = budget.case(campaign.scenario, value, campaign.path, where)
         results, _ = store.run([case])
-        return _passes(results[case.name])
+        return _passes(results[case.name], budget.requirements)
 
     evaluations = 2
     low_ok, low_missed = verdict(budget.low)

@@ -28,6 +28,7 @@ table and the key, the value and what is valid), before anything runs::
     low = 0.0                      # a value that passes, and one that fails
     high = 10.0
     steps = 6                      # bisections: the budget to (high − low) / 2^steps (default 6)
+    requirements = ["attitude roll", "attitude pitch", "attitude yaw"]   # judged (default: all)
 
 A case is the base scenario with its overrides; its *definition* (the scenario's
 content, the project's code, the overrides, the window, the draws and the seed) is what
@@ -52,7 +53,7 @@ from . import preflight, ssp
 from .scenario import Scenario
 
 TABLES = {"campaign", "set", "sweep", "grid", "budget"}
-BUDGET_KEYS = {"parameter", "low", "high", "steps"}
+BUDGET_KEYS = {"parameter", "low", "high", "steps", "requirements"}
 CAMPAIGN_KEYS = {"scenario": str, "stop_time": (int, float), "draws": int, "seed": int, "segments": list,
                  "base": bool}
 #: the packages whose code a case's result depends on (the batch engine runs it directly)
@@ -92,6 +93,7 @@ class Budget:
     low: float
     high: float
     steps: int
+    requirements: tuple[str, ...] | None = None   #: the DESIGN §7 rows judged (None: every one)
 
     def case(self, base: Scenario, value: float, path: Path, where: str) -> Case:
         """The case of ``value``."""
@@ -228,7 +230,13 @@ def _budget(path: Path, where: str, base: Scenario, entry: dict) -> Budget:
         _fail(path, where, f"low = {low!r} is not below high = {high!r}")
     if not 1 <= steps <= 30:
         _fail(path, f"{where} steps", f"{steps!r}: give 1 to 30 halvings")
-    budget = Budget(tuple(names), float(low), float(high), steps)
+    judged = entry.get("requirements")
+    if judged is not None:
+        from .analysis import REQUIREMENTS
+        valid = [name for name, _, _ in REQUIREMENTS]
+        if not (isinstance(judged, list) and judged and all(j in valid for j in judged)):
+            _fail(path, f"{where} requirements", f"{judged!r}: give a list of DESIGN §7 rows among {valid}")
+    budget = Budget(tuple(names), float(low), float(high), steps, None if judged is None else tuple(judged))
     for value in (budget.low, budget.high):
         budget.case(base, value, path, where)   # both ends in the parameters' domains
     return budget

@@ -49,6 +49,9 @@ values = [0.0, 0.1, 1.0]
      r"cases: 'Gnss.fix_interval=1.0' is listed twice"),
     ("base = false\n", r"\[campaign\] base: false, and no \[\[sweep\]\], \[\[grid\]\] or \[\[budget\]\]: nothing to run"),
     ("[[grid]]\n\"Gnss.fix_interval\" = []\n", r"\[\[grid\]\] 1: give one or more"),
+    ("[[budget]]\nparameter = \"Gnss.latency\"\nlow = 0.0\nhigh = 0.5\nrequirements = [\"speed\"]\n",
+     r"\[\[budget\]\] 1 requirements: \['speed'\]: give a list of DESIGN §7 rows among"),
+    ("[[budget]]\nparameter = \"Gnss.latency\"\nlow = 0.5\nhigh = 0.5\n", r"\[\[budget\]\] 1: low = 0.5 is not below high"),
 ])
 def test_a_bad_campaign_file_is_refused_with_its_file_and_key(tmp_path, text, message):
     path = _file(tmp_path, text)
