@@ -66,6 +66,7 @@ def cmd_build(args) -> int:
 
 def cmd_run(args) -> int:
     from .interrupts import EXIT_CODES, caught
+    from .jit import mark_compiled
     from .master import Interrupted, SimulationError, check_fmus, run
     from .outfolder import OutputFolder, default_folder
     from .preflight import check
@@ -85,6 +86,7 @@ def cmd_run(args) -> int:
     out = default_folder(args.out, scenario.name)
     needs = (estimated_csv_bytes(scenario, schedule, args.jacobi), "result.csv")
     with OutputFolder(out, f"insfmu run {scenario.name}", needs=needs) as folder, caught() as stop:
+        compiled = _announce_compilation()
         try:
             result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None,
                          stop=stop)
@@ -96,6 +98,7 @@ def cmd_run(args) -> int:
             return _failed_run(folder, SimulationError(f"the run finished but its results could not be written "
                                                        f"to {out}: {error}", result), 1)
         folder.done()
+        mark_compiled(compiled)
         _print_summary(result, out, rows=0 if args.report else 40)
         if args.report:
             from .analysis import NonFiniteError, UnpairedEpochs
@@ -124,10 +127,18 @@ def _failed_run(folder, error, code: int) -> int:
     return code
 
 
+def _announce_compilation():
+    """:func:`insfmu.jit.announce_compilation` for the code of this tree, on stderr."""
+    from .campaign_file import code_digest
+    from .jit import announce_compilation
+    return announce_compilation(code_digest(), sys.stderr)
+
+
 def cmd_batch(args) -> int:
     from .batch import BatchError
     from .campaign import LostRuns, run_campaign
     from .interrupts import EXIT_CODES, caught
+    from .jit import mark_compiled
     from .outfolder import default_folder
     from .preflight import check
     from .schedule import make_schedule
@@ -139,6 +150,7 @@ def cmd_batch(args) -> int:
     check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1))
     out = default_folder(args.out, scenario.name, "-batch")
     with caught() as stop:
+        compiled = _announce_compilation()
         try:
             campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out,
                                     progress=sys.stderr.isatty(), stop=stop)
@@ -149,6 +161,7 @@ def cmd_batch(args) -> int:
             print(f"insfmu batch: the results could not be written to {out}: {error} (the folder is marked "
                   f"failed)", file=sys.stderr)
             return 1
+    mark_compiled(compiled)
     summary = campaign.summary()
     print(f"{scenario.name}: {len(campaign.seeds)} runs (seeds {campaign.seeds[0]}…{campaign.seeds[-1]}), "
           f"{float(scenario.start_time):g}–{float(scenario.stop_time):g} s, {campaign.wall_time:.1f} s wall, "

@@ -17,7 +17,8 @@ batch lane run the same machine code.
   the content key every copy of the same source shares one compilation: the first
   process compiles (the start-up cost ``make bench`` reports), later ones load.
 
-Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`.
+Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`, :func:`announce_compilation`,
+:func:`mark_compiled`.
 """
 from __future__ import annotations
 
@@ -61,6 +62,26 @@ def _kernel_sources(py_func, found: set[str]) -> set[str]:
 
 if ContentCacheLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
+
+
+def announce_compilation(code: str, stream) -> Path:
+    """Say on ``stream`` that the kernels are compiled now unless a process already did for
+    this ``code`` (a digest of the sources, :func:`insfmu.campaign_file.code_digest`); the
+    marker to write once they are (:func:`mark_compiled`)."""
+    marker = CACHE / f"compiled-{code[:20]}"
+    if not marker.exists():
+        print(f"insfmu: first run of this code on this machine: numba compiles the kernels now (about half a "
+              f"minute, once; kept in {CACHE})", file=stream, flush=True)
+    return marker
+
+
+def mark_compiled(marker: Path) -> None:
+    """Note that the kernels of a code version are compiled (after a run that used them)."""
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:   # a read-only cache: the message shows again, nothing else changes
+        pass
 
 
 def kernel(function=None, *, inline: str = "never"):

@@ -167,3 +167,19 @@ def test_export_packs_a_scenario_with_its_fmus_into_one_ssp(tmp_path, capsys):
     assert packed.columns == original.columns and np.array_equal(packed.values, original.values)
     assert main(["export", str(folder), str(tmp_path / "a.zip")]) == 2
     assert "a.zip: an exported scenario is an .ssp archive; give a file name ending in .ssp" in capsys.readouterr().err
+
+
+def test_the_first_run_of_a_code_says_that_the_kernels_compile(tmp_path, monkeypatch, capsys):
+    """The cold start (half a minute of numba compilation) is said on screen, once per code
+    version: after a run marks it compiled, the same code says nothing, other code does."""
+    import sys
+
+    from insfmu import jit
+    monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
+    marker = jit.announce_compilation("a" * 64, sys.stderr)
+    assert "numba compiles the kernels now" in capsys.readouterr().err
+    jit.mark_compiled(marker)
+    jit.announce_compilation("a" * 64, sys.stderr)
+    assert capsys.readouterr().err == ""
+    jit.announce_compilation("b" * 64, sys.stderr)
+    assert "numba compiles the kernels now" in capsys.readouterr().err
