@@ -204,9 +204,11 @@ def cmd_campaign(args) -> int:
     if args.workers < 1:
         raise BatchError(f"--workers {args.workers}: give at least 1")
     out = Path(args.out) if args.out else Path("results") / "campaigns" / folder_name(campaign.name)
-    where = "in this process" if args.in_process else args.scheduler or f"a LocalCluster of {args.workers} workers"
+    where = "in this process" if args.in_process else \
+        f"on {args.scheduler or f'a LocalCluster of {args.workers} workers'}"
     print(f"{campaign.path}: {len(campaign.cases)} cases × {campaign.draws} draws, "
-          f"{float(campaign.scenario.start_time):g}–{float(campaign.scenario.stop_time):g} s, on {where}",
+          f"{float(campaign.scenario.start_time):g}–{float(campaign.scenario.stop_time):g} s, {where}"
+          f"{f', {len(campaign.budgets)} budgets in this process' if campaign.budgets else ''}",
           file=sys.stderr)
     # claimed as a run's folder is, but its stored cases kept: a rerun resumes from them
     with OutputFolder(out, f"insfmu campaign {campaign.name}", clear=("table.csv", "table.parquet")) as folder:
