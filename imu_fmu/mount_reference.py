@@ -40,7 +40,7 @@ def filter_step(x: np.ndarray, u: np.ndarray, dt: float, gain: np.ndarray, natur
     w2 = natural_frequency ** 2
 
     def derivative(_, s):
-        y, dy, _z = s.reshape(shape)[..., 0], s.reshape(shape)[..., 1], s.reshape(shape)[..., 2]
+        y, dy = s.reshape(shape)[..., 0], s.reshape(shape)[..., 1]
         return np.stack([dy, gain * w2 * u - 2.0 * damping * natural_frequency * dy - w2 * y, y], -1).ravel()
 
     solution = solve_ivp(derivative, (0.0, dt), x.ravel(), method="DOP853", rtol=1e-13, atol=1e-16)

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Mapping
 
 from insfmu import units as fmi
-from insfmu.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
+from insfmu.domains import Domain, boolean, non_negative, one_of, positive, real
 from insfmu.seeding import SEED
 from insfmu.ssv import read_parameter_set
 from imu_fmu.calibration import COEFFICIENTS

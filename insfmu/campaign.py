@@ -52,7 +52,7 @@ from . import analysis, scratch as process_scratch
 from .batch import BatchError, Lanes, run_lanes, run_seeds
 from .interrupts import StopRequest
 from .outfolder import OutputFolder
-from .results import atomic_write
+from .atomic import atomic_write
 from .scenario import Scenario
 from .schedule import make_schedule
 
@@ -168,7 +168,7 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
                             seeds=seeds)
     progress = None
     if show_progress:
-        from .cli import Progress
+        from .progress import Progress
         progress = Progress()
     observers = [reducer] if stop is None else [reducer, _Stopper(stop)]
     timings = run_lanes(scenario, seeds, observers, progress=progress)

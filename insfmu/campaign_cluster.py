@@ -38,7 +38,7 @@ import numpy as np
 from .batch import run_lanes, run_seeds
 from .campaign import FigureReducer, _isa
 from .campaign_file import Budget, CampaignFile, Case, code_digest, definition, definition_key
-from .results import atomic_write
+from .atomic import atomic_write
 from .scenario import Scenario
 
 #: figures drawn against each swept parameter (columns of the table)

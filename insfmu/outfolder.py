@@ -158,7 +158,7 @@ class OutputFolder:
             self.lock_fd = None
 
     def _write(self, name: str, text: str) -> None:
-        from .results import atomic_write
+        from .atomic import atomic_write
         try:
             atomic_write(self.path / name, lambda stream: stream.write(text))
         except OSError as error:

@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis
-from .results import atomic_write, read_csv
+from .atomic import atomic_write
+from .results import read_csv
 
 #: the files the report writes into a run's folder (glob patterns)
 REPORT_FILES = ("errors_*.png", "report.json", "report.html")

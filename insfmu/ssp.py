@@ -42,7 +42,7 @@ import fmpy
 from lxml import etree
 
 from . import scratch
-from .results import atomic_write
+from .atomic import atomic_write
 from .scenario import Component, Connection, Connector, Scenario, Value, recorded_outputs
 from .schedule import ScheduleError, base_step
 from .seeding import MAX_SEED, takes_run_seed

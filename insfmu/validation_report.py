@@ -30,10 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from insfmu import ssp
+from insfmu.atomic import atomic_write
 from insfmu.batch import run_lanes, run_seeds
 from insfmu.campaign import FigureReducer
-from insfmu.outfolder import OutputError, OutputFolder, check_outcome
-from insfmu.results import atomic_write
+from insfmu.outfolder import OutputFolder, check_outcome
 from insfmu.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
