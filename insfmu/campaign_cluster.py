@@ -181,7 +181,7 @@ def bisect(campaign: CampaignFile, budget: Budget, store: _Store) -> dict:
                 "note": "high still meets every requirement"}
     passes, fails, missed = budget.low, budget.high, high_missed
     for _ in range(budget.steps):
-        middle = 0.5 * (passes + fails)
+        middle = budget.middle(passes, fails)
         ok, why = verdict(middle)
         evaluations += 1
         if ok:

@@ -28,6 +28,7 @@ table and the key, the value and what is valid), before anything runs::
     low = 0.0                      # a value that passes, and one that fails
     high = 10.0
     steps = 6                      # bisections: the budget to (high − low) / 2^steps (default 6)
+    scale = "log"                  # halve the interval's ratio, not its length (low > 0; default linear)
     requirements = ["attitude roll", "attitude pitch", "attitude yaw"]   # judged (default: all)
 
 A case is the base scenario with its overrides; its *definition* (the scenario's
@@ -53,7 +54,7 @@ from . import preflight, ssp
 from .scenario import Scenario
 
 TABLES = {"campaign", "set", "sweep", "grid", "budget"}
-BUDGET_KEYS = {"parameter", "low", "high", "steps", "requirements"}
+BUDGET_KEYS = {"parameter", "low", "high", "steps", "requirements", "scale"}
 CAMPAIGN_KEYS = {"scenario": str, "stop_time": (int, float), "draws": int, "seed": int, "segments": list,
                  "base": bool}
 #: the packages whose code a case's result depends on (the batch engine runs it directly)
@@ -94,6 +95,11 @@ class Budget:
     high: float
     steps: int
     requirements: tuple[str, ...] | None = None   #: the DESIGN §7 rows judged (None: every one)
+    scale: str = "linear"         #: "log": the middle of a step is the geometric mean
+
+    def middle(self, low: float, high: float) -> float:
+        """The value halfway between ``low`` and ``high`` on the budget's scale."""
+        return (low * high) ** 0.5 if self.scale == "log" else 0.5 * (low + high)
 
     def case(self, base: Scenario, value: float, path: Path, where: str) -> Case:
         """The case of ``value``."""
@@ -236,7 +242,10 @@ def _budget(path: Path, where: str, base: Scenario, entry: dict) -> Budget:
         valid = [name for name, _, _ in REQUIREMENTS]
         if not (isinstance(judged, list) and judged and all(j in valid for j in judged)):
             _fail(path, f"{where} requirements", f"{judged!r}: give a list of DESIGN §7 rows among {valid}")
-    budget = Budget(tuple(names), float(low), float(high), steps, None if judged is None else tuple(judged))
+    scale = entry.get("scale", "linear")
+    if scale not in ("linear", "log") or (scale == "log" and not low > 0):
+        _fail(path, f"{where} scale", f"{scale!r} with low = {low!r}: give \"linear\", or \"log\" with low > 0")
+    budget = Budget(tuple(names), float(low), float(high), steps, None if judged is None else tuple(judged), scale)
     for value in (budget.low, budget.high):
         budget.case(base, value, path, where)   # both ends in the parameters' domains
     return budget

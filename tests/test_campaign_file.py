@@ -202,3 +202,21 @@ steps = 6
     cases = len(list((tmp_path / "out" / "cases").iterdir()))
     assert campaign_cluster.run(campaign_file.load(path), tmp_path / "out")["budgets"] == [budget]
     assert len(list((tmp_path / "out" / "cases").iterdir())) == cases == 8
+
+
+def test_a_log_budget_halves_the_ratio(tmp_path):
+    """scale = "log": the same bracket of the roll requirement from [1e-4, 1] rad, each
+    step halving the interval's ratio (its last ratio 1e4^(1/64))."""
+    path = _file(tmp_path, '''stop_time = 10.0
+base = false
+
+[[budget]]
+parameter = "Strapdown.initial_attitude_error_b[1]"
+low = 0.0001
+high = 1.0
+steps = 6
+scale = "log"
+''')
+    budget, = campaign_cluster.run(campaign_file.load(path), tmp_path / "out")["budgets"]
+    assert budget["passes"] < np.radians(0.75) < budget["fails"]
+    assert budget["fails"] / budget["passes"] == pytest.approx(1e4 ** (1 / 64), rel=1e-9)
