@@ -4,9 +4,11 @@
 ``insfmu run``), computes the errors of :mod:`insfmu.analysis`, and writes
 
 * ``errors_position.png``, ``errors_velocity.png``, ``errors_attitude.png``,
-  ``errors_rate.png``, ``errors_velocity_increment.png`` (δΔv_i, the error of the
-  velocity increment over the last INS interval): |error| against time, log scale, the
-  mission phases shaded (in the style of the source's figures);
+  ``errors_rate.png``, ``errors_velocity_increment.png`` (δΔv_b, the error of the
+  velocity increment over the last INS interval, sensor axes): the signed error per axis
+  against time on a linear scale, one panel per mission phase (each with its own scale:
+  the errors span decades from release to orbit), the requirement's bounds drawn where
+  DESIGN §7 has one (attitude, attitude rate, speed increment);
 * ``report.json``: the segment maxima and the requirement table (also added to
   ``summary.json`` under ``report``);
 * ``report.html``: one self-contained page (plots embedded as data URIs, tables, the
@@ -81,11 +83,58 @@ def _png(figure, axes, time, ylabel: str, title: str) -> bytes:
     return buffer.getvalue()
 
 
-def _figure(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str) -> bytes:
-    figure, axes = _axes(time, phases)
-    for label, values in series.items():
-        axes.semilogy(time, np.maximum(np.abs(values), 1e-12), label=label, linewidth=0.9)
-    return _png(figure, axes, time, ylabel, title)
+def phase_panels(time, series: dict[str, np.ndarray], ylabel: str, phases, title: str,
+                 bounds: dict[str, float] | None = None) -> bytes:
+    """Each series (signed) against time, one linear panel per mission phase (the whole
+    run when there are none), scaled to its data, with ±bound lines in the series' colour
+    where ``bounds`` gives one (a requirement of DESIGN §7) and the panel reaches it; a
+    bound beyond the panel is written in it with the margin."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spans = [(label, max(start, time[0]), min(end, time[-1])) for label, start, end in phases
+             if min(end, time[-1]) > max(start, time[0])] or [("whole run", time[0], time[-1])]
+    columns = min(len(spans), 4)
+    rows = -(-len(spans) // columns)
+    figure, grid = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.6 * rows + 0.6), dpi=100,
+                                layout="constrained", squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (label, start, end) in enumerate(spans):
+        axes = grid[k // columns][k % columns]
+        inside = (time >= start) & (time <= end)
+        largest = max((float(np.max(np.abs(v[inside]))) for v in series.values() if inside.any()), default=0.0)
+        reach = 1.15 * largest if largest > 0 else 1.0
+        off_scale = []
+        for j, (name, values) in enumerate(series.items()):
+            colour = colours[j % len(colours)]
+            axes.plot(time[inside], values[inside], linewidth=1.2, color=colour, label=name)
+            bound = (bounds or {}).get(name)
+            if bound is not None and bound <= reach:
+                for sign in (1, -1):
+                    axes.axhline(sign * bound, color=colour, linestyle="--", linewidth=0.7)
+            elif bound is not None:
+                off_scale.append(bound / largest if largest > 0 else np.inf)
+        axes.set_ylim(-reach, reach)
+        if off_scale:
+            axes.text(0.02, 0.03, f"requirement off scale: ≥ {min(off_scale):.1f}× the error", fontsize=6,
+                      transform=axes.transAxes, color="#555555", va="bottom", in_layout=False, clip_on=True)
+        axes.set_title(f"{label} ({start:.0f}–{end:.0f} s)", fontsize=8)
+        axes.tick_params(labelsize=7)
+        axes.grid(True, alpha=0.4)
+    for k in range(len(spans), rows * columns):
+        grid[k // columns][k % columns].axis("off")
+    handles, labels = grid[0][0].get_legend_handles_labels()
+    if bounds:
+        handles.append(matplotlib.lines.Line2D([], [], color="#555555", linestyle="--", linewidth=0.7))
+        labels.append("requirement (DESIGN §7)")
+    figure.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
+    figure.supylabel(ylabel, fontsize=8)
+    figure.suptitle(f"{title}, against time since release [s]", fontsize=10)
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    plt.close(figure)
+    return buffer.getvalue()
 
 
 def envelope_figure(time, low, median, high, largest, ylabel: str, phases, title: str) -> bytes:
@@ -126,22 +175,26 @@ def build(folder: Path, truth: str = "Trajectory", nav: str = "Strapdown", isa: 
     rows = analysis.requirements(e, _isa_parameters(summary, isa))
     phases = mission_phases(summary["components"].get(truth, {}).get("parameters", {}))
     deg = 180 / np.pi
+    limits = {r.name: r.limit for r in rows}
+    axes3 = ("roll", "pitch", "yaw")
     plots = {
-        "errors_position.png": _figure(e.time, {"|δr|": np.linalg.norm(e.position_i, axis=1),
-                                                **{f"δr {a}": e.position_rsw[:, k] for k, a in enumerate("RSW")}},
-                                       "position error [m]", phases, "Position error (R radial, S along, W cross-track)"),
-        "errors_velocity.png": _figure(e.time, {"|δv|": np.linalg.norm(e.velocity_i, axis=1),
-                                                **{f"δv {a}": e.velocity_rsw[:, k] for k, a in enumerate("RSW")}},
-                                       "velocity error [m/s]", phases, "Velocity error"),
-        "errors_attitude.png": _figure(e.time, {a: e.attitude_b[:, k] * deg for k, a in enumerate(("roll", "pitch", "yaw"))},
-                                       "attitude error [deg]", phases, "Attitude error (body axes)"),
-        "errors_rate.png": _figure(e.time[1:], {a: e.rate_b[1:, k] * deg for k, a in enumerate(("roll", "pitch", "yaw"))},
-                                   "attitude-rate error [deg/s]", phases, "Attitude-rate error"),
-        # row 0 is before the first interval (no increment yet), as for the rate
-        "errors_velocity_increment.png": _figure(
-            e.time[1:], {"|δΔv|": np.linalg.norm(e.velocity_increment_i[1:], axis=1),
-                         **{f"δΔv {a}": e.velocity_increment_i[1:, k] for k, a in enumerate("xyz")}},
-            "velocity-increment error [m/s]", phases, "Velocity-increment error over the last INS interval (ECI)"),
+        "errors_position.png": phase_panels(e.time, {f"δr {a}": e.position_rsw[:, k] for k, a in enumerate("RSW")},
+                                            "position error [m]", phases,
+                                            "Position error (R radial, S along-track, W cross-track)"),
+        "errors_velocity.png": phase_panels(e.time, {f"δv {a}": e.velocity_rsw[:, k] for k, a in enumerate("RSW")},
+                                            "velocity error [m/s]", phases, "Velocity error (RSW)"),
+        "errors_attitude.png": phase_panels(e.time, {a: e.attitude_b[:, k] * deg for k, a in enumerate(axes3)},
+                                            "attitude error [deg]", phases, "Attitude error (body axes)",
+                                            {a: limits[f"attitude {a}"] for a in axes3}),
+        # row 0 is before the first interval (no rate or increment yet)
+        "errors_rate.png": phase_panels(e.time[1:], {a: e.rate_b[1:, k] * deg for k, a in enumerate(axes3)},
+                                        "attitude-rate error [deg/s]", phases, "Attitude-rate error",
+                                        {a: limits[f"attitude rate {a}"] for a in axes3}),
+        "errors_velocity_increment.png": phase_panels(
+            e.time[1:], {f"δΔv {a}": e.velocity_increment_b[1:, k] for k, a in enumerate("xyz")},
+            "velocity-increment error [m/s]", phases,
+            "Velocity-increment error over the last INS interval (sensor axes)",
+            {f"δΔv {a}": limits["speed increment (per interval, sensor axes)"] for a in "xyz"}),
     }
     for name, png in plots.items():
         atomic_write(folder / name, lambda stream, png=png: stream.write(png), binary=True)
