@@ -53,7 +53,12 @@ _ELEMENT = re.compile(r"(.+)\[(\d+)\]")
 
 
 class BatchError(ValueError):
-    """A scenario the batch engine cannot run, or a block that failed; names the component."""
+    """A scenario the batch engine cannot run (bad input: exit 2); names the component."""
+
+
+class BatchFailure(BatchError):
+    """A batch that failed while it ran (a block's step raised, outputs went non-finite):
+    a failed simulation, exit 1; names the component, the call and the time."""
 
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -143,9 +148,10 @@ class _Block:
     def call(self, what: str, t: float, function: Callable, *args):
         try:
             result = function(*args)
-        except Exception as error:
-            raise BatchError(f"component {self.name!r}: {what} at t = {t:.9g} s failed: "
-                             f"{type(error).__name__}: {error}") from error
+        except Exception as error:   # a refused start is bad input, a failed step a failed run
+            kind = BatchError if what == "initialisation" else BatchFailure
+            raise kind(f"component {self.name!r}: {what} at t = {t:.9g} s failed: "
+                       f"{type(error).__name__}: {error}") from error
         self.out = result  # the block's own output arrays: read only, no copy per step
         return result
 

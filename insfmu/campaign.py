@@ -49,7 +49,7 @@ from typing import Sequence
 import numpy as np
 
 from . import analysis, scratch as process_scratch
-from .batch import BatchError, Lanes, run_lanes, run_seeds
+from .batch import BatchError, BatchFailure, Lanes, run_lanes, run_seeds
 from .interrupts import StopRequest
 from .outfolder import OutputFolder
 from .atomic import atomic_write
@@ -101,7 +101,7 @@ class FigureReducer:
                 if lane is not None:
                     shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
                     run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
-                    raise BatchError(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first value "
+                    raise BatchFailure(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first value "
                                      f"that is not; no figure or pass_fraction is computed from it)")
         e = analysis.navigation_errors(truth, nav)
         position = np.linalg.norm(e.position_i, axis=-1)
@@ -280,8 +280,9 @@ def _estimated_bytes(scenario: Scenario, runs: int) -> int:
 
 #: the subfolder of a campaign's output folder that holds its finished groups' parts
 PARTS = "parts"
-#: a worker's exit code for a scenario the batch engine refuses (BatchError)
-BAD_INPUT = 2
+#: a worker's exit codes: a scenario the batch engine refuses (BatchError), a run that
+#: failed (BatchFailure)
+BAD_INPUT, FAILED = 2, 3
 
 
 def _campaign(scenario: Scenario, seeds: list[int], workers: int, parts: Path, progress: bool,
@@ -366,6 +367,9 @@ def _in_processes(scenario: Scenario, groups, keys, parts: Path, seeds: list[int
     refused = [_tail(parts / f"{key}.log") for _, key, job in jobs if job.returncode == BAD_INPUT]
     if refused:  # the same for every group: the scenario cannot be batched
         raise BatchError(refused[0])
+    failed = [_tail(parts / f"{key}.log") for _, key, job in jobs if job.returncode == FAILED]
+    if failed:
+        raise BatchFailure(failed[0])
     lost = [f"{_runs_text(group, seeds)}: {_ended(job.returncode, parts / f'{key}.log')}"
             for group, key, job in jobs if not (parts / f"{key}.result").is_file()]
     if lost:
@@ -397,7 +401,7 @@ def _worker(spec: Path) -> None:
     except BatchError as error:
         sys.stderr.write(f"{error}\n")
         sys.stderr.flush()
-        os._exit(BAD_INPUT)
+        os._exit(FAILED if isinstance(error, BatchFailure) else BAD_INPUT)
     atomic_write(spec.with_suffix(".result"), lambda s: pickle.dump(result, s), binary=True)
 
 

@@ -118,7 +118,7 @@ def _announce_compilation():
 
 
 def cmd_batch(args) -> int:
-    from .batch import BatchError
+    from .batch import BatchError, BatchFailure
     from .campaign import LostRuns, run_campaign
     from .interrupts import EXIT_CODES, caught
     from .jit import mark_compiled
@@ -140,6 +140,9 @@ def cmd_batch(args) -> int:
         except LostRuns as error:
             print(f"insfmu batch: {error} (in {out / 'failure.txt'})", file=sys.stderr)
             return EXIT_CODES.get(error.signal, 1)
+        except BatchFailure as error:
+            print(f"insfmu batch: the batch failed (the folder is marked failed): {error}", file=sys.stderr)
+            return 1
         except OSError as error:
             print(f"insfmu batch: the results could not be written to {out}: {error} (the folder is marked "
                   f"failed)", file=sys.stderr)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from insfmu import ssp
-from insfmu.batch import BatchError, LaneRecorder, run_lanes, run_seeds
+from insfmu.batch import BatchError, BatchFailure, LaneRecorder, run_lanes, run_seeds
 from insfmu.campaign import ENVELOPE, ENVELOPE_PLOTS, FigureReducer, run_campaign
 from insfmu.cli import main
 from insfmu.master import run
@@ -181,9 +181,23 @@ def test_a_run_whose_outputs_go_non_finite_gives_no_figure():
     reducer = FigureReducer(3, 0.0, 10.0, seeds=[7, 8, 9])
     reducer.record(0, 0.0, lanes)
     nav["v_i"][1, 2] = np.nan
-    with pytest.raises(BatchError, match=r"^the run of seed 8: Strapdown.v_i is not finite at t = 2.5 s \(the first "
+    with pytest.raises(BatchFailure, match=r"^the run of seed 8: Strapdown.v_i is not finite at t = 2.5 s \(the first "
                                          r"value that is not; no figure or pass_fraction is computed from it\)$"):
         reducer.record(1, 2.5, lanes)
     truth["r_i"][0, 0] = np.inf
-    with pytest.raises(BatchError, match=r"^every run: Trajectory.r_i is not finite at t = 3 s"):
+    with pytest.raises(BatchFailure, match=r"^every run: Trajectory.r_i is not finite at t = 3 s"):
         reducer.record(2, 3.0, lanes)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_batch_that_fails_while_it_runs_is_a_failed_run_not_bad_input(tmp_path, capsys, workers):
+    """A 400 Hz sensor on the scenario's 5 ms steps is a valid value that fails at the first
+    sample: exit 1 (a failed simulation), the block, call and time named, the folder marked
+    failed; in this process and in worker processes alike."""
+    out = tmp_path / "out"
+    assert main(["batch", str(ALDEBARAN), "--runs", "2", "--workers", str(workers), "--stop-time", "1",
+                 "--set", "ImuSensor.sample_rate_hz=400", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "insfmu batch: the batch failed" in err and "component 'ImuSensor': step at t = 0 s failed" in err, err
+    assert "differs from the sample period" in err
+    assert (out / "failure.txt").is_file()
