@@ -27,6 +27,7 @@ Public: :func:`run`, :func:`run_case`, :func:`bisect`, :func:`table_columns`, :f
 """
 from __future__ import annotations
 
+import csv
 import json
 import sys
 import time as wallclock
@@ -194,8 +195,7 @@ def bisect(campaign: CampaignFile, budget: Budget, store: _Store) -> dict:
 def write_budgets(out: Path, budgets: list[dict]) -> None:
     """``budget.csv``: the allowable error budget, a row per [[budget]]."""
     columns = ["parameter", "low", "high", "passes", "fails", "missed", "evaluations", "note"]
-    lines = [",".join(columns)] + [",".join(_csv(b.get(c)) for c in columns) for b in budgets]
-    atomic_write(out / "budget.csv", lambda stream: stream.write("\n".join(lines) + "\n"))
+    atomic_write(out / "budget.csv", lambda stream: _write_csv(stream, columns, budgets))
 
 
 def _bar(items, progress: bool, total: int | None = None):
@@ -252,18 +252,16 @@ def write_table(out: Path, campaign: CampaignFile, results: list[dict]) -> None:
         columns.append("error")
     table = pa.table({c: [row.get(c) for row in rows] for c in columns})
     atomic_write(out / "table.parquet", lambda stream: pq.write_table(table, stream), binary=True)
-    lines = [",".join(columns)] + [",".join(_csv(row.get(c)) for c in columns) for row in rows]
-    atomic_write(out / "table.csv", lambda stream: stream.write("\n".join(lines) + "\n"))
+    atomic_write(out / "table.csv", lambda stream: _write_csv(stream, columns, rows))
     _plots(out, campaign, rows)
 
 
-def _csv(value) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return repr(value)
-    text = str(value)
-    return f'"{text}"' if any(ch in text for ch in ',"\n') else text
+def _write_csv(stream, columns: list[str], rows: list[dict]) -> None:
+    """``rows`` (dicts) under ``columns``, by the csv module (a missing value empty, floats as
+    ``repr``, which reads back bit for bit)."""
+    writer = csv.writer(stream, lineterminator="\n")
+    writer.writerow(columns)
+    writer.writerows([["" if row.get(c) is None else row.get(c) for c in columns] for row in rows])
 
 
 def _plots(out: Path, campaign: CampaignFile, rows: list[dict]) -> None:

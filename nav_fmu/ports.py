@@ -114,7 +114,8 @@ STRAPDOWN_DESCRIPTIONS = {
     "a_i": ("acceleration, ECI, mean over the last interval [m/s2]", M_S2),
     "q_bi": ("attitude quaternion ECI to body, scalar first [1]", ONE),
     "euler": ("roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]", RAD),
-    "omega_ib_b": ("attitude rate, body axes, mean over the last rate_window INS intervals [rad/s]", RAD_S),
+    "omega_ib_b": ("attitude rate, body axes: mean over the last rate_window INS intervals, carried to their end "
+                   "with rate_extrapolation [rad/s]", RAD_S),
     "t": ("epoch of the navigation outputs [s]", S),
     "fixes_used": ("GNSS fixes applied so far", None), "velocity_updates": ("GNSS velocity updates so far", None),
     "last_correction_r": ("last position correction, ECI [m]", M),

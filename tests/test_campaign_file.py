@@ -177,20 +177,19 @@ def test_the_campaign_command_claims_its_folder_and_keeps_the_stored_cases(tmp_p
     assert "0 cases run, 1 already done" in capsys.readouterr().out
 
 
+def _roll_budget(tmp_path: Path, bounds: str) -> Path:
+    """A campaign of one budget on the initial roll error over 0–10 s, 6 steps, ``bounds`` its
+    low, high (and scale) lines."""
+    return _file(tmp_path, "stop_time = 10.0\nbase = false\n\n[[budget]]\n"
+                           "parameter = \"Strapdown.initial_attitude_error_b[1]\"\nsteps = 6\n" + bounds)
+
+
 def test_a_budget_finds_the_largest_initial_roll_error_the_requirement_allows(tmp_path):
     """Over 0–10 s the roll error is the initial one (the attitude is never corrected, the gyro
     drift adds micro-radians): the bisection on initial_attitude_error_b[1] in [0, 0.05] rad
     must bracket the roll requirement, 0.75° = 0.01309 rad, within 0.05/2^6 rad; a rerun
     runs no case again."""
-    path = _file(tmp_path, '''stop_time = 10.0
-base = false
-
-[[budget]]
-parameter = "Strapdown.initial_attitude_error_b[1]"
-low = 0.0
-high = 0.05
-steps = 6
-''')
+    path = _roll_budget(tmp_path, "low = 0.0\nhigh = 0.05\n")
     summary = campaign_cluster.run(campaign_file.load(path), tmp_path / "out")
     budget, = summary["budgets"]
     limit = np.radians(0.75)
@@ -207,16 +206,7 @@ steps = 6
 def test_a_log_budget_halves_the_ratio(tmp_path):
     """scale = "log": the same bracket of the roll requirement from [1e-4, 1] rad, each
     step halving the interval's ratio (its last ratio 1e4^(1/64))."""
-    path = _file(tmp_path, '''stop_time = 10.0
-base = false
-
-[[budget]]
-parameter = "Strapdown.initial_attitude_error_b[1]"
-low = 0.0001
-high = 1.0
-steps = 6
-scale = "log"
-''')
+    path = _roll_budget(tmp_path, "low = 0.0001\nhigh = 1.0\nscale = \"log\"\n")
     budget, = campaign_cluster.run(campaign_file.load(path), tmp_path / "out")["budgets"]
     assert budget["passes"] < np.radians(0.75) < budget["fails"]
     assert budget["fails"] / budget["passes"] == pytest.approx(1e4 ** (1 / 64), rel=1e-9)
