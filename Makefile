@@ -6,7 +6,7 @@ SCENARIO ?= scenarios/aldebaran
 STOP ?=
 JOBS ?= 2
 DRAWS ?=
-SOURCES := $(wildcard insfmu/*.py trajectory_fmu/* imu_fmu/* nav_fmu/* gnss_fmu/*)
+SOURCES := $(wildcard insfmu/*.py insfmu/*/*.py trajectory_fmu/* imu_fmu/* nav_fmu/* gnss_fmu/*)
 
 .PHONY: install fmus run test validate bench clean
 
@@ -32,7 +32,7 @@ test: fmus
 	$(PY) -m pytest -q
 
 validate: fmus
-	$(PY) -m insfmu.validation_report --jobs $(JOBS) $(if $(STOP),--stop-time $(STOP)) $(if $(CASES),--cases $(CASES)) $(if $(DRAWS),--draws $(DRAWS))
+	$(PY) -m insfmu.study.validation_report --jobs $(JOBS) $(if $(STOP),--stop-time $(STOP)) $(if $(CASES),--cases $(CASES)) $(if $(DRAWS),--draws $(DRAWS))
 
 bench: fmus
 	$(PY) benchmarks/bench_master.py

@@ -2,7 +2,7 @@
 
 Runs ``scenarios/aldebaran`` over a window (``--seconds``, default 0–40 s with velocity
 updates from 35 s on, so that the GNSS fixes and the hybridisation are stepped too) as a
-campaign (:func:`insfmu.campaign.run_campaign`: per-run figures and envelopes reduced on
+campaign (:func:`insfmu.study.campaign.run_campaign`: per-run figures and envelopes reduced on
 the fly) on one process for N = 1 and 10 and on both cores for N = 100 and 1000. Prints
 wall time (process start to results written), the stepping time of the slowest worker,
 aggregated IMU samples per second (one sample = one 200 Hz tick of one run), µs per tick,
@@ -22,8 +22,8 @@ import subprocess
 from fractions import Fraction
 from pathlib import Path
 
-from insfmu import ssp
-from insfmu.campaign import run_campaign
+from insfmu.cosim import ssp
+from insfmu.study.campaign import run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = Fraction(3390)

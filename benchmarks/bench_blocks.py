@@ -5,7 +5,7 @@ process, with every component's step (``BlockSlave.stepping``) wrapped to time t
 (``adapter.step``, what doStep adds to the exchange floor) and to record its inputs and
 outputs. Then replays each component alone: a fresh block built with the same
 parameters is started and stepped with the recorded inputs, placed in a
-:class:`insfmu.ports.PortArrays` as the FMU places them, and its outputs are compared
+:class:`insfmu.fmi.ports.PortArrays` as the FMU places them, and its outputs are compared
 with the chain's, bit for bit. Prints µs per step in the chain and alone (the fastest of
 ``--repeats`` replays) and the calls of each step. ``--save FILE`` keeps the capture
 (``.npz``); ``--compare FILE`` checks the replayed outputs against a saved capture, so a
@@ -26,11 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from insfmu import fmu_slave, ssp
-from insfmu.batch import BLOCKS
-from insfmu.cli import leave
-from insfmu.master import run
-from insfmu.ports import PortArrays
+from insfmu.cosim import ssp
+from insfmu.cosim.batch import BLOCKS
+from insfmu.cosim.interrupts import leave
+from insfmu.cosim.master import run
+from insfmu.fmi import slave as fmu_slave
+from insfmu.fmi.ports import PortArrays
 
 ROOT = Path(__file__).resolve().parents[1]
 KINDS = {"float": float, "int": int, "bool": bool}

@@ -32,9 +32,9 @@ import time
 from fractions import Fraction
 from pathlib import Path
 
-from insfmu import ssp
-from insfmu.cli import leave
-from insfmu.master import run
+from insfmu.cosim import ssp
+from insfmu.cosim.interrupts import leave
+from insfmu.cosim.master import run
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = Fraction(3390)
@@ -109,7 +109,7 @@ def start_up(fmus: Path | None, cache: str | None) -> float:
     code = ("import sys, time; from fractions import Fraction; from pathlib import Path; "
             "sys.path.insert(0, sys.argv[1]); import bench_chain; started = time.perf_counter(); "
             "bench_chain.measure(Fraction(1), False, None if sys.argv[2] == '-' else Path(sys.argv[2]), False); "
-            "print(time.perf_counter() - started); from insfmu.cli import leave; leave(0)")
+            "print(time.perf_counter() - started); from insfmu.cosim.interrupts import leave; leave(0)")
     out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(fmus or "-")],
                          env={**os.environ, **({} if cache is None else {"INSFMU_CACHE": cache})},
                          capture_output=True, text=True, check=True)

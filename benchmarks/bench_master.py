@@ -14,10 +14,10 @@ import tempfile
 from fractions import Fraction
 from pathlib import Path
 
-from insfmu.build import build_all
-from insfmu.cli import leave
-from insfmu.master import run
-from insfmu.scenario import Component, Connection, Connector, Scenario
+from insfmu.cosim.interrupts import leave
+from insfmu.cosim.master import run
+from insfmu.cosim.scenario import Component, Connection, Connector, Scenario
+from insfmu.fmi.build import build_all
 
 SLAVES = Path(__file__).resolve().parents[1] / "tests" / "slaves"
 

@@ -12,7 +12,7 @@ truth's own epoch, not with its step time: the tag ``fix_t`` is the epoch of the
 position it measured, exactly, whatever the master's order. Stepping at the fix
 interval or any divisor of it, the truth it reads is of the epoch k·step (our master
 hands a slower block its faster source's value at the step start, as Jacobi coupling
-and libcosim do: :mod:`insfmu.schedule`), so the tag is k·interval; otherwise the tag
+and libcosim do: :mod:`insfmu.cosim.schedule`), so the tag is k·interval; otherwise the tag
 is the first truth epoch past it (still exact as a tag).
 
 **Latency.** The fix reaches the navigation ``latency`` after its epoch: the output
@@ -40,8 +40,8 @@ no solution). The default "0 35" is the source's gap after release: 5 s near the
 plus 30 s acquisition (DESIGN §6).
 
 **Seeds**: ``seed`` (the FMU derives it from the run seed and its instance name,
-:mod:`insfmu.seeding`) is split into four independent streams (position white, position Markov, velocity white,
-velocity Markov: :class:`insfmu.random_streams.RandomStreams`), so that one term's
+:mod:`insfmu.fmi.seeding`) is split into four independent streams (position white, position Markov, velocity white,
+velocity Markov: :class:`insfmu.numerics.random_streams.RandomStreams`), so that one term's
 parameters never change another's draws; one seed per run gives run k the draws of a
 one-run block seeded alike (the batch engine's lanes). Draws are made at every epoch, inside outages
 too, so the draws do not depend on the outage windows.
@@ -61,8 +61,8 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu.random_streams import RandomStreams
-from insfmu.ssv import read_parameter_set
+from insfmu.fmi.ssv import read_parameter_set
+from insfmu.numerics.random_streams import RandomStreams
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "gnss.ssv"
 #: preset → its parameter set: ours (errors of a real receiver) and the source's (no error)

@@ -1,8 +1,8 @@
 """Gnss FMU: the pythonfmu adapter of :class:`gnss_fmu.ports.GnssPorts` (its variables,
 parameters and defaults are documented in ``gnss_fmu/ports.py``). One FMU instance is one run.
 """
-from insfmu.fmu_slave import BlockSlave
 from gnss_fmu.ports import GnssPorts
+from insfmu.fmi.slave import BlockSlave
 
 
 class Gnss(BlockSlave):

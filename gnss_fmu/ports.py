@@ -1,4 +1,4 @@
-"""The Gnss block's interface (:class:`insfmu.ports.Ports`): every parameter of
+"""The Gnss block's interface (:class:`insfmu.fmi.ports.Ports`): every parameter of
 ``gnss.ssv`` with that file's value as its start value; inputs the truth ``r_i[3]``,
 ``v_i[3]`` and its epoch ``t`` (connect the Trajectory's outputs of the same names);
 outputs ``fix_r_i[3] fix_v_i[3] fix_t fix_arrival_t fix_count fix_valid``
@@ -8,10 +8,10 @@ each fix at its arrival under any master (the shipped scenarios step it at 0.1 s
 from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, PRESETS, GnssBlock, default_parameters, preset_parameters
-from insfmu.domains import one_of, non_negative, positive, text
-from insfmu.ports import Port, PortArrays, Ports, epoch
-from insfmu.seeding import SEED
-from insfmu.units import M, M_S, S
+from insfmu.fmi.domains import non_negative, one_of, positive, text
+from insfmu.fmi.ports import Port, PortArrays, Ports, epoch
+from insfmu.fmi.seeding import SEED
+from insfmu.fmi.units import M_S, M, S
 
 #: output → (description, unit of a Real)
 DESCRIPTIONS = {

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from imu_fmu.gyro_model import NEXT, OTHER
-from insfmu.jit import kernel
+from insfmu.numerics.jit import kernel
 
 #: pendulum axis p and hinge axis o of the accelerometer on body axis k
 PENDULUM, HINGE = NEXT, OTHER

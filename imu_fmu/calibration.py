@@ -7,7 +7,7 @@ output models (:mod:`imu_fmu.gyro_model`, :mod:`imu_fmu.accelerometer_model`) ha
 * a **calibrated value** c_cal, known to the navigation side;
 * an **uncertainty** u: each run draws the **true value** the sensor obeys uniformly
   inside it, c_true = c_cal + u·U(−1, 1), independently for every axis and element, from
-  the seeded ``calibration`` stream (:mod:`insfmu.random_streams`);
+  the seeded ``calibration`` stream (:mod:`insfmu.numerics.random_streams`);
 * a **temperature law**, a polynomial of degree ≤ 3 in ΔT = T − T_ref
   (``temperature_reference_c``, the zero-error temperature, 24 °C for the default ISA):
   c(T) = c + c_t1·ΔT + c_t2·ΔT² + c_t3·ΔT³ (source §4.4.2, "third order approximation on
@@ -17,7 +17,7 @@ output models (:mod:`imu_fmu.gyro_model`, :mod:`imu_fmu.accelerometer_model`) ha
   with the calibrated value at the measured temperature, or leaves it in the data.
 
 Parameters, for each coefficient ``<name>`` of :data:`COEFFICIENTS` (datasheet units in
-the name, its :class:`insfmu.units.Unit` in the declaration): ``<name>`` (calibrated value at T_ref),
+the name, its :class:`insfmu.fmi.units.Unit` in the declaration): ``<name>`` (calibrated value at T_ref),
 ``<name>_uncertainty`` (half-width of the uniform draw, same unit), ``<name>_corrected``,
 ``<name>_t1``, ``<name>_t2``, ``<name>_t3`` (per °C, °C², °C³, same unit). All axes share
 the parameter values ("all axes equal", DESIGN §5); the true values differ per axis.
@@ -45,9 +45,9 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu import units as fmi
-from insfmu.jit import kernel
-from insfmu.random_streams import RandomStreams
+from insfmu.fmi import units as fmi
+from insfmu.numerics.jit import kernel
+from insfmu.numerics.random_streams import RandomStreams
 
 #: suffixes of the parameters that every coefficient has besides its calibrated value
 SUFFIXES = ("_uncertainty", "_corrected", "_t1", "_t2", "_t3")

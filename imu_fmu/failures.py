@@ -33,8 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from insfmu.jit import kernel
-from insfmu.random_streams import RandomStreams
+from insfmu.numerics.jit import kernel
+from insfmu.numerics.random_streams import RandomStreams
 
 FAILURE_MODES = ("none", "stuck", "bias_step", "noise_burst", "dropout")
 FAILURE_SENSORS = ("gyro", "accel")

@@ -35,7 +35,7 @@ The coefficient array ``c`` is (N, 3, 17) in SI, laid out by
 calibrated coefficients is the model that SensorCorrection inverts.
 
 **Implementation.** :func:`gyro_axis_error` is the model of one sensor of one run, scalar
-arithmetic in a numba kernel (:mod:`insfmu.jit`): the ImuSensor's and the
+arithmetic in a numba kernel (:mod:`insfmu.numerics.jit`): the ImuSensor's and the
 SensorCorrection's step kernels call it, so both blocks evaluate the same compiled
 function; :func:`gyro_rate_error` loops it over runs and axes (tests, analysis). The
 terms in use are a bit mask (:func:`term_mask`, bit i for key i of :data:`KEYS`); a term
@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from insfmu.jit import kernel
+from insfmu.numerics.jit import kernel
 
 #: for sensor axis k, the cyclically next axis j = k + 1 and the other l = k + 2
 NEXT = np.array([1, 2, 0])

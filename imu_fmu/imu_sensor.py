@@ -6,16 +6,16 @@ is the fast implementation of it (a kernel over packed arrays, whose comments na
 reference function of each step); ``tests/test_imu_sensor_reference.py`` checks that the two
 agree bit for bit. Change the model in both, the reference first.
 
-A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mod:`insfmu.jit`),
+A leading run axis (DESIGN §10); a sample of every run is one numba kernel (:mod:`insfmu.numerics.jit`),
 :func:`_step`, that loops over the runs with scalar arithmetic (the same machine code for
 one run, the FMU, and a thousand, the batch engine) and writes the outputs in place into a
-:class:`insfmu.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
+:class:`insfmu.fmi.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
 copies values in and out. Its arguments are few arrays (numba's dispatch costs per array
 argument at one run): the epoch, the three inputs, the coefficient bank, and packed arrays of
 switches and counters, of the block's values and of each run's (layouts: the module's
 constants); it checks the epochs itself and returns a status, from which the block raises
 the errors. It reads the noise draws from one array holding the next few hundred samples'
-draws of every stream (copied from :meth:`insfmu.random_streams.RandomStreams.ahead`); the few
+draws of every stream (copied from :meth:`insfmu.numerics.random_streams.RandomStreams.ahead`); the few
 exponentials (temperature bump, asymptotic in-run law, bias-instability decay) are numpy's,
 computed before the call (the decay once per sample interval, kept), so that the numbers
 are those of numpy to the bit. No helper it calls with arrays sits in the per-run loop but
@@ -90,7 +90,7 @@ import numpy as np
 
 from imu_fmu import units
 from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
-from imu_fmu.calibration import CoefficientBank, coefficients_at, real_parameter, calibrated_banks, draw_true_bank
+from imu_fmu.calibration import CoefficientBank, calibrated_banks, coefficients_at, draw_true_bank, real_parameter
 from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS, FailureInjection, failed
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.limits import dead_band, saturate, threshold
@@ -98,10 +98,10 @@ from imu_fmu.noise import bias_instability_processes
 from imu_fmu.presets import BIAS_LAWS, resolve_parameters
 from imu_fmu.quantisation import quantise
 from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
-from insfmu.jit import kernel
-from insfmu.pairwise import pairwise_sum
-from insfmu.ports import Port, PortArrays
-from insfmu.random_streams import BUFFER, RandomStreams
+from insfmu.fmi.ports import Port, PortArrays
+from insfmu.numerics.jit import kernel
+from insfmu.numerics.pairwise import pairwise_sum
+from insfmu.numerics.random_streams import BUFFER, RandomStreams
 
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta": 3, "dv": 3, "omega_meas": 3, "f_meas": 3, "temperature_measured": None,
@@ -496,7 +496,7 @@ class ImuSensorBlock:
         ``preset`` name plus the values given). Reals may be arrays broadcasting to
         (n_runs, 3) (per run and axis) where the model allows.
     n_runs : int
-    seed : int or sequence of n_runs ints (:mod:`insfmu.random_streams`)
+    seed : int or sequence of n_runs ints (:mod:`insfmu.numerics.random_streams`)
     out : PortArrays of :data:`OUTPUTS`, optional
         Where the outputs are written (the ports' arrays); default the block's own.
     """

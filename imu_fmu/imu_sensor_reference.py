@@ -30,7 +30,7 @@ so that Δθ_out = Δθ_in + (e + e_uniform + e_instability + e_rrw)·Δt + ∫b
 
 The terms are added one at a time in the order above: floating-point addition is not
 associative, and this is the kernel's order. The draws are the block's:
-:class:`ImuSensorReference` draws from its own :class:`insfmu.random_streams.RandomStreams`,
+:class:`ImuSensorReference` draws from its own :class:`insfmu.numerics.random_streams.RandomStreams`,
 seeded as the block, per sample what the kernel reads per sample (a stream of a term that is
 on in some run is drawn every sample, whether or not a failure is active). The draws made when
 the block is built (true coefficients, in-run amplitudes) are read from the block; the
@@ -56,7 +56,7 @@ from imu_fmu.gyro_model import gyro_rate_error
 from imu_fmu.imu_sensor import STREAMS
 from imu_fmu.noise import bias_instability_processes
 from imu_fmu.temperature import TemperatureProfile
-from insfmu.random_streams import RandomStreams
+from insfmu.numerics.random_streams import RandomStreams
 
 SENSORS = ("gyro", "accel")
 

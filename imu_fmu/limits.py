@@ -13,14 +13,14 @@ sample interval:
 A zero dead band or threshold is off (the value passes unchanged, bit for bit).
 
 **Implementation**: scalar functions of one sensor's value, compiled into the ImuSensor's
-step kernel (:mod:`insfmu.jit`, inlined); NaN propagates as in numpy's ``maximum`` and
+step kernel (:mod:`insfmu.numerics.jit`, inlined); NaN propagates as in numpy's ``maximum`` and
 ``minimum`` (a NaN input passes, and is flagged by :func:`saturate`).
 
 Public: :func:`dead_band`, :func:`threshold`, :func:`saturate` (scalar kernels).
 """
 from __future__ import annotations
 
-from insfmu.jit import kernel
+from insfmu.numerics.jit import kernel
 
 
 @kernel(inline="always")

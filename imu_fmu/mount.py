@@ -55,10 +55,10 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from insfmu.jit import kernel
-from insfmu.ssv import read_parameter_set
-from insfmu.random_streams import RandomStreams
 from imu_fmu.vibration import VibrationEnvironment
+from insfmu.fmi.ssv import read_parameter_set
+from insfmu.numerics.jit import kernel
+from insfmu.numerics.random_streams import RandomStreams
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "presets" / "mount_rigid.ssv"
 OUTPUTS = {"f_b": 3, "omega_ib_b": 3, "domega_ib_b": 3, "theta_b": 3, "nu_b": 3, "t": None}
@@ -239,7 +239,7 @@ class MountBlock:
         Mount parameters; missing names take the defaults of ``presets/mount_rigid.ssv``;
         an unknown name is an error.
     n_runs : int
-    seed : int or sequence of ints (:mod:`insfmu.random_streams`): vibration phases
+    seed : int or sequence of ints (:mod:`insfmu.numerics.random_streams`): vibration phases
     out : array (n_runs, :data:`OUTPUT_WIDTH`), optional
         Where the block writes its outputs (the ports hand their flat output array): the
         :data:`OUTPUTS` in order, element by element; allocated when not given.

@@ -61,7 +61,6 @@ import math
 
 import numpy as np
 
-
 #: σ(τ)/B on the flat part of a flicker (bias-instability) Allan deviation: √(2 ln 2/π)
 FLICKER_FLOOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
@@ -105,7 +104,7 @@ def bias_instability_processes(instability: np.ndarray, tau_min: float, tau_max:
     (``per_decade`` per decade, at least one) and the standard deviations σ_j = B·√(ln r/π),
     (..., J) for B of shape (...). Each process starts stationary (x_0 = σ_j·z) and steps
     exactly over a sample τ0: x_(k+1) = φ_j·x_k + σ_j·√(1 − φ_j²)·z, φ_j = e^(−τ0/T_j); the
-    bias over a sample is Σ_j x_j at its start (:func:`insfmu.pairwise.pairwise_sum`)."""
+    bias over a sample is Σ_j x_j at its start (:func:`insfmu.numerics.pairwise.pairwise_sum`)."""
     decades = math.log10(tau_max / tau_min)
     count = max(1, int(round(decades * per_decade)) + 1)
     times = np.geomspace(tau_min, tau_max, count)

@@ -1,7 +1,7 @@
-"""The interfaces (:class:`insfmu.ports.Ports`) of the Mount and ImuSensor blocks.
+"""The interfaces (:class:`insfmu.fmi.ports.Ports`) of the Mount and ImuSensor blocks.
 
 **Mount** (:class:`imu_fmu.mount.MountBlock`): parameters ``seed`` (the run seed of the
-vibration phases, :mod:`insfmu.seeding`) and every parameter of
+vibration phases, :mod:`insfmu.fmi.seeding`) and every parameter of
 ``imu_fmu/presets/mount_rigid.ssv`` with that file's value as its start value (rigid,
 K = 1, no vibration: the outputs are the inputs bit for bit). Outputs ``f_b[3] omega_ib_b[3] domega_ib_b[3] theta_b[3] nu_b[3] t``: the
 signals as felt at the ISA, with the running integrals of the filtered signals and the
@@ -20,13 +20,13 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
-from insfmu.domains import boolean, integer, positive, real, text
-from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
-from insfmu.seeding import SEED
-from insfmu.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
 from imu_fmu.presets import fmu_parameters, parameter_domains, resolve_parameters
+from insfmu.fmi.domains import boolean, integer, positive, real, text
+from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
+from insfmu.fmi.seeding import SEED
+from insfmu.fmi.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
 
 #: the signals between the Trajectory, the Mount and the ImuSensor: (description, unit)
 SIGNALS = {"f_b": ("specific force, body [m/s2]", M_S2), "omega_ib_b": ("body angular rate [rad/s]", RAD_S),
@@ -107,7 +107,7 @@ class MountPorts(Ports):
 
     def _bind(self, inputs):
         """Step with the one array the inputs are views of when they come from an FMU
-        (:func:`insfmu.ports.flat_inputs`; its layout is the outputs'): one kernel argument
+        (:func:`insfmu.fmi.ports.flat_inputs`; its layout is the outputs'): one kernel argument
         instead of six. Both engines step an adapter with the same mapping of the same
         arrays at every step, so this is looked at when the mapping changes only."""
         self._inputs = inputs

@@ -36,12 +36,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-from insfmu import units as fmi
-from insfmu.domains import Domain, boolean, non_negative, one_of, positive, real
-from insfmu.seeding import SEED
-from insfmu.ssv import read_parameter_set
 from imu_fmu.calibration import COEFFICIENTS
 from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS
+from insfmu.fmi import units as fmi
+from insfmu.fmi.domains import Domain, boolean, non_negative, one_of, positive, real
+from insfmu.fmi.seeding import SEED
+from insfmu.fmi.ssv import read_parameter_set
 
 PRESETS_DIR = Path(__file__).resolve().parent / "presets"
 DEFAULT_PRESET = "quasar3000"
@@ -56,7 +56,7 @@ def _preset_files() -> tuple[str, ...]:
     return tuple(sorted(p.stem for p in PRESETS_DIR.glob("*.ssv") if not p.stem.startswith("mount_")))
 
 
-# -- the domains' limits (insfmu.domains), in the datasheet units of the names
+# -- the domains' limits (insfmu.fmi.domains), in the datasheet units of the names
 #: a million datasheet units bounds every real ISA's error by far: 1e6 ppm is 100 %, 1e6 deg/h
 #: 280 deg/s, 1e6 ug 1 g, 1e6 urad 1 rad; beyond it a value is a slip (a unit, an exponent)
 MILLION = 1e6
@@ -136,7 +136,7 @@ _DECLARATIONS: dict[str, tuple[fmi.Unit | None, str, Domain]] = {
                           real(-1e4, 1e4, "rad/s or m/s2: beyond any sensor's range")),
     "preset": (None, "ISA preset the parameters start from (imu_fmu/presets/<preset>.ssv); changed parameters "
                      "override it", one_of(*_preset_files())),
-    "seed": (None, "run seed: the FMU draws from component_seed(seed, instance name) (insfmu.seeding)", SEED),
+    "seed": (None, "run seed: the FMU draws from component_seed(seed, instance name) (insfmu.fmi.seeding)", SEED),
 }
 
 
@@ -158,7 +158,7 @@ def parameter_declarations() -> dict[str, tuple[fmi.Unit | None, str]]:
 
 
 def parameter_domains() -> dict[str, Domain]:
-    """Parameter name → domain (:mod:`insfmu.domains`), in the order of
+    """Parameter name → domain (:mod:`insfmu.fmi.domains`), in the order of
     :func:`parameter_declarations`: a coefficient's from its :data:`COEFFICIENT_BOUND`,
     the others' from :data:`_DECLARATIONS`."""
     domains: dict[str, Domain] = {}

@@ -16,7 +16,7 @@ A zero LSB turns quantisation off for that axis (the value passes unchanged); wi
 LSB zero there is no quantiser at all (no residual either).
 
 **Implementation**: :func:`quantise`, one axis of one run, compiled into the ImuSensor's
-step kernel (:mod:`insfmu.jit`, inlined); round half to even as numpy's ``rint``.
+step kernel (:mod:`insfmu.numerics.jit`, inlined); round half to even as numpy's ``rint``.
 
 Public: :func:`quantise` (scalar kernel), :func:`quantisation_noise`.
 """
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from insfmu.jit import kernel
+from insfmu.numerics.jit import kernel
 
 
 def quantisation_noise(lsb: float | np.ndarray) -> float | np.ndarray:

@@ -29,8 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from insfmu.jit import kernel
-
+from insfmu.numerics.jit import kernel
 
 #: exp(y) rounds to 0 below y = ln 2^−1075 ≈ −745.133 (half the smallest subnormal): the
 #: bump's exp(−½x²) is 0 for x² above 1490.27; this bound keeps a margin

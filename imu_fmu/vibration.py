@@ -32,8 +32,8 @@ import math
 
 import numpy as np
 
-from insfmu.random_streams import RandomStreams
 from imu_fmu.units import G0
+from insfmu.numerics.random_streams import RandomStreams
 
 _AXES = {"x": 0, "y": 1, "z": 2, "1": 0, "2": 1, "3": 2}
 

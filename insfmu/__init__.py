@@ -3,8 +3,15 @@
 This package is bundled inside every FMU, so importing it must stay cheap and free of
 host-only dependencies (fmpy, lxml): submodules import what they need.
 
-Modules: ``ssv`` (parameter sets), ``fmu_slave`` (pythonfmu adapter base), ``schedule``
-(the multi-rate schedule), ``master`` (fmpy co-simulation master), ``ssp`` (SSP 1.0
-scenarios), ``results`` (result files), ``build`` (FMU build), ``cli``.
+Layers, each importing only those below it (tests/test_layers.py checks it):
+
+- ``cli``: the command line, on top;
+- ``study``: analysis, report, campaigns, validation and regression;
+- ``cosim``: scenarios, the schedule, the fmpy master and the batch engine;
+- the block folders ``trajectory_fmu``, ``imu_fmu``, ``nav_fmu``, ``gnss_fmu``;
+- ``fmi``: the block interface (ports, domains, units, seeds, parameter sets), the
+  pythonfmu adapter, the build and the host's FMI calls;
+- ``physics``: the Earth and rotations;
+- ``numerics``: compiled kernels, pairwise sums, random streams.
 """
 __version__ = "0.1.0"

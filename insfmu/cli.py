@@ -12,15 +12,16 @@ import sys
 from fractions import Fraction
 from pathlib import Path
 
-from .progress import Progress
+from insfmu.cosim.interrupts import leave
+from insfmu.cosim.progress import Progress
 
 EPILOG = "Scenarios are SSP 1.0: a folder with SystemStructure.ssd, a bare .ssd or a zipped .ssp."
 
 
 def _load(args):
     """The scenario of ``args``, its ``--set`` and ``--stop-time`` applied, each value checked
-    against its domain (:mod:`insfmu.preflight`)."""
-    from . import preflight, ssp
+    against its domain (:mod:`insfmu.cosim.preflight`)."""
+    from insfmu.cosim import preflight, ssp
     scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False))
     preflight.check_bound(scenario)
     overrides: dict = {}
@@ -40,7 +41,7 @@ def _load(args):
 
 
 def cmd_build(args) -> int:
-    from .build import build_all
+    from insfmu.fmi.build import build_all
     folders = [Path(f) for f in args.folders] or None
     for path in build_all(Path(args.dest), folders):
         print(path)
@@ -48,15 +49,15 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .interrupts import EXIT_CODES, caught
-    from .jit import mark_compiled
-    from .master import Interrupted, SimulationError, check_fmus, run
-    from .outfolder import OutputFolder, default_folder
-    from .preflight import check
-    from .results import estimated_csv_bytes, write_run
-    from .schedule import make_schedule
-    from .seeding import MAX_SEED
-    from .ssp import SspError
+    from insfmu.cosim.interrupts import EXIT_CODES, caught
+    from insfmu.cosim.master import Interrupted, SimulationError, check_fmus, run
+    from insfmu.cosim.outfolder import OutputFolder, default_folder
+    from insfmu.cosim.preflight import check
+    from insfmu.cosim.results import estimated_csv_bytes, write_run
+    from insfmu.cosim.schedule import make_schedule
+    from insfmu.cosim.ssp import SspError
+    from insfmu.fmi.seeding import MAX_SEED
+    from insfmu.numerics.jit import mark_compiled
     scenario = _load(args)
     if args.seed is not None:
         if not 0 <= args.seed <= MAX_SEED:
@@ -84,8 +85,8 @@ def cmd_run(args) -> int:
         mark_compiled(compiled)
         _print_summary(result, out, rows=0 if args.report else 40)
         if args.report:
-            from .analysis import NonFiniteError, UnpairedEpochs
-            from .report import build, text_tables
+            from insfmu.study.analysis import NonFiniteError, UnpairedEpochs
+            from insfmu.study.report import build, text_tables
             print()
             try:
                 figures = build(out)
@@ -99,7 +100,7 @@ def cmd_run(args) -> int:
 def _failed_run(folder, error, code: int) -> int:
     """Mark ``folder`` failed with ``error`` (its rows, if any, in result.partial.csv),
     say so on standard error; returns ``code``."""
-    from .results import write_partial
+    from insfmu.cosim.results import write_partial
     try:
         write_partial(folder.path, error.partial)
     except OSError as problem:
@@ -111,20 +112,20 @@ def _failed_run(folder, error, code: int) -> int:
 
 
 def _announce_compilation():
-    """:func:`insfmu.jit.announce_compilation` for the code of this tree, on stderr."""
-    from .campaign_file import code_digest
-    from .jit import announce_compilation
+    """:func:`insfmu.numerics.jit.announce_compilation` for the code of this tree, on stderr."""
+    from insfmu.numerics.jit import announce_compilation
+    from insfmu.study.campaign_file import code_digest
     return announce_compilation(code_digest(), sys.stderr)
 
 
 def cmd_batch(args) -> int:
-    from .batch import BatchError, BatchFailure
-    from .campaign import LostRuns, run_campaign
-    from .interrupts import EXIT_CODES, caught
-    from .jit import mark_compiled
-    from .outfolder import default_folder
-    from .preflight import check
-    from .schedule import make_schedule
+    from insfmu.cosim.batch import BatchError, BatchFailure
+    from insfmu.cosim.interrupts import EXIT_CODES, caught
+    from insfmu.cosim.outfolder import default_folder
+    from insfmu.cosim.preflight import check
+    from insfmu.cosim.schedule import make_schedule
+    from insfmu.numerics.jit import mark_compiled
+    from insfmu.study.campaign import LostRuns, run_campaign
     scenario = _load(args)
     make_schedule(scenario)
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
@@ -183,9 +184,9 @@ def _print_summary(result, out: Path, rows: int = 40) -> None:
 
 
 def cmd_campaign(args) -> int:
-    from . import campaign_cluster, campaign_file
-    from .batch import BatchError
-    from .outfolder import OutputFolder, folder_name
+    from insfmu.cosim.batch import BatchError
+    from insfmu.cosim.outfolder import OutputFolder, folder_name
+    from insfmu.study import campaign_cluster, campaign_file
     campaign = campaign_file.load(args.file)
     if args.workers < 1:
         raise BatchError(f"--workers {args.workers}: give at least 1")
@@ -216,8 +217,8 @@ def cmd_campaign(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .preflight import check
-    from .schedule import make_schedule
+    from insfmu.cosim.preflight import check
+    from insfmu.cosim.schedule import make_schedule
     scenario = _load(args)
     schedule = make_schedule(scenario)
     found = check(scenario)
@@ -236,7 +237,8 @@ def cmd_validate(args) -> int:
 
 def cmd_export(args) -> int:
     import zipfile
-    from .ssp import export, load
+
+    from insfmu.cosim.ssp import export, load
     path = export(load(args.scenario, args.allow_outside_sources), args.out)
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
@@ -245,7 +247,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .ssp import SspError, model_description
+    from insfmu.cosim.ssp import SspError, model_description
     if args.host_env:
         return _print_host_env()
     path = Path(args.fmu)
@@ -266,7 +268,7 @@ def cmd_info(args) -> int:
 
 
 def _print_host_env() -> int:
-    from .host_env import host_environment
+    from insfmu.fmi.host_env import host_environment
     environment = host_environment()
     print("\n".join(environment.lines()))
     for problem in environment.problems:
@@ -275,10 +277,10 @@ def _print_host_env() -> int:
 
 
 def cmd_report(args) -> int:
-    from .analysis import NonFiniteError, UnpairedEpochs
-    from .outfolder import OutputFolder, check_outcome
-    from .report import REPORT_FILES, build, text_tables
-    from .ssp import SspError
+    from insfmu.cosim.outfolder import OutputFolder, check_outcome
+    from insfmu.cosim.ssp import SspError
+    from insfmu.study.analysis import NonFiniteError, UnpairedEpochs
+    from insfmu.study.report import REPORT_FILES, build, text_tables
     folder = Path(args.folder)
     if not folder.is_dir():
         raise SspError(f"{folder}: no such run folder; run the scenario first (insfmu run SCENARIO --out {folder})")
@@ -294,8 +296,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_regress(args) -> int:
-    from . import regression
-    from .master import SimulationError
+    from insfmu.cosim.master import SimulationError
+    from insfmu.study import regression
     fmus = Path(args.fmus) if args.fmus else None
     try:
         if args.update:
@@ -319,7 +321,7 @@ def cmd_regress(args) -> int:
 def _allow_outside_sources(command: argparse.ArgumentParser) -> None:
     command.add_argument("--allow-outside-sources", action="store_true",
                          help="run FMUs that lie outside the scenario's folder (or archive) and the fmus/ folders "
-                              "above it (insfmu.ssp.source_roots)")
+                              "above it (insfmu.cosim.ssp.source_roots)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -397,37 +399,24 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .batch import BatchError
-    from .build import BuildError
-    from .bundles import BundleError
-    from .outfolder import OutputError
-    from .schedule import ScheduleError
-    from .ssp import SspError
+    from insfmu.cosim.batch import BatchError
+    from insfmu.cosim.outfolder import OutputError
+    from insfmu.cosim.schedule import ScheduleError
+    from insfmu.cosim.ssp import SspError
+    from insfmu.fmi.build import BuildError
+    from insfmu.fmi.bundles import BundleError
     args = parser().parse_args(argv)
     try:
         return args.func(args)
     except (SspError, ScheduleError, BuildError, BatchError, BundleError, OutputError) as error:
         print(f"insfmu {args.command}: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # outside a run's ticks (a run stops between them: insfmu.interrupts)
+    except KeyboardInterrupt:  # outside a run's ticks (a run stops between them: insfmu.cosim.interrupts)
         print(f"insfmu {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): nothing to report
         sys.stderr.close()
         return 0
-
-
-def leave(code: int) -> None:
-    """Exit with ``code`` without the interpreter's finalisation. pythonfmu 0.7's library
-    (loaded by every FMU run) at times corrupts the heap in its static destructors after
-    Python has finalised, which turns a finished run's exit code into 134; callers have
-    written everything by then, and the streams are flushed here; the process's scratch
-    folder (:mod:`insfmu.scratch`) is removed here, as ``os._exit`` runs no ``atexit``."""
-    from .scratch import remove
-    remove()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
 
 
 def entry() -> None:

@@ -71,9 +71,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from insfmu.attitude import cross3
-from insfmu.jit import kernel
-
+from insfmu.numerics.jit import kernel
+from insfmu.physics.attitude import cross3
 
 #: coning orders → coefficients c_j of Δθ_{k−j} × Δθ_k, by lag j = 1, 2
 COEFFICIENTS = {

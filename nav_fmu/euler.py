@@ -2,7 +2,7 @@
 
 Sequence z-y-x (DESIGN §6: Euler angles only as an output): the body frame is the ECI
 frame turned by the yaw ψ about z, then the pitch θ about the new y, then the roll φ
-about the new x, so that (passive rotations, :mod:`insfmu.attitude` conventions)
+about the new x, so that (passive rotations, :mod:`insfmu.physics.attitude` conventions)
 
     C_bi = R_x(φ) R_y(θ) R_z(ψ) =
         [ cθ cψ              cθ sψ              −sθ   ]
@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from insfmu.jit import kernel
+from insfmu.numerics.jit import kernel
 
 #: cos θ below which the pitch is taken as ±90° (θ within 2e-8 rad, 4 mas, of ±90°)
 GIMBAL_LOCK_COS = 2e-8
@@ -48,7 +48,7 @@ def euler_of_quaternion(q0: float, q1: float, q2: float, q3: float,
     """(roll, pitch, yaw) [rad] of the unit quaternion q_bi = (q0, q1, q2, q3), the roll
     held at ``roll_hint`` at pitch ±90° (module docstring).
 
-    C₀₀, C₀₁, C₀₂, C₁₀, C₁₁, C₁₂, C₂₂ of C_bi = :func:`insfmu.attitude.quat_to_dcm` (q_bi)
+    C₀₀, C₀₁, C₀₂, C₁₀, C₁₁, C₁₂, C₂₂ of C_bi = :func:`insfmu.physics.attitude.quat_to_dcm` (q_bi)
     by the quaternion formula (Hamilton, v_b = q ⊗ v_i ⊗ q*); the yaw at pitch ±90° is
     wrapped to (−π, π] as the argument of e^{iψ}.
     """

@@ -23,17 +23,17 @@ from pathlib import Path
 from typing import Mapping
 from xml.sax.saxutils import quoteattr
 
-from insfmu import units as fmi
-from insfmu.domains import Domain, boolean, integer, one_of, positive, real
-from insfmu.earth import GRAVITY_ORDERS
-from insfmu.ports import element_names
-from insfmu.ssv import format_value
+from insfmu.fmi import units as fmi
+from insfmu.fmi.domains import Domain, boolean, integer, one_of, positive, real
+from insfmu.fmi.ports import element_names
+from insfmu.fmi.ssv import format_value
+from insfmu.physics.earth import GRAVITY_ORDERS
 from nav_fmu.coning import CONING_ORDERS
 from nav_fmu.hybridisation import HYBRIDISATION_MODES
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
 
-# -- the domains' limits (insfmu.domains)
+# -- the domains' limits (insfmu.fmi.domains)
 #: an ECI position within 100,000 km of the Earth's centre (the geostationary orbit is at 42,164 km)
 POSITION = real(-1e8, 1e8, "within 100,000 km of the Earth's centre")
 #: a speed bound to the Earth: below the escape speed at its surface
@@ -72,7 +72,7 @@ SETTINGS: tuple[tuple[str, int | None, float | int | bool | str, fmi.Unit | None
                                               "about x, the transverse part turned by the spin (nav_fmu/strapdown.py)",
      boolean()),
     ("gravity_order", None, 2, None, "navigation gravity: 2 = J2 (the requirement), 4 = J2..J4 "
-                                     "(insfmu.earth.gravity_i)", one_of(*GRAVITY_ORDERS)),
+                                     "(insfmu.physics.earth.gravity_i)", one_of(*GRAVITY_ORDERS)),
     ("loop_tolerance", None, 1e-09, fmi.M, "position-velocity-gravity loop: stop when the position moves less [m]",
      positive()),
     ("loop_max_iterations", None, 5, None, "position-velocity-gravity loop: at most this many passes",
@@ -99,7 +99,7 @@ def declarations() -> dict[str, tuple[fmi.Unit | None, str]]:
 
 
 def domains() -> dict[str, Domain]:
-    """Every parameter's FMI name → its domain (:mod:`insfmu.domains`)."""
+    """Every parameter's FMI name → its domain (:mod:`insfmu.fmi.domains`)."""
     entries = [(name, size, domain) for name, size, *_, domain in (*HANDOVER, *SETTINGS)]
     return {element: domain for name, size, domain in entries for element in element_names(name, size)}
 
@@ -114,7 +114,7 @@ def release_state(trajectory_parameters: Mapping | None = None, t: float = 0.0) 
     t : float
         Hand-over epoch [s].
     """
-    from trajectory_fmu.trajectory import TrajectoryBlock   # development side only
+    from trajectory_fmu.trajectory import TrajectoryBlock  # development side only
 
     block = TrajectoryBlock(dict(trajectory_parameters or {}), 1)
     out = block.outputs_at_start(t)

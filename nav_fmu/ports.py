@@ -1,4 +1,4 @@
-"""The interfaces (:class:`insfmu.ports.Ports`) of the SensorCorrection and Strapdown blocks.
+"""The interfaces (:class:`insfmu.fmi.ports.Ports`) of the SensorCorrection and Strapdown blocks.
 
 **SensorCorrection** (:class:`nav_fmu.sensor_correction.SensorCorrectionBlock`) corrects
 one or two ISAs (``n_units``). Parameters: the correction settings
@@ -24,15 +24,14 @@ from __future__ import annotations
 
 from operator import itemgetter
 
-from insfmu.ports import Port, PortArrays, Ports, epoch, flat_inputs
-from insfmu.units import DEGC, M, M_S, M_S2, ONE, RAD, RAD_S, S
 from imu_fmu.presets import fmu_parameters as isa_parameters, parameter_domains as isa_domains
+from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
+from insfmu.fmi.units import DEGC, M_S, M_S2, ONE, RAD, RAD_S, M, S
 from nav_fmu import sensor_correction as correction
 from nav_fmu.handover import declarations as strapdown_declarations, domains as strapdown_domains
-from nav_fmu.sensor_correction import OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS, \
-    SETTINGS, SensorCorrectionBlock
-from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, \
-    default_parameters as strapdown_defaults
+from nav_fmu.sensor_correction import (
+    OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS, SETTINGS, SensorCorrectionBlock)
+from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, default_parameters as strapdown_defaults
 
 UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]", RAD),
                "dv": Port(3, float, "raw velocity increments of ISA {u} [m/s]", M_S),
@@ -99,7 +98,7 @@ class SensorCorrectionPorts(Ports):
 
     def _bind(self, inputs):
         """Step with the flat (float, bool) arrays the inputs are views of when they come
-        from an FMU (:func:`insfmu.ports.flat_inputs`): two kernel arguments instead of
+        from an FMU (:func:`insfmu.fmi.ports.flat_inputs`): two kernel arguments instead of
         eleven. Both engines step an adapter with the same mapping of the same arrays at
         every step, so this is looked at when the mapping changes only."""
         self._inputs = inputs

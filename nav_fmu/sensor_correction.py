@@ -4,11 +4,11 @@ failure isolation.
 A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only copies
 values in and out. The equations read as numpy and scipy in
 :mod:`nav_fmu.sensor_correction_reference` (one function per step, solved by a root
-finder instead of Newton-Raphson): open it first. The step is one numba kernel (:mod:`insfmu.jit`), :func:`correction_kernel` (the
+finder instead of Newton-Raphson): open it first. The step is one numba kernel (:mod:`insfmu.numerics.jit`), :func:`correction_kernel` (the
 FMU's flat inputs) or :func:`correction_kernel_arrays` (one array per input), that checks the
 epoch (a status back) and loops over the runs with scalar arithmetic: the same machine code for one run (the
 FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
-:class:`insfmu.ports.PortArrays`. Per run its vectors are tuples and its only arrays two
+:class:`insfmu.fmi.ports.PortArrays`. Per run its vectors are tuples and its only arrays two
 work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
 numba reference-counts an array on each call it is passed to (atomic operations that
 dominated a per-run loop at a thousand runs). Source: DESIGN §2 and §5, the source's "sensor
@@ -105,13 +105,13 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
-from imu_fmu.calibration import coefficients_at, calibrated_banks, real_parameter
+from imu_fmu.calibration import calibrated_banks, coefficients_at, real_parameter
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.presets import resolve_parameters
-from insfmu import units as fmi
-from insfmu.domains import integer, one_of, positive
-from insfmu.jit import kernel
-from insfmu.ports import Port, PortArrays
+from insfmu.fmi import units as fmi
+from insfmu.fmi.domains import integer, one_of, positive
+from insfmu.fmi.ports import Port, PortArrays
+from insfmu.numerics.jit import kernel
 
 #: the correction's own parameters (not in the ISA presets) and their defaults
 SETTINGS = {

@@ -3,7 +3,7 @@
 Free of FMI (DESIGN §10); ``strapdown_slave.py`` only copies values. The equations read
 as numpy in :mod:`nav_fmu.strapdown_reference`, one function per step below: open it
 first; the kernel's comments name those functions. One interval of
-all runs is one call of the kernel :func:`step_kernel` (numba, :mod:`insfmu.jit`: a loop
+all runs is one call of the kernel :func:`step_kernel` (numba, :mod:`insfmu.numerics.jit`: a loop
 over the runs with scalar arithmetic, the same machine code for an FMU's one run and a
 batch's thousand); the GNSS fixes (1 Hz) are applied in numpy. The
 algorithm follows Savage 1998 ("Strapdown inertial navigation integration algorithm
@@ -16,7 +16,7 @@ corrected increments Δθ_k, Δν_k:
 
        q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}),   q(φ) = (cos |φ|/2, sin(|φ|/2) φ/|φ|),
 
-   normalised (b(t_k) is b(t_{k−1}) turned by φ_k: :mod:`insfmu.attitude` conventions);
+   normalised (b(t_k) is b(t_{k−1}) turned by φ_k: :mod:`insfmu.physics.attitude` conventions);
 2. **velocity** (part 2): body increment with rotation and sculling compensation
    Δv_b = Δν + ½ Δθ×Δν + Δv_scul (:mod:`nav_fmu.coning`), rotated to ECI with the
    attitude at the start of the interval, Δv_sf,i = C_ib(t_{k−1}) Δv_b, plus gravity
@@ -98,12 +98,12 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu.attitude import cross3, quat_multiply
-from insfmu.earth import GRAVITY_ORDERS, gravity_i, gravity_point
-from insfmu.jit import kernel
-from insfmu.pairwise import pairwise_sum
-from insfmu.ports import Port, PortArrays
-from insfmu.ssv import read_parameter_set
+from insfmu.fmi.ports import Port, PortArrays
+from insfmu.fmi.ssv import read_parameter_set
+from insfmu.numerics.jit import kernel
+from insfmu.numerics.pairwise import pairwise_sum
+from insfmu.physics.attitude import cross3, quat_multiply
+from insfmu.physics.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
 from nav_fmu.hybridisation import ENTRY, ENTRY_WIDTH, EPOCH_TOLERANCE, TIME, Fix, History, Hybridisation
@@ -308,7 +308,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     than the increments' period means missed samples (:data:`GAP`).
     Per run: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
     Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
-    :func:`insfmu.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
+    :func:`insfmu.physics.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
     loop (:func:`translate_run`), the history entry (``history``: :attr:`History.table`),
     the rate window, the outputs (columns in ``counters``; the Euler angles by
     :func:`nav_fmu.euler.euler_of_quaternion` with the previous roll as the hint). Array
@@ -502,7 +502,7 @@ class StrapdownBlock:
 
     # -- mechanisation -----------------------------------------------------------------
     def gravity(self, r_i: np.ndarray) -> np.ndarray:
-        """Navigation gravity, zonal to ``gravity_order`` (:func:`insfmu.earth.gravity_i`)."""
+        """Navigation gravity, zonal to ``gravity_order`` (:func:`insfmu.physics.earth.gravity_i`)."""
         return gravity_i(r_i, self.gravity_order)
 
     def translate(self, r0: np.ndarray, v0: np.ndarray, g0: np.ndarray, dv_sf_i: np.ndarray,

@@ -26,8 +26,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from insfmu.attitude import cross, quat_conjugate, quat_from_rotvec, quat_multiply, quat_normalise, rotate
-from insfmu.earth import gravity_i
+from insfmu.physics.attitude import cross, quat_conjugate, quat_from_rotvec, quat_multiply, quat_normalise, rotate
+from insfmu.physics.earth import gravity_i
 from nav_fmu.coning import COEFFICIENTS
 
 
@@ -69,7 +69,7 @@ def body_velocity_increment(d_theta: np.ndarray, d_nu: np.ndarray, theta_lags: t
 
 def attitude_update(q_bi: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}), normalised: b(t_k) is b(t_{k−1}) turned by φ_k
-    (q(φ) = (cos |φ|/2, sin(|φ|/2) φ/|φ|), :func:`insfmu.attitude.quat_from_rotvec`)."""
+    (q(φ) = (cos |φ|/2, sin(|φ|/2) φ/|φ|), :func:`insfmu.physics.attitude.quat_from_rotvec`)."""
     return quat_normalise(quat_multiply(quat_from_rotvec(-phi), q_bi))
 
 
@@ -89,7 +89,7 @@ def translate(r_i: np.ndarray, v_i: np.ndarray, g_i: np.ndarray, dv_sf_i: np.nda
 
     until no component of r_k moves by ``tolerance`` [m] or more, at most
     ``max_iterations`` passes; g(r_k) is the last gravity evaluated (zonal to
-    ``gravity_order``, :func:`insfmu.earth.gravity_i`)."""
+    ``gravity_order``, :func:`insfmu.physics.earth.gravity_i`)."""
     r_k = r_i + (v_i + 0.5 * (dv_sf_i + g_i * dt)) * dt
     v_k, g_k = np.empty_like(v_i), np.empty_like(g_i)
     passes = np.zeros(len(r_i), dtype=int)

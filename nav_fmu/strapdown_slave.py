@@ -1,7 +1,7 @@
 """Strapdown FMU: the pythonfmu adapter of :class:`nav_fmu.ports.StrapdownPorts` (its variables,
 parameters and defaults are documented in ``nav_fmu/ports.py``). One FMU instance is one run.
 """
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 from nav_fmu.ports import StrapdownPorts
 
 

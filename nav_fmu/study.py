@@ -23,7 +23,7 @@ from typing import Iterator, Mapping
 
 import numpy as np
 
-from insfmu.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
+from insfmu.physics.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
 
 
 def ideal_increments(trajectory: Mapping, t0: float, t1: float, h: float
@@ -81,7 +81,7 @@ def truth_at(trajectory: Mapping, t: float) -> dict:
 def attitude_error(q_nav: np.ndarray, q_true: np.ndarray) -> np.ndarray:
     """Rotation vector [rad], ECI axes, that turns the true body frame into the navigation one.
 
-    q_b′b = q_b′i ⊗ q_ib = q(−ε_b) (b′ is b turned by ε_b, :mod:`insfmu.attitude`), and
+    q_b′b = q_b′i ⊗ q_ib = q(−ε_b) (b′ is b turned by ε_b, :mod:`insfmu.physics.attitude`), and
     ε_i = C_ib ε_b. Shapes (..., 4) → (..., 3).
     """
     epsilon_b = -quat_to_rotvec(quat_multiply(q_nav, quat_conjugate(q_true)))

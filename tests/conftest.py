@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from insfmu.build import build_all
-from insfmu.scratch import remove as remove_scratch
-from insfmu.scenario import Component, Connection, Connector, Scenario
+from insfmu.cosim.scenario import Component, Connection, Connector, Scenario
+from insfmu.cosim.scratch import remove as remove_scratch
+from insfmu.fmi.build import build_all
 
 SLAVES = Path(__file__).parent / "slaves"
 
@@ -25,7 +25,7 @@ def pytest_unconfigure(config):
     """Leave without the interpreter's finalisation (see insfmu.cli.entry: pythonfmu's
     library may corrupt the heap in its static destructors after Python has finalised,
     turning a green session into exit code 134). Everything is reported by now; the
-    session's scratch folder (insfmu.scratch) is removed first, as os._exit does not."""
+    session's scratch folder (insfmu.cosim.scratch) is removed first, as os._exit does not."""
     status = getattr(config, "_insfmu_exitstatus", None)
     if status is not None:
         remove_scratch()
@@ -36,7 +36,7 @@ def pytest_unconfigure(config):
 
 def fmus_folder(tmp_path_factory, name: str) -> Path:
     """``<session tmp>/fmus/<name>``: inside the fmus/ folder above every test's tmp_path,
-    where a scenario may take its FMUs from (insfmu.ssp.source_roots)."""
+    where a scenario may take its FMUs from (insfmu.cosim.ssp.source_roots)."""
     folder = tmp_path_factory.getbasetemp() / "fmus" / name
     folder.mkdir(parents=True)
     return folder

@@ -4,8 +4,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.spatial.transform import Rotation
 
-from insfmu.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
-from insfmu.earth import MU_EARTH, gravity_i
+from insfmu.physics.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
+from insfmu.physics.earth import MU_EARTH, gravity_i
 from trajectory_fmu.aldebaran import AldebaranProfile
 from trajectory_fmu.motions import specific_force_b
 from trajectory_fmu.trajectory import TrajectoryBlock, default_parameters

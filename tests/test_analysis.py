@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from insfmu import analysis
 from insfmu.cli import main
-
+from insfmu.study import analysis
 from trajectory_fmu.trajectory import TrajectoryBlock
 
 ATTITUDE_OFFSET_B = np.array([0.004, -0.002, 0.001])  # rotation from true to navigation body axes [rad]

@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu import analysis, ssp
 from insfmu.cli import main
-from insfmu.master import run
-from insfmu.results import write_run
+from insfmu.cosim import ssp
+from insfmu.cosim.master import run
+from insfmu.cosim.results import write_run
+from insfmu.study import analysis
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -86,7 +87,7 @@ except FMICallException as error:
 
 def test_a_hundred_failing_instances_in_one_process_do_not_crash_it(product_fmus):
     """pythonfmu's exception path releases references it does not own
-    (insfmu.pythonfmu_layer): without the balance this process crashed after 13 instances."""
+    (insfmu.fmi.pythonfmu_layer): without the balance this process crashed after 13 instances."""
     script = f"""
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException

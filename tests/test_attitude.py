@@ -1,11 +1,11 @@
-"""insfmu.attitude: the convention (v_b = q_bi ⊗ v_i ⊗ q_bi*), algebra, and frame rates."""
+"""insfmu.physics.attitude: the convention (v_b = q_bi ⊗ v_i ⊗ q_bi*), algebra, and frame rates."""
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from insfmu.attitude import (compose_rates, cross, dcm_to_quat, quat_about_axis, quat_conjugate,
-                             quat_from_rotvec, quat_multiply, quat_normalise, quat_to_dcm,
-                             quat_to_rotvec, rotate, velocity_frame)
+from insfmu.physics.attitude import (
+    compose_rates, cross, dcm_to_quat, quat_about_axis, quat_conjugate, quat_from_rotvec, quat_multiply, quat_normalise,
+    quat_to_dcm, quat_to_rotvec, rotate, velocity_frame)
 
 RNG = np.random.default_rng(20240603)
 ROUNDING = 1e-14          # algebra in double precision

@@ -13,17 +13,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from insfmu import ssp
-from insfmu.batch import BatchError, BatchFailure, LaneRecorder, run_lanes, run_seeds
-from insfmu.campaign import ENVELOPE, ENVELOPE_PLOTS, FigureReducer, run_campaign
-from insfmu.cli import main
-from insfmu.master import run
-from insfmu.random_streams import BUFFER, RandomStreams
-from insfmu.report import build
-from insfmu.results import write_run
-
 from conftest import component, scenario
+
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.cosim.batch import BatchError, BatchFailure, LaneRecorder, run_lanes, run_seeds
+from insfmu.cosim.master import run
+from insfmu.cosim.results import write_run
+from insfmu.numerics.random_streams import BUFFER, RandomStreams
+from insfmu.study.campaign import ENVELOPE, ENVELOPE_PLOTS, FigureReducer, run_campaign
+from insfmu.study.report import build
 
 ALDEBARAN = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
 STOP = Fraction(40)
@@ -96,7 +95,7 @@ def test_a_bound_seed_is_the_same_in_every_lane_and_its_fmu_run(product_fmus):
 def test_campaign_figures_are_the_report_figures_of_the_fmu_run(fmu_runs, batch):
     sc, runs = fmu_runs
     _, reducer, _ = batch
-    from insfmu.campaign import _isa
+    from insfmu.study.campaign import _isa
     for k, (_, report) in runs.items():
         figures = reducer.figures(k, _isa(sc))
         assert list(figures["segments"]) == list(report["segments"])
@@ -167,8 +166,9 @@ def test_a_run_whose_outputs_go_non_finite_gives_no_figure():
     """The figure reducer refuses a lane whose navigation is NaN, naming its seed, the
     variable and the time; a shared truth that is not finite is every run's."""
     from types import SimpleNamespace
-    from insfmu.analysis import OUTPUTS
-    from insfmu.batch import Lanes
+
+    from insfmu.cosim.batch import Lanes
+    from insfmu.study.analysis import OUTPUTS
 
     def outputs(n):
         values = {name: np.zeros((n, size)) for name, size in OUTPUTS.items()}

@@ -5,12 +5,11 @@ import subprocess
 import sys
 
 import pytest
+from conftest import SLAVES
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from insfmu.build import FAMILIES, ROOT, BuildError, build_all, find_slaves
-
-from conftest import SLAVES
+from insfmu.fmi.build import FAMILIES, ROOT, BuildError, build_all, find_slaves
 
 
 def _interface(path):
@@ -38,7 +37,7 @@ def test_build_is_reproducible(test_fmus, tmp_path):
 def test_fmu_bundles_project_code(test_fmus):
     import zipfile
     names = zipfile.ZipFile(test_fmus / "Gain.fmu").namelist()
-    assert "resources/insfmu/fmu_slave.py" in names
+    assert "resources/insfmu/fmi/slave.py" in names
     assert "resources/gain_slave.py" in names
     assert not any("__pycache__" in n for n in names)
 

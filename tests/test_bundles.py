@@ -6,12 +6,12 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
-import insfmu.units
-from insfmu import bundles, ssp
-from insfmu.cli import main
-
 from conftest import component, scenario
+
+import insfmu.fmi.units
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.fmi import bundles
 
 
 def changed_copy(fmu: Path, folder: Path, member: str, text: str) -> Path:
@@ -49,11 +49,11 @@ def test_two_fmus_with_different_copies_of_a_module_are_refused(test_fmus, tmp_p
 
 
 def test_an_fmu_whose_copy_differs_from_an_imported_module_is_refused(test_fmus, tmp_path, capsys):
-    changed = changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/units.py",
-                           Path(insfmu.units.__file__).read_text() + "# changed\n")
+    changed = changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/fmi/units.py",
+                           Path(insfmu.fmi.units.__file__).read_text() + "# changed\n")
     assert main(["run", str(chain(changed, test_fmus / "Counter.fmu", tmp_path, "s")), "--out",
                  str(tmp_path / "out"), "--allow-outside-sources"]) == 2
-    assert (f"{changed} bundles a copy of insfmu/units.py that differs from {insfmu.units.__file__}, which this "
+    assert (f"{changed} bundles a copy of insfmu/fmi/units.py that differs from {insfmu.fmi.units.__file__}, which this "
             f"process has already imported and would run instead") in capsys.readouterr().err
 
 
@@ -64,6 +64,6 @@ def test_fmus_built_from_one_tree_share_their_code(test_fmus, product_fmus, tmp_
     shutil.copytree(test_fmus, copy)
     sources = sorted([*test_fmus.glob("*.fmu"), *product_fmus.glob("*.fmu"), *copy.glob("*.fmu")])
     bundles.check(sources)
-    assert all("insfmu/master.py" in bundles.bundled_files(s) for s in sources)
-    with pytest.raises(bundles.BundleError, match="Signal.fmu bundles a copy of insfmu/units.py"):
-        bundles.check([changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/units.py", "")])
+    assert all("insfmu/cosim/master.py" in bundles.bundled_files(s) for s in sources)
+    with pytest.raises(bundles.BundleError, match="Signal.fmu bundles a copy of insfmu/fmi/units.py"):
+        bundles.check([changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/fmi/units.py", "")])

@@ -1,7 +1,7 @@
 """A non-Python FMI host: tests/c_host/host.c, compiled here with the system C compiler
 against fmpy's FMI 2.0 headers, runs Trajectory → ImuSensor over the first second of the
 default scenario (its steps, parameters and seed) with the environment of
-``insfmu info --host-env`` (insfmu.host_env); fmpy runs the same two FMUs the same way in
+``insfmu info --host-env`` (insfmu.fmi.host_env); fmpy runs the same two FMUs the same way in
 this process. Same code, same inputs: the outputs must be equal bit for bit.
 
 Skipped when there is no C compiler, unless INSFMU_REQUIRE_CC=1 (CI sets it when it has
@@ -20,10 +20,10 @@ import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from insfmu import master, ssp
-from insfmu.host_env import host_environment
-from insfmu.schedule import make_schedule
-from insfmu.seeding import component_seed
+from insfmu.cosim import master, ssp
+from insfmu.cosim.schedule import make_schedule
+from insfmu.fmi.host_env import host_environment
+from insfmu.fmi.seeding import component_seed
 
 HOST_C = Path(__file__).parent / "c_host" / "host.c"
 SCENARIO = Path(__file__).parent.parent / "scenarios" / "aldebaran"

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu import campaign_cluster, campaign_file
 from insfmu.cli import main
+from insfmu.study import campaign_cluster, campaign_file
 
 ROOT = Path(__file__).resolve().parent.parent
 ALDEBARAN = (ROOT / "scenarios" / "aldebaran").as_posix()

@@ -11,16 +11,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from insfmu import host_env, ssp
-from insfmu.cli import main
-from insfmu.host_env import host_environment
-from insfmu.master import run
-from insfmu.results import read_csv
-from insfmu.seeding import component_seed
-from insfmu.ssp import ARCHIVE_TIME
-
 from conftest import component, scenario
+
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.cosim.master import run
+from insfmu.cosim.results import read_csv
+from insfmu.cosim.ssp import ARCHIVE_TIME
+from insfmu.fmi import host_env
+from insfmu.fmi.host_env import host_environment
+from insfmu.fmi.seeding import component_seed
 
 
 @pytest.fixture
@@ -104,7 +104,7 @@ def test_help_of_every_command(command):
 
 
 def test_host_env_prints_export_lines_of_this_python(capsys):
-    """The printout, run by a shell, gives the values of insfmu.host_env (what
+    """The printout, run by a shell, gives the values of insfmu.fmi.host_env (what
     tests/test_c_host.py runs the C host with): this Python's home and the folder of numpy."""
     environment = host_environment()
     assert main(["info", "--host-env"]) == (1 if environment.problems else 0)
@@ -174,7 +174,7 @@ def test_the_first_run_of_a_code_says_that_the_kernels_compile(tmp_path, monkeyp
     version: after a run marks it compiled, the same code says nothing, other code does."""
     import sys
 
-    from insfmu import jit
+    from insfmu.numerics import jit
     monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
     marker = jit.announce_compilation("a" * 64, sys.stderr)
     assert "numba compiles the kernels now" in capsys.readouterr().err

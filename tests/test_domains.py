@@ -1,4 +1,4 @@
-"""Parameter domains (insfmu.domains): declared with every parameter, checked from the
+"""Parameter domains (insfmu.fmi.domains): declared with every parameter, checked from the
 interface, the same message from `insfmu validate`, `insfmu run` and the FMU itself."""
 import importlib
 import math
@@ -8,13 +8,12 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from insfmu import ssp
-from insfmu.batch import BLOCKS
-from insfmu.cli import main
-from insfmu.domains import Domain, DomainError, check_values, integer, non_negative, one_of, positive, real
-
 from conftest import component, scenario
+
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.cosim.batch import BLOCKS
+from insfmu.fmi.domains import Domain, DomainError, check_values, integer, non_negative, one_of, positive, real
 
 ROOT = Path(__file__).resolve().parent.parent
 ALDEBARAN = ROOT / "scenarios" / "aldebaran"
@@ -122,8 +121,8 @@ def test_the_fmu_refuses_a_value_outside_its_domain_with_the_same_message(produc
 
 def test_a_parameter_without_a_domain_cannot_be_built(monkeypatch):
     """Declaring a parameter without its domain fails the FMU's build (BlockSlave)."""
-    from insfmu import fmu_slave
     from gnss_fmu.ports import GnssPorts
+    from insfmu.fmi import slave as fmu_slave
 
     class Undeclared(GnssPorts):
         @classmethod

@@ -1,9 +1,10 @@
-"""insfmu.earth: zonal gravity against closed forms, frames against known points."""
+"""insfmu.physics.earth: zonal gravity against closed forms, frames against known points."""
 import numpy as np
 import pytest
 
-from insfmu.earth import (A_WGS84, E2_WGS84, F_WGS84, J_ZONAL, MU_EARTH, OMEGA_EARTH, dcm_ie,
-                          dcm_ne, ecef_to_eci, eci_to_ecef, geodetic_to_ecef, gravity_i)
+from insfmu.physics.earth import (
+    A_WGS84, E2_WGS84, F_WGS84, J_ZONAL, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, ecef_to_eci, eci_to_ecef,
+    geodetic_to_ecef, gravity_i)
 
 RNG = np.random.default_rng(7)
 CLOSED_FORM = 1e-12      # relative: the same formula evaluated another way

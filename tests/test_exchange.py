@@ -4,19 +4,17 @@ import os
 import subprocess
 import sys
 import textwrap
-
 from fractions import Fraction
 
 import numpy as np
+from conftest import component, link
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from insfmu import master
-from insfmu.ports import Port, PortArrays
-from insfmu.scenario import Scenario
+from insfmu.cosim import master
+from insfmu.cosim.scenario import Scenario
+from insfmu.fmi.ports import Port, PortArrays
 from nav_fmu.ports import StrapdownPorts
-
-from conftest import component, link
 
 
 def test_port_arrays_lay_out_each_kind_in_variable_order_with_views_that_share_it():
@@ -85,13 +83,13 @@ def test_kernel_cache_is_shared_by_copies_of_a_source_and_follows_its_callees(tm
     for folder in ("a", "b"):
         (tmp_path / folder).mkdir()
         (tmp_path / folder / "callee.py").write_text(textwrap.dedent("""
-            from insfmu.jit import kernel
+            from insfmu.numerics.jit import kernel
             @kernel
             def twice(x):
                 return 2.0 * x
             """))
         (tmp_path / folder / "caller.py").write_text(textwrap.dedent("""
-            from insfmu.jit import kernel
+            from insfmu.numerics.jit import kernel
             from callee import twice
             @kernel
             def caller(x):

@@ -21,12 +21,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 
 from imu_fmu.imu_sensor import IN_HAND
-from insfmu import fmu_state, master
-from insfmu.ports import PortArrays
+from insfmu.cosim import master
+from insfmu.fmi import state as fmu_state
+from insfmu.fmi.ports import PortArrays
 from trajectory_fmu.trajectory import C_M, TrajectoryBlock
 
 STOP = 200.0   # above the Strapdown's t_velocity_update default (137 s)
@@ -261,7 +262,7 @@ def test_a_state_of_another_model_is_refused_and_changes_nothing(product_fmus):
 def test_views_stay_views_of_the_restored_arrays():
     """A PortArrays' named views, a view of a view, a transposed and a reversed view: after
     the round trip each writes into the restored flat array, and the original is untouched."""
-    from insfmu.ports import Port
+    from insfmu.fmi.ports import Port
 
     arrays = PortArrays({"a": Port(3), "b": Port(None), "n": Port(None, int)}, 2)
     graph = {"arrays": arrays, "inner": arrays.views["a"][:, 1:], "t": arrays.flat[float].T,

@@ -60,7 +60,7 @@ def _assert_clear(code: int, err: str, what) -> None:
 
 def _parameters(scenario: Path) -> list[str]:
     """Component.parameter of every parameter of the scenario's FMUs."""
-    from insfmu import ssp
+    from insfmu.cosim import ssp
     loaded = ssp.load(scenario)
     return sorted(f"{c.name}.{v.name}" for c in loaded.components for v in ssp.model_description(c.source).modelVariables
                   if v.causality == "parameter")

@@ -152,7 +152,7 @@ def test_the_source_preset_gives_exact_fixes_and_parameters_beside_it_override_i
     """preset=source: the truth itself at every fix (the source's study had no GNSS error);
     a parameter set beside the preset wins; an unknown preset is refused by name."""
     from gnss_fmu.ports import GnssPorts
-    from insfmu.ports import PortArrays
+    from insfmu.fmi.ports import PortArrays
 
     defaults = {name: value for name, (value, _, _) in GnssPorts.parameters().items()}
 

@@ -456,7 +456,7 @@ def test_uniform_error_reads_each_draw_of_its_stream_once_across_refills(seed):
     """e = 2m·u − m with u the stream's draws in order, over more samples than the block takes
     in hand at a time (IN_HAND), for one seed and one seed per run."""
     from imu_fmu.imu_sensor import IN_HAND, STREAMS
-    from insfmu.random_streams import RandomStreams
+    from insfmu.numerics.random_streams import RandomStreams
 
     n_runs, samples, m = np.size(seed), 3 * IN_HAND + 7, 2.616 * units.DEG_H
     block = sensor(n_runs=n_runs, seed=seed, gyro_random_max_deg_h=2.616)
@@ -477,7 +477,7 @@ def test_the_ports_step_is_the_block_step():
     """ImuSensorPorts hands its input arrays to ImuSensorBlock.sample: the same outputs as
     ImuSensorBlock.step given lists, stale epochs and refills included, and the same errors."""
     from imu_fmu.ports import ImuSensorPorts
-    from insfmu.ports import PortArrays
+    from insfmu.fmi.ports import PortArrays
 
     changes = {"gyro_arw_deg_rt_h": 0.3, "accel_bias_instability_ug": 30.0, "gyro_random_max_deg_h": 2.0}
     defaults = {name: value for name, (value, *_) in ImuSensorPorts.parameters().items()}

@@ -4,7 +4,7 @@ libcosim's fixed-step algorithm sets every input from the values at the start of
 step: it is our Jacobi mode (our Gauss-Seidel default reads the source one base step
 later, after it has stepped). Seeds: libcosim names an instance after its SSP component,
 fmpy's simulate_fmu after the model identifier; each FMU draws from
-component_seed(seed, instance name), the scenario binding seed (insfmu.seeding)."""
+component_seed(seed, instance name), the scenario binding seed (insfmu.fmi.seeding)."""
 import dataclasses
 import math
 import shutil
@@ -14,15 +14,14 @@ from pathlib import Path
 
 import fmpy
 import pytest
-
-from insfmu import ssp
-from insfmu.cli import main
-from insfmu.master import run
-from insfmu.scenario import Connector
-from insfmu.seeding import component_seed
-
 from conftest import component, scenario
 from test_sensor_chain import chain_links
+
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.cosim.master import run
+from insfmu.cosim.scenario import Connector
+from insfmu.fmi.seeding import component_seed
 
 libcosimpy = pytest.importorskip("libcosimpy")
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
@@ -57,7 +56,7 @@ def test_libcosim_and_insfmu_run_our_ssp_alike(test_fmus, tmp_path):
     assert seen == pytest.approx(ours.column("slow.seen")[-1], abs=1e-12)
     assert seen == pytest.approx(math.sin(3.0 * 0.75), abs=1e-12)
     # the slower Counter samples its faster source at its own step start under Gauss-Seidel
-    # too (insfmu/schedule.py), as libcosim does: the value of 0.75 s, not 0.76 s
+    # too (insfmu/cosim/schedule.py), as libcosim does: the value of 0.75 s, not 0.76 s
     assert gauss_seidel.column("slow.seen")[-1] == pytest.approx(math.sin(3.0 * 0.75), abs=1e-12)
 
 

@@ -15,11 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from insfmu import ssp
-from insfmu.results import read_csv
-
 from conftest import component, scenario
+
+from insfmu.cosim import ssp
+from insfmu.cosim.results import read_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 BATCH_FILES = ["batch.json", "envelope_attitude.png", "envelope_position.png", "envelope_velocity.png",
@@ -143,8 +142,8 @@ def test_a_signal_stops_a_batch_and_names_the_runs_lost(tmp_path):
 def test_a_signal_stops_a_batch_in_this_process_at_a_recorded_tick(tmp_path):
     """One worker runs in the calling process: it stops at the first recorded tick after
     the signal, the folder marked failed with the run lost."""
-    from insfmu.campaign import LostRuns, run_campaign
-    from insfmu.interrupts import StopRequest
+    from insfmu.cosim.interrupts import StopRequest
+    from insfmu.study.campaign import LostRuns, run_campaign
     short = dataclasses.replace(ssp.load(ROOT / "scenarios" / "aldebaran"), stop_time=Fraction(2))
     stop = StopRequest()
     stop.signal = signal.SIGINT

@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from insfmu.master import SimulationError, run
-from insfmu.seeding import component_seed
-
 from conftest import component, scenario
+
+from insfmu.cosim.master import SimulationError, run
+from insfmu.fmi.seeding import component_seed
 
 OMEGA = 2.0
 
@@ -106,7 +105,7 @@ def test_exception_in_an_fmu_names_component_call_time_and_message(test_fmus):
     with pytest.raises(SimulationError) as caught:
         run(_faulty(test_fmus, 1))
     message = str(caught.value)
-    # pythonfmu 0.7 returns fmi2Fatal for every Python exception (insfmu.pythonfmu_layer)
+    # pythonfmu 0.7 returns fmi2Fatal for every Python exception (insfmu.fmi.pythonfmu_layer)
     assert "component 'bad': fmi2DoStep at t = 0.5 s returned fmi2Fatal" in message
     assert "RuntimeError: deliberate failure at t = 0.5" in message
     assert caught.value.partial.time[-1] == pytest.approx(0.5)
@@ -142,8 +141,8 @@ import sys
 sys.path.insert(0, {str(Path(__file__).parent)!r})
 from pathlib import Path
 from conftest import component, scenario
-from insfmu.cli import leave
-from insfmu.master import run
+from insfmu.cosim.interrupts import leave
+from insfmu.cosim.master import run
 fmus = Path({str(product_fmus)!r})
 for _ in range(3):
     result = run(scenario([component(fmus, "Trajectory", "Trajectory", "0.5")], stop="5"))

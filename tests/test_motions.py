@@ -4,8 +4,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import j1
 
-from insfmu.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
-from insfmu.earth import A_WGS84, E2_WGS84, MU_EARTH, OMEGA_EARTH, gravity_i
+from insfmu.physics.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
+from insfmu.physics.earth import A_WGS84, E2_WGS84, MU_EARTH, OMEGA_EARTH, gravity_i
 from trajectory_fmu.increments import gauss_lobatto
 from trajectory_fmu.trajectory import TrajectoryBlock
 

@@ -5,13 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import step_flat_and_separate
 
 from imu_fmu.mount import MountBlock, discretise, step_response
-from imu_fmu.vibration import VibrationEnvironment, parse_psd, psd_area
-from insfmu.random_streams import RandomStreams
 from imu_fmu.units import G0
-
-from conftest import step_flat_and_separate
+from imu_fmu.vibration import VibrationEnvironment, parse_psd, psd_area
+from insfmu.numerics.random_streams import RandomStreams
 
 ZERO = np.zeros(3)
 
@@ -217,8 +216,8 @@ def test_filter_kernel_matches_the_discretisation_and_the_step_cache():
 def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(parameters):
     """The FMU's inputs (views of one flat array: one kernel argument) and the batch engine's
     (one array per input) give the same outputs bit for bit; repeated and earlier epochs too."""
-    from insfmu.ports import PortArrays
     from imu_fmu.ports import MountPorts
+    from insfmu.fmi.ports import PortArrays
 
     n = 2
     flat = PortArrays(MountPorts.inputs, n)

@@ -7,12 +7,11 @@ SensorCorrection.
 """
 import numpy as np
 import pytest
-
-from insfmu.build import build_all
-from insfmu.master import SimulationError, run
-from nav_fmu.study import navigate_many
-
 from conftest import SLAVES, component, scenario
+
+from insfmu.cosim.master import SimulationError, run
+from insfmu.fmi.build import build_all
+from nav_fmu.study import navigate_many
 
 INS_STEP = "0.005"
 PERFECT_GNSS = {"position_white_sigma": 0.0, "position_markov_sigma": 0.0, "velocity_white_sigma": 0.0,

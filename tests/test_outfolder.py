@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from insfmu import campaign, master, outfolder, regression, results, ssp, validation_report
-from insfmu.cli import main
-from insfmu.outfolder import OutputError, OutputFolder, check_outcome, folder_name
-
 from conftest import component, scenario
+
+from insfmu.cli import main
+from insfmu.cosim import master, outfolder, results, ssp
+from insfmu.cosim.outfolder import OutputError, OutputFolder, check_outcome, folder_name
+from insfmu.study import campaign, regression, validation_report
 
 ROOT = Path(__file__).resolve().parent.parent
 RUN_FILES = ["result.csv", "summary.json"]

@@ -1,8 +1,8 @@
-"""insfmu.pairwise: numpy's pairwise summation reproduced to the bit by a kernel."""
+"""insfmu.numerics.pairwise: numpy's pairwise summation reproduced to the bit by a kernel."""
 import numpy as np
 from numba import njit
 
-from insfmu.pairwise import pairwise_sum
+from insfmu.numerics.pairwise import pairwise_sum
 
 
 @njit

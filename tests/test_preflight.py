@@ -1,4 +1,4 @@
-"""insfmu.preflight: what `insfmu validate`, `run` and `batch` refuse with exit 2 before any
+"""insfmu.cosim.preflight: what `insfmu validate`, `run` and `batch` refuse with exit 2 before any
 simulation — blocks that refuse their values, replay files, record patterns, FMUs without
 binaries, runs too large for the machine."""
 import dataclasses
@@ -8,11 +8,10 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
-
-from insfmu import preflight, ssp
-from insfmu.cli import main
-
 from conftest import component, scenario
+
+from insfmu.cli import main
+from insfmu.cosim import preflight, ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 ALDEBARAN = ROOT / "scenarios" / "aldebaran"

@@ -4,7 +4,7 @@ is reported by scenario, variable, time and size."""
 import numpy as np
 import pytest
 
-from insfmu import regression
+from insfmu.study import regression
 from trajectory_fmu.trajectory import default_parameters
 
 

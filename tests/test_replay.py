@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from insfmu.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, quat_to_rotvec, rotate
-from insfmu.earth import MU_EARTH
+from insfmu.physics.attitude import quat_conjugate, quat_from_rotvec, quat_multiply, quat_to_rotvec, rotate
+from insfmu.physics.earth import MU_EARTH
 from trajectory_fmu.replay import Replay, ReplayFileError
 from trajectory_fmu.trajectory import TrajectoryBlock
 
@@ -163,7 +163,7 @@ def test_recorded_orbit_of_the_validation_set_between_its_samples():
     import importlib.util
     from pathlib import Path
 
-    from insfmu.earth import gravity_i
+    from insfmu.physics.earth import gravity_i
     folder = Path(__file__).resolve().parent.parent / "scenarios" / "validation"
     spec = importlib.util.spec_from_file_location("validation_generate", folder / "generate.py")
     generator = importlib.util.module_from_spec(spec)

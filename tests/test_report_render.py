@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu.attitude import quat_about_axis, quat_from_rotvec, quat_multiply
-from insfmu.report import build
+from insfmu.physics.attitude import quat_about_axis, quat_from_rotvec, quat_multiply
+from insfmu.study.report import build
 
 CHROMIUM = Path("/usr/bin/chromium")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -2,10 +2,9 @@
 from fractions import Fraction
 
 import pytest
-
-from insfmu.schedule import ScheduleError, gauss_seidel_order, make_schedule
-
 from conftest import component, scenario
+
+from insfmu.cosim.schedule import ScheduleError, gauss_seidel_order, make_schedule
 
 
 def _scenario(tmp_path, steps, links=(), stop="1", **kwargs):

@@ -4,10 +4,9 @@ repeats bit for bit; the non-rigid mount and the Jacobi start run; bad parameter
 wrong step are reported at the FMU boundary."""
 import numpy as np
 import pytest
-
-from insfmu.master import SimulationError, run
-
 from conftest import component, scenario
+
+from insfmu.cosim.master import SimulationError, run
 
 SIGNALS = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 

@@ -5,17 +5,16 @@ and isolation; bad parameters; the FMU in a Trajectory → ImuSensor → SensorC
 chain through the master."""
 import numpy as np
 import pytest
+from conftest import component, scenario, step_flat_and_separate
 
 from imu_fmu import units
 from imu_fmu.accelerometer_model import accel_error
 from imu_fmu.calibration import ACCEL_LAYOUT, GYRO_LAYOUT
 from imu_fmu.gyro_model import gyro_rate_error
 from imu_fmu.imu_sensor import ImuSensorBlock
-from insfmu.master import SimulationError, run
+from insfmu.cosim.master import SimulationError, run
 from nav_fmu.sensor_correction import SensorCorrectionBlock
 from trajectory_fmu.trajectory import TrajectoryBlock
-
-from conftest import component, scenario, step_flat_and_separate
 
 #: every deterministic term of both models on, with temperature laws (datasheet units)
 EVERY_TERM = dict(
@@ -254,7 +253,7 @@ def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(correctio
     """The FMU's inputs (views of the flat float and bool arrays: two kernel arguments) and the
     batch engine's (one array per input) give the same outputs bit for bit, with repeated
     epochs (no new sample), dropouts and a failing unit 2; an epoch going back is refused."""
-    from insfmu.ports import PortArrays
+    from insfmu.fmi.ports import PortArrays
     from nav_fmu.ports import SensorCorrectionPorts
 
     n = 3

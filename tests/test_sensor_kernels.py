@@ -3,7 +3,7 @@ ImuSensor kernel's numpy-order sum."""
 import numpy as np
 import pytest
 
-from insfmu.random_streams import BUFFER, RandomStreams
+from insfmu.numerics.random_streams import BUFFER, RandomStreams
 
 
 @pytest.mark.parametrize("seed", [7, [3, 4, 5]])

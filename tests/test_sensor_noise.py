@@ -9,8 +9,8 @@ import pytest
 
 from imu_fmu import units
 from imu_fmu.imu_sensor import ImuSensorBlock
-from imu_fmu.noise import (FLICKER_FLOOR, gauss_markov_allan_variance, random_walk_to_uniform_max,
-                           uniform_max_to_random_walk)
+from imu_fmu.noise import (
+    FLICKER_FLOOR, gauss_markov_allan_variance, random_walk_to_uniform_max, uniform_max_to_random_walk)
 
 
 def static_rates(n_runs, samples, rate_hz, seed=1, **changes):
@@ -115,7 +115,7 @@ def test_bias_instability_steps_exactly_over_irregular_sample_intervals():
     (within the interval tolerance of the period), bias Σ_j x_j at the sample's start: more
     distinct intervals than the block keeps decay factors for (DECAY_ROWS), to the bit."""
     from imu_fmu.imu_sensor import DECAY_ROWS, STREAMS
-    from insfmu.random_streams import RandomStreams
+    from insfmu.numerics.random_streams import RandomStreams
 
     block = ImuSensorBlock({"preset": "ideal", "gyro_bias_instability_deg_h": 1.0}, seed=12)
     epochs = np.cumsum([0.0] + [0.005 * (1 + 5e-7 * ((k % 90) - 45) / 45) for k in range(3 * DECAY_ROWS)])

@@ -10,16 +10,15 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from conftest import component, scenario
 from lxml import etree
 
-from insfmu import ssp
 from insfmu.cli import main
-from insfmu.master import run
-from insfmu.scenario import Connector
-from insfmu.seeding import component_seed
-from insfmu.ssp import SspError
-
-from conftest import component, scenario
+from insfmu.cosim import ssp
+from insfmu.cosim.master import run
+from insfmu.cosim.scenario import Connector
+from insfmu.cosim.ssp import SspError
+from insfmu.fmi.seeding import component_seed
 
 EXAMPLE = Path(__file__).resolve().parent / "data" / "ssp-multirate"  # shared/examples/ssp-multirate, which libcosimpy runs
 
@@ -254,7 +253,7 @@ def _archive(path: Path, members: dict[str, bytes]) -> Path:
 
 
 def _unpacked_folders() -> list[Path]:
-    from insfmu import scratch
+    from insfmu.cosim import scratch
     return sorted(scratch.root().glob("ssp_*"))
 
 

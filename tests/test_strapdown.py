@@ -11,13 +11,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import assert_close_tree
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 from scipy.spatial.transform import Rotation
 
-from conftest import assert_close_tree
-from insfmu.attitude import quat_multiply, quat_to_rotvec
-from insfmu.earth import OMEGA_EARTH, gravity_i
-from insfmu.ssv import read_parameter_set
+from insfmu.fmi.ssv import read_parameter_set
+from insfmu.physics.attitude import quat_multiply, quat_to_rotvec
+from insfmu.physics.earth import OMEGA_EARTH, gravity_i
 from nav_fmu.coning import CONING_ORDERS, ConingSculling, coning_drift_rate, sculling_drift_rate
 from nav_fmu.euler import euler_zyx
 from nav_fmu.handover import default_values, render
@@ -296,7 +296,7 @@ def test_rate_output_of_quantised_increments_is_within_one_lsb_over_the_window(w
 
 # -- the Ports' step: the kernel's checks ------------------------------------------------------
 def _ports_and_inputs(n_runs=1, parameters=FREE):
-    from insfmu.ports import PortArrays
+    from insfmu.fmi.ports import PortArrays
     from nav_fmu.ports import StrapdownPorts
     return StrapdownPorts(parameters, set(parameters), n_runs, 0.0, 10.0), PortArrays(StrapdownPorts.inputs, n_runs)
 

@@ -2,7 +2,7 @@
 batch's column slices) equals the step on contiguous copies."""
 import numpy as np
 
-from insfmu.ports import Port, PortArrays
+from insfmu.fmi.ports import Port, PortArrays
 from nav_fmu.strapdown import StrapdownBlock
 
 

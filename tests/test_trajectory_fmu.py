@@ -4,11 +4,10 @@ import math
 
 import numpy as np
 import pytest
+from conftest import component, scenario
 from scipy.spatial.transform import Rotation
 
-from insfmu.master import SimulationError, run
-
-from conftest import component, scenario
+from insfmu.cosim.master import SimulationError, run
 
 BETA, OMEGA_C = 0.02, 2 * math.pi * 3.0  # cone half-angle [rad], cone frequency [rad/s]
 

@@ -12,8 +12,8 @@ from imu_fmu import units as datasheet
 from imu_fmu.calibration import COEFFICIENTS
 from imu_fmu.imu_sensor import _TRIAD
 from imu_fmu.presets import parameter_declarations
-from insfmu import units
-from insfmu.batch import BLOCKS
+from insfmu.cosim.batch import BLOCKS
+from insfmu.fmi import units
 
 
 def _exponents(**exponents):

@@ -10,8 +10,9 @@ import pytest
 from conftest import assert_close_tree
 from fmpy import read_model_description
 
-from insfmu import ssp, validation_report
-from insfmu.schedule import make_schedule
+from insfmu.cosim import ssp
+from insfmu.cosim.schedule import make_schedule
+from insfmu.study import validation_report
 
 ROOT = Path(__file__).resolve().parent.parent
 FOLDER = ROOT / "scenarios" / "validation"
@@ -194,8 +195,8 @@ def _orbit_columns():
 
 
 def _zonal_potential(r_i):
-    """U = μ/r [1 − Σ J_n (a/r)^n P_n(z/r)], n = 2..4 (the potential of insfmu.earth.gravity_i)."""
-    from insfmu.earth import A_WGS84, J_ZONAL, MU_EARTH
+    """U = μ/r [1 − Σ J_n (a/r)^n P_n(z/r)], n = 2..4 (the potential of insfmu.physics.earth.gravity_i)."""
+    from insfmu.physics.earth import A_WGS84, J_ZONAL, MU_EARTH
     r = np.linalg.norm(r_i, axis=-1)
     u = r_i[..., 2] / r
     legendre = {2: (3 * u**2 - 1) / 2, 3: (5 * u**3 - 3 * u) / 2, 4: (35 * u**4 - 30 * u**2 + 3) / 8}
@@ -227,7 +228,7 @@ def test_recorded_orbit_in_the_repo_is_what_the_generator_writes(tmp_path):
 
 
 def test_recorded_orbit_has_the_claimed_elements_and_conserves_what_zonal_gravity_conserves():
-    from insfmu.earth import A_WGS84, MU_EARTH, gravity_i
+    from insfmu.physics.earth import A_WGS84, MU_EARTH, gravity_i
     t, r, v = _orbit_columns()
     # osculating elements of the first row: i = 79°, e = 0.01, perigee altitude 600 km
     h = np.cross(r, v)
@@ -263,7 +264,7 @@ def test_replay_case_short_window(product_fmus, tmp_path, monkeypatch):
     """The case runs from any working directory (replay_file is relative to the case's
     .ssd), its errors are the algorithm's and the CSV's rounding (< 1 µm in 2 s), and the
     truth starts on the CSV's first row, where the Strapdown starts too."""
-    from insfmu.batch import run_lanes, run_seeds
+    from insfmu.cosim.batch import run_lanes, run_seeds
     monkeypatch.chdir(tmp_path)
     assert ssp.load(FOLDER / REPLAY).stop_time == 600
     report = validation_report.run_cases([REPLAY], stop_time=2, out=tmp_path, fmus=product_fmus)
@@ -330,7 +331,7 @@ def test_attitude_functions_on_a_short_window(product_fmus, tmp_path):
     law adds to the reference's, δr(case) − δr(reference) as vectors: larger for the rates
     orthogonal to the thrust (body y, z) than along it (body x), and none for the late law,
     whose window (285–345 s) is not reached (bit for bit the reference)."""
-    from insfmu.batch import run_lanes, run_seeds
+    from insfmu.cosim.batch import run_lanes, run_seeds
     stop = 60.0
     report = validation_report.run_cases(ATTITUDE, stop_time=stop, out=tmp_path, fmus=product_fmus)
     final = {n: report["cases"][n]["final"] for n in ATTITUDE}

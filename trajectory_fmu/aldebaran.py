@@ -36,7 +36,7 @@ ignition), along the velocity. They scale (ṙ, r θ̇) of the next phase's init
 so γ is unchanged and the fitted next phase still meets the table's end state.
 
 Attitude: body x along the ECI velocity (zero angle of attack), z along the orbit
-normal (velocity frame v, :func:`insfmu.attitude.velocity_frame`), then the 180° turn
+normal (velocity frame v, :func:`insfmu.physics.attitude.velocity_frame`), then the 180° turn
 ψ about y_v (frame t) and the spin φ about x_t (body):
 q_bi = q_x(φ) ⊗ q_y(ψ) ⊗ q_vi. Spin rate: raised-cosine ramp from 0 to
 ``spin_rate_peak`` over [``t_spin_start``, ``t_spin_end``], held after. Turn rate:
@@ -49,7 +49,7 @@ the sensitivity to attitude functions): a body rate ω_e(t) about the fixed body
 ``attitude_law_axis`` (1, 2, 3 = body x, y, z) superposed on the attitude above. The body
 frame is the profile's turned by α(t) = ∫ω_e dt about that axis,
 q_bi = q_axis(α) ⊗ q_bi,profile, so ω_ib_b = ω_e e_axis + C_axis(α) ω_profile and
-dω_ib_b/dt follow by :func:`insfmu.attitude.compose_rates` (the translation, hence a_i,
+dω_ib_b/dt follow by :func:`insfmu.physics.attitude.compose_rates` (the translation, hence a_i,
 is unchanged and f_b = C_bi (a_i − g) turns with the body). With τ = t − t_s over
 [t_s, t_e] = [``attitude_law_start``, ``attitude_law_end``], T = t_e − t_s,
 A = ``attitude_law_rate``, P = ``attitude_law_period`` (:func:`attitude_law_rate`):
@@ -93,8 +93,8 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
-from insfmu.attitude import compose_rates, quat_about_axis, velocity_frame
-from insfmu.earth import MU_EARTH
+from insfmu.physics.attitude import compose_rates, quat_about_axis, velocity_frame
+from insfmu.physics.earth import MU_EARTH
 from trajectory_fmu.motions import Kinematics, Motion, Shock, per_run, run_times
 
 

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from insfmu.attitude import rotate
+from insfmu.physics.attitude import rotate
 from trajectory_fmu.motions import Kinematics, Motion, specific_force_b
 
 #: exponent m of the graded substitution τ = δ s^m after a singular knot
@@ -76,7 +76,7 @@ class RunningIntegrals:
     ----------
     motion : Motion
     gravity_order : int
-        Order of the truth gravity in f_b (:func:`insfmu.earth.gravity_i`).
+        Order of the truth gravity in f_b (:func:`insfmu.physics.earth.gravity_i`).
     n_nodes : int
         Gauss-Legendre points per piece.
     max_interval : float

@@ -31,10 +31,10 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
-from insfmu.attitude import (compose_rates, cross, quat_about_axis, quat_from_rotvec, dcm_to_quat,
-                             quat_multiply, rotate, velocity_frame)
-from insfmu.earth import (A_WGS84, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, earth_rotation_angle,
-                          geodetic_to_ecef, gravity_i)
+from insfmu.physics.attitude import (
+    compose_rates, cross, dcm_to_quat, quat_about_axis, quat_from_rotvec, quat_multiply, rotate, velocity_frame)
+from insfmu.physics.earth import (
+    A_WGS84, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, earth_rotation_angle, geodetic_to_ecef, gravity_i)
 
 
 class Kinematics(NamedTuple):
@@ -183,7 +183,7 @@ class Coning(_Laboratory):
     Body x describes a cone of half-angle β (``coning_half_angle``) about ECI x at the
     angular frequency Ω_c (``coning_angular_frequency``). Built as three turns
     i → a (Ω_c t about x) → c (β about y) → b (−Ω_c t about x) whose rates compose
-    (:func:`insfmu.attitude.compose_rates`) to the known body rate (Savage, *Strapdown
+    (:func:`insfmu.physics.attitude.compose_rates`) to the known body rate (Savage, *Strapdown
     Analytics*, 2000, §7.1.1.1)
 
         ω_ib_b = Ω_c (cos β − 1, −sin β sin Ω_c t, sin β cos Ω_c t).

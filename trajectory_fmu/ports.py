@@ -1,4 +1,4 @@
-"""The Trajectory block's interface (:class:`insfmu.ports.Ports`): every parameter of
+"""The Trajectory block's interface (:class:`insfmu.fmi.ports.Ports`): every parameter of
 ``aldebaran.ssv`` with that file's value as its start value (:data:`PARAMETERS`: unit,
 description and domain of each, the domains' limits named above it), no inputs, the outputs of
 :class:`trajectory_fmu.trajectory.TrajectoryBlock` and the epoch ``t`` of the outputs,
@@ -12,10 +12,10 @@ import math
 
 import numpy as np
 
-from insfmu.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
-from insfmu.earth import GRAVITY_ORDERS
-from insfmu.ports import Port, PortArrays, Ports
-from insfmu.units import M, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S, Unit
+from insfmu.fmi.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
+from insfmu.fmi.ports import Port, PortArrays, Ports
+from insfmu.fmi.units import M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, M, S, Unit
+from insfmu.physics.earth import GRAVITY_ORDERS
 from trajectory_fmu.aldebaran import ATTITUDE_LAWS
 from trajectory_fmu.trajectory import MOTIONS, OUTPUTS, TrajectoryBlock, default_parameters
 
@@ -46,7 +46,7 @@ def _stage(k: int) -> dict[str, tuple[Unit | None, str, Domain]]:
             f"stage{k}_rdot_end": (M_S, f"stage-{k} radial speed at cut-off [m/s]", real(-ESCAPE, ESCAPE, SPEED_WHY))}
 
 
-# -- the domains' physical limits (insfmu.domains): a value beyond them is a mistake (a unit,
+# -- the domains' physical limits (insfmu.fmi.domains): a value beyond them is a mistake (a unit,
 # a sign, a typing slip), not a mission
 #: the speed of a body bound to the Earth stays below the escape speed at its surface, 11.2 km/s
 ESCAPE, SPEED_WHY = 12000.0, "a body bound to the Earth stays below the escape speed, 11.2 km/s at the surface"
@@ -74,8 +74,8 @@ FREQUENCY = non_negative(2 * math.pi * 1e3, "2 pi times 1 kHz: above the fastest
 PARAMETERS: dict[str, tuple[Unit | None, str, Domain]] = {
     "motion": (None, "truth motion: aldebaran | stationary | rotation | coning | sculling | circular_orbit | replay",
                one_of(*MOTIONS)),
-    "gravity_order": (None, "truth gravity in f_b: 0 point mass, 2, 3, 4 (zonal J2..Jn, insfmu.earth)",
-                      one_of(*GRAVITY_ORDERS, why="the zonal terms insfmu.earth has")),
+    "gravity_order": (None, "truth gravity in f_b: 0 point mass, 2, 3, 4 (zonal J2..Jn, insfmu.physics.earth)",
+                      one_of(*GRAVITY_ORDERS, why="the zonal terms insfmu.physics.earth has")),
     "quadrature_nodes": (None, "Gauss-Legendre points per piece of the running integrals where the integrand "
                                "is not smooth (knots, ignitions)",
                          integer(1, 64, "beyond 64 points a rule gains nothing in double precision")),

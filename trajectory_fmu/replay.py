@@ -9,7 +9,7 @@ and velocity interpolated by cubic splines, acceleration by differentiation. Her
 * attitude: with q0..q3 (q_bi, scalar first) a :class:`scipy.spatial.transform.RotationSpline`
   of C_ib, whose first and second derivatives are ω_ib_b and dω_ib_b/dt; without them,
   the velocity frame (body x along v_i, z along r_i × v_i,
-  :func:`insfmu.attitude.velocity_frame`).
+  :func:`insfmu.physics.attitude.velocity_frame`).
 
 Error of the interpolation: for data of a function f ∈ C⁴ at spacing h, the cubic
 spline satisfies |f − s| ≤ 5/384 h⁴ max|f⁽⁴⁾| and |f' − s'| ≤ 1/24 h³ max|f⁽⁴⁾|
@@ -35,7 +35,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, RotationSpline
 
-from insfmu.attitude import quat_conjugate, velocity_frame
+from insfmu.physics.attitude import quat_conjugate, velocity_frame
 from trajectory_fmu.motions import Kinematics, Motion, run_times
 
 REQUIRED_COLUMNS = ("time", "x", "y", "z", "vx", "vy", "vz")

@@ -40,13 +40,13 @@ from typing import Mapping
 
 import numpy as np
 
-from insfmu.earth import GRAVITY_ORDERS
-from insfmu.jit import kernel
-from insfmu.ssv import read_parameter_set
+from insfmu.fmi.ssv import read_parameter_set
+from insfmu.numerics.jit import kernel
+from insfmu.physics.earth import GRAVITY_ORDERS
 from trajectory_fmu.aldebaran import AldebaranProfile
 from trajectory_fmu.increments import RunningIntegrals
-from trajectory_fmu.motions import (CircularOrbit, Coning, ConstantRotation, Kinematics, Motion,
-                                    Sculling, Stationary, specific_force_b)
+from trajectory_fmu.motions import (
+    CircularOrbit, Coning, ConstantRotation, Kinematics, Motion, Sculling, Stationary, specific_force_b)
 from trajectory_fmu.replay import Replay
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "aldebaran.ssv"

@@ -1,7 +1,7 @@
 """Trajectory FMU: the pythonfmu adapter of :class:`trajectory_fmu.ports.TrajectoryPorts` (its variables,
 parameters and defaults are documented in ``trajectory_fmu/ports.py``). One FMU instance is one run.
 """
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 from trajectory_fmu.ports import TrajectoryPorts
 
 

@@ -17,8 +17,8 @@ from __future__ import annotations
 from fractions import Fraction
 from pathlib import Path
 
-from insfmu import ssp
-from insfmu.scenario import Component, Connection, Connector, Scenario
+from insfmu.cosim import ssp
+from insfmu.cosim.scenario import Component, Connection, Connector, Scenario
 
 HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"

@@ -1,14 +1,14 @@
 """Writes the validation scenarios of issue 6, item 4 (the source's §7 tests, DESIGN §8).
 
 One SSP folder per case and value, ``scenarios/validation/<case>/SystemStructure.ssd``,
-each the default scenario (``scenarios/aldebaran``, loaded with ``insfmu.ssp.load``) with
+each the default scenario (``scenarios/aldebaran``, loaded with ``insfmu.cosim.ssp.load``) with
 only the parameters and steps the case names changed, plus ``cases.json`` listing every
 case: family, value, the parameter overrides and the INS step. The scenario files are the
 data; run this after a change of the default scenario and commit what it writes:
 
     python scenarios/validation/generate.py
 
-``python -m insfmu.validation_report`` runs them and writes the comparison report.
+``python -m insfmu.study.validation_report`` runs them and writes the comparison report.
 
 Conventions (the source gives magnitudes, not directions):
 - initial velocity error: the value along ECI x (``initial_v_error_i[1]``), so |δv0| = value;
@@ -37,13 +37,13 @@ Conventions (the source gives magnitudes, not directions):
   small-angle regime, so what differs between the cases is ω × f, not a saturation;
 - replay case (DESIGN §4: the source's 10 Hz flight data of an i ≈ 79° orbit, replayed with
   cubic splines): :func:`write_orbit` propagates an orbit of its own (i = 79°, e = 0.01,
-  perigee altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.earth.gravity_i`, DOP853)
+  perigee altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.physics.earth.gravity_i`, DOP853)
   and writes it as the "recorded" CSV :data:`ORBIT_CSV` (10 Hz, 600 s); the case replays
   it with ideal sensors and free navigation (J4 in the algorithm, the truth's model), the
   Strapdown starting on the replay's state at t = 0 (:func:`nav_fmu.handover.release_state`)
   and stops at 600 s, the end of the data. ``replay_file`` is written relative to the
   case's ``.ssd`` (``../data/orbit_i79.csv``): the SSP loader resolves ``*_file``
-  parameters against the scenario file (:mod:`insfmu.ssp`).
+  parameters against the scenario file (:mod:`insfmu.cosim.ssp`).
 """
 from __future__ import annotations
 
@@ -55,9 +55,9 @@ from pathlib import Path
 
 import numpy as np
 
-from insfmu import ssp
-from insfmu.earth import A_WGS84, MU_EARTH, gravity_i
-from insfmu.scenario import Scenario
+from insfmu.cosim import ssp
+from insfmu.cosim.scenario import Scenario
+from insfmu.physics.earth import A_WGS84, MU_EARTH, gravity_i
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

@@ -1,5 +1,5 @@
 """Test FMU: counts its steps and reports the time it has reached."""
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class Counter(BlockSlave):

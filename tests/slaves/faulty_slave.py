@@ -5,7 +5,7 @@ import os
 
 from pythonfmu.enums import Fmi2Status
 
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class Faulty(BlockSlave):

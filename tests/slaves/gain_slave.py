@@ -1,5 +1,5 @@
 """Test FMU: y = k·u, with the input held over the step."""
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class Gain(BlockSlave):

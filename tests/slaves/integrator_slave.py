@@ -1,5 +1,5 @@
 """Test FMU: x(t+h) = x(t) + u·h, exact for the input held constant over the step."""
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class Integrator(BlockSlave):

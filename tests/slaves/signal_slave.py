@@ -1,7 +1,7 @@
 """Test FMU: y(t) = offset + amplitude·sin(omega·t + phase), sampled at the step's end."""
 import math
 
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class Signal(BlockSlave):

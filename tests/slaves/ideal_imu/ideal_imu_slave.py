@@ -6,7 +6,7 @@ inputs of the same names), and ``t_imu``, the epoch at which they end. Stand-in 
 ImuSensor + SensorCorrection until those exist. Lives in its own folder so that the
 generic test-FMU fixture (tests/slaves/*_slave.py) does not build it.
 """
-from insfmu.fmu_slave import BlockSlave
+from insfmu.fmi.slave import BlockSlave
 
 
 class IdealImu(BlockSlave):

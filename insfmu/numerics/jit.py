@@ -1,0 +1,97 @@
+"""Compiled kernels: :func:`kernel`, numba's ``@njit`` as insfmu uses it.
+
+A block's per-step arithmetic on 3-vectors as numpy calls costs a call's overhead each,
+hundreds of calls per tick for the chain at one run (BENCHMARKS.md); a kernel that loops
+over the run axis does the same arithmetic at compiled speed for one run and keeps
+numpy's speed for a thousand. Every block runs its kernels for any number of runs, so an FMU (one run) and a
+batch lane run the same machine code.
+
+* ``error_model="numpy"``: a division by zero gives inf/nan as in numpy, not an exception;
+* no ``fastmath``: IEEE arithmetic, no reassociation or contraction, so a lane's numbers
+  do not depend on how many lanes the loop vectorises over;
+* ``cache=True`` with a cache keyed on the **content** of the source file
+  (:class:`ContentCacheLocator`), in ``$INSFMU_CACHE`` or the user's cache folder
+  (``~/.cache/insfmu/numba``): numba's own in-tree cache is keyed on the file's folder,
+  and an FMU's sources are extracted to a new temporary folder by every importer (fmpy,
+  libcosim, our master), so it would compile the kernels again in every process. With
+  the content key every copy of the same source shares one compilation: the first
+  process compiles (the start-up cost ``make bench`` reports), later ones load.
+
+Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`, :func:`announce_compilation`,
+:func:`mark_compiled`.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+#: where compiled kernels are kept (one folder per source file content)
+CACHE = Path(os.environ.get("INSFMU_CACHE") or
+             Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "insfmu") / "numba"
+
+
+class ContentCacheLocator(caching.InTreeCacheLocator):
+    """numba cache locator: ``CACHE/<module>-<sha256>``, whatever folder the source file
+    is in. The digest covers the function's source file and the files of every kernel it
+    calls (found in its globals, recursively): numba compiles a callee into its caller, and
+    its own cache check looks at the caller's file only."""
+
+    def __init__(self, py_func, py_file):
+        super().__init__(py_func, py_file)
+        digest = hashlib.sha256()
+        for source in sorted(_kernel_sources(py_func, {py_file})):
+            digest.update(Path(source).read_bytes())
+        self._cache_path = str(CACHE / f"{Path(py_file).stem}-{digest.hexdigest()[:20]}")
+
+
+def _kernel_sources(py_func, found: set[str]) -> set[str]:
+    """The source files of the kernels ``py_func`` refers to by global name, and theirs."""
+    for value in py_func.__globals__.values():
+        callee = getattr(value, "py_func", None)
+        if isinstance(value, numba.core.registry.CPUDispatcher) and callee is not None:
+            source = callee.__code__.co_filename
+            if source not in found:
+                found.add(source)
+                _kernel_sources(callee, found)
+    return found
+
+
+if ContentCacheLocator not in caching.CacheImpl._locator_classes:
+    caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
+
+
+def announce_compilation(code: str, stream) -> Path:
+    """Say on ``stream`` that the kernels are compiled now unless a process already did for
+    this ``code`` (a digest of the sources, :func:`insfmu.study.campaign_file.code_digest`); the
+    marker to write once they are (:func:`mark_compiled`)."""
+    marker = CACHE / f"compiled-{code[:20]}"
+    if not marker.exists():
+        print(f"insfmu: first run of this code on this machine: numba compiles the kernels now (about half a "
+              f"minute, once; kept in {CACHE})", file=stream, flush=True)
+    return marker
+
+
+def mark_compiled(marker: Path) -> None:
+    """Note that the kernels of a code version are compiled (after a run that used them)."""
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:   # a read-only cache: the message shows again, nothing else changes
+        pass
+
+
+def kernel(function=None, *, inline: str = "never"):
+    """``@kernel`` or ``@kernel(inline="always")``: compile ``function`` with numba (see
+    the module docstring). ``inline="always"`` compiles a small helper into each caller at
+    numba's IR level, saving the call.
+
+    At N = 1000 what costs in a per-run loop is numba's reference counting (atomic, 16-40
+    ns a time) of every array passed to a helper that calls further kernels, or sliced in
+    the loop, inlined or not: the blocks' kernels hand their inner helpers scalars and
+    tuples, or a base array and indices, instead of row views."""
+    compile = numba.njit(cache=True, error_model="numpy", inline=inline)
+    return compile if function is None else compile(function)
