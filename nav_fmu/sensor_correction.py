@@ -220,7 +220,7 @@ def _max_abs(x):
     return m
 
 
-@kernel(inline="always")
+@kernel
 def _row(a, n, first):
     """Columns ``first`` … ``first`` + 2 of row n of an array as a 3-tuple."""
     return a[n, first], a[n, first + 1], a[n, first + 2]
@@ -258,7 +258,7 @@ def _solve3(w, first):
     return w[0, b], w[1, b], w[2, b]
 
 
-@kernel(inline="always")
+@kernel
 def _gyro_slope(c, k, w, terms):
     """∂e_g,k/∂ω_k + 1."""
     slope = 1.0 + c[k, 1]
@@ -266,7 +266,7 @@ def _gyro_slope(c, k, w, terms):
     return slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * w) * w if terms & _G_K23 else slope
 
 
-@kernel(inline="always")
+@kernel
 def _gyro_newton(c, omega, r, terms):
     """ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
     cross-axis term (misalignment, anisoinertia) is in ``terms``. [J_g | r] is solved in
@@ -286,7 +286,7 @@ def _gyro_newton(c, omega, r, terms):
     return omega[0] - step[0], omega[1] - step[1], omega[2] - step[2]
 
 
-@kernel(inline="always")
+@kernel
 def _accel_slope(c, k, f, terms):
     """∂e_a,k/∂f_k + 1."""
     p, o = (k + 1) % 3, (k + 2) % 3
@@ -296,7 +296,7 @@ def _accel_slope(c, k, f, terms):
     return slope + c[k, 7] * f[p] + c[k, 8] * f[o] if terms & _A_CROSS_COUPLING else slope
 
 
-@kernel(inline="always")
+@kernel
 def _accel_newton(c, f, r, terms):
     """f − J_a⁻¹ r, J_a = I + ∂e_a/∂f (module docstring); only its diagonal when no
     cross-axis term (misalignment, cross-coupling) is in ``terms``. [J_a | r] is solved in
@@ -315,20 +315,20 @@ def _accel_newton(c, f, r, terms):
     return f[0] - step[0], f[1] - step[1], f[2] - step[2]
 
 
-@kernel(inline="always")
+@kernel
 def _gyro_r(c, k, omega, f, omega_m, optical, terms):
     j, m = (k + 1) % 3, (k + 2) % 3
     return omega[k] + gyro_axis_error(c, k, omega[k], omega[j], omega[m], f[0], f[1], f[2], optical, terms) - omega_m[k]
 
 
-@kernel(inline="always")
+@kernel
 def _gyro_residual(c, omega, f, omega_m, optical, terms):
     """r = ω + e_g(ω, f) − ω_m (reference.gyro_residual)."""
     return (_gyro_r(c, 0, omega, f, omega_m, optical, terms), _gyro_r(c, 1, omega, f, omega_m, optical, terms),
             _gyro_r(c, 2, omega, f, omega_m, optical, terms))
 
 
-@kernel(inline="always")
+@kernel
 def _accel_r(c, k, f, omega, f_m, last, before, n_history, dt, terms):
     p, o = (k + 1) % 3, (k + 2) % 3
     if n_history == 0:
@@ -340,7 +340,7 @@ def _accel_r(c, k, f, omega, f_m, last, before, n_history, dt, terms):
     return f[k] + accel_axis_error(c, k, f[k], f[p], f[o], alpha, omega[k], omega[p], terms) - f_m[k]
 
 
-@kernel(inline="always")
+@kernel
 def _accel_residual(c, f, omega, f_m, last, before, n_history, dt, terms):
     """r = f + e_a(f, ω, α(ω)) − f_m, α from the recovered rates of the last two samples
     (``last``, ``before``; module docstring; reference.accelerometer_residual,
@@ -414,7 +414,7 @@ def _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, hel
     flags[0, n, F_DISAGREEMENT] = run
 
 
-@kernel(inline="always")
+@kernel
 def _epoch(t, limits, out_f, out_i, out_b):
     """(status, Δt) of a step to the input epoch ``t``, the epoch kept when it is a new sample;
     no new sample: zero increments, ``converged``, 0 iterations and units used."""
@@ -435,7 +435,7 @@ def _epoch(t, limits, out_f, out_i, out_b):
     return STEPPED, dt
 
 
-@kernel(inline="always")
+@kernel
 def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
     """One sample of every run (module docstring) but the epoch: the outputs into the flat output
     arrays ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool), the state in ``config``,
