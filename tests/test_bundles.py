@@ -67,3 +67,17 @@ def test_fmus_built_from_one_tree_share_their_code(test_fmus, product_fmus, tmp_
     assert all("insfmu/cosim/master.py" in bundles.bundled_files(s) for s in sources)
     with pytest.raises(bundles.BundleError, match="Signal.fmu bundles a copy of insfmu/fmi/units.py"):
         bundles.check([changed_copy(test_fmus / "Signal.fmu", tmp_path / "changed", "insfmu/fmi/units.py", "")])
+
+
+def test_a_file_the_loaded_package_lacks_is_no_conflict(tmp_path, monkeypatch):
+    """The Trajectory FMU bundles its slave script beside trajectory_fmu/, not in it; a
+    process whose trajectory_fmu came from that FMU must still accept the other FMUs,
+    which bundle trajectory_fmu/trajectory_slave.py. A file the package does hold and
+    that differs is still refused."""
+    package = tmp_path / "bundled_probe"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import bundled_probe  # noqa: F401 (imported: the process's copy)
+    assert bundles._differs_from_loaded("bundled_probe/absent.py", "0" * 64) is None
+    assert bundles._differs_from_loaded("bundled_probe/__init__.py", "0" * 64) == package / "__init__.py"

@@ -85,9 +85,12 @@ def _loaded_copy(inside: str) -> Path | None:
 
 
 def _differs_from_loaded(inside: str, digest: str) -> Path | None:
-    """The loaded copy of ``inside`` if it differs from ``digest`` (or is missing)."""
+    """The loaded copy of ``inside`` if it differs from ``digest``. A file that the loaded
+    package does not hold is no conflict: importing it fails, no other code runs (a slave
+    script is bundled beside the package, not in it: the Trajectory FMU's
+    ``trajectory_fmu/`` has no ``trajectory_slave.py``)."""
     loaded = _loaded_copy(inside)
-    if loaded is None:
+    if loaded is None or not loaded.exists():
         return None
     return None if _loaded_digest(loaded) == digest else loaded
 
