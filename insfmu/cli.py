@@ -22,7 +22,7 @@ def _load(args):
     """The scenario of ``args``, its ``--set`` and ``--stop-time`` applied, each value checked
     against its domain (:mod:`insfmu.cosim.preflight`)."""
     from insfmu.cosim import preflight, ssp
-    scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False))
+    scenario = ssp.load(args.scenario, getattr(args, "allow_outside_sources", False), getattr(args, "fmus", None))
     preflight.check_bound(scenario)
     overrides: dict = {}
     for text in getattr(args, "set", None) or []:
@@ -48,6 +48,13 @@ def cmd_build(args) -> int:
     return 0
 
 
+def _warn(command: str, estimate):
+    """Print the preflight's warnings (:func:`insfmu.cosim.preflight.check`); the estimate."""
+    for warning in estimate.warnings:
+        print(f"insfmu {command}: warning: {warning}", file=sys.stderr)
+    return estimate
+
+
 def cmd_run(args) -> int:
     from insfmu.cosim.interrupts import EXIT_CODES, caught
     from insfmu.cosim.master import Interrupted, SimulationError, check_fmus, run
@@ -65,7 +72,7 @@ def cmd_run(args) -> int:
                            f"(the FMUs' parameter seed is an FMI Integer)")
         scenario = dataclasses.replace(scenario, seed=args.seed)
     schedule = make_schedule(scenario)  # refuse a bad schedule before any FMU is loaded
-    check(scenario)  # the run's size and every block built from its values
+    _warn("run", check(scenario))  # the run's size and every block built from its values
     check_fmus(scenario)
     out = default_folder(args.out, scenario.name)
     needs = (estimated_csv_bytes(scenario, schedule, args.jacobi), "result.csv")
@@ -131,7 +138,7 @@ def cmd_batch(args) -> int:
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise BatchError(f"{name} {value}: give at least 1")
-    check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1))
+    _warn("batch", check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1)))
     out = default_folder(args.out, scenario.name, "-batch")
     with caught() as stop:
         compiled = _announce_compilation()
@@ -221,7 +228,7 @@ def cmd_validate(args) -> int:
     from insfmu.cosim.schedule import make_schedule
     scenario = _load(args)
     schedule = make_schedule(scenario)
-    found = check(scenario)
+    found = _warn("validate", check(scenario))
     print(f"{scenario.origin}: valid; {len(scenario.components)} components, {len(scenario.connections)} "
           f"connections, base step {float(schedule.base_step):g} s, {schedule.n_ticks} ticks, "
           f"order {' → '.join(schedule.order)}")
@@ -235,11 +242,27 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_scenario_new(args) -> int:
+    from insfmu.cosim import ssp
+    from insfmu.cosim.new_scenario import new_scenario, truth_component
+    if args.motion is not None:
+        truth = truth_component(ssp.load(args.scenario, args.allow_outside_sources, args.fmus))
+        if truth is None:
+            raise ssp.SspError(f"--motion {args.motion}: {args.scenario} has no single Trajectory component")
+        args.set = [f"{truth.name}.motion={args.motion}", *(args.set or [])]
+    scenario = _load(args)
+    keep = {f"{c}.{p}" for c, p, _ in (ssp.parse_override(scenario, text) for text in args.set or [])}
+    written = new_scenario(scenario, args.dest, keep)
+    print(f"wrote {written} and its FMUs ({Path(args.dest) / 'fmus'}); the navigation starts on the truth at "
+          f"t0 = {float(scenario.start_time):g} s plus the initial errors. Run it with: insfmu run {args.dest}")
+    return 0
+
+
 def cmd_export(args) -> int:
     import zipfile
 
     from insfmu.cosim.ssp import export, load
-    path = export(load(args.scenario, args.allow_outside_sources), args.out)
+    path = export(load(args.scenario, args.allow_outside_sources, args.fmus), args.out)
     with zipfile.ZipFile(path) as archive:
         names = archive.namelist()
     print(f"{path}: {len(names)} files ({', '.join(names)}); runs under insfmu run and libcosim")
@@ -318,7 +341,10 @@ def cmd_regress(args) -> int:
     return 1 if problems else 0
 
 
-def _allow_outside_sources(command: argparse.ArgumentParser) -> None:
+def _sources(command: argparse.ArgumentParser) -> None:
+    """The options that say where a scenario's FMUs are."""
+    command.add_argument("--fmus", metavar="DIR",
+                         help="take each FMU from this folder (by its file name) instead of the scenario's sources")
     command.add_argument("--allow-outside-sources", action="store_true",
                          help="run FMUs that lie outside the scenario's folder (or archive) and the fmus/ folders "
                               "above it (insfmu.cosim.ssp.source_roots)")
@@ -342,7 +368,7 @@ def parser() -> argparse.ArgumentParser:
     run.add_argument("--jacobi", action="store_true", help="Jacobi instead of Gauss-Seidel coupling")
     run.add_argument("--report", action="store_true",
                      help="then write the report (insfmu report) and print its tables")
-    _allow_outside_sources(run)
+    _sources(run)
     run.set_defaults(func=cmd_run)
     batch = commands.add_parser(
         "batch", help="Monte Carlo: N runs on the batch engine (the FMUs' block code, in-process, all runs at once)",
@@ -355,7 +381,7 @@ def parser() -> argparse.ArgumentParser:
     batch.add_argument("--stop-time", help="stop time [s], overriding the scenario's")
     batch.add_argument("--set", action="append", metavar="Component.param=value",
                        help="override a parameter (repeatable)")
-    _allow_outside_sources(batch)
+    _sources(batch)
     batch.set_defaults(func=cmd_batch)
     campaign = commands.add_parser(
         "campaign", help="run a campaign file (sweeps, grids, Monte Carlo draws) on dask, case by case")
@@ -371,7 +397,7 @@ def parser() -> argparse.ArgumentParser:
     validate.add_argument("scenario")
     validate.add_argument("--set", action="append", metavar="Component.param=value")
     validate.add_argument("--stop-time")
-    _allow_outside_sources(validate)
+    _sources(validate)
     validate.set_defaults(func=cmd_validate)
     report = commands.add_parser("report", help="errors against the truth, requirement table, plots, report.html")
     report.add_argument("folder", help="a run's output folder (result.csv, summary.json)")
@@ -383,10 +409,26 @@ def parser() -> argparse.ArgumentParser:
     regress.add_argument("--update", action="store_true", help="rewrite the references, printing what changed")
     regress.add_argument("--fmus", help="take the FMUs from this folder instead of the scenarios' sources")
     regress.set_defaults(func=cmd_regress)
+    scenario = commands.add_parser("scenario", help="write scenarios")
+    scenario_commands = scenario.add_subparsers(dest="scenario_command", required=True)
+    new = scenario_commands.add_parser(
+        "new", help="write a scenario folder that runs wherever it is: its FMUs copied in, the navigation's "
+                    "hand-over state derived from the truth", epilog=EPILOG)
+    new.add_argument("dest", help="the folder to write (new or empty)")
+    new.add_argument("--from", dest="scenario", default=str(Path(__file__).resolve().parents[1] / "scenarios" /
+                                                              "aldebaran"),
+                     help="the base scenario (default: scenarios/aldebaran)")
+    new.add_argument("--motion", help="the truth motion (the Trajectory's parameter motion: aldebaran, stationary, "
+                                      "rotation, coning, sculling, circular_orbit, replay)")
+    new.add_argument("--set", action="append", metavar="Component.param=value",
+                     help="bind a parameter (repeatable); a Strapdown hand-over value set here is kept")
+    new.add_argument("--stop-time", help="stop time [s]")
+    _sources(new)
+    new.set_defaults(func=cmd_scenario_new)
     export = commands.add_parser("export", help="pack a scenario and its FMUs into one .ssp archive", epilog=EPILOG)
     export.add_argument("scenario")
     export.add_argument("out", help="the archive to write (name ending in .ssp)")
-    _allow_outside_sources(export)
+    _sources(export)
     export.set_defaults(func=cmd_export)
     info = commands.add_parser("info", help="list an FMU's variables, or what a non-Python host needs")
     what = info.add_mutually_exclusive_group(required=True)

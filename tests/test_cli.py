@@ -97,7 +97,7 @@ def test_validate_and_info_describe_what_they_read(chain, test_fmus, capsys):
     assert "Gain (FMI 2.0" in out and "parameter" in out and "y " in out
 
 
-@pytest.mark.parametrize("command", [[], ["build"], ["run"], ["validate"], ["info"], ["export"]])
+@pytest.mark.parametrize("command", [[], ["build"], ["run"], ["validate"], ["info"], ["export"], ["scenario", "new"]])
 def test_help_of_every_command(command):
     done = subprocess.run([sys.executable, "-m", "insfmu.cli", *command, "--help"], capture_output=True, text=True)
     assert done.returncode == 0 and "usage: insfmu" in done.stdout

@@ -16,25 +16,35 @@ what would be valid, before any FMU is loaded:
    recorded columns and the number of runs, refused above :data:`MEMORY_FRACTION` of the
    machine's memory or :data:`WALL_TIME_LIMIT`, so that a huge stop time or run count is a
    message, not a MemoryError.
+4. **the navigation's hand-over state** (:func:`handover_warnings`): a Strapdown whose
+   bound initial position, velocity or attitude is far from the truth of the scenario's
+   Trajectory at the start time gets a warning naming the distance (the initial errors
+   are parameters of their own; a state left at another motion's default is a mistake).
 
 Only FMUs that are insfmu blocks of this code (:data:`insfmu.cosim.batch.BLOCKS`, same variables)
 are checked by 1 and 2; another FMU refuses its own values when it is initialised (exit 1).
 
 Public: :func:`check_bound`, :func:`check_override`, :func:`check`, :func:`estimate`,
-:class:`Estimate`.
+:func:`handover_warnings`, :class:`Estimate`.
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 from dataclasses import dataclass
 
+import numpy as np
+
 from insfmu.cosim import ssp
 from insfmu.cosim.batch import BLOCKS, BatchError, block_ports
+from insfmu.cosim.new_scenario import truth_component
 from insfmu.cosim.scenario import Component, Scenario, recorded_outputs
 from insfmu.cosim.schedule import make_schedule
 from insfmu.fmi.domains import DomainError
 from insfmu.fmi.ports import Ports
 from insfmu.fmi.seeding import component_seed, takes_run_seed
+from nav_fmu.handover import release_state
 
 #: the largest share of the machine's physical memory a run may be estimated to need
 MEMORY_FRACTION = 0.5
@@ -53,6 +63,10 @@ BATCH_BASE_BYTES, BATCH_LANE_BYTES = 256 * 2**20, 2**20
 #: the master's memory per tick [bytes]: the tick times as an array (8) and as a list of
 #: floats (8 + 24), the recording flags as an array and a list (1 + 8), rounded up
 MASTER_BYTES_PER_TICK = 56
+#: a bound hand-over state farther than these from the truth at the start time is warned
+#: about: position [m], velocity [m/s], attitude [rad]; the state the tools write
+#: (:func:`nav_fmu.handover.release_state`) is the truth's to the last bit
+HANDOVER_LIMITS = (1.0, 0.01, 1e-4)
 
 
 def _where(scenario: Scenario, component: Component) -> str:
@@ -106,7 +120,45 @@ def check(scenario: Scenario, runs: int | None = None, workers: int = 1) -> "Est
     found = estimate(scenario, runs, workers)
     found.refuse_above_limits(scenario)
     build_blocks(scenario)
-    return found
+    return dataclasses.replace(found, warnings=tuple(handover_warnings(scenario)))
+
+
+#: the hand-over state's parameters and their sizes
+HANDOVER_STATE = (("initial_r_i", 3), ("initial_v_i", 3), ("initial_q_bi", 4))
+
+
+def _vector(values: dict, name: str, n: int) -> np.ndarray:
+    return np.array([float(values[f"{name}[{k}]"]) for k in range(1, n + 1)])
+
+
+def handover_warnings(scenario: Scenario) -> list[str]:
+    """A message for each Strapdown block whose hand-over state (``initial_r_i``,
+    ``initial_v_i``, ``initial_q_bi``) lies beyond :data:`HANDOVER_LIMITS` of the truth at
+    the start time, the truth being the scenario's one Trajectory block; none when there is
+    no such pair."""
+    source = truth_component(scenario)
+    if source is None or interface(source) is None:
+        return []
+    t0 = float(scenario.start_time)
+    truth = release_state(source.parameters, t0)
+    messages = []
+    for c in scenario.components:
+        ports = interface(c)
+        if ports is None or ports.model_name != "Strapdown":
+            continue
+        values, _ = block_values(scenario, c, ports)
+        r_nav, v_nav, q_nav = (_vector(values, name, n) for name, n in HANDOVER_STATE)
+        r_true, v_true, q_true = (_vector(truth, name, n) for name, n in HANDOVER_STATE)
+        dr, dv = float(np.linalg.norm(r_nav - r_true)), float(np.linalg.norm(v_nav - v_true))
+        angle = 2 * math.acos(min(1.0, abs(float(q_nav @ q_true)) / float(np.linalg.norm(q_nav))))
+        if dr > HANDOVER_LIMITS[0] or dv > HANDOVER_LIMITS[1] or angle > HANDOVER_LIMITS[2]:
+            messages.append(
+                f"{_where(scenario, c)}: its hand-over state (initial_r_i, initial_v_i, initial_q_bi) is {dr:.4g} m, "
+                f"{dv:.4g} m/s and {math.degrees(angle):.4g}° from the truth of {source.name!r} at t0 = {t0:g} s "
+                f"(the initial errors are the parameters initial_r_error_i, initial_v_error_i, "
+                f"initial_attitude_error_b); bind the truth's state: `insfmu scenario new DEST --from SCENARIO` "
+                f"writes it (nav_fmu.handover.release_state)")
+    return messages
 
 
 def block_values(scenario: Scenario, component: Component, ports: type[Ports]) -> tuple[dict, set[str]]:
@@ -156,6 +208,7 @@ class Estimate:
     runs: int | None
     memory: float
     seconds: float
+    warnings: tuple[str, ...] = ()   #: what may be a mistake but runs (:func:`handover_warnings`)
 
     def refuse_above_limits(self, scenario: Scenario) -> None:
         """:class:`SspError` if the estimate is above a limit: :data:`MEMORY_FRACTION` of

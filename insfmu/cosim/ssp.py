@@ -36,7 +36,7 @@ import shutil
 import zipfile
 from fractions import Fraction
 from functools import lru_cache
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import fmpy
 from lxml import etree
@@ -235,10 +235,15 @@ def _files_rewritten(scenario: Scenario, rewrite) -> Scenario:
         for c in scenario.components))
 
 
-def load(path: str | Path, allow_outside_sources: bool = False) -> Scenario:
+def load(path: str | Path, allow_outside_sources: bool = False, fmus: str | Path | None = None) -> Scenario:
     """Read and check the scenario at ``path`` (folder, ``.ssd`` or ``.ssp``); its FMUs
-    must lie where :func:`source_roots` says unless ``allow_outside_sources``."""
+    must lie where :func:`source_roots` says unless ``allow_outside_sources``. With
+    ``fmus``, a folder, each component's FMU is the file of its source's name in that
+    folder instead (the FMUs built elsewhere: ``--fmus DIR``)."""
     ssd = _locate(Path(path))
+    if fmus is not None and not Path(fmus).is_dir():
+        raise SspError(f"--fmus {fmus}: not a folder; give the folder that holds the built FMUs "
+                       f"(make fmus writes them to fmus/ of the insfmu checkout)")
     root = _parse(ssd, "SystemStructureDescription.xsd")
     system = root.find(f"{SSD}System")
     if system.find(f"{SSD}Elements/{SSD}System") is not None:
@@ -266,7 +271,8 @@ def load(path: str | Path, allow_outside_sources: bool = False) -> Scenario:
         hint = _annotation(element, OSP_TYPE)
         step_element = None if hint is None else hint.find(f"{OSP}StepSizeHint")
         step = None if step_element is None else _time(step_element.get("value"), where, "StepSizeHint")
-        components.append(Component(name=name, source=(ssd.parent / source).resolve(), source_text=source,
+        file = (ssd.parent / source) if fmus is None else Path(fmus) / PurePosixPath(source).name
+        components.append(Component(name=name, source=file.resolve(), source_text=source,
                                     step=step, parameters=_files_resolved(_bindings(ssd, element, name), ssd.parent),
                                     connectors=tuple(connectors), line=element.sourceline))
     connections = tuple(
@@ -298,7 +304,8 @@ def load(path: str | Path, allow_outside_sources: bool = False) -> Scenario:
             if record is not None:
                 recorded = tuple(record.get("variables", "").split())
     if not allow_outside_sources:
-        _check_sources(ssd, components, source_roots(Path(path), ssd))
+        roots = source_roots(Path(path), ssd)
+        _check_sources(ssd, components, roots + [Path(fmus).resolve()] if fmus is not None else roots)
     scenario = Scenario(name=root.get("name"), components=_run_seed_freed(components, seed), connections=connections,
                         start_time=start, stop_time=stop, base_step=base, output_interval=interval,
                         seed=seed, recorded=recorded, origin=_origin(Path(path), ssd))
@@ -350,7 +357,9 @@ def _run_seed_freed(components: list[Component], seed: int) -> tuple[Component, 
 def _fmu_variables(component: Component, where: str) -> dict:
     if not component.source.is_file():
         raise SspError(f"{where}: FMU {component.source_text or component.source} not found "
-                       f"(looked at {component.source}); build the FMUs with `make fmus`")
+                       f"(looked at {component.source}); build the FMUs (`make fmus` in the insfmu checkout, "
+                       f"or `insfmu build --dest DIR`) and, for a scenario that is not where its sources say, "
+                       f"name their folder with --fmus DIR")
     try:
         model = model_description(component.source)
     except Exception as error:

@@ -65,10 +65,7 @@ def cases(folder: Path = REFERENCE) -> list[Case]:
 def simulate(case: Case, fmus: Path | None = None, overrides: dict | None = None):
     """Run ``case`` (its FMUs taken from ``fmus`` if given, else the scenario's sources;
     ``overrides``: ``{component: {parameter: value}}``)."""
-    scenario = ssp.load(case.scenario).with_parameters(overrides or {})
-    if fmus is not None:
-        scenario = dataclasses.replace(scenario, components=tuple(
-            dataclasses.replace(c, source=Path(fmus) / c.source.name) for c in scenario.components))
+    scenario = ssp.load(case.scenario, fmus=fmus).with_parameters(overrides or {})
     try:
         return run(dataclasses.replace(scenario, stop_time=case.stop_time))
     except SimulationError as error:
