@@ -8,6 +8,7 @@ each fix at its arrival under any master (the shipped scenarios step it at 0.1 s
 from __future__ import annotations
 
 from gnss_fmu.gnss import OUTPUTS, PRESETS, GnssBlock, default_parameters, preset_parameters
+from gnss_fmu.gnss_log import GnssLogBlock
 from insfmu.fmi.domains import non_negative, one_of, positive, text
 from insfmu.fmi.ports import Port, PortArrays, Ports, epoch
 from insfmu.fmi.seeding import SEED
@@ -80,3 +81,42 @@ class GnssPorts(Ports):
     def step(self, t, h, inputs):
         self.block.step(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"), t, h)
         return self.views
+
+
+#: GnssLog parameter → (start value, unit of a Real or None, description, domain)
+GNSS_LOG_PARAMETERS = {
+    "log_file": ("", None, "GNSS log: CSV time, x, y, z, vx, vy, vz (ECI, SI) [, arrival, valid, sigma_r, sigma_v] "
+                           "(gnss_fmu/gnss_log.py); a scenario's path is relative to its .ssd",
+                 text("a CSV file, read and checked when the block is built")),
+    "latency": (0.0, S, "from a fix's time to its arrival when the log has no arrival column [s]",
+                non_negative(why="a fix cannot arrive before it is measured")),
+}
+
+
+class GnssLogPorts(Ports):
+    model_name = "GnssLog"
+    description = "GNSS log playback: recorded fixes released at their arrival, with the Gnss outputs (issue 19)"
+    inputs = {}
+    outputs = GnssPorts.outputs
+    variable_step = True
+
+    @classmethod
+    def parameters(cls):
+        return {name: (value, text, unit) for name, (value, unit, text, _) in GNSS_LOG_PARAMETERS.items()}
+
+    @classmethod
+    def domains(cls):
+        return {name: domain for name, (*_, domain) in GNSS_LOG_PARAMETERS.items()}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        if not parameters["log_file"]:
+            raise ValueError("log_file is empty: bind the GNSS log (a CSV file) to play")
+        self.out = PortArrays(self.outputs, n_runs)
+        self.block = GnssLogBlock(parameters["log_file"], parameters["latency"], self.out.views)
+        self.start_time = start_time
+
+    def start(self, inputs):
+        return self.block.start(self.start_time)
+
+    def step(self, t, h, inputs):
+        return self.block.step(t, h)

@@ -20,10 +20,11 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
+from imu_fmu.imu_log import ANGLE_UNITS, ImuLogBlock
 from imu_fmu.imu_sensor import ImuSensorBlock
 from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
 from imu_fmu.presets import fmu_parameters, parameter_domains, resolve_parameters
-from insfmu.fmi.domains import boolean, integer, positive, real, text
+from insfmu.fmi.domains import boolean, integer, one_of, positive, real, text
 from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from insfmu.fmi.seeding import SEED
 from insfmu.fmi.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
@@ -156,3 +157,45 @@ class ImuSensorPorts(Ports):
 
     def step(self, t, h, inputs):
         return self.block.sample(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+
+
+#: ImuLog parameter → (start value, unit of a Real or None, description, domain)
+IMU_LOG_PARAMETERS = {
+    "log_file": ("", None, "IMU log: CSV time, dtheta_x..z, dv_x..z (or omega_x..z, f_x..z) [, temperature, valid, "
+                           "saturated] (imu_fmu/imu_log.py); a scenario's path is relative to its .ssd",
+                 text("a CSV file, read and checked when the block is built")),
+    "log_angle_unit": ("rad", None, "unit of the log's angle columns: rad | deg (per second for rates)",
+                       one_of(*ANGLE_UNITS)),
+    "log_temperature": (20.0, DEGC, "ISA temperature when the log has no temperature column [degC]",
+                        real(-100.0, 200.0, "an ISA's operating temperature")),
+}
+
+
+class ImuLogPorts(Ports):
+    model_name = "ImuLog"
+    description = "IMU log playback: a recorded log of increments or rates with the ImuSensor's outputs (issue 19)"
+    inputs = {}
+    outputs = SENSOR_OUTPUTS
+    variable_step = True   # a row at every step end is all it needs
+
+    @classmethod
+    def parameters(cls):
+        return {name: (value, text, unit) for name, (value, unit, text, _) in IMU_LOG_PARAMETERS.items()}
+
+    @classmethod
+    def domains(cls):
+        return {name: domain for name, (*_, domain) in IMU_LOG_PARAMETERS.items()}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        if not parameters["log_file"]:
+            raise ValueError("log_file is empty: bind the IMU log (a CSV file) to play")
+        self.out = PortArrays(self.outputs, n_runs)
+        self.block = ImuLogBlock(parameters["log_file"], parameters["log_angle_unit"], parameters["log_temperature"],
+                                 self.out.views)
+        self.start_time = start_time
+
+    def start(self, inputs):
+        return self.block.start(self.start_time)
+
+    def step(self, t, h, inputs):
+        return self.block.step(t, h)

@@ -54,7 +54,8 @@ def test_product_fmus_describe_every_variable_and_give_every_real_a_declared_uni
     """Every variable has a description; every Real a unit defined in UnitDefinitions that
     its description names in brackets; the SI units have a BaseUnit (issue 14, item 6)."""
     fmus = sorted(product_fmus.glob("*.fmu"))
-    assert [f.stem for f in fmus] == ["Gnss", "ImuSensor", "Mount", "SensorCorrection", "Strapdown", "Trajectory"]
+    assert [f.stem for f in fmus] == ["Gnss", "GnssLog", "ImuLog", "ImuSensor", "Mount", "SensorCorrection", "Strapdown",
+                                      "Trajectory"]
     for fmu in fmus:
         model = read_model_description(str(fmu))
         defined = {unit.name: unit for unit in model.unitDefinitions}
@@ -88,12 +89,17 @@ sys.meta_path = [f for f in sys.meta_path if "editable" not in type(f).__name__.
                  and "editable" not in getattr(f, "__name__", "").lower()]
 sys.path = [p for p in sys.path if p not in ("", {root!r})]
 import fmpy
-fmpy.simulate_fmu({fmu!r}, stop_time=0.005, step_size=0.005, output_interval=0.005)
+fmpy.simulate_fmu({fmu!r}, stop_time=0.005, step_size=0.005, output_interval=0.005, start_values={start!r})
 import insfmu
 print(insfmu.__file__, flush=True)
 import os
 os._exit(0)  # pythonfmu's library may corrupt the heap at finalisation (README, Known limits)
 """
+
+
+#: the log players' logs for one step (they have no default log)
+LOGS = {"ImuLog": "time,dtheta_x,dtheta_y,dtheta_z,dv_x,dv_y,dv_z\n0,0,0,0,0,0,0\n0.005,1e-6,0,0,0,0,0.05\n",
+        "GnssLog": "time,x,y,z,vx,vy,vz\n0,6378137,0,0,0,465,0\n"}
 
 
 def test_product_fmus_run_without_the_repository(product_fmus, tmp_path):
@@ -102,7 +108,11 @@ def test_product_fmus_run_without_the_repository(product_fmus, tmp_path):
     fmus = sorted(product_fmus.glob("*.fmu"))
     assert fmus
     for fmu in fmus:
-        script = SELF_CONTAINED.format(root=str(ROOT), fmu=str(fmu))
+        start = {}
+        if fmu.stem in LOGS:
+            (tmp_path / f"{fmu.stem}.csv").write_text(LOGS[fmu.stem])
+            start = {"log_file": str(tmp_path / f"{fmu.stem}.csv")}
+        script = SELF_CONTAINED.format(root=str(ROOT), fmu=str(fmu), start=start)
         done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
                               cwd=tmp_path)
         assert done.returncode == 0, f"{fmu.name}: {done.stderr[-1500:]}"

@@ -1,0 +1,14 @@
+"""GnssLog FMU: the pythonfmu adapter of :class:`gnss_fmu.ports.GnssLogPorts` (its variables,
+parameters and defaults are documented in ``gnss_fmu/ports.py``). One FMU instance is one run.
+"""
+import insfmu
+
+insfmu.bundled_here(__file__)  # before the imports: see there
+
+from gnss_fmu.ports import GnssLogPorts
+from insfmu.fmi.slave import BlockSlave
+
+
+class GnssLog(BlockSlave):
+    ports = GnssLogPorts
+    description = GnssLogPorts.description
