@@ -17,6 +17,7 @@ from insfmu.fmi.ports import Port, PortArrays, Ports
 from insfmu.fmi.units import M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, M, S, Unit
 from insfmu.physics.earth import GRAVITY_ORDERS
 from trajectory_fmu.aldebaran import ATTITUDE_LAWS
+from trajectory_fmu.replay import ANGLE_UNITS, FORMATS
 from trajectory_fmu.trajectory import MOTIONS, OUTPUTS, TrajectoryBlock, default_parameters
 
 OUTPUT_PORTS = {
@@ -143,9 +144,18 @@ PARAMETERS: dict[str, tuple[Unit | None, str, Domain]] = {
     "orbit_inclination": (RAD, "circular orbit: inclination [rad]", real(0, math.pi, "an inclination, in radians")),
     "orbit_raan": (RAD, "circular orbit: right ascension of the ascending node [rad]", ANGLE),
     "orbit_argument_of_latitude": (RAD, "circular orbit: argument of latitude at t = 0 [rad]", ANGLE),
-    "replay_file": (None, "replay motion: CSV file time,x,y,z,vx,vy,vz[,q0,q1,q2,q3] (ECI, SI units); "
-                          "a scenario's path is relative to its .ssd",
+    "replay_file": (None, "replay motion: CSV file of the truth in the format of replay_frame (SI units, angles "
+                          "in replay_angle_unit); a scenario's path is relative to its .ssd",
                     text("a CSV file, read and checked when the block is built")),
+    "replay_frame": (None, "replay motion: frame of replay_file: eci (time,x,y,z,vx,vy,vz[,q0..q3 = q_bi]), ecef "
+                           "(the same columns in ECEF, q_be) or geodetic (time,latitude,longitude,height,v_n,v_e,v_d"
+                           "[,roll,pitch,yaw from NED]); ECEF to ECI by earth_rotation_angle0",
+                     one_of(*FORMATS)),
+    "replay_angle_unit": (None, "replay motion: unit of the file's latitude, longitude, roll, pitch, yaw: rad | deg",
+                          one_of(*ANGLE_UNITS)),
+    "replay_attitude_check": (None, "replay motion: refuse a file whose body x is more than 60 degrees from its "
+                                    "velocity on most moving samples (false: a vehicle not flying along body x)",
+                              boolean()),
     "attitude_law": (None, "Aldebaran: attitude law superposed on the profile's attitude: none | sine "
                            "(A sin(2 pi tau/P) under a Hann window over [start, end]) | ramp (0 to A over P, hold, "
                            "A to 0 over P)", one_of(*ATTITUDE_LAWS)),

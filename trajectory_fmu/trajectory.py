@@ -30,7 +30,7 @@ tabulates their output rows (the kernel :func:`tabulate_steps`); a step copies o
 into the output array the ports hand it.
 
 Public: :class:`TrajectoryBlock`, :func:`default_parameters`, :func:`make_motion`,
-:func:`tabulate_steps`, :func:`serve_step`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
+:func:`replay_motion`, :func:`tabulate_steps`, :func:`serve_step`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
 :data:`DEFAULTS_FILE`, :data:`MOTIONS`.
 """
 from __future__ import annotations
@@ -77,6 +77,20 @@ LOOKAHEAD_POINTS = 8000
 #: at most this many rows (steps × runs) in the table of steps integrated ahead, which
 #: takes 8 ROW_WIDTH bytes a row: 140 MiB for the 500 runs of a batch worker
 LOOKAHEAD_ROWS = 500_000
+
+
+def replay_motion(parameters: Mapping, n_runs: int) -> Replay:
+    """The replay of ``replay_file`` in the format of ``replay_frame`` and ``replay_angle_unit``,
+    the Earth rotation angle ``earth_rotation_angle0`` at t = 0 (one truth for all runs)."""
+    angle0 = np.unique(np.asarray(parameters["earth_rotation_angle0"], dtype=float))
+    if angle0.size != 1:
+        raise ValueError(f"trajectory parameter earth_rotation_angle0: the replay is one truth for all runs, "
+                         f"give one value (not {angle0.size} different ones)")
+    return Replay(parameters["replay_file"], n_runs, frame=parameters["replay_frame"],
+                  angle_unit=parameters["replay_angle_unit"], angle0=float(angle0[0]),
+                  attitude_check=bool(parameters["replay_attitude_check"]))
+
+
 MOTIONS = {
     "aldebaran": AldebaranProfile,
     "stationary": Stationary,
@@ -84,7 +98,7 @@ MOTIONS = {
     "coning": Coning,
     "sculling": Sculling,
     "circular_orbit": CircularOrbit,
-    "replay": lambda parameters, n_runs: Replay(parameters["replay_file"], n_runs),
+    "replay": replay_motion,
 }
 
 
