@@ -444,9 +444,9 @@ def compare(results: dict, table: dict, window: float | None) -> list[dict]:
                "flight data of a high-inclination (i ≈ 79°), low-eccentricity orbit, replayed with cubic "
                "splines. Ours replays a recorded orbit of our own making (scenarios/validation/generate.py: "
                "i = 79°, e = 0.01, perigee 600 km, J2..J4, solve_ivp DOP853 — independent of the chain) "
-               "through the whole chain: the Trajectory's position and velocity are the splines of the CSV, "
-               "its acceleration (hence the specific force the ISA measures, ≈ 0 in orbit) the velocity "
-               "spline's derivative, its attitude the velocity frame. With ideal sensors and free "
+               "through the whole chain: the Trajectory's velocity is the cubic spline of the CSV's, its "
+               "position the spline's integral, its acceleration (hence the specific force the ISA measures, "
+               "≈ 0 in orbit) the spline's derivative, its attitude the velocity frame. With ideal sensors and free "
                "navigation with J4 in the algorithm nothing else enters, so the errors are the INS "
                "algorithm's own on replayed truth: a spline or time-tag fault, or a gravity model that "
                "differs from the recording's, would show far above them.")

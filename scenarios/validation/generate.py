@@ -141,8 +141,9 @@ def orbit_csv_text() -> str:
     Through the splines of trajectory_fmu/replay.py it costs at most 0.05 µm per position
     component, 0.05 nm/s per velocity component and ≈ 1e-9 m/s² in the acceleration a = dv/dt
     (rounding of the velocity over h = 0.1 s); the INS integrates that acceleration back to the
-    velocity spline (an error that does not grow) and the positions differ from the position
-    spline by ∫ of it (≪ 1e-7 m over 600 s). The splines' own truncation error
+    velocity spline (an error that does not grow), and the Trajectory's position is the
+    integral of that spline, within 6.8e-8 m of the file's positions (their rounding and
+    the propagation's inconsistency, below). The splines' own truncation error
     (:func:`spline_error_bounds`) is smaller still. The navigation error of the case, ideal
     sensors and free navigation, grows to ≈ 1.1e-5 m and 1.2e-8 m/s over the 600 s (the
     algorithm's, ∝ h²); its maxima on this file and on the same orbit at %.17g differ by
@@ -161,11 +162,11 @@ def orbit_csv_text() -> str:
 
 
 def spline_error_bounds(times: np.ndarray | None = None, states: np.ndarray | None = None) -> dict:
-    """The cubic spline's truncation error on this orbit at the sampling h (trajectory_fmu/
-    replay.py): |r − s_r| ≤ 5/384 h⁴ max|r⁽⁴⁾|, |v − s_v| ≤ 5/384 h⁴ max|v⁽⁴⁾| and
-    |a − s_v'| ≤ 1/24 h³ max|v⁽⁴⁾|, with v⁽⁴⁾ = d³a/dt³ from third differences of the
-    gravity at 5 s spacing and r⁽⁴⁾ = d²a/dt² from second differences; plus the rounding of
-    the CSV (half its last digit)."""
+    """The interpolation's truncation error on this orbit at the sampling h (trajectory_fmu/
+    replay.py): |v − s_v| ≤ 5/384 h⁴ max|v⁽⁴⁾| and |a − s_v'| ≤ 1/24 h³ max|v⁽⁴⁾| for the
+    velocity's cubic spline, and for the position, its integral, to leading order
+    T h⁴ max|v⁽⁴⁾|/720 over the T seconds of data; v⁽⁴⁾ = d³a/dt³ from third differences of
+    the gravity at 5 s spacing; plus the rounding of the CSV (half its last digit)."""
     if times is None:  # the CSV's samples
         from trajectory_fmu.replay import read_replay_csv
         columns = read_replay_csv(ORBIT_CSV)
@@ -176,8 +177,8 @@ def spline_error_bounds(times: np.ndarray | None = None, states: np.ndarray | No
     a = gravity_i(states[::every, :3], ORBIT_GRAVITY_ORDER)
     dt = 5.0
     m4_v = float(np.abs(np.diff(a, 3, axis=0) / dt**3).max())
-    m4_r = float(np.abs(np.diff(a, 2, axis=0) / dt**2).max())
-    return {"h_s": h, "position_m": 5 / 384 * h**4 * m4_r, "velocity_m_s": 5 / 384 * h**4 * m4_v,
+    duration = float(times[-1] - times[0])
+    return {"h_s": h, "position_m": duration * h**4 * m4_v / 720, "velocity_m_s": 5 / 384 * h**4 * m4_v,
             "acceleration_m_s2": h**3 / 24 * m4_v,
             "rounding_position_m": 0.5 * 10.0**-POSITION_DECIMALS,
             "rounding_velocity_m_s": 0.5 * 10.0**-VELOCITY_DECIMALS}
