@@ -409,3 +409,15 @@ def test_the_block_refuses_unknown_frames_and_units():
         TrajectoryBlock({"motion": "replay", "replay_file": "x.csv", "replay_frame": "ned"})
     with pytest.raises(ValueError, match=r"replay_angle_unit='degrees': valid values are rad, deg"):
         TrajectoryBlock({"motion": "replay", "replay_file": "x.csv", "replay_angle_unit": "degrees"})
+
+
+def test_irregular_rate_within_the_stated_error_of_its_longest_step(tmp_path):
+    """Samples 0.08 to 0.12 s apart (10 Hz on average, drawn): inside, the errors stay below the
+    10 Hz figures scaled to the longest step by (0.12/0.1)⁴ (velocity ∝ h⁴, the rest no faster)."""
+    steps = np.random.default_rng(7).uniform(0.08, 0.12, round(CAR_SECONDS / 0.1))
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    t = t[t <= CAR_SECONDS]
+    motion = car_block(write_car(tmp_path / "car.csv", t, "geodetic"), "geodetic").motion
+    probe = np.sort(np.random.default_rng(1).uniform(t[3], t[-4], 20000))
+    errors = car_errors(motion, probe)
+    assert all(error < bound * 1.2**4 for error, bound in zip(errors, CAR_ERROR[10, "inside"])), errors
