@@ -194,7 +194,7 @@ def cmd_campaign(args) -> int:
     from insfmu.cosim.batch import BatchError
     from insfmu.cosim.outfolder import OutputFolder, folder_name
     from insfmu.study import campaign_cluster, campaign_file
-    campaign = campaign_file.load(args.file)
+    campaign = campaign_file.load(args.file, args.stop_time)
     if args.workers < 1:
         raise BatchError(f"--workers {args.workers}: give at least 1")
     out = Path(args.out) if args.out else Path("results") / "campaigns" / folder_name(campaign.name)
@@ -388,6 +388,9 @@ def parser() -> argparse.ArgumentParser:
     campaign.add_argument("file", help="a campaign file (TOML: insfmu/campaign_file.py)")
     campaign.add_argument("--out", help="output folder (default: results/campaigns/<file name>)")
     campaign.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default: 2)")
+    campaign.add_argument("--stop-time", type=float, default=None,
+                          help="cut every case's window at T [s] (a short trial of the file; other definitions, "
+                               "stored apart)")
     where = campaign.add_mutually_exclusive_group()
     where.add_argument("--scheduler", help="address of a running dask scheduler (tcp://host:8786) instead")
     where.add_argument("--in-process", action="store_true", help="run the cases one by one in this process")

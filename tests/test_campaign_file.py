@@ -5,6 +5,7 @@ import json
 import os
 import threading
 import time
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -210,3 +211,44 @@ def test_a_log_budget_halves_the_ratio(tmp_path):
     budget, = campaign_cluster.run(campaign_file.load(path), tmp_path / "out")["budgets"]
     assert budget["passes"] < np.radians(0.75) < budget["fails"]
     assert budget["fails"] / budget["passes"] == pytest.approx(1e4 ** (1 / 64), rel=1e-9)
+
+
+def test_a_sweep_has_its_label_and_its_own_overrides(tmp_path):
+    path = _file(tmp_path, '''[[sweep]]
+label = "free"
+parameter = "Gnss.fix_interval"
+values = [2.0]
+set = { "Strapdown.hybridisation" = "free" }
+''')
+    campaign = campaign_file.load(path)
+    base, free = campaign.cases
+    assert (free.name, free.family, free.value) == ("free=2.0", "free", 2.0)
+    assert free.scenario(campaign.scenario).component("Strapdown").parameters["hybridisation"] == "free"
+    assert base.scenario(campaign.scenario).component("Strapdown").parameters.get("hybridisation") != "free"
+
+
+def test_the_ins_rate_sets_the_sensor_rate_and_every_step_but_the_gnss(tmp_path):
+    campaign = campaign_file.load(_file(tmp_path, "[[sweep]]\nparameter = \"ins_rate_hz\"\nvalues = [400.0]\n"))
+    scenario = campaign.cases[1].scenario(campaign.scenario)
+    steps = {c.name: c.step for c in scenario.components}
+    assert scenario.base_step == Fraction(1, 400) and steps.pop("Gnss") == Fraction(1, 10)
+    assert set(steps.values()) == {Fraction(1, 400)}
+    assert {scenario.component(c).parameters["sample_rate_hz"] for c in ("ImuSensor", "SensorCorrection")} == {400.0}
+    assert campaign.swept == ("ins_rate_hz",)
+
+
+@pytest.mark.parametrize("value, message", [
+    ("0.0", r"ins_rate_hz = 0.0: give a rate in Hz above 0"),
+    ("7.0", r"ins_rate_hz = 7.0: the Gnss's step 0.1 s is not a whole multiple of 1/7 s")])
+def test_an_ins_rate_off_the_other_steps_is_refused(tmp_path, value, message):
+    path = _file(tmp_path, f"[[sweep]]\nparameter = \"ins_rate_hz\"\nvalues = [{value}]\n")
+    with pytest.raises(campaign_file.CampaignFileError, match=r"\[\[sweep\]\] 1 values\[0\]: " + message):
+        campaign_file.load(path)
+
+
+def test_a_window_given_on_loading_cuts_every_case(tmp_path):
+    path = _file(tmp_path, "stop_time = 100.0\n")
+    assert campaign_file.load(path, stop_time=20.0).scenario.stop_time == 20
+    assert campaign_file.load(path, stop_time=500.0).scenario.stop_time == 100
+    with pytest.raises(campaign_file.CampaignFileError, match=r"--stop-time 0.0 s is not after"):
+        campaign_file.load(path, stop_time=0.0)

@@ -64,6 +64,10 @@ ENVELOPE = ("position", "velocity", "velocity_increment", "attitude", "rate",
 #: percentiles of the envelopes
 PERCENTILES = (0.0, 5.0, 50.0, 95.0, 100.0)
 SEGMENT_QUANTITIES = ("position", "velocity", "velocity_increment", "roll", "pitch", "yaw")
+#: the errors at the end of the run: ‖δr‖, ‖δv‖, ‖δθ‖, then δr and δv in the truth's RSW frame, signed
+#: (R radial: the altitude error; S along track in the orbit plane; W normal to it)
+FINAL_QUANTITIES = ("position", "velocity", "attitude", "position_R", "position_S", "position_W",
+                    "velocity_R", "velocity_S", "velocity_W")
 #: the segments of :func:`insfmu.study.analysis.segments`: fixed windows and event-ended ones
 EVENT_SEGMENTS = {"release to first fix": "fixes_used", "release to first velocity update": "velocity_updates"}
 WINDOW = ("390–3345 s", 390.0, 3345.0)
@@ -122,7 +126,8 @@ class FigureReducer:
         if row > 0:
             np.maximum(self.rate, np.abs(e.rate_b), out=self.rate)
             np.maximum(self.speed_increment, np.abs(e.velocity_increment_b).max(axis=-1), out=self.speed_increment)
-        self.final = np.column_stack([position, velocity, np.linalg.norm(e.attitude_b, axis=-1)])
+        self.final = np.column_stack([position, velocity, np.linalg.norm(e.attitude_b, axis=-1),
+                                      e.position_rsw, e.velocity_rsw])
         if self.envelope is not None:
             self.envelope[row] = np.column_stack([
                 position, velocity, increment, np.linalg.norm(e.attitude_b, axis=-1),
@@ -146,7 +151,7 @@ class FigureReducer:
         return {"segments": dict(sorted(segments.items(), key=lambda s: _SEGMENT_ORDER.index(s[0]))),
                 "requirements": [{"name": r.name, "limit": r.limit, "unit": r.unit, "value": r.value,
                                   "margin": r.margin, "passed": r.passed} for r in rows],
-                "final": dict(zip(("position", "velocity", "attitude"), map(float, self.final[lane])))}
+                "final": dict(zip(FINAL_QUANTITIES, map(float, self.final[lane])))}
 
 
 _SEGMENT_ORDER = ["whole run", *EVENT_SEGMENTS, WINDOW[0]]

@@ -242,7 +242,7 @@ def write_table(out: Path, campaign: CampaignFile, results: list[dict]) -> None:
     columns = table_columns(campaign, results)
     rows = []
     for case, result in zip(campaign.cases, results):
-        swept = {f"{c}.{p}": v for c, p, v in case.overrides}
+        swept = {f"{c}.{p}" if c else p: v for c, p, v in case.overrides}
         for draw, figures in enumerate(result["rows"] or [{}]):
             row = {"case": case.name, **{n: swept.get(n) for n in campaign.swept}, "draw": draw, **figures}
             if result["error"] is not None:

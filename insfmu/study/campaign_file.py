@@ -18,6 +18,12 @@ table and the key, the value and what is valid), before anything runs::
     [[sweep]]                      # one at a time: the base with this parameter changed
     parameter = ["ImuSensor.gyro_arw_deg_rt_h", "SensorCorrection.gyro_arw_deg_rt_h"]
     values = [0.0, 0.1, 1.0]       # each value given to every parameter listed
+    label = "gyro ARW"             # the cases' name before "=value" (default: the first parameter)
+    set = { "Strapdown.hybridisation" = "free" }   # overrides of this sweep's cases only
+
+    [[sweep]]                      # the INS rate f [Hz]: the sensor's and the correction's
+    parameter = "ins_rate_hz"      # sample_rate_hz, every step but the Gnss's and the base
+    values = [100.0, 400.0]        # step 1/f (:data:`INS_RATE`)
 
     [[grid]]                       # every combination of the values
     "ImuSensor.accel_bias_ug" = [50.0, 350.0]
@@ -36,6 +42,7 @@ content, the project's code, the overrides, the window, the draws and the seed) 
 a rerun compares to decide whether a stored result still holds (:func:`definition`).
 
 Public: :func:`load`, :class:`CampaignFile`, :class:`Case`, :class:`Budget`, :func:`definition`,
+:func:`with_ins_rate`, :data:`INS_RATE`,
 :func:`code_digest`, :class:`CampaignFileError`.
 """
 from __future__ import annotations
@@ -54,6 +61,11 @@ from insfmu.cosim import preflight, ssp
 from insfmu.cosim.scenario import Scenario
 
 TABLES = {"campaign", "set", "sweep", "grid", "budget"}
+SWEEP_KEYS = {"parameter", "values", "label", "set"}
+#: the pseudo-parameter of the INS rate [Hz]: ImuSensor and SensorCorrection ``sample_rate_hz``,
+#: the step of every component but the Gnss (its own) and the base step 1/f
+INS_RATE = "ins_rate_hz"
+INS_COMPONENTS = ("ImuSensor", "SensorCorrection")
 BUDGET_KEYS = {"parameter", "low", "high", "steps", "requirements", "scale"}
 CAMPAIGN_KEYS = {"scenario": str, "stop_time": (int, float), "draws": int, "seed": int, "segments": list,
                  "base": bool}
@@ -70,14 +82,21 @@ class Case:
     """One case: its name and its overrides ((component, parameter, value), in order)."""
 
     name: str
-    overrides: tuple[tuple[str, str, object], ...]
+    overrides: tuple[tuple[str, str, object], ...]   #: (component, parameter, value); ("", INS_RATE, f)
+    family: str = ""              #: the sweep's label ("" for the base and grids)
+    value: object = None          #: the value the sweep gave
 
     def scenario(self, base: Scenario) -> Scenario:
         """``base`` with this case's overrides."""
         merged: dict[str, dict] = {}
+        rate = None
         for component, parameter, value in self.overrides:
-            merged.setdefault(component, {})[parameter] = value
-        return base.with_parameters(merged)
+            if component == "":
+                rate = value
+            else:
+                merged.setdefault(component, {})[parameter] = value
+        scenario = base.with_parameters(merged)
+        return scenario if rate is None else with_ins_rate(scenario, rate)
 
     @property
     def slug(self) -> str:
@@ -132,8 +151,34 @@ def _typed(path: Path, where: str, value, kind, what: str):
     return value
 
 
+def with_ins_rate(scenario: Scenario, rate_hz: float) -> Scenario:
+    """``scenario`` at the INS rate ``rate_hz``: the :data:`INS_COMPONENTS`' ``sample_rate_hz``,
+    every component's step but the Gnss's, and the base step, 1/f."""
+    step = Fraction(str(rate_hz)) ** -1
+    scenario = scenario.with_parameters({name: {"sample_rate_hz": float(rate_hz)} for name in INS_COMPONENTS})
+    return dataclasses.replace(scenario, base_step=step, components=tuple(
+        c if c.name == "Gnss" else dataclasses.replace(c, step=step) for c in scenario.components))
+
+
+def _ins_rate(path: Path, where: str, base: Scenario, value) -> tuple[str, str, object]:
+    """("", INS_RATE, f) of ``ins_rate_hz = f``: f > 0, and the scenario's other steps (the
+    Gnss's, the output interval) whole multiples of 1/f."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        _fail(path, where, f"{INS_RATE} = {value!r}: give a rate in Hz above 0")
+    step = Fraction(str(value)) ** -1
+    others = [(f"{c.name}'s step", c.step) for c in base.components if c.name == "Gnss" and c.step is not None]
+    others += [("output interval", base.output_interval)] if base.output_interval is not None else []
+    for what, other in others:
+        if other % step:
+            _fail(path, where, f"{INS_RATE} = {value!r}: the {what} {float(other):g} s is not a whole multiple "
+                               f"of 1/{value:g} s; give a rate f with f × {float(other):g} s an integer")
+    return "", INS_RATE, float(value)
+
+
 def _override(path: Path, where: str, base: Scenario, name: str, value) -> tuple[str, str, object]:
     """(component, parameter, typed value) of ``name = value``, checked against the FMU."""
+    if name == INS_RATE:
+        return _ins_rate(path, where, base, value)
     if not isinstance(value, (bool, int, float, str)):
         _fail(path, where, f"{name} = {value!r}: give a number, a string or a Boolean")
     text = ("true" if value else "false") if isinstance(value, bool) else str(value)
@@ -152,8 +197,9 @@ def _parameters(path: Path, where: str, value) -> list[str]:
     return names
 
 
-def load(path: str | Path) -> CampaignFile:
-    """Read and check the campaign file at ``path`` (module docstring)."""
+def load(path: str | Path, stop_time: float | None = None) -> CampaignFile:
+    """Read and check the campaign file at ``path`` (module docstring); ``stop_time`` [s], if
+    given, cuts every case's window there (a short trial of a file)."""
     path = Path(path)
     try:
         document = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -179,6 +225,12 @@ def load(path: str | Path) -> CampaignFile:
             _fail(path, "[campaign] stop_time", f"{settings['stop_time']!r} s is not after the scenario's start "
                                                 f"time {float(base.start_time):g} s")
         base = dataclasses.replace(base, stop_time=stop)
+    if stop_time is not None:
+        stop = Fraction(str(stop_time))
+        if not base.start_time < stop:
+            raise CampaignFileError(f"{path}: --stop-time {stop_time!r} s is not after the scenario's start time "
+                                    f"{float(base.start_time):g} s")
+        base = dataclasses.replace(base, stop_time=min(stop, base.stop_time))
     draws = settings.get("draws", 1)
     if draws < 1:
         _fail(path, "[campaign] draws", f"{draws!r}: give at least 1")
@@ -193,16 +245,21 @@ def load(path: str | Path) -> CampaignFile:
         cases.append(Case("base", ()))
     for k, sweep in enumerate(document.get("sweep", []), 1):
         where = f"[[sweep]] {k}"
-        if set(sweep) != {"parameter", "values"}:
-            _fail(path, where, f"keys {sorted(sweep)}: give exactly parameter and values")
+        if not {"parameter", "values"} <= set(sweep) <= SWEEP_KEYS:
+            _fail(path, where, f"keys {sorted(sweep)}: give parameter and values, optionally label and set")
         names = _parameters(path, f"{where} parameter", sweep["parameter"])
         values = sweep["values"]
         if not (isinstance(values, list) and values):
             _fail(path, f"{where} values", f"{values!r}: give a non-empty list")
+        label = _typed(path, f"{where} label", sweep.get("label", names[0]), str, "a string")
+        fixed_here = sweep.get("set", {})
+        if not isinstance(fixed_here, dict):
+            _fail(path, f"{where} set", f"{fixed_here!r}: give a table of \"Component.parameter\" = value")
+        own = tuple(_override(path, f"{where} set {n}", base, n, v) for n, v in fixed_here.items())
         swept += [n for n in names if n not in swept]
         for j, value in enumerate(values):
-            overrides = tuple(_override(path, f"{where} values[{j}]", base, n, value) for n in names)
-            cases.append(Case(f"{names[0]}={value}", overrides))
+            overrides = own + tuple(_override(path, f"{where} values[{j}]", base, n, value) for n in names)
+            cases.append(Case(f"{label}={value}", overrides, label, value))
     for k, grid in enumerate(document.get("grid", []), 1):
         where = f"[[grid]] {k}"
         if not grid or not all(isinstance(v, list) and v for v in grid.values()):

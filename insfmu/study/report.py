@@ -203,7 +203,9 @@ def build(folder: Path, truth: str = "Trajectory", nav: str = "Strapdown", isa: 
                                  "margin": r.margin, "passed": r.passed} for r in rows],
                "final": {"position": float(np.linalg.norm(e.position_i[-1])),
                          "velocity": float(np.linalg.norm(e.velocity_i[-1])),
-                         "attitude": float(np.linalg.norm(e.attitude_b[-1]))}}
+                         "attitude": float(np.linalg.norm(e.attitude_b[-1])),
+                         **{f"{q}_{a}": float(getattr(e, f"{q}_rsw")[-1, k])
+                            for q in ("position", "velocity") for k, a in enumerate("RSW")}}}
     atomic_write(folder / "report.json", lambda s: json.dump(figures, s, indent=2))
     atomic_write(folder / "summary.json", lambda s: json.dump({**summary, "report": figures}, s, indent=2))
     atomic_write(folder / "report.html", lambda s: s.write(_html(summary, figures, plots)))
