@@ -1,0 +1,770 @@
+"""The source's sensitivity study (seed §8, §6.3, §6.4, §5.3) beside ours, verdicts computed.
+
+Reads the tables of the campaigns ``scenarios/campaigns/source8.toml``,
+``vertical_channel.toml`` and ``gravity_model.toml`` (``table.csv``: a row per case and draw)
+and the source's values (``scenarios/campaigns/source8_values.toml``, cited by table and
+figure), and writes one report: for every table and figure of §8 our value, the source's,
+their ratio, a trend verdict and an explanation, each generated from the numbers (no number
+is typed into a sentence), plus the figure of each sweep against the swept value with the
+source's points beside ours and the spread of the draws as a band::
+
+    python -m insfmu.source_report [--campaigns DIR] [--out DIR]
+
+(``--campaigns`` default ``results/campaigns``, ``--out`` default ``docs/validation/source8``).
+
+"Ours" is the median of a case's draws, its band the smallest and largest draw. Two
+magnitudes agree within ``factor`` of the values file; a change from the default case is
+significant above ``significant_ratio`` (either way) and negligible within it.
+
+Three explanations need a computation of their own, each independent of the navigation code
+(the truth profile of :mod:`trajectory_fmu.aldebaran` and the gravity of :mod:`insfmu.earth`):
+
+* :func:`zonal_velocity_error`: J2 instead of J4 in the algorithm, −∫ (g_J4 − g_J2)(r(t)) dt
+  along the truth, the J3 and J4 terms apart, in the RSW frame at the end;
+* :func:`altitude_error_growth`: an initial position error propagated by the gravity gradient
+  along the truth, δr̈ = ∂g/∂r (r(t)) δr, beside the source's Eq. 63 δh0 cosh(√(2g/r) t);
+* :func:`accelerometer_floor`: the largest position error the Quasar 3000's accelerometer
+  terms give before the first fix, s ∫₀ᵀ (T − t) ‖f(t)‖ dt + √3 b T²/2 (scale-factor
+  uncertainty s, bias uncertainty b per axis).
+
+Public: :func:`build`, :func:`markdown`, :func:`load_values`, :func:`read_table`,
+:func:`agrees`, :func:`same_trend`, :func:`grows`, :func:`change`, :class:`Finding`,
+:func:`zonal_velocity_error`, :func:`altitude_error_growth`, :func:`accelerometer_floor`.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .atomic import atomic_write
+
+ROOT = Path(__file__).resolve().parent.parent
+VALUES = ROOT / "scenarios" / "campaigns" / "source8_values.toml"
+BEFORE_FIX, BEFORE_VU, CRUISE, WHOLE = ("release to first fix", "release to first velocity update",
+                                        "390–3345 s", "whole run")
+UG = 1e-6 * 9.80665            # m/s² per µg (the datasheets' g0)
+DEG_H = math.pi / 180 / 3600   # rad/s per °/h
+
+
+# -- verdicts: generated from numbers ---------------------------------------------------------
+def agrees(ours: float | None, theirs: float | None, factor: float) -> bool | None:
+    """Whether ``ours`` is within ``factor`` of ``theirs`` (None: either missing or not positive)."""
+    if ours is None or theirs is None or not (ours > 0 and theirs > 0):
+        return None
+    return bool(1 / factor <= ours / theirs <= factor)
+
+
+def same_trend(ours: list[float], theirs: list[float]) -> bool | None:
+    """Whether each step of ``ours`` goes the way the same step of ``theirs`` goes (up or down)."""
+    pairs = [(a, b) for a, b in zip(ours, theirs) if a is not None and b is not None]
+    if len(pairs) < 2:
+        return None
+    return all(np.sign(o1 - o0) == np.sign(t1 - t0) for (o0, t0), (o1, t1) in zip(pairs, pairs[1:]))
+
+
+def grows(values: list[float]) -> bool | None:
+    """Whether ``values`` increase at every step (None: fewer than two)."""
+    known = [v for v in values if v is not None]
+    if len(known) < 2:
+        return None
+    return all(b > a for a, b in zip(known, known[1:]))
+
+
+def change(ratio: float, significant: float) -> str:
+    """"raises" / "lowers" a figure by more than ``significant`` times, else "negligible"."""
+    if ratio > significant:
+        return "raises"
+    if ratio < 1 / significant:
+        return "lowers"
+    return "negligible"
+
+
+def _ratio_text(ours: float, reference: float) -> str:
+    return f"{ours / reference:.3g}×" if reference else "—"
+
+
+# -- data -----------------------------------------------------------------------------------
+#: the source's tables: their columns, one value per row
+TABLE_COLUMNS = {"table11": ("initial_velocity_error_m_s", "position_m", "velocity_m_s"),
+                 "table12": ("initial_attitude_error_rad", "before_position_corrections_m",
+                             "before_velocity_corrections_m", "from_390_to_3345_s_m"),
+                 "table13": ("initial_attitude_error_rad", "before_velocity_corrections_m_s", "from_390_to_3345_s_m_s")}
+
+
+def load_values(path: Path = VALUES) -> dict:
+    """The source's values (TOML); each table of :data:`TABLE_COLUMNS` with its columns, of one length."""
+    values = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    for name, columns in TABLE_COLUMNS.items():
+        lengths = {c: len(values.get(name, {}).get(c, [])) for c in columns}
+        if len(set(lengths.values())) != 1 or not lengths[columns[0]]:
+            raise ValueError(f"{path}: [{name}]: give the columns {list(columns)}, one value per row each "
+                             f"(lengths {lengths})")
+    return values
+
+
+def _number(text: str):
+    if text in ("", None):
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+@dataclass
+class Table:
+    """A campaign's table: rows per case and draw, numbers parsed."""
+
+    rows: list[dict]
+
+    def family(self, label: str) -> dict[float, list[dict]]:
+        """The draws of each case of the sweep ``label``, by swept value (the case names
+        ``label=value``), in the table's order."""
+        found: dict[float, list[dict]] = {}
+        for row in self.rows:
+            name, _, value = row["case"].rpartition("=")
+            if name == label:
+                found.setdefault(float(value), []).append(row)
+        return found
+
+    def base(self) -> list[dict]:
+        return [row for row in self.rows if row["case"] == "base"]
+
+    def with_base(self, label: str, base_value: float) -> dict[float, list[dict]]:
+        """The sweep ``label`` with the base case at ``base_value``, sorted by value."""
+        return dict(sorted({base_value: self.base(), **self.family(label)}.items()))
+
+
+def read_table(folder: Path) -> Table:
+    """``folder/table.csv`` of :func:`insfmu.campaign_cluster.write_table`."""
+    path = Path(folder) / "table.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no campaign table; run insfmu campaign on its file first")
+    with open(path, newline="") as stream:
+        rows = [{k: (v if k == "case" else _number(v)) for k, v in row.items()} for row in csv.DictReader(stream)]
+    failed = [row["case"] for row in rows if row.get("error")]
+    if failed:
+        raise ValueError(f"{path}: the case {failed[0]!r} failed ({rows[0].get('error')}); rerun the campaign")
+    return Table(rows)
+
+
+def spread(draws: list[dict], key: str) -> tuple[float, float, float]:
+    """(median, smallest, largest) of ``key`` over a case's draws."""
+    values = np.array([row[key] for row in draws], float)
+    return float(np.median(values)), float(values.min()), float(values.max())
+
+
+# -- findings -------------------------------------------------------------------------------
+@dataclass
+class Series:
+    """One curve of a sweep's plot: ours (median, band) or the source's points."""
+
+    label: str
+    x: list[float]
+    y: list[float]
+    low: list[float] | None = None
+    high: list[float] | None = None
+
+
+@dataclass
+class Finding:
+    name: str
+    cite: str
+    source: str                          #: the source's result, its numbers or its words
+    rows: list[dict]
+    trend: bool | None                   #: our trend is the source's
+    magnitude: bool | None               #: our magnitudes within the factor (None: no numbers)
+    explanation: str
+    plots: list[dict] = field(default_factory=list)   #: {"file", "x", "y", "series": [Series], "log_x"}
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _sweep_plot(file: str, x: str, y: str, ours: dict, key: str, source: Series | None = None,
+                log_x: bool = False) -> dict:
+    values = list(ours)
+    stats = [spread(ours[v], key) for v in values]
+    series = [Series("ours: median of the draws, band: their range", values, [s[0] for s in stats],
+                     [s[1] for s in stats], [s[2] for s in stats])]
+    return {"file": file, "x": x, "y": y, "series": series + ([source] if source else []), "log_x": log_x}
+
+
+def table11(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.1, Table 11: the initial velocity error on ECI x."""
+    src, factor = values["table11"], values["factor"]
+    ours = table.with_base("8.1.1 initial velocity error", 0.0)
+    rows = []
+    for dv0, p_src, v_src in zip(src["initial_velocity_error_m_s"], src["position_m"], src["velocity_m_s"]):
+        p, v = spread(ours[dv0], f"{BEFORE_FIX}.position")[0], spread(ours[dv0], f"{BEFORE_VU}.velocity")[0]
+        rows.append({"δv0 [m/s]": dv0, "max ‖δr‖ before 1st fix [m]": p, "source [m]": p_src,
+                     "ratio r": p / p_src, "max ‖δv‖ before 1st velocity update [m/s]": v, "source [m/s]": v_src,
+                     "ratio v": v / v_src, "agree": agrees(p, p_src, factor) and agrees(v, v_src, factor)})
+    x = np.array(src["initial_velocity_error_m_s"])
+    ours_slope = np.polyfit(x, [r["max ‖δr‖ before 1st fix [m]"] for r in rows], 1)[0]
+    src_slope = np.polyfit(x, src["position_m"], 1)[0]
+    first_fix = float(np.median([row[f"{BEFORE_FIX}.end"] for row in table.base()]))
+    explanation = (
+        f"The position maxima grow as δv0 × {ours_slope:.3g} s (least squares over the rows), the source's as "
+        f"δv0 × {src_slope:.3g} s: an initial velocity error integrates into position until the first fix, ours at "
+        f"{first_fix:g} s (the 35 s GNSS gap); the source's slope says its first position correction came "
+        f"{src_slope - first_fix:.3g} s later than ours. The velocity maxima are δv0 plus the zero-error floor "
+        f"(ours {rows[0]['max ‖δv‖ before 1st velocity update [m/s]']:.3g} m/s, the source's {rows[0]['source [m/s]']:g}).")
+    trend = same_trend([r["max ‖δr‖ before 1st fix [m]"] for r in rows], src["position_m"])
+    magnitude = all(r["agree"] for r in rows[1:])
+    plots = [_sweep_plot("table11_position.png", "initial velocity error [m/s]", "max ‖δr‖ before the first fix [m]",
+                         ours, f"{BEFORE_FIX}.position", Series("source, Table 11", list(x), src["position_m"])),
+             _sweep_plot("table11_velocity.png", "initial velocity error [m/s]",
+                         "max ‖δv‖ before the first velocity update [m/s]", ours, f"{BEFORE_VU}.velocity",
+                         Series("source, Table 11", list(x), src["velocity_m_s"]))]
+    return Finding("initial velocity error", src["cite"], src["text"], rows, trend, magnitude, explanation, plots)
+
+
+def tables12_13(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.2, Tables 12 and 13: the initial attitude error, the value about each body axis."""
+    t12, t13, factor = values["table12"], values["table13"], values["factor"]
+    ours = table.with_base("8.1.2 initial attitude error", 0.0)
+    columns = [("r before 1st fix [m]", f"{BEFORE_FIX}.position", t12["before_position_corrections_m"]),
+               ("r before 1st velocity update [m]", f"{BEFORE_VU}.position", t12["before_velocity_corrections_m"]),
+               ("r 390–3345 s [m]", f"{CRUISE}.position", t12["from_390_to_3345_s_m"]),
+               ("v before 1st velocity update [m/s]", f"{BEFORE_VU}.velocity", t13["before_velocity_corrections_m_s"]),
+               ("v 390–3345 s [m/s]", f"{CRUISE}.velocity", t13["from_390_to_3345_s_m_s"])]
+    rows = []
+    x = t12["initial_attitude_error_rad"]
+    for k, angle in enumerate(x):
+        row = {"δθ0 per axis [rad]": angle}
+        for name, key, src in columns:
+            mine = spread(ours[angle], key)[0]
+            row[name], row[f"source {name}"], row[f"ratio {name}"] = mine, src[k], mine / src[k]
+        rows.append(row)
+    per_column = []
+    for name, _, src in columns:
+        mine = [r[name] for r in rows]
+        slope_ratio = np.polyfit(x, mine, 1)[0] / np.polyfit(x, src, 1)[0]
+        per_column.append((name, same_trend(mine, src), all(agrees(m, s, factor) for m, s in zip(mine[1:], src[1:])),
+                           slope_ratio))
+    text = "; ".join(f"{name}: trend {_fmt(t)}, within ×{factor:g} {_fmt(m)}, slope ratio {s:.3g}"
+                     for name, t, m, s in per_column)
+    early = [s for name, _, _, s in per_column[:2]]
+    explanation = (
+        f"Per column: {text}. Our error is the value about each of the three body axes, a rotation of "
+        f"√3 = {math.sqrt(3):.3g} times the value; the early columns' slope ratio ({min(early):.3g}–{max(early):.3g}) "
+        f"is {'near' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not near'} √3, so the source's error was "
+        f"{'most likely about one axis (like its Table 11 velocity error on one ECI axis)' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not simply one axis against our three'}. "
+        f"Zero row: ours {rows[0]['r before 1st fix [m]']:.3g} m before the first fix, the source's "
+        f"{rows[0]['source r before 1st fix [m]']:g} m (see the accelerometer floor).")
+    trend = all(t for _, t, _, _ in per_column if t is not None)
+    magnitude = all(m for _, _, m, _ in per_column[:2] + per_column[3:4])
+    plots = [_sweep_plot(f"tables12_13_{k}.png", "initial attitude error per axis [rad]", name, ours, key,
+                         Series("source, Tables 12/13", list(x), src), log_x=False)
+             for k, (name, key, src) in enumerate(columns)]
+    return Finding("initial attitude error", f"{t12['cite']}; {t13['cite']}", t12["text"], rows, trend, magnitude,
+                   explanation, plots)
+
+
+def _relative(table: Table, label: str, base_value: float, keys: list[tuple[str, str]],
+              scale: float = 1.0) -> tuple[dict, list[dict]]:
+    """The sweep with the base at ``base_value`` and rows of each case's medians of
+    ``keys`` [(column, figure)] and their ratio to the base's; values shown × ``scale``."""
+    ours = table.with_base(label, base_value)
+    base = {key: spread(table.base(), key)[0] for _, key in keys}
+    rows = []
+    for value, draws in ours.items():
+        row = {"value": value * scale, "default": value == base_value}
+        for column, key in keys:
+            median, low, high = spread(draws, key)
+            row[column], row[f"{column} draws"] = median, f"{low:.3g}–{high:.3g}"
+            row[f"{column} / default"] = median / base[key]
+        rows.append(row)
+    return ours, rows
+
+
+def _statement(rows: list[dict], column: str, levels: list[float], expected: str, significant: float) -> bool:
+    """Whether every row at ``levels`` changes ``column`` as ``expected`` ("negligible" or
+    "raises") from the default."""
+    chosen = [r for r in rows if any(math.isclose(r["value"], level, rel_tol=1e-9) for level in levels)]
+    return bool(chosen) and all(change(r[f"{column} / default"], significant) == expected for r in chosen)
+
+
+def _joined(values: list[float], unit: str) -> str:
+    return ", ".join(f"{v:.3g}{unit}" for v in values)
+
+
+def _changes(rows: list[dict], column: str, significant: float, unit: str) -> str:
+    return ", ".join(f"{r['value']:.3g} {unit}: {r[f'{column} / default']:.3g}× ({change(r[f'{column} / default'], significant)})"
+                     for r in rows if not r["default"])
+
+
+EARLY = ("max ‖δr‖ before 1st velocity update [m]", f"{BEFORE_VU}.position")
+EARLY_V = ("max ‖δv‖ before 1st velocity update [m/s]", f"{BEFORE_VU}.velocity")
+FIRST_FIX = ("max ‖δr‖ before 1st fix [m]", f"{BEFORE_FIX}.position")
+CRUISE_R = ("max ‖δr‖ 390–3345 s [m]", f"{CRUISE}.position")
+CRUISE_V = ("max ‖δv‖ 390–3345 s [m/s]", f"{CRUISE}.velocity")
+
+
+def initial_position(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.3, Figure 81: the initial position error (on ECI x) through the first updates."""
+    src, sig = values["figure81"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.1.3 initial position error", 0.0, [FIRST_FIX, EARLY_V, CRUISE_R])
+    top = rows[-1]
+    lingers = change(top[f"{EARLY_V[0]} / default"], sig) == "raises"
+    removed = all(change(r[f"{CRUISE_R[0]} / default"], sig) == "negligible" for r in rows)
+    explanation = (
+        f"Before the first fix the position error is the initial one ({_joined([r[FIRST_FIX[0]] for r in rows], ' m')} "
+        f"for δr0 = {_joined([r['value'] for r in rows], ' m')}). It does not vanish at the first position update: "
+        f"the gravity computed at the wrong position makes a velocity error, whose maximum before the first velocity "
+        f"update is {_changes(rows, EARLY_V[0], sig, 'm')} the default's (raised at the largest level: "
+        f"{_fmt(lingers)}). From 390 s to 3345 s: {_changes(rows, CRUISE_R[0], sig, 'm')} (back to the default at "
+        f"every level: {_fmt(removed)}). The seed gives the levels only in Figure 81: ours.")
+    return Finding("initial position error", src["cite"], src["text"], rows, lingers and removed, None, explanation,
+                   [_sweep_plot("figure81.png", "initial position error on ECI x [m]", EARLY_V[0], ours, EARLY_V[1],
+                                log_x=True)])
+
+
+def accelerometer_random_walk(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures82_85"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.2.1 accelerometer random walk", 0.0, [EARLY, CRUISE_R], UG)
+    negligible = _statement(rows, CRUISE_R[0], src["negligible_m_s2"], "negligible", sig)
+    significant = _statement(rows, CRUISE_R[0], src["significant_m_s2"], "raises", sig)
+    explanation = (f"Ratio to the default (MRWE 0) of the 390–3345 s maximum: {_changes(rows, CRUISE_R[0], sig, 'm/s²')}; "
+                   f"before the first velocity update: {_changes(rows, EARLY[0], sig, 'm/s²')}. The source: "
+                   f"{src['negligible_m_s2']} m/s² negligible ({_fmt(negligible)} here), {src['significant_m_s2']} "
+                   f"m/s² considerable ({_fmt(significant)} here).")
+    return Finding("accelerometer random walk", src["cite"], src["text"], rows, negligible and significant, None,
+                   explanation, [_sweep_plot("figures82_85.png", "accelerometer MRWE [µg]", CRUISE_R[0], ours,
+                                             CRUISE_R[1], log_x=False)])
+
+
+def gyro_random_walk(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures86_87"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.2.2 gyro random walk", isa["gyro_random_max_deg_h"], [EARLY, CRUISE_R], DEG_H)
+    widths = [spread(draws, EARLY[1])[2] - spread(draws, EARLY[1])[1] for draws in ours.values()]
+    accel = _relative(table, "8.2.1 accelerometer random walk", 0.0, [EARLY, CRUISE_R], UG)[1]
+    top_gyro, top_accel = rows[-1], accel[-1]
+    early_more = top_gyro[f"{EARLY[0]} / default"] > top_accel[f"{EARLY[0]} / default"]
+    cruise_less = top_gyro[f"{CRUISE_R[0]} / default"] < top_accel[f"{CRUISE_R[0]} / default"]
+    explanation = (
+        f"Spread of the draws before the first velocity update (largest − smallest): "
+        f"{_joined(widths, ' m')} for MRWE {_joined([r['value'] for r in rows], '')} rad/s "
+        f"({'grows' if grows(widths) else 'does not grow at every step'} with the MRWE, the source: it grows). "
+        f"At the largest levels (gyro {top_gyro['value']:.3g} rad/s, accelerometer {top_accel['value']:.3g} m/s²) the "
+        f"early maximum rises {top_gyro[f'{EARLY[0]} / default']:.3g}× against {top_accel[f'{EARLY[0]} / default']:.3g}× "
+        f"(gyro more: {_fmt(early_more)}), the 390–3345 s one {top_gyro[f'{CRUISE_R[0]} / default']:.3g}× against "
+        f"{top_accel[f'{CRUISE_R[0]} / default']:.3g}× (accelerometer more: {_fmt(cruise_less)}).")
+    return Finding("gyro random walk", src["cite"], src["text"], rows, bool(grows(widths)) and early_more and cruise_less,
+                   None, explanation, [_sweep_plot("figures86_87.png", "gyro MRWE [°/h]", EARLY[0], ours, EARLY[1],
+                                                   log_x=True)])
+
+
+def accelerometer_bias(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures88_89"], values["significant_ratio"]
+    default = isa["accel_bias_ug_uncertainty"]
+    ours, rows = _relative(table, "8.3.1 accelerometer bias error", default, [EARLY, CRUISE_R], UG)
+    negligible = _statement(rows, EARLY[0], src["negligible_m_s2"], "negligible", sig)
+    significant = _statement(rows, EARLY[0], src["significant_m_s2"], "raises", sig)
+    explanation = (
+        f"Our default bias error is {default:g} µg = {default * UG:.3g} m/s², above both of the source's levels "
+        f"({src['levels_m_s2']} m/s²): as calibration uncertainties they are improvements. Ratio to the default before "
+        f"the first velocity update: {_changes(rows, EARLY[0], sig, 'm/s²')}; 390–3345 s: "
+        f"{_changes(rows, CRUISE_R[0], sig, 'm/s²')}. The source's 1e-4 negligible: {_fmt(negligible)}; 1e-3 "
+        f"significantly worse: {_fmt(significant)} — it cannot be, below the default, unless the source's levels "
+        f"were added to the default's error.")
+    return Finding("accelerometer bias error", src["cite"], src["text"], rows, negligible and significant, None,
+                   explanation, [_sweep_plot("figures88_89.png", "accelerometer bias error [µg]", EARLY[0], ours,
+                                             EARLY[1], log_x=True)])
+
+
+def _growth_finding(table: Table, values: dict, key: str, label: str, default: float,
+                    unit: str, name: str, file: str, expect_cruise: bool) -> Finding:
+    """A sensor term whose source finding is: the early error grows with it, and (``expect_cruise``)
+    the 390–3345 s error too — or (not ``expect_cruise``) it stays negligible there."""
+    src, sig = values[key], values["significant_ratio"]
+    ours, rows = _relative(table, label, default, [EARLY, CRUISE_R])
+    early = grows([r[EARLY[0]] for r in rows])
+    cruise = grows([r[CRUISE_R[0]] for r in rows])
+    top = rows[-1]
+    if expect_cruise:
+        trend = bool(early) and bool(cruise)
+        said = f"390–3345 s grows at every step: {_fmt(cruise)}"
+    else:
+        trend = bool(early) and change(top[f"{CRUISE_R[0]} / default"], sig) == "negligible"
+        said = f"390–3345 s at the largest level {top[f'{CRUISE_R[0]} / default']:.3g}× the default " \
+               f"({change(top[f'{CRUISE_R[0]} / default'], sig)})"
+    explanation = (f"Before the first velocity update, ratio to the default: {_changes(rows, EARLY[0], sig, unit)} "
+                   f"(grows at every step: {_fmt(early)}); 390–3345 s: {_changes(rows, CRUISE_R[0], sig, unit)}; "
+                   f"{said}.")
+    return Finding(name, src["cite"], src["text"], rows, trend, None, explanation,
+                   [_sweep_plot(file, f"{name} [{unit}]", EARLY[0], ours, EARLY[1], log_x=True),
+                    _sweep_plot(file.replace(".png", "_cruise.png"), f"{name} [{unit}]", CRUISE_R[0], ours,
+                                CRUISE_R[1], log_x=True)])
+
+
+def gyro_bias(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_finding(table, values, "figures90_92", "8.3.2 gyro bias error", isa["gyro_bias_deg_h_uncertainty"],
+                           "°/h", "gyro bias error", "figures90_92.png", True)
+
+
+def accelerometer_scale_factor(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_finding(table, values, "figures93_94", "8.4.1 accelerometer scale factor error",
+                           isa["accel_scale_factor_ppm_uncertainty"], "ppm",
+                           "accelerometer scale-factor error", "figures93_94.png", False)
+
+
+def gyro_scale_factor(table: Table, values: dict, isa: dict) -> Finding:
+    found = _growth_finding(table, values, "figures95_96", "8.4.2 gyro scale factor error",
+                            isa["gyro_scale_factor_ppm_uncertainty"], "ppm",
+                            "gyro scale-factor error", "figures95_96.png", True)
+    bias = _relative(table, "8.3.2 gyro bias error", isa["gyro_bias_deg_h_uncertainty"], [CRUISE_R])[1]
+    found.explanation += (f" Beside the gyro bias at the DESIGN §7 limits (0.5 °/h: "
+                          f"{next(r[f'{CRUISE_R[0]} / default'] for r in bias if math.isclose(r['value'], 0.5)):.3g}× "
+                          f"the default at 390–3345 s; 30 ppm: "
+                          f"{next(r[f'{CRUISE_R[0]} / default'] for r in found.rows if math.isclose(r['value'], 30.0)):.3g}×).")
+    return found
+
+
+def ins_rate(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures97_98"], values["significant_ratio"]
+    velocity = EARLY_V
+    ours, rows = _relative(table, "8.5 INS rate", src["rate_hz"], [velocity, EARLY])
+    lower = [r for r in rows if r["value"] < src["rate_hz"]]
+    higher = [r for r in rows if r["value"] > src["rate_hz"]]
+    lower_raises = all(change(r[f"{velocity[0]} / default"], sig) == "raises" for r in lower)
+    higher_slight = all(r[f"{velocity[0]} / default"] <= 1.0 and change(r[f"{velocity[0]} / default"], sig) == "negligible"
+                        for r in higher)
+    explanation = (f"Ratio to 200 Hz of the maximum velocity error before the first velocity update: "
+                   f"{_changes(rows, velocity[0], sig, 'Hz')}. A lower rate raises it significantly: "
+                   f"{_fmt(lower_raises)}; a higher one improves it slightly (ratio ≤ 1, within ×{sig:g}): "
+                   f"{_fmt(higher_slight)}.")
+    return Finding("INS rate", src["cite"], src["text"], rows, lower_raises and higher_slight, None, explanation,
+                   [_sweep_plot("figures97_98.png", "INS rate [Hz]", velocity[0], ours, velocity[1], log_x=True)])
+
+
+def doubled_rate(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures49_52"], values["significant_ratio"]
+    cases = table.with_base("8.5 INS rate", src["rate_hz"])
+    rows = []
+    for rate in (src["rate_hz"], src["doubled_rate_hz"]):
+        final_r = spread(cases[rate], "final.position")[0]
+        early = spread(cases[rate], f"{BEFORE_FIX}.position")[0]
+        rows.append({"INS rate [Hz]": rate, "final ‖δr‖ [m]": final_r, "final ‖δv‖ [m/s]":
+                     spread(cases[rate], "final.velocity")[0], "max ‖δr‖ before 1st fix [m]": early,
+                     "final / early maximum": final_r / early})
+    ratio = rows[1]["final ‖δr‖ [m]"] / rows[0]["final ‖δr‖ [m]"]
+    reduced = change(ratio, sig) == "lowers"
+    explanation = (f"Final position error (t = {spread(cases[src['rate_hz']], 'whole run.end')[0]:g} s, after the "
+                   f"spin and the 180° turn) at {src['doubled_rate_hz']:g} Hz is {ratio:.3g}× the one at "
+                   f"{src['rate_hz']:g} Hz ({change(ratio, sig)}); against the maximum before the first fix it is "
+                   f"{rows[0]['final / early maximum']:.3g}× at {src['rate_hz']:g} Hz and "
+                   f"{rows[1]['final / early maximum']:.3g}× at {src['doubled_rate_hz']:g} Hz. With fixes every "
+                   f"second the position is reset at every fix: what is left at the end is what the INS adds in "
+                   f"one fix interval through the spin.")
+    return Finding("twice the INS rate through the final spin", src["cite"], src["text"], rows, reduced, None,
+                   explanation)
+
+
+# -- computations independent of the navigation code ---------------------------------------
+def _profile(trajectory: dict):
+    """The truth profile of the Trajectory parameters ``trajectory`` (over the defaults), and
+    the truth's gravity order."""
+    from trajectory_fmu.aldebaran import AldebaranProfile
+    from trajectory_fmu.trajectory import default_parameters
+    parameters = {**default_parameters(), **trajectory}
+    return AldebaranProfile(parameters, 1), int(parameters["gravity_order"])
+
+
+def zonal_velocity_error(t_end: float, trajectory: dict, samples: int = 20001) -> dict[str, np.ndarray]:
+    """The velocity error of a J2 algorithm against a J2..J4 truth at ``t_end``, to first order
+    (the position error's own gravity left out): δv = −∫₀ᵗ (g_Jn − g_J(n−1))(r(t)) dt per term
+    n = 3, 4, each in the truth's RSW frame at ``t_end`` [m/s]."""
+    from scipy.integrate import simpson
+    from .analysis import rsw_frame
+    from .earth import gravity_i
+    profile, _ = _profile(trajectory)
+    t = np.linspace(0.0, t_end, samples)
+    state = profile.evaluate(t[None, :])
+    r_i = state.r_i[0]
+    rsw = rsw_frame(state.r_i[0, -1], state.v_i[0, -1])
+    terms = {}
+    for order in (3, 4):
+        dg = gravity_i(r_i, order) - gravity_i(r_i, order - 1)
+        terms[f"J{order}"] = rsw @ -simpson(dg, x=t, axis=0)
+    return terms
+
+
+def altitude_error_growth(dr0_i: np.ndarray, t_end: float, trajectory: dict) -> dict:
+    """δr(t_end) [m] in RSW of an initial position error ``dr0_i`` (no velocity error), by
+    δr̈ = ∂g/∂r (r(t)) δr along the truth (central differences of the J4 gravity), and the
+    source's Eq. 63 δh0 cosh(√(2 ḡ/r̄) t) with the truth's mean ḡ and r̄ over [0, t_end]."""
+    from scipy.integrate import solve_ivp
+    from .analysis import rsw_frame
+    from .earth import gravity_i
+    profile, order = _profile(trajectory)
+
+    def r_at(t):
+        return profile.evaluate(np.array([[t]])).r_i[0, 0]
+
+    def gradient(r):
+        h = 1.0
+        return np.column_stack([(gravity_i(r + h * e, order) - gravity_i(r - h * e, order)) / (2 * h)
+                                for e in np.eye(3)])
+
+    def rate(t, y):
+        return np.concatenate([y[3:], gradient(r_at(t)) @ y[:3]])
+
+    solution = solve_ivp(rate, (0.0, t_end), np.concatenate([dr0_i, np.zeros(3)]), method="DOP853",
+                         rtol=1e-10, atol=1e-9, max_step=5.0)
+    end = profile.evaluate(np.array([[t_end]]))
+    dr = rsw_frame(end.r_i[0, 0], end.v_i[0, 0]) @ solution.y[:3, -1]
+    t = np.linspace(0.0, t_end, 1801)
+    r_i = profile.evaluate(t[None, :]).r_i[0]
+    r_mean = float(np.linalg.norm(r_i, axis=-1).mean())
+    g_mean = float(np.linalg.norm(gravity_i(r_i, order), axis=-1).mean())
+    h0 = float(np.linalg.norm(dr0_i))
+    return {"rsw": dr, "eq63": h0 * math.cosh(math.sqrt(2 * g_mean / r_mean) * t_end), "g_mean": g_mean,
+            "r_mean": r_mean}
+
+
+def accelerometer_floor(t_end: float, scale_factor_ppm: float, bias_ug: float, trajectory: dict,
+                        samples: int = 4001) -> dict:
+    """The largest ‖δr(T)‖ the accelerometer's scale-factor and bias uncertainties give over
+    [0, T] (every axis at its bound): s ∫₀ᵀ (T − t) ‖f(t)‖ dt + √3 b T²/2, with f = a − g(r)
+    the truth's specific force; also ∫₀ᵀ ‖f‖ dt, the velocity the accelerometers sense."""
+    from scipy.integrate import simpson
+    from .earth import gravity_i
+    profile, order = _profile(trajectory)
+    t = np.linspace(0.0, t_end, samples)
+    state = profile.evaluate(t[None, :])
+    f = np.linalg.norm(state.a_i[0] - gravity_i(state.r_i[0], order), axis=-1)
+    s, b = scale_factor_ppm * 1e-6, bias_ug * UG
+    scale = s * simpson((t_end - t) * f, x=t)
+    bias = math.sqrt(3) * b * t_end ** 2 / 2
+    return {"sensed_dv": float(simpson(f, x=t)), "scale_factor_m": float(scale), "bias_m": float(bias),
+            "bound_m": float(scale + bias)}
+
+
+def gravity_model(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src, factor = values["figure44"], values["factor"]
+    j2 = table.family("5.3 gravity order in the algorithm")[2.0][0]
+    j4 = table.base()[0]
+    measured = np.array([j2[f"final.velocity_{a}"] - j4[f"final.velocity_{a}"] for a in "RSW"])
+    terms = zonal_velocity_error(src["time_s"], trajectory)
+    predicted = terms["J3"] + terms["J4"]
+    rows = [{"": name, "δv_R [m/s]": v[0], "δv_S [m/s]": v[1], "δv_W [m/s]": v[2], "‖δv‖ [m/s]": float(np.linalg.norm(v))}
+            for name, v in (("ours: J2 − J4 algorithm", measured), ("−∫ J3 term", terms["J3"]),
+                            ("−∫ J4 term", terms["J4"]), ("−∫ J3 + J4", predicted))]
+    norm = float(np.linalg.norm(measured))
+    close = float(np.linalg.norm(measured - predicted) / np.linalg.norm(predicted))
+    j4_norm, j3_norm = float(np.linalg.norm(terms["J4"])), float(np.linalg.norm(terms["J3"]))
+    explanation = (
+        f"Our difference at {src['time_s']:g} s is {norm * 1e3:.3g} mm/s against the source's "
+        f"{src['velocity_difference_m_s'] * 1e3:g} ({norm / src['velocity_difference_m_s']:.3g}×); the integral of "
+        f"the missing zonal terms along the truth gives it to {close:.2g} of it. The J3 term lies along "
+        f"{_axis(terms['J3'])} ({j3_norm * 1e3:.3g} mm/s), the J4 term along {_axis(terms['J4'])} "
+        f"({j4_norm * 1e3:.3g} mm/s): J4 alone is {j4_norm / src['velocity_difference_m_s']:.3g}× the "
+        f"source's figure, J3 alone {j3_norm / src['velocity_difference_m_s']:.3g}×: "
+        + _which_term({"J3": j3_norm, "J4": j4_norm, "J3 + J4": norm}, src["velocity_difference_m_s"], factor))
+    return Finding("J2 instead of J4 in the algorithm", src["cite"], src["text"], rows, None,
+                   agrees(norm, src["velocity_difference_m_s"], factor), explanation)
+
+
+def _axis(vector_rsw: np.ndarray) -> str:
+    """The RSW axis that holds most of ``vector_rsw``, and its share of the norm."""
+    k = int(np.argmax(np.abs(vector_rsw)))
+    return f"{'RSW'[k]} ({abs(vector_rsw[k]) / np.linalg.norm(vector_rsw):.3g} of it)"
+
+
+def _which_term(terms: dict[str, float], theirs: float, factor: float) -> str:
+    """Which of ``terms`` the source's figure agrees with (within ``factor``), said from the numbers."""
+    matching = [name for name, value in terms.items() if agrees(value, theirs, factor)]
+    closest = min(terms, key=lambda name: abs(math.log(terms[name] / theirs)))
+    if not matching:
+        return (f"none of {', '.join(terms)} is within ×{factor:g} of the source's figure (closest: {closest}); "
+                f"what gravity its truth had is not known to us.")
+    return f"within ×{factor:g} of the source's figure: {', '.join(matching)} (closest: {closest})."
+
+
+def vertical_channel(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src, factor = values["figure48"], values["factor"]
+    error = table.family("6.3 initial altitude error")[src["initial_altitude_error_m"]][0]
+    base = table.base()[0]
+    t_end = float(error["whole run.end"])
+    ours = np.array([error[f"final.position_{a}"] - base[f"final.position_{a}"] for a in "RSW"])
+    profile, _ = _profile(trajectory)
+    r0 = profile.evaluate(np.array([[0.0]])).r_i[0, 0]
+    growth = altitude_error_growth(src["initial_altitude_error_m"] * r0 / np.linalg.norm(r0), t_end, trajectory)
+    rows = [{"": "ours (7 m case − no-error case)", "δr_R [m]": ours[0], "δr_S [m]": ours[1], "δr_W [m]": ours[2]},
+            {"": "δr̈ = ∂g/∂r δr along the truth", "δr_R [m]": growth["rsw"][0], "δr_S [m]": growth["rsw"][1],
+             "δr_W [m]": growth["rsw"][2]},
+            {"": "Eq. 63 with our mean g, r", "δr_R [m]": growth["eq63"], "δr_S [m]": None, "δr_W [m]": None},
+            {"": "source, Figure 48", "δr_R [m]": src["altitude_error_m"], "δr_S [m]": None, "δr_W [m]": None}]
+    close = float(np.linalg.norm(ours - growth["rsw"]) / np.linalg.norm(growth["rsw"]))
+    explanation = (
+        f"After {t_end:g} s of free navigation our altitude error from {src['initial_altitude_error_m']:g} m is "
+        f"{ours[0]:.3g} m ({ours[0] / src['altitude_error_m']:.3g}× the source's {src['altitude_error_m']:g} m); "
+        f"the gravity-gradient equation integrated along our trajectory gives {growth['rsw'][0]:.3g} m radial and "
+        f"{growth['rsw'][1]:.3g} m along track, ours to {close:.2g} of it. Eq. 63 with our trajectory's mean g = "
+        f"{growth['g_mean']:.4g} m/s² and r = {growth['r_mean'] / 1e3:.6g} km gives {growth['eq63']:.3g} m "
+        f"({growth['eq63'] / src['altitude_error_m']:.3g}× the source's"
+        + ("; the source's figure is Eq. 63's, not a navigation run's" if agrees(growth["eq63"], src["altitude_error_m"], 1.1)
+           else "") + f"). Eq. 63 is the vertical channel alone (horizontal motion held); along the trajectory the "
+        f"radial error also feeds an along-track one ({abs(growth['rsw'][1]) / abs(growth['rsw'][0]):.3g} times the "
+        f"radial here), and our radial error is {ours[0] / growth['eq63']:.3g}× Eq. 63's.")
+    return Finding("vertical channel on the mission", src["cite"], src["text"], rows, None,
+                   agrees(ours[0], src["altitude_error_m"], factor), explanation)
+
+
+def accelerometer_floor_finding(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src = values["table12"]
+    base = table.base()
+    t_fix = float(np.median([row[f"{BEFORE_FIX}.end"] for row in base]))
+    sf, bias = isa["accel_scale_factor_ppm_uncertainty"], isa["accel_bias_ug_uncertainty"]
+    floor = accelerometer_floor(t_fix, sf, bias, trajectory)
+    ours = [row[f"{BEFORE_FIX}.position"] for row in base]
+    within = all(v <= floor["bound_m"] for v in ours)
+    rows = [{"ours, each draw [m]": ", ".join(f"{v:.3g}" for v in ours), "bound [m]": floor["bound_m"],
+             "scale-factor part [m]": floor["scale_factor_m"], "bias part [m]": floor["bias_m"],
+             "sensed Δv [m/s]": floor["sensed_dv"], "source [m]": src["before_position_corrections_m"][0]}]
+    explanation = (
+        f"Before the first fix ({t_fix:g} s) the accelerometers sense {floor['sensed_dv']:.3g} m/s; the "
+        f"scale-factor uncertainty ({sf:g} ppm) over it gives at most {floor['scale_factor_m']:.3g} m and the bias "
+        f"uncertainty ({bias:g} µg per axis) {floor['bias_m']:.3g} m: {floor['bound_m']:.3g} m in all. Our draws "
+        f"({', '.join(f'{v:.3g}' for v in ours)} m) are {'within' if within else 'NOT within'} it; the source's "
+        f"{src['before_position_corrections_m'][0]:g} m is {src['before_position_corrections_m'][0] / floor['bound_m']:.2g} "
+        f"of it: the zero-error floor is the Quasar table's accelerometer terms, not the GNSS (no fix before "
+        f"{t_fix:g} s).")
+    return Finding("zero-error floor before the first fix", f"{src['cite']} (zero row)",
+                   "0.52 m before position corrections with no initial error", rows, None, within, explanation)
+
+
+#: campaign file (scenarios/campaigns/NAME.toml, its output folder NAME) → its findings; those
+#: of the second group also need the truth trajectory
+FAMILIES = {"source8": ((table11, tables12_13, initial_position, accelerometer_random_walk, gyro_random_walk, accelerometer_bias,
+                         gyro_bias, accelerometer_scale_factor, gyro_scale_factor, ins_rate, doubled_rate),
+                        (accelerometer_floor_finding,)),
+            "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,))}
+CAMPAIGNS = ROOT / "scenarios" / "campaigns"
+
+
+def build(campaigns: Path, values: dict) -> list[Finding]:
+    """The findings of every campaign in ``campaigns`` (folders named as the files) that exists,
+    each judged with the ISA and trajectory of its own campaign file's base."""
+    from . import campaign_file
+    from .report import isa_parameters
+    found = []
+    for name, (plain, with_truth) in FAMILIES.items():
+        folder = Path(campaigns) / name
+        if not (folder / "table.csv").is_file():
+            continue
+        table = read_table(folder)
+        base = campaign_file.load(CAMPAIGNS / f"{name}.toml").scenario
+        isa = isa_parameters(base.component("ImuSensor").parameters)
+        trajectory = dict(base.component("Trajectory").parameters)
+        found += [function(table, values, isa) for function in plain]
+        found += [function(table, values, isa, trajectory) for function in with_truth]
+    return found
+
+
+# -- output ---------------------------------------------------------------------------------
+def markdown(findings: list[Finding], values: dict) -> str:
+    lines = ["# The source's sensitivity study (seed §8) beside ours", "",
+             f"Campaigns `scenarios/campaigns/source8.toml`, `vertical_channel.toml`, `gravity_model.toml` "
+             f"(source-like GNSS over the whole mission where fixes are used); the source's values: "
+             f"`scenarios/campaigns/source8_values.toml`. Ours: the median of a case's draws. Magnitudes agree "
+             f"within ×{values['factor']:g}; a change is significant beyond ×{values['significant_ratio']:g}. "
+             f"Every verdict and every number in the text below is computed (`insfmu/source_report.py`).", "",
+             "| finding | source | trend agrees | magnitude agrees |", "|---|---|---|---|"]
+    lines += [f"| {f.name} | {f.cite} | {_fmt(f.trend)} | {_fmt(f.magnitude)} |" for f in findings]
+    for f in findings:
+        lines += ["", f"## {f.name} ({f.cite})", "", f"Source: {f.source}.", "", f.explanation, ""]
+        if f.rows:
+            keys = list(dict.fromkeys(k for row in f.rows for k in row))
+            lines += ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+            lines += ["| " + " | ".join(_fmt(row.get(k)) for k in keys) + " |" for row in f.rows]
+        lines += [f"\n![{plot['y']}]({plot['file']})" for plot in f.plots]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(plot: dict) -> bytes:
+    import io
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for series in plot["series"]:
+        if series.low is not None:
+            line, = ax.plot(series.x, series.y, "o-", label=series.label)
+            ax.fill_between(series.x, series.low, series.high, color=line.get_color(), alpha=0.25)
+        else:
+            ax.plot(series.x, series.y, "s--", color="black", label=series.label)
+    ax.set_xlabel(plot["x"])
+    ax.set_ylabel(plot["y"])
+    if plot["log_x"]:
+        ax.set_xscale("log")
+    ys = [y for s in plot["series"] for y in (s.high or s.y) if y is not None]
+    if ys and min(ys) > 0 and max(ys) / min(ys) > 100:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def write(findings: list[Finding], values: dict, out: Path) -> None:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for f in findings:
+        for plot in f.plots:
+            png = _plot(plot)
+            atomic_write(out / plot["file"], lambda stream, png=png: stream.write(png), binary=True)
+    text = markdown(findings, values)
+    atomic_write(out / "source8.md", lambda stream: stream.write(text))
+    data = [{"name": f.name, "cite": f.cite, "source": f.source, "trend": f.trend, "magnitude": f.magnitude,
+             "explanation": f.explanation, "rows": f.rows} for f in findings]
+    atomic_write(out / "source8.json", lambda stream: json.dump(data, stream, indent=1, default=float))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m insfmu.source_report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--campaigns", type=Path, default=Path("results") / "campaigns",
+                        help="folder of the campaigns' output folders (default results/campaigns)")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "validation" / "source8")
+    args = parser.parse_args(argv)
+    try:
+        values = load_values()
+        findings = build(args.campaigns, values)
+    except (FileNotFoundError, ValueError, KeyError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if not findings:
+        print(f"error: no campaign table under {args.campaigns} (source8, vertical_channel, gravity_model)",
+              file=sys.stderr)
+        return 2
+    write(findings, values, args.out)
+    for f in findings:
+        print(f"{f.name}: trend {_fmt(f.trend)}, magnitude {_fmt(f.magnitude)}")
+    print(f"wrote {args.out / 'source8.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
