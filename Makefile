@@ -4,8 +4,9 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 SCENARIO ?= scenarios/aldebaran
 STOP ?=
-JOBS ?= 2
-DRAWS ?=
+WORKERS ?= 2
+#: the campaign files (scenarios/campaigns/NAME.toml) make validate runs before its report
+CAMPAIGNS ?= validation validation_replay
 SOURCES := $(wildcard insfmu/*.py insfmu/*/*.py trajectory_fmu/* imu_fmu/* nav_fmu/* gnss_fmu/*)
 
 .PHONY: install fmus run test validate bench clean
@@ -32,7 +33,10 @@ test: fmus
 	$(PY) -m pytest -q
 
 validate: fmus
-	$(PY) -m insfmu.study.validation_report --jobs $(JOBS) $(if $(STOP),--stop-time $(STOP)) $(if $(CASES),--cases $(CASES)) $(if $(DRAWS),--draws $(DRAWS))
+	for name in $(CAMPAIGNS); do \
+	  $(VENV)/bin/insfmu campaign scenarios/campaigns/$$name.toml --workers $(WORKERS) $(if $(STOP),--stop-time $(STOP)) || exit $$?; \
+	done
+	$(PY) -m insfmu.validation_report
 
 bench: fmus
 	$(PY) benchmarks/bench_master.py

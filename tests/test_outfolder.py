@@ -2,7 +2,7 @@
 results/<safe name>; a folder is claimed before the simulation (a file, an unwritable place
 or a folder another command holds are refused with exit 2, before any FMU is loaded);
 what an earlier run left is removed, so a folder holds one outcome, whole or marked failed;
-report, regress and the validation runner refuse a failed, unfinished or mixed folder; a
+report, regress and the validation report refuse a failed, unfinished or mixed folder; a
 full disk fails the run with nothing that looks whole."""
 import dataclasses
 import errno
@@ -212,20 +212,20 @@ def test_regress_update_writes_nothing_when_a_case_fails(tmp_path, monkeypatch):
     assert (folder / "trajectory-0-400s.csv").read_text() == "the old reference"
 
 
-def test_validation_runner_claims_its_folder_before_it_runs(tmp_path, capsys, monkeypatch):
+def test_the_validation_report_claims_its_folder_before_it_reads(tmp_path, capsys, monkeypatch):
     taken = tmp_path / "taken"
     taken.write_text("precious")
-    monkeypatch.setattr(validation_report, "run_cases", lambda *a, **k: pytest.fail("the cases ran"))
-    assert validation_report.main(["--out", str(taken), "--cases", "ideal_rate_100hz"]) == 2
+    monkeypatch.setattr(validation_report, "build", lambda *a, **k: pytest.fail("the tables were read"))
+    assert validation_report.main(["--out", str(taken), "--campaigns", str(tmp_path)]) == 2
     assert f"error: {taken}: the output folder is a file" in capsys.readouterr().err
     out = tmp_path / "validation"
-    with OutputFolder(out, "validation runner (all cases)"):
-        assert validation_report.main(["--out", str(out), "--cases", "ideal_rate_100hz"]) == 2
-        assert "validation runner (all cases) (pid" in capsys.readouterr().err
-    (out / "validation.json").write_text("{}")
-    (out / "failure.txt").write_text("validation worker(s) failed")
-    assert validation_report.main(["--out", str(out), "--rerender"]) == 2
-    assert "holds a failed run (failure.txt: validation worker(s) failed)" in capsys.readouterr().err
+    with OutputFolder(out, "validation report"):
+        assert validation_report.main(["--out", str(out), "--campaigns", str(tmp_path)]) == 2
+        assert "validation report (pid" in capsys.readouterr().err
+    monkeypatch.undo()
+    assert validation_report.main(["--out", str(out), "--campaigns", str(tmp_path / "none")]) == 2
+    assert "no campaign table under" in capsys.readouterr().err
+    assert (out / "failure.txt").is_file() and not (out / "validation.md").exists()
 
 
 @pytest.mark.parametrize("command", ["run", "batch"])

@@ -227,7 +227,7 @@ def test_every_shipped_scenario_declares_the_base_step_libcosim_reads(ssd):
 
 def test_save_writes_the_base_step_even_when_the_scenario_leaves_it_to_the_steps(test_fmus, tmp_path):
     s = scenario([component(test_fmus, "a", "Gain", "0.01"), component(test_fmus, "b", "Gain", "0.015")])
-    assert s.base_step is None and len(SHIPPED) > 30
+    assert s.base_step is None and {p.parent.name for p in SHIPPED} >= {"aldebaran", "trajectory", "replay_orbit_i79"}
     assert _steps(ssp.save(s, tmp_path / "gcd")) == (Fraction("0.005"), [Fraction("0.01"), Fraction("0.015")])
     with pytest.raises(SspError, match="cannot write the base step libcosim needs: no step size"):
         ssp.save(scenario([component(test_fmus, "a", "Gain")]), tmp_path / "none")

@@ -1,483 +1,197 @@
-"""Runs the validation scenarios (``scenarios/validation/``, issue 6 item 4) on the batch
-engine — the FMUs' block code, all draws of a case as lanes of one batch (lane k is the FMU
-run of seed + k bit for bit: ``tests/test_batch.py``) — and writes ONE comparison report
-with the source's findings (DESIGN §8) beside ours.
+"""The validation against the source: its §7 set and its §8 sensitivity study (and §6.3, §6.4,
+§5.3) beside ours, every verdict computed.
 
-    python -m insfmu.study.validation_report [--stop-time T] [--out DIR] [--cases NAME|FAMILY ...]
-                                       [--fmus DIR] [--draws N] [--jobs J] [--set Component.param=value ...]
-    python -m insfmu.study.validation_report --rerender --out DIR   (findings again, from DIR's JSON)
+Reads the tables of the campaigns in ``scenarios/campaigns`` — ``validation.toml`` and
+``validation_replay.toml`` (the §7 set), ``source8.toml`` (§8, §6.4), ``vertical_channel.toml``
+(§6.3) and ``gravity_model.toml`` (§5.3) — from their output folders (``table.csv``: a row per
+case and draw) and the source's values (``scenarios/campaigns/source8_values.toml``, cited by
+table and figure), and writes one report, ``validation.md`` and ``validation.json``: for every
+table and figure, our value, the source's, their ratio, a trend verdict and an explanation,
+each generated from the numbers (no number is typed into a sentence), and the figure of each
+sweep against the swept value with the source's points beside ours and the spread of the draws
+as a band (``*.png``)::
 
-For every case: the maxima of |δr| and |δv| over the segments the source uses (release to
-the first fix used = "before position corrections", release to the first velocity update =
-"before velocity corrections", 390–3345 s, whole run) and the final errors; then per family
-the source's figure, ours, and whether trend and magnitude agree and, if not, why.
-Writes ``validation.md`` and ``validation.json`` in ``--out`` (default
-``results/validation``). A window (``--stop-time``) is honoured: a segment the window
-does not reach is reported as such and its agreement left open (None).
+    python -m insfmu.validation_report [--campaigns DIR] [--out DIR]
+
+(``--campaigns`` default ``results/campaigns``, ``--out`` default ``results/validation``; the
+reports kept are in ``docs/validation/``). A campaign whose folder is missing is left out.
+
+"Ours" is the median of a case's draws, its band the smallest and largest draw. Two
+magnitudes agree within ``factor`` of the values file; a change from the default case is
+significant above ``significant_ratio`` (either way) and negligible within it.
+
+Three explanations need a computation of their own, each independent of the navigation code
+(the truth profile of :mod:`trajectory_fmu.aldebaran` and the gravity of :mod:`insfmu.earth`):
+
+* :func:`zonal_velocity_error`: J2 instead of J4 in the algorithm, −∫ (g_J4 − g_J2)(r(t)) dt
+  along the truth, the J3 and J4 terms apart, in the RSW frame at the end;
+* :func:`altitude_error_growth`: an initial position error propagated by the gravity gradient
+  along the truth, δr̈ = ∂g/∂r (r(t)) δr, beside the source's Eq. 63 δh0 cosh(√(2g/r) t);
+* :func:`accelerometer_floor`: the largest position error the Quasar 3000's accelerometer
+  terms give before the first fix, s ∫₀ᵀ (T − t) ‖f(t)‖ dt + √3 b T²/2 (scale-factor
+  uncertainty s, bias uncertainty b per axis).
+
+Public: :func:`build`, :func:`markdown`, :func:`write`, :func:`load_values`, :func:`read_table`,
+:func:`agrees`, :func:`same_trend`, :func:`grows`, :func:`change`, :class:`Finding`,
+:func:`zonal_velocity_error`, :func:`altitude_error_growth`, :func:`accelerometer_floor`.
 """
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import csv
 import json
-import shutil
-import subprocess
+import math
 import sys
-import time as wallclock
-from fractions import Fraction
+import tomllib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from insfmu.cosim import ssp
 from insfmu.cosim.atomic import atomic_write
-from insfmu.cosim.batch import run_lanes, run_seeds
-from insfmu.cosim.interrupts import leave
-from insfmu.cosim.outfolder import OutputFolder, check_outcome
-from insfmu.cosim.scenario import Scenario
-from insfmu.study.campaign import FigureReducer
 
-ROOT = Path(__file__).resolve().parents[2]
-CASES = ROOT / "scenarios" / "validation"
-
-#: DESIGN §8, the source's figures
-SOURCE = {
-    "table11": {0.0: (0.5, 0.6), 0.5: (23.5, 1.2), 1.0: (52.0, 2.0), 1.5: (78.0, 2.7), 2.0: (105.0, 2.9)},
-    # attitude error [rad] → (pos before position corr., pos before velocity corr., pos 390–3345 s [m],
-    #                         vel before velocity corr., vel 390–3345 s [m/s])
-    "table12_13": {0.0: (0.52, 1.21, 1e-3, 0.6, 4.8e-3), 0.005: (69.7, 84.4, 6.3e-3, 42.1, 5.7e-3),
-                   0.01: (139.8, 168.3, 1.2e-2, 84.3, 9.5e-3), 0.05: (684.0, 830.6, 6e-2, 415.4, 4.6e-2),
-                   0.1: (1442.0, 1717.0, 0.12, 858.7, 9.2e-2)},
-    "j2_vs_j4_dv_145s": 1.5e-3,
-}
+ROOT = Path(__file__).resolve().parent.parent.parent
+VALUES = ROOT / "scenarios" / "campaigns" / "source8_values.toml"
 BEFORE_FIX, BEFORE_VU, CRUISE, WHOLE = ("release to first fix", "release to first velocity update",
                                         "390–3345 s", "whole run")
-FACTOR = 2.0  # magnitudes "agree" within this factor
-GNSS_NOTE = ("our GNSS has 1 m white + 2 m Gauss-Markov (600 s) position errors and 0.05 m/s white + "
-             "0.02 m/s Gauss-Markov velocity errors, while the source's fixes were near-perfect "
-             "(its 390–3345 s errors are mm-level): after the first fix our errors sit on the GNSS "
-             "error floor, not on the INS error")
+UG = 1e-6 * 9.80665            # m/s² per µg (the datasheets' g0)
+DEG_H = math.pi / 180 / 3600   # rad/s per °/h
 
 
-def load_cases(folder: Path = CASES) -> dict[str, dict]:
-    """``cases.json`` written by ``scenarios/validation/generate.py``."""
-    return json.loads((Path(folder) / "cases.json").read_text())
-
-
-def select(names: list[str] | None, table: dict[str, dict]) -> list[str]:
-    """Case names from names or family names (None → every case), in the table's order."""
-    if not names:
-        return list(table)
-    wanted = set()
-    for name in names:
-        hits = [c for c, d in table.items() if c == name or d["family"] == name]
-        if not hits:
-            families = sorted({d["family"] for d in table.values()})
-            raise ValueError(f"unknown case or family {name!r}; families: {', '.join(families)}")
-        wanted.update(hits)
-    return [c for c in table if c in wanted]
-
-
-def prepare(name: str, stop_time: float | None = None, fmus: Path | None = None,
-            overrides: dict | None = None, seed: int | None = None, folder: Path = CASES) -> Scenario:
-    """The case's scenario, optionally cut to ``stop_time`` (at most its own stop time), with FMUs from ``fmus``, extra
-    parameter ``overrides`` ({component: {parameter: value}}) and another run ``seed``."""
-    scenario = ssp.load(Path(folder) / name)
-    if overrides:
-        scenario = scenario.with_parameters(overrides)
-    if fmus is not None:
-        scenario = dataclasses.replace(scenario, components=tuple(
-            dataclasses.replace(c, source=Path(fmus).resolve() / c.source.name) for c in scenario.components))
-    if stop_time is not None:  # a window, never past the case's own end (a replay's data)
-        scenario = dataclasses.replace(scenario, stop_time=min(Fraction(str(stop_time)), scenario.stop_time))
-    if seed is not None:
-        scenario = dataclasses.replace(scenario, seed=seed)
-    return scenario
-
-
-class _ErrorsAt:
-    """δr_i and δv_i of every lane at the recorded row nearest ``time`` (the J2-vs-J4
-    check at 145 s; the end of the run, to compare cases as vectors)."""
-
-    def __init__(self, time: float):
-        self.time, self.best, self.position, self.velocity = time, np.inf, None, None
-
-    def record(self, row: int, time: float, lanes) -> None:
-        if abs(time - self.time) <= self.best:
-            self.best = abs(time - self.time)
-            self.position = lanes.output("Strapdown", "r_i") - lanes.output("Trajectory", "r_i")
-            self.velocity = lanes.output("Strapdown", "v_i") - lanes.output("Trajectory", "v_i")
-
-
-def run_case(name: str, draws: int = 1, progress=None, **kwargs) -> dict:
-    """Run one case's ``draws`` draws (run seeds seed, seed+1, …) as one batch; the figures
-    of each draw (segment maxima and final errors, as ``insfmu report`` computes them) and,
-    over the draws, the largest of each segment maximum."""
-    base = prepare(name, **kwargs)
-    started = wallclock.perf_counter()
-    stop = float(base.stop_time)
-    reducer = FigureReducer(draws, float(base.start_time), stop)
-    at_145, at_end = _ErrorsAt(145.0), _ErrorsAt(stop)
-    run_lanes(base, run_seeds(base.seed, draws), [reducer, at_145, at_end])
-    wall = wallclock.perf_counter() - started
-    runs = []
-    for k in range(draws):
-        figures = reducer.figures(k, None)
-        runs.append({"segments": figures["segments"],
-                     "final": {"time": stop, **figures["final"], "position_i": at_end.position[k].tolist(),
-                               "velocity_i": at_end.velocity[k].tolist()},
-                     "wall_time": wall / draws})
-        if stop >= 145.0:
-            runs[-1]["v_error_i_145s"] = at_145.velocity[k].tolist()
-    if progress:
-        progress(f"{name}: {draws} draw(s) in {wall:.1f} s, final ‖δr‖ {runs[0]['final']['position']:.3g} m")
-    worst = {seg: {key: max(r["segments"][seg][key] for r in runs) for key in runs[0]["segments"][seg]}
-             for seg in runs[0]["segments"] if all(seg in r["segments"] for r in runs)}
-    return {"stop_time": stop, "seeds": [base.seed + k for k in range(draws)],
-            "draws": runs, "segments": worst, "final": runs[0]["final"],
-            **({"v_error_i_145s": runs[0]["v_error_i_145s"]} if "v_error_i_145s" in runs[0] else {})}
-
-
-# -- comparisons -------------------------------------------------------------------------
-def _seg(result: dict, segment: str, key: str) -> float | None:
-    found = result["segments"].get(segment)
-    return None if found is None else found[key]
-
-
-def _magnitude(ours: float | None, theirs: float) -> bool | None:
-    if ours is None or theirs <= 0 or ours <= 0:
+# -- verdicts: generated from numbers ---------------------------------------------------------
+def agrees(ours: float | None, theirs: float | None, factor: float) -> bool | None:
+    """Whether ``ours`` is within ``factor`` of ``theirs`` (None: either missing or not positive)."""
+    if ours is None or theirs is None or not (ours > 0 and theirs > 0):
         return None
-    return 1.0 / FACTOR <= ours / theirs <= FACTOR
+    return bool(1 / factor <= ours / theirs <= factor)
 
 
-def _increasing(values: list[float | None]) -> bool | None:
+def same_trend(ours: list[float], theirs: list[float]) -> bool | None:
+    """Whether each step of ``ours`` goes the way the same step of ``theirs`` goes (up or down)."""
+    pairs = [(a, b) for a, b in zip(ours, theirs) if a is not None and b is not None]
+    if len(pairs) < 2:
+        return None
+    return all(np.sign(o1 - o0) == np.sign(t1 - t0) for (o0, t0), (o1, t1) in zip(pairs, pairs[1:]))
+
+
+def grows(values: list[float]) -> bool | None:
+    """Whether ``values`` increase at every step (None: fewer than two)."""
     known = [v for v in values if v is not None]
     if len(known) < 2:
         return None
     return all(b > a for a, b in zip(known, known[1:]))
 
 
-def _finding(name, source, ours, trend, magnitude, why, rows=None) -> dict:
-    return {"name": name, "source": source, "ours": ours, "trend_agrees": trend,
-            "magnitude_agrees": magnitude, "why": why, "rows": rows or []}
+def change(ratio: float, significant: float) -> str:
+    """"raises" / "lowers" a figure by more than ``significant`` times, else "negligible"."""
+    if ratio > significant:
+        return "raises"
+    if ratio < 1 / significant:
+        return "lowers"
+    return "negligible"
 
 
-def _family(results: dict, table: dict, family: str) -> list[tuple[str, dict, dict]]:
-    return [(n, table[n], results[n]) for n in table if n in results and table[n]["family"] == family]
+def _ratio_text(ours: float, reference: float) -> str:
+    return f"{ours / reference:.3g}×" if reference else "—"
 
 
-def fit_rates(results: dict, table: dict) -> dict | None:
-    """E(f) = a/f^b over the ideal-rate cases run (final |δr| and |δv|)."""
-    rows = _family(results, table, "ideal_rate")
-    if len(rows) < 2:
+# -- data -----------------------------------------------------------------------------------
+#: the source's tables: their columns, one value per row
+TABLE_COLUMNS = {"table11": ("initial_velocity_error_m_s", "position_m", "velocity_m_s"),
+                 "table12": ("initial_attitude_error_rad", "before_position_corrections_m",
+                             "before_velocity_corrections_m", "from_390_to_3345_s_m"),
+                 "table13": ("initial_attitude_error_rad", "before_velocity_corrections_m_s", "from_390_to_3345_s_m_s")}
+
+
+def load_values(path: Path = VALUES) -> dict:
+    """The source's values (TOML); each table of :data:`TABLE_COLUMNS` with its columns, of one length."""
+    values = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    for name, columns in TABLE_COLUMNS.items():
+        lengths = {c: len(values.get(name, {}).get(c, [])) for c in columns}
+        if len(set(lengths.values())) != 1 or not lengths[columns[0]]:
+            raise ValueError(f"{path}: [{name}]: give the columns {list(columns)}, one value per row each "
+                             f"(lengths {lengths})")
+    return values
+
+
+def _number(text: str):
+    if text in ("", None):
         return None
-    from nav_fmu.study import fit_power_law
-    f = np.array([c["value"] for _, c, _ in rows], float)
-    fit = {"f_hz": f.tolist(), "stop_time": rows[0][2]["final"]["time"]}
-    for key in ("position", "velocity"):
-        e = np.array([r["final"][key] for _, _, r in rows])
-        fit[key] = {"E": e.tolist()}
-        if np.all(e > 0):
-            a, b, r2 = fit_power_law(f, e)
-            fit[key].update(a=a, b=b, r2=r2)
-    return fit
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
-def compare(results: dict, table: dict, window: float | None) -> list[dict]:
-    """The findings of DESIGN §8 with ours beside them."""
-    short = window is not None and window < 3345.0
-    window_note = (f"the run stopped at {window:g} s, not at the end of the mission (3390 s): segments "
-                   "after it are missing and maxima are those of the window") if short else ""
-    found = []
+@dataclass
+class Table:
+    """A campaign's table: rows per case and draw, numbers parsed."""
 
-    fit = fit_rates(results, table)
-    if fit is not None:
-        pos = fit["position"]
-        rows = [{"f_hz": f, "final_position_m": p, "final_velocity_m_s": v}
-                for f, p, v in zip(fit["f_hz"], pos["E"], fit["velocity"]["E"])]
-        b = pos.get("b")
-        e = dict(zip(fit["f_hz"], pos["E"]))
-        trend = None if b is None else b > 0
-        knee = None
-        if all(f in e for f in (100.0, 200.0, 400.0)):
-            knee = (e[100.0] - e[200.0]) > (e[200.0] - e[400.0]) > 0
-        ours = ("no fit (an error is zero)" if b is None else
-                f"E_r = {pos['a']:.3g}/f^{b:.3g} m (r² {pos['r2']:.3f}) at t = {fit['stop_time']:g} s"
-                + (f"; E_v = {fit['velocity']['a']:.3g}/f^{fit['velocity']['b']:.3g} m/s"
-                   if "b" in fit["velocity"] else ""))
-        why = ("DESIGN §8 gives the form of the law, not a and b, so the magnitude cannot be compared "
-               "(any power law with b > 0 also gains less in absolute terms from 200 to 400 Hz than from "
-               "100 to 200 Hz, so that check is weak). "
-               "Ideal sensors and free navigation with J4 in the algorithm: what is left is the "
-               "algorithm's discretisation error, which falls with the rate (b > 0 agrees).")
-        if knee is not None:
-            why += (" 200 Hz as the good rate: the gain 100→200 Hz is "
-                    + ("larger" if knee else "not larger") + " than 200→400 Hz"
-                    + (" (agrees)." if knee else " (disagrees)."))
-        if window_note:
-            why += " " + window_note + "; the source's E is the final error of the whole mission."
-        found.append(_finding("ideal sensors: E(f) = a/f^b", "E(f) = a/f^b; 200 Hz is a good rate "
-                              "(lower degrades, higher barely helps)", ours,
-                              trend if knee is None else (trend and knee), None, why, rows))
+    rows: list[dict]
 
-    rows = []
-    family = _family(results, table, "attitude_function")
-    base = next((r for _, case, r in family if case["value"]["law"] == "none"), None)
-    for name, case, r in family:
-        law = case["value"]
-        added = None  # the error the law adds: ‖δr(case) − δr(reference)‖ at the end, as vectors
-        if base is not None and "position_i" in r["final"] and "position_i" in base["final"]:
-            added = float(np.linalg.norm(np.subtract(r["final"]["position_i"], base["final"]["position_i"])))
-        rows.append({"case": name, "law": law["law"], "axis": law.get("axis"),
-                     "window_s": None if law["law"] == "none" else f"{law['start']:g}–{law['end']:g}",
-                     "final_position_m": r["final"]["position"], "final_velocity_m_s": r["final"]["velocity"],
-                     "added_position_m": added,
-                     "max_velocity_m_s": _seg(r, WHOLE, "velocity"), "max_position_m": _seg(r, WHOLE, "position")})
-    if rows:
-        end = min(results[x["case"]]["final"]["time"] for x in rows)
-        law_of = {x["case"]: table[x["case"]]["value"] for x in rows}
-        laws = [x for x in rows if x["law"] != "none" and x["added_position_m"] is not None]
-        early = [x for x in laws if law_of[x["case"]]["start"] < 100.0]  # stage 1
-        orthogonal = [x["added_position_m"] for x in early if x["axis"] in (2, 3)]
-        along = [x["added_position_m"] for x in early if x["axis"] == 1]
-        late = [x for x in laws if x not in early and x["axis"] in (2, 3)]
-        late_reached = [x for x in late if law_of[x["case"]]["end"] <= end]
-        checks = []
-        if orthogonal and along:
-            checks.append(min(orthogonal) > max(along))
-        if orthogonal and late_reached:
-            checks.append(min(orthogonal) > max(x["added_position_m"] for x in late_reached))
-        trend = all(checks) if checks else None
-        ours = "; ".join(f"{x['case'].removeprefix('attitude_function_')}: adds {_fmt(x['added_position_m'])} m "
-                         f"(final ‖δr‖ {x['final_position_m']:.4g} m)" for x in rows if x["law"] != "none")
-        why = (f"Ours at t = {end:g} s: the error each law adds, ‖δr(case) − δr(reference)‖ as vectors. The source "
-               "(§7.1.2, 200 Hz, ideal sensors, other turn-rate equations) gives no number. Our cases add a 0.05 "
-               "rad/s, 10 s sine (Hann window) about body y or z (orthogonal to body x, the velocity and, nearly, the "
-               "thrust) or about x early (0–60 s, stage 1), or about y late (285–345 s, stage 3); 'trend agrees' "
-               "needs both orthogonal-early laws to add more than the along-x one and than the late one (when the "
-               "run reaches its end). With ideal sensors the law adds the residual of the rotation and sculling "
-               "compensation, which grows with ω × f and ω²; about x it is not zero because the profile's f_b is "
-               "17–36° off body x in stage 1. The final norms themselves hardly move (the reference's own algorithm "
-               "error, mostly the step at the stage-1 ignition and at the 55 s shock, is 50–100 times larger and "
-               "adds as a vector), which is why the comparison is made on the added error.")
-        if late and not late_reached:
-            why += (f" The late law ({late[0]['window_s']} s) lies beyond the run's end: left out of the trend.")
-        if window_note:
-            why += " " + window_note + "."
-        found.append(_finding("sensitivity to attitude functions",
-                              "high turn rates orthogonal to the acceleration early on give more final error than "
-                              "along it or later (early errors grow quadratically with time); no figure", ours,
-                              trend, None, why, rows))
+    def family(self, label: str) -> dict[float, list[dict]]:
+        """The draws of each case of the sweep ``label``, by swept value (the case names
+        ``label=value``), in the table's order."""
+        found: dict = {}
+        for row in self.rows:
+            name, _, value = row["case"].rpartition("=")
+            if name == label:
+                found.setdefault(_number(value), []).append(row)
+        return found
 
-    j4 = results.get("ideal_rate_200hz")
-    j2 = results.get("gravity_j2_200hz")
-    if j4 is not None and j2 is not None:
-        if "v_error_i_145s" in j4 and "v_error_i_145s" in j2:
-            d = float(np.linalg.norm(np.subtract(j2["v_error_i_145s"], j4["v_error_i_145s"])))
-            agrees = _magnitude(d, SOURCE["j2_vs_j4_dv_145s"])
-            found.append(_finding("J2 instead of J4 in the algorithm", "1.5 mm/s at t = 145 s",
-                                  f"{d * 1e3:.3g} mm/s at t = 145 s", None, agrees,
-                                  "free navigation with ideal sensors at 200 Hz, J2 vs J4 gravity in the "
-                                  "algorithm; our truth has the zonal terms J2, J3 and J4"
-                                  + ("." if agrees else
-                                     ": same order (mm/s) but not within the factor; what the J2 algorithm "
-                                     "misses is the J3 and J4 acceleration along this trajectory, and how "
-                                     "much of it the source's truth had (J3 or not) is not known to us."),
-                                  [{"dv_145s_m_s": d}]))
-        else:
-            found.append(_finding("J2 instead of J4 in the algorithm", "1.5 mm/s at t = 145 s",
-                                  "not measured", None, None, window_note or "t = 145 s not reached"))
+    def base(self) -> list[dict]:
+        return [row for row in self.rows if row["case"] == "base"]
 
-    rows = []
-    for name, case, r in _family(results, table, "initial_velocity_error"):
-        src = SOURCE["table11"].get(case["value"])
-        p, v = _seg(r, WHOLE, "position"), _seg(r, WHOLE, "velocity")
-        if BEFORE_FIX not in r["segments"]:  # the window ends before the first fix: maxima not reached
-            src_cmp = None
-        else:
-            src_cmp = src
-        rows.append({"case": name, "dv0_m_s": case["value"], "source_position_m": src and src[0],
-                     "position_m": p, "source_velocity_m_s": src and src[1], "velocity_m_s": v,
-                     "position_agrees": src_cmp and _magnitude(p, src_cmp[0]),
-                     "velocity_agrees": src_cmp and _magnitude(v, src_cmp[1])})
-    if rows:
-        trend = _increasing([x["position_m"] for x in rows])
-        mags = [x[k] for x in rows if x["dv0_m_s"] > 0  # δv0 = 0: the floors, see why
-                for k in ("position_agrees", "velocity_agrees") if x.get(k) is not None]
-        ratios = [x["position_m"] / x["source_position_m"] for x in rows
-                  if x["dv0_m_s"] > 0 and x["position_m"] and x["source_position_m"]]
-        why = ("an initial velocity error integrates into position until the first fix (35 s, the default "
-               "GNSS outage): our position maxima are reached there, ≈ δv0 × 33 s")
-        if ratios:
-            why += (f", {min(ratios):.2f}–{max(ratios):.2f} of the source's, whose ≈ δv0 × 47–52 s suggests its "
-                    "first position correction came later than ours (or a velocity-error direction other than "
-                    "our ECI x)")
-        why += (". 'magnitude agrees' sums up the rows δv0 > 0. At δv0 = 0 our maxima are the floor of the Quasar 3000 ISA and of our GNSS (the maximum "
-                "velocity error is reached after the first fix, while position-only updates absorb GNSS "
-                "noise), the source's 0.5 m / 0.6 m/s its own floor; above it the velocity maxima are "
-                "δv0 plus that floor. " + GNSS_NOTE + ".")
-        if window_note:
-            why += " " + window_note + "."
-        found.append(_finding("table 11: initial velocity error", "max ‖δr‖ 0.5→105 m, max ‖δv‖ 0.6→2.9 m/s "
-                              "for δv0 0→2 m/s", "see rows", trend,
-                              all(mags) if mags else None, why, rows))
-
-    rows = []
-    for name, case, r in _family(results, table, "initial_attitude_error"):
-        src = SOURCE["table12_13"].get(case["value"])
-        ours = [_seg(r, BEFORE_FIX, "position"), _seg(r, BEFORE_VU, "position"), _seg(r, CRUISE, "position"),
-                _seg(r, BEFORE_VU, "velocity"), _seg(r, CRUISE, "velocity")]
-        keys = ("pos_before_fix_m", "pos_before_vu_m", "pos_390_3345_m", "vel_before_vu_m_s", "vel_390_3345_m_s")
-        row = {"case": name, "attitude_error_rad": case["value"]}
-        for k, key in enumerate(keys):
-            row[key] = ours[k]
-            row[f"source_{key}"] = src and src[k]
-            row[f"{key}_agrees"] = src and _magnitude(ours[k], src[k])
-        rows.append(row)
-    if rows:
-        trend = _increasing([x["pos_before_fix_m"] for x in rows])
-        early = [x[f"{k}_agrees"] for x in rows if x["attitude_error_rad"] > 0  # 0: the floors, see why
-                 for k in ("pos_before_fix_m", "pos_before_vu_m", "vel_before_vu_m_s")
-                 if x.get(f"{k}_agrees") is not None]
-        why = ("the attitude is never corrected, so the error tilts the thrust into the navigation frame: "
-               "before the fixes it grows with the attitude error (the trend). 'magnitude agrees' sums up the "
-               "columns before the velocity corrections for the non-zero errors; the zero row is the floor "
-               "of our Quasar 3000 ISA and GNSS (ours 3 m before the first fix, the source's 0.52 m). "
-               "Our maximum before the velocity corrections is the one before the first fix (the position "
-               "updates then pull it down), the source's kept growing after it. Columns 390–3345 s cannot "
-               "agree: " + GNSS_NOTE + "; our per-axis convention (the value about each body axis) may also "
-               "differ from the source's.")
-        if window_note:
-            why += " " + window_note + "."
-        found.append(_finding("tables 12/13: initial attitude error",
-                              "max ‖δr‖ before position corrections 0.52→1442 m, before velocity corrections "
-                              "1.21→1717 m; max ‖δv‖ before velocity corrections 0.6→858.7 m/s",
-                              "see rows", trend, all(early) if early else None, why, rows))
-        cruise = [x["pos_390_3345_m"] for x in rows]
-        late = [x[f"{k}_agrees"] for x in rows for k in ("pos_390_3345_m", "vel_390_3345_m_s")
-                if x.get(f"{k}_agrees") is not None]
-        found.append(_finding("tables 12/13, 390–3345 s columns", "max ‖δr‖ 1e-3→0.12 m, max ‖δv‖ "
-                              "4.8e-3→9.2e-2 m/s, growing with the attitude error",
-                              "not reached" if all(v is None for v in cruise) else
-                              f"max ‖δr‖ {min(v for v in cruise if v is not None):.3g}–"
-                              f"{max(v for v in cruise if v is not None):.3g} m",
-                              _increasing(cruise), all(late) if late else None,
-                              GNSS_NOTE + "; our 390–3345 s errors are those of the GNSS, the same for "
-                              "every attitude error." + (" " + window_note + "." if window_note else ""),
-                              [{k: x[k] for k in ("case", "attitude_error_rad", "pos_390_3345_m",
-                                                  "source_pos_390_3345_m", "vel_390_3345_m_s",
-                                                  "source_vel_390_3345_m_s")} for x in rows]))
-
-    rows = []
-    for name, case, r in _family(results, table, "calibration"):
-        rows.append({"case": name, "sensor": case["value"]["sensor"], "ppm": case["value"]["ppm"],
-                     "position_m": _seg(r, WHOLE, "position"), "velocity_m_s": _seg(r, WHOLE, "velocity"),
-                     "attitude_rad": max(_seg(r, WHOLE, a) for a in ("roll", "pitch", "yaw"))})
-    if rows:
-        by = {(x["sensor"], x["ppm"]): x for x in rows}
-        trend = None
-        ours = "see rows"
-        if ("gyro", 10000.0) in by and ("accel", 10000.0) in by:
-            g, a = by[("gyro", 10000.0)], by[("accel", 10000.0)]
-            trend = g["attitude_rad"] > a["attitude_rad"]
-            ours = (f"1 % scale-factor uncertainty, worst of the draws: attitude error gyro {g['attitude_rad']:.3g} "
-                    f"rad, accelerometer {a['attitude_rad']:.3g} rad; max ‖δr‖ gyro {g['position_m']:.3g} m, "
-                    f"accelerometer {a['position_m']:.3g} m")
-        why = ("the source: accelerometer parameters matter less than gyro parameters because the attitude is "
-               "never corrected while position and velocity are, by the GNSS; the trend is therefore judged on "
-               "the attitude error, which the gyro scale factor drives (the spin and turn at the end of the "
-               "mission turn it into an angle error). On the position the order is the other way round: a 1 % "
-               "accelerometer scale factor on several g of thrust dominates before the first fix, after which "
-               "the GNSS holds both near its noise. The draws are uniform inside the uncertainty (one per seed: "
-               "--draws N).")
-        if window_note:
-            why += " " + window_note + "."
-        found.append(_finding("calibration: gyro vs accelerometer scale factor (1 % and 10 ppm)",
-                              "accelerometer parameters matter less than gyro parameters", ours, trend, None,
-                              why, rows))
-
-    for family, label, unit in (("temperature_error", "temperature error", "degC"),
-                                ("random_walk", "gyro random error", "deg/h"),
-                                ("hybridisation", "hybridisation variants", ""),
-                                ("gnss_interval", "GNSS fix interval", "s")):
-        rows = [{"case": n, "value": c["value"], "claim": c["claim"],
-                 **{f"{key}_{seg}": _seg(r, seg, key) for seg in (BEFORE_FIX, BEFORE_VU, CRUISE, WHOLE)
-                    for key in ("position", "velocity")},
-                 "attitude_rad": max(_seg(r, WHOLE, a) for a in ("roll", "pitch", "yaw"))}
-                for n, c, r in _family(results, table, family)]
-        if not rows:
-            continue
-        if family == "gnss_interval":
-            segment = CRUISE if all(x[f"position_{CRUISE}"] is not None for x in rows) else WHOLE
-            cruise = [x[f"position_{segment}"] for x in rows]
-            trend = _increasing(cruise)
-            if trend is not None and len(rows) == 3:
-                # 0.5 and 0.33 Hz alike, clearly worse than 1 Hz
-                trend = (cruise[1] > 1.5 * cruise[0] and cruise[2] > 1.5 * cruise[0]
-                         and abs(cruise[2] - cruise[1]) < abs(cruise[1] - cruise[0]))
-            why = (f"fix interval 1, 2, 3 s; compared on the maxima over {segment} (390–3345 s when the run "
-                   "reaches it); agreement needs 2 s and 3 s both > 1.5 × the 1 s figure and closer to each "
-                   "other than to it. " + GNSS_NOTE + ": with noisy fixes the error between fixes is the "
-                   "GNSS noise more than the INS drift, which weakens the rate's effect.")
-            if window_note:
-                why += " " + window_note + "."
-            found.append(_finding("GNSS rate", "0.5 and 0.33 Hz are alike and clearly worse than 1 Hz",
-                                  "see rows", trend, None, why, rows))
-            continue
-        trend = None
-        if family in ("temperature_error", "random_walk"):
-            trend = _increasing([x["attitude_rad"] for x in rows])
-        found.append(_finding(label, "no figure in DESIGN §8 (the source ran the test; §8 gives no result)",
-                              "see rows", None, None,
-                              ("ours only, nothing to compare with"
-                               + ("" if trend is None else f"; our attitude error {'grows' if trend else 'does not grow'}"
-                                  f" with the {label}") + ("; " + window_note if window_note else "") + "."), rows))
-
-    for name, case, r in _family(results, table, "replay"):
-        rows = [{"case": name, "segment": seg, "start_s": m["start"], "end_s": m["end"], "position_m": m["position"],
-                 "velocity_m_s": m["velocity"], "attitude_rad": max(m[a] for a in ("roll", "pitch", "yaw"))}
-                for seg, m in r["segments"].items()]
-        whole = r["segments"].get(WHOLE, {})
-        end = r["final"]["time"]
-        bounds = case.get("spline_error_bounds", {})
-        why = ("DESIGN §4/§8 give no figure: the source only says that it validated the INS on 10 Hz recorded "
-               "flight data of a high-inclination (i ≈ 79°), low-eccentricity orbit, replayed with cubic "
-               "splines. Ours replays a recorded orbit of our own making (scenarios/validation/generate.py: "
-               "i = 79°, e = 0.01, perigee 600 km, J2..J4, solve_ivp DOP853 — independent of the chain) "
-               "through the whole chain: the Trajectory's velocity is the cubic spline of the CSV's, its "
-               "position the spline's integral, its acceleration (hence the specific force the ISA measures, "
-               "≈ 0 in orbit) the spline's derivative, its attitude the velocity frame. With ideal sensors and free "
-               "navigation with J4 in the algorithm nothing else enters, so the errors are the INS "
-               "algorithm's own on replayed truth: a spline or time-tag fault, or a gravity model that "
-               "differs from the recording's, would show far above them.")
-        if bounds:
-            why += (f" The splines' truncation bound (trajectory_fmu/replay.py, h = {bounds['h_s']:g} s) is "
-                    f"{bounds['position_m']:.1g} m, {bounds['velocity_m_s']:.1g} m/s and "
-                    f"{bounds['acceleration_m_s2']:.1g} m/s² in the acceleration; the CSV's rounding "
-                    f"(±{bounds['rounding_position_m']:g} m, ±{bounds['rounding_velocity_m_s']:g} m/s) "
-                    "dominates it")
-            if whole:
-                ratio_r = whole["position"] / (3 ** 0.5 * bounds["rounding_position_m"])
-                ratio_v = whole["velocity"] / (3 ** 0.5 * bounds["rounding_velocity_m_s"])
-                why += (f"; our max ‖δr‖, ‖δv‖ are {ratio_r:.3g} and {ratio_v:.3g} times the rounding's norm"
-                        + ("" if min(ratio_r, ratio_v) > 3 else " (in a short window the INS errors have not "
-                           "grown above it yet)"))
-            why += "."
-        why += (" The INS errors grow with the algorithm's second-order (trapezoidal) integration of gravity and "
-                "velocity, ∝ 1/f² (at 60 s: 4.4e-6, 1.1e-6, 3.2e-7 m at 100, 200, 400 Hz). The default GNSS "
-                "outage and velocity-update epochs do not act (free navigation).")
-        if case.get("stop_time") is not None and end < case["stop_time"]:
-            why += f" The run stopped at {end:g} s, not at the end of the recording ({case['stop_time']:g} s)."
-        found.append(_finding("replay of a recorded orbit (i ≈ 79°)",
-                              "validated on 10 Hz recorded flight data of an i ≈ 79°, low-eccentricity orbit "
-                              "(cubic splines); no figure in DESIGN §8",
-                              (f"max ‖δr‖ {whole['position']:.3g} m, max ‖δv‖ {whole['velocity']:.3g} m/s over "
-                               f"0–{end:g} s" if whole else "not run"),
-                              None, None, why, rows))
-    return found
+    def with_base(self, label: str, base_value: float) -> dict[float, list[dict]]:
+        """The sweep ``label`` with the base case at ``base_value``, sorted by value."""
+        return dict(sorted({base_value: self.base(), **self.family(label)}.items()))
 
 
-# -- report ------------------------------------------------------------------------------
+def read_table(folder: Path) -> Table:
+    """``folder/table.csv`` of :func:`insfmu.campaign_cluster.write_table`."""
+    path = Path(folder) / "table.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no campaign table; run insfmu campaign on its file first")
+    with open(path, newline="") as stream:
+        rows = [{k: (v if k == "case" else _number(v)) for k, v in row.items()} for row in csv.DictReader(stream)]
+    failed = [row["case"] for row in rows if row.get("error")]
+    if failed:
+        raise ValueError(f"{path}: the case {failed[0]!r} failed ({rows[0].get('error')}); rerun the campaign")
+    return Table(rows)
+
+
+def spread(draws: list[dict], key: str) -> tuple[float, float, float]:
+    """(median, smallest, largest) of ``key`` over a case's draws."""
+    values = np.array([row[key] for row in draws], float)
+    return float(np.median(values)), float(values.min()), float(values.max())
+
+
+# -- findings -------------------------------------------------------------------------------
+@dataclass
+class Series:
+    """One curve of a sweep's plot: ours (median, band) or the source's points."""
+
+    label: str
+    x: list[float]
+    y: list[float]
+    low: list[float] | None = None
+    high: list[float] | None = None
+
+
+@dataclass
+class Finding:
+    name: str
+    cite: str
+    source: str                          #: the source's result, its numbers or its words
+    rows: list[dict]
+    trend: bool | None                   #: our trend is the source's
+    magnitude: bool | None               #: our magnitudes within the factor (None: no numbers)
+    explanation: str
+    plots: list[dict] = field(default_factory=list)   #: {"file", "x", "y", "series": [Series], "log_x"}
+
+
 def _fmt(value) -> str:
     if value is None:
         return "—"
@@ -485,123 +199,706 @@ def _fmt(value) -> str:
         return "yes" if value else "no"
     if isinstance(value, float):
         return f"{value:.4g}"
-    if isinstance(value, dict):
-        return ", ".join(f"{k}={_fmt(v)}" for k, v in value.items())
     return str(value)
 
 
-def markdown(report: dict) -> str:
-    lines = ["# Validation against the source (DESIGN §8)", "",
-             f"Cases run: {len(report['cases'])}; window: "
-             + ("whole mission" if report["stop_time"] is None else f"0–{report['stop_time']:g} s")
-             + f"; draws per case: {report['draws']}; extra parameters: {_fmt(report['overrides']) or '—'}.", "",
-             "Magnitudes agree when ours is within a factor "
-             f"{FACTOR:g} of the source's; '—' means not measurable from what was run.", "",
-             "## Findings", "", "| finding | source | ours | trend agrees | magnitude agrees |", "|---|---|---|---|---|"]
-    for f in report["findings"]:
-        lines.append(f"| {f['name']} | {f['source']} | {f['ours']} | {_fmt(f['trend_agrees'])} | "
-                     f"{_fmt(f['magnitude_agrees'])} |")
-    for f in report["findings"]:
-        lines += ["", f"### {f['name']}", "", f"Why: {f['why']}", ""]
-        if f["rows"]:
-            keys = list(f["rows"][0])
+def _sweep_plot(file: str, x: str, y: str, ours: dict, key: str, source: Series | None = None,
+                log_x: bool = False) -> dict:
+    values = list(ours)
+    stats = [spread(ours[v], key) for v in values]
+    series = [Series("ours: median of the draws, band: their range", values, [s[0] for s in stats],
+                     [s[1] for s in stats], [s[2] for s in stats])]
+    return {"file": file, "x": x, "y": y, "series": series + ([source] if source else []), "log_x": log_x}
+
+
+def table11(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.1, Table 11: the initial velocity error on ECI x."""
+    src, factor = values["table11"], values["factor"]
+    ours = table.with_base("8.1.1 initial velocity error", 0.0)
+    rows = []
+    for dv0, p_src, v_src in zip(src["initial_velocity_error_m_s"], src["position_m"], src["velocity_m_s"]):
+        p, v = spread(ours[dv0], f"{BEFORE_FIX}.position")[0], spread(ours[dv0], f"{BEFORE_VU}.velocity")[0]
+        rows.append({"δv0 [m/s]": dv0, "max ‖δr‖ before 1st fix [m]": p, "source [m]": p_src,
+                     "ratio r": p / p_src, "max ‖δv‖ before 1st velocity update [m/s]": v, "source [m/s]": v_src,
+                     "ratio v": v / v_src, "agree": agrees(p, p_src, factor) and agrees(v, v_src, factor)})
+    x = np.array(src["initial_velocity_error_m_s"])
+    ours_slope = np.polyfit(x, [r["max ‖δr‖ before 1st fix [m]"] for r in rows], 1)[0]
+    src_slope = np.polyfit(x, src["position_m"], 1)[0]
+    first_fix = float(np.median([row[f"{BEFORE_FIX}.end"] for row in table.base()]))
+    explanation = (
+        f"The position maxima grow as δv0 × {ours_slope:.3g} s (least squares over the rows), the source's as "
+        f"δv0 × {src_slope:.3g} s: an initial velocity error integrates into position until the first fix, ours at "
+        f"{first_fix:g} s (the 35 s GNSS gap); the source's slope says its first position correction came "
+        f"{src_slope - first_fix:.3g} s later than ours. The velocity maxima are δv0 plus the zero-error floor "
+        f"(ours {rows[0]['max ‖δv‖ before 1st velocity update [m/s]']:.3g} m/s, the source's {rows[0]['source [m/s]']:g}).")
+    trend = same_trend([r["max ‖δr‖ before 1st fix [m]"] for r in rows], src["position_m"])
+    magnitude = all(r["agree"] for r in rows[1:])
+    plots = [_sweep_plot("table11_position.png", "initial velocity error [m/s]", "max ‖δr‖ before the first fix [m]",
+                         ours, f"{BEFORE_FIX}.position", Series("source, Table 11", list(x), src["position_m"])),
+             _sweep_plot("table11_velocity.png", "initial velocity error [m/s]",
+                         "max ‖δv‖ before the first velocity update [m/s]", ours, f"{BEFORE_VU}.velocity",
+                         Series("source, Table 11", list(x), src["velocity_m_s"]))]
+    return Finding("initial velocity error", src["cite"], src["text"], rows, trend, magnitude, explanation, plots)
+
+
+def tables12_13(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.2, Tables 12 and 13: the initial attitude error, the value about each body axis."""
+    t12, t13, factor = values["table12"], values["table13"], values["factor"]
+    ours = table.with_base("8.1.2 initial attitude error", 0.0)
+    columns = [("r before 1st fix [m]", f"{BEFORE_FIX}.position", t12["before_position_corrections_m"]),
+               ("r before 1st velocity update [m]", f"{BEFORE_VU}.position", t12["before_velocity_corrections_m"]),
+               ("r 390–3345 s [m]", f"{CRUISE}.position", t12["from_390_to_3345_s_m"]),
+               ("v before 1st velocity update [m/s]", f"{BEFORE_VU}.velocity", t13["before_velocity_corrections_m_s"]),
+               ("v 390–3345 s [m/s]", f"{CRUISE}.velocity", t13["from_390_to_3345_s_m_s"])]
+    rows = []
+    x = t12["initial_attitude_error_rad"]
+    for k, angle in enumerate(x):
+        row = {"δθ0 per axis [rad]": angle}
+        for name, key, src in columns:
+            mine = spread(ours[angle], key)[0]
+            row[name], row[f"source {name}"], row[f"ratio {name}"] = mine, src[k], mine / src[k]
+        rows.append(row)
+    per_column = []
+    for name, _, src in columns:
+        mine = [r[name] for r in rows]
+        slope_ratio = np.polyfit(x, mine, 1)[0] / np.polyfit(x, src, 1)[0]
+        per_column.append((name, same_trend(mine, src), all(agrees(m, s, factor) for m, s in zip(mine[1:], src[1:])),
+                           slope_ratio))
+    text = "; ".join(f"{name}: trend {_fmt(t)}, within ×{factor:g} {_fmt(m)}, slope ratio {s:.3g}"
+                     for name, t, m, s in per_column)
+    early = [s for name, _, _, s in per_column[:2]]
+    explanation = (
+        f"Per column: {text}. Our error is the value about each of the three body axes, a rotation of "
+        f"√3 = {math.sqrt(3):.3g} times the value; the early columns' slope ratio ({min(early):.3g}–{max(early):.3g}) "
+        f"is {'near' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not near'} √3, so the source's error was "
+        f"{'most likely about one axis (like its Table 11 velocity error on one ECI axis)' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not simply one axis against our three'}. "
+        f"Zero row: ours {rows[0]['r before 1st fix [m]']:.3g} m before the first fix, the source's "
+        f"{rows[0]['source r before 1st fix [m]']:g} m (see the accelerometer floor).")
+    trend = all(t for _, t, _, _ in per_column if t is not None)
+    magnitude = all(m for _, _, m, _ in per_column[:2] + per_column[3:4])
+    plots = [_sweep_plot(f"tables12_13_{k}.png", "initial attitude error per axis [rad]", name, ours, key,
+                         Series("source, Tables 12/13", list(x), src), log_x=False)
+             for k, (name, key, src) in enumerate(columns)]
+    return Finding("initial attitude error", f"{t12['cite']}; {t13['cite']}", t12["text"], rows, trend, magnitude,
+                   explanation, plots)
+
+
+def _relative(table: Table, label: str, base_value: float, keys: list[tuple[str, str]],
+              scale: float = 1.0) -> tuple[dict, list[dict]]:
+    """The sweep with the base at ``base_value`` and rows of each case's medians of
+    ``keys`` [(column, figure)] and their ratio to the base's; values shown × ``scale``."""
+    ours = table.with_base(label, base_value)
+    base = {key: spread(table.base(), key)[0] for _, key in keys}
+    rows = []
+    for value, draws in ours.items():
+        row = {"value": value * scale, "default": value == base_value}
+        for column, key in keys:
+            median, low, high = spread(draws, key)
+            row[column], row[f"{column} draws"] = median, f"{low:.3g}–{high:.3g}"
+            row[f"{column} / default"] = median / base[key]
+        rows.append(row)
+    return ours, rows
+
+
+def _statement(rows: list[dict], column: str, levels: list[float], expected: str, significant: float) -> bool:
+    """Whether every row at ``levels`` changes ``column`` as ``expected`` ("negligible" or
+    "raises") from the default."""
+    chosen = [r for r in rows if any(math.isclose(r["value"], level, rel_tol=1e-9) for level in levels)]
+    return bool(chosen) and all(change(r[f"{column} / default"], significant) == expected for r in chosen)
+
+
+def _joined(values: list[float], unit: str) -> str:
+    return ", ".join(f"{v:.3g}{unit}" for v in values)
+
+
+def _changes(rows: list[dict], column: str, significant: float, unit: str) -> str:
+    return ", ".join(f"{r['value']:.3g} {unit}: {r[f'{column} / default']:.3g}× ({change(r[f'{column} / default'], significant)})"
+                     for r in rows if not r["default"])
+
+
+EARLY = ("max ‖δr‖ before 1st velocity update [m]", f"{BEFORE_VU}.position")
+EARLY_V = ("max ‖δv‖ before 1st velocity update [m/s]", f"{BEFORE_VU}.velocity")
+FIRST_FIX = ("max ‖δr‖ before 1st fix [m]", f"{BEFORE_FIX}.position")
+CRUISE_R = ("max ‖δr‖ 390–3345 s [m]", f"{CRUISE}.position")
+CRUISE_V = ("max ‖δv‖ 390–3345 s [m/s]", f"{CRUISE}.velocity")
+
+
+def initial_position(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.1.3, Figure 81: the initial position error (on ECI x) through the first updates."""
+    src, sig = values["figure81"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.1.3 initial position error", 0.0, [FIRST_FIX, EARLY_V, CRUISE_R])
+    top = rows[-1]
+    lingers = change(top[f"{EARLY_V[0]} / default"], sig) == "raises"
+    removed = all(change(r[f"{CRUISE_R[0]} / default"], sig) == "negligible" for r in rows)
+    explanation = (
+        f"Before the first fix the position error is the initial one ({_joined([r[FIRST_FIX[0]] for r in rows], ' m')} "
+        f"for δr0 = {_joined([r['value'] for r in rows], ' m')}). It does not vanish at the first position update: "
+        f"the gravity computed at the wrong position makes a velocity error, whose maximum before the first velocity "
+        f"update is {_changes(rows, EARLY_V[0], sig, 'm')} the default's (raised at the largest level: "
+        f"{_fmt(lingers)}). From 390 s to 3345 s: {_changes(rows, CRUISE_R[0], sig, 'm')} (back to the default at "
+        f"every level: {_fmt(removed)}). The seed gives the levels only in Figure 81: ours.")
+    return Finding("initial position error", src["cite"], src["text"], rows, lingers and removed, None, explanation,
+                   [_sweep_plot("figure81.png", "initial position error on ECI x [m]", EARLY_V[0], ours, EARLY_V[1],
+                                log_x=True)])
+
+
+def accelerometer_random_walk(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures82_85"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.2.1 accelerometer random walk", 0.0, [EARLY, CRUISE_R], UG)
+    negligible = _statement(rows, CRUISE_R[0], src["negligible_m_s2"], "negligible", sig)
+    significant = _statement(rows, CRUISE_R[0], src["significant_m_s2"], "raises", sig)
+    explanation = (f"Ratio to the default (MRWE 0) of the 390–3345 s maximum: {_changes(rows, CRUISE_R[0], sig, 'm/s²')}; "
+                   f"before the first velocity update: {_changes(rows, EARLY[0], sig, 'm/s²')}. The source: "
+                   f"{src['negligible_m_s2']} m/s² negligible ({_fmt(negligible)} here), {src['significant_m_s2']} "
+                   f"m/s² considerable ({_fmt(significant)} here).")
+    return Finding("accelerometer random walk", src["cite"], src["text"], rows, negligible and significant, None,
+                   explanation, [_sweep_plot("figures82_85.png", "accelerometer MRWE [µg]", CRUISE_R[0], ours,
+                                             CRUISE_R[1], log_x=False)])
+
+
+def gyro_random_walk(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures86_87"], values["significant_ratio"]
+    ours, rows = _relative(table, "8.2.2 gyro random walk", isa["gyro_random_max_deg_h"], [EARLY, CRUISE_R], DEG_H)
+    widths = [spread(draws, EARLY[1])[2] - spread(draws, EARLY[1])[1] for draws in ours.values()]
+    accel = _relative(table, "8.2.1 accelerometer random walk", 0.0, [EARLY, CRUISE_R], UG)[1]
+    top_gyro, top_accel = rows[-1], accel[-1]
+    early_more = top_gyro[f"{EARLY[0]} / default"] > top_accel[f"{EARLY[0]} / default"]
+    cruise_less = top_gyro[f"{CRUISE_R[0]} / default"] < top_accel[f"{CRUISE_R[0]} / default"]
+    explanation = (
+        f"Spread of the draws before the first velocity update (largest − smallest): "
+        f"{_joined(widths, ' m')} for MRWE {_joined([r['value'] for r in rows], '')} rad/s "
+        f"({'grows' if grows(widths) else 'does not grow at every step'} with the MRWE, the source: it grows). "
+        f"At the largest levels (gyro {top_gyro['value']:.3g} rad/s, accelerometer {top_accel['value']:.3g} m/s²) the "
+        f"early maximum rises {top_gyro[f'{EARLY[0]} / default']:.3g}× against {top_accel[f'{EARLY[0]} / default']:.3g}× "
+        f"(gyro more: {_fmt(early_more)}), the 390–3345 s one {top_gyro[f'{CRUISE_R[0]} / default']:.3g}× against "
+        f"{top_accel[f'{CRUISE_R[0]} / default']:.3g}× (accelerometer more: {_fmt(cruise_less)}).")
+    return Finding("gyro random walk", src["cite"], src["text"], rows, bool(grows(widths)) and early_more and cruise_less,
+                   None, explanation, [_sweep_plot("figures86_87.png", "gyro MRWE [°/h]", EARLY[0], ours, EARLY[1],
+                                                   log_x=True)])
+
+
+def accelerometer_bias(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures88_89"], values["significant_ratio"]
+    default = isa["accel_bias_ug_uncertainty"]
+    ours, rows = _relative(table, "8.3.1 accelerometer bias error", default, [EARLY, CRUISE_R], UG)
+    negligible = _statement(rows, EARLY[0], src["negligible_m_s2"], "negligible", sig)
+    significant = _statement(rows, EARLY[0], src["significant_m_s2"], "raises", sig)
+    explanation = (
+        f"Our default bias error is {default:g} µg = {default * UG:.3g} m/s², above both of the source's levels "
+        f"({src['levels_m_s2']} m/s²): as calibration uncertainties they are improvements. Ratio to the default before "
+        f"the first velocity update: {_changes(rows, EARLY[0], sig, 'm/s²')}; 390–3345 s: "
+        f"{_changes(rows, CRUISE_R[0], sig, 'm/s²')}. The source's 1e-4 negligible: {_fmt(negligible)}; 1e-3 "
+        f"significantly worse: {_fmt(significant)} — it cannot be, below the default, unless the source's levels "
+        f"were added to the default's error.")
+    return Finding("accelerometer bias error", src["cite"], src["text"], rows, negligible and significant, None,
+                   explanation, [_sweep_plot("figures88_89.png", "accelerometer bias error [µg]", EARLY[0], ours,
+                                             EARLY[1], log_x=True)])
+
+
+def _growth_finding(table: Table, values: dict, key: str, label: str, default: float,
+                    unit: str, name: str, file: str, expect_cruise: bool) -> Finding:
+    """A sensor term whose source finding is: the early error grows with it, and (``expect_cruise``)
+    the 390–3345 s error too — or (not ``expect_cruise``) it stays negligible there."""
+    src, sig = values[key], values["significant_ratio"]
+    ours, rows = _relative(table, label, default, [EARLY, CRUISE_R])
+    early = grows([r[EARLY[0]] for r in rows])
+    cruise = grows([r[CRUISE_R[0]] for r in rows])
+    top = rows[-1]
+    if expect_cruise:
+        trend = bool(early) and bool(cruise)
+        said = f"390–3345 s grows at every step: {_fmt(cruise)}"
+    else:
+        trend = bool(early) and change(top[f"{CRUISE_R[0]} / default"], sig) == "negligible"
+        said = f"390–3345 s at the largest level {top[f'{CRUISE_R[0]} / default']:.3g}× the default " \
+               f"({change(top[f'{CRUISE_R[0]} / default'], sig)})"
+    explanation = (f"Before the first velocity update, ratio to the default: {_changes(rows, EARLY[0], sig, unit)} "
+                   f"(grows at every step: {_fmt(early)}); 390–3345 s: {_changes(rows, CRUISE_R[0], sig, unit)}; "
+                   f"{said}.")
+    return Finding(name, src["cite"], src["text"], rows, trend, None, explanation,
+                   [_sweep_plot(file, f"{name} [{unit}]", EARLY[0], ours, EARLY[1], log_x=True),
+                    _sweep_plot(file.replace(".png", "_cruise.png"), f"{name} [{unit}]", CRUISE_R[0], ours,
+                                CRUISE_R[1], log_x=True)])
+
+
+def gyro_bias(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_finding(table, values, "figures90_92", "8.3.2 gyro bias error", isa["gyro_bias_deg_h_uncertainty"],
+                           "°/h", "gyro bias error", "figures90_92.png", True)
+
+
+def accelerometer_scale_factor(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_finding(table, values, "figures93_94", "8.4.1 accelerometer scale factor error",
+                           isa["accel_scale_factor_ppm_uncertainty"], "ppm",
+                           "accelerometer scale-factor error", "figures93_94.png", False)
+
+
+def gyro_scale_factor(table: Table, values: dict, isa: dict) -> Finding:
+    found = _growth_finding(table, values, "figures95_96", "8.4.2 gyro scale factor error",
+                            isa["gyro_scale_factor_ppm_uncertainty"], "ppm",
+                            "gyro scale-factor error", "figures95_96.png", True)
+    bias = _relative(table, "8.3.2 gyro bias error", isa["gyro_bias_deg_h_uncertainty"], [CRUISE_R])[1]
+    found.explanation += (f" Beside the gyro bias at the DESIGN §7 limits (0.5 °/h: "
+                          f"{next(r[f'{CRUISE_R[0]} / default'] for r in bias if math.isclose(r['value'], 0.5)):.3g}× "
+                          f"the default at 390–3345 s; 30 ppm: "
+                          f"{next(r[f'{CRUISE_R[0]} / default'] for r in found.rows if math.isclose(r['value'], 30.0)):.3g}×).")
+    return found
+
+
+def ins_rate(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures97_98"], values["significant_ratio"]
+    velocity = EARLY_V
+    ours, rows = _relative(table, "8.5 INS rate", src["rate_hz"], [velocity, EARLY])
+    lower = [r for r in rows if r["value"] < src["rate_hz"]]
+    higher = [r for r in rows if r["value"] > src["rate_hz"]]
+    lower_raises = all(change(r[f"{velocity[0]} / default"], sig) == "raises" for r in lower)
+    higher_slight = all(r[f"{velocity[0]} / default"] <= 1.0 and change(r[f"{velocity[0]} / default"], sig) == "negligible"
+                        for r in higher)
+    explanation = (f"Ratio to 200 Hz of the maximum velocity error before the first velocity update: "
+                   f"{_changes(rows, velocity[0], sig, 'Hz')}. A lower rate raises it significantly: "
+                   f"{_fmt(lower_raises)}; a higher one improves it slightly (ratio ≤ 1, within ×{sig:g}): "
+                   f"{_fmt(higher_slight)}.")
+    return Finding("INS rate", src["cite"], src["text"], rows, lower_raises and higher_slight, None, explanation,
+                   [_sweep_plot("figures97_98.png", "INS rate [Hz]", velocity[0], ours, velocity[1], log_x=True)])
+
+
+def doubled_rate(table: Table, values: dict, isa: dict) -> Finding:
+    src, sig = values["figures49_52"], values["significant_ratio"]
+    cases = table.with_base("8.5 INS rate", src["rate_hz"])
+    rows = []
+    for rate in (src["rate_hz"], src["doubled_rate_hz"]):
+        final_r = spread(cases[rate], "final.position")[0]
+        early = spread(cases[rate], f"{BEFORE_FIX}.position")[0]
+        rows.append({"INS rate [Hz]": rate, "final ‖δr‖ [m]": final_r, "final ‖δv‖ [m/s]":
+                     spread(cases[rate], "final.velocity")[0], "max ‖δr‖ before 1st fix [m]": early,
+                     "final / early maximum": final_r / early})
+    ratio = rows[1]["final ‖δr‖ [m]"] / rows[0]["final ‖δr‖ [m]"]
+    reduced = change(ratio, sig) == "lowers"
+    explanation = (f"Final position error (t = {spread(cases[src['rate_hz']], 'whole run.end')[0]:g} s, after the "
+                   f"spin and the 180° turn) at {src['doubled_rate_hz']:g} Hz is {ratio:.3g}× the one at "
+                   f"{src['rate_hz']:g} Hz ({change(ratio, sig)}); against the maximum before the first fix it is "
+                   f"{rows[0]['final / early maximum']:.3g}× at {src['rate_hz']:g} Hz and "
+                   f"{rows[1]['final / early maximum']:.3g}× at {src['doubled_rate_hz']:g} Hz. With fixes every "
+                   f"second the position is reset at every fix: what is left at the end is what the INS adds in "
+                   f"one fix interval through the spin.")
+    return Finding("twice the INS rate through the final spin", src["cite"], src["text"], rows, reduced, None,
+                   explanation)
+
+
+# -- §7, the validation set -------------------------------------------------------------------
+IDEAL = "7.1.1 ideal sensors at the INS rate"
+ATTITUDE_MAX = ("max attitude error [rad]", None)
+
+
+def _attitude(draws: list[dict], segment: str = WHOLE) -> float:
+    """The median over the draws of the largest of roll, pitch and yaw errors over ``segment``."""
+    return float(np.median([max(row[f"{segment}.{a}"] for a in ("roll", "pitch", "yaw")) for row in draws]))
+
+
+def ideal_rate(table: Table, values: dict, isa: dict) -> Finding:
+    """§7.1.1: ideal sensors, free navigation, J4 in the algorithm: E(f) = a/f^b."""
+    from nav_fmu.study import fit_power_law
+    cases = dict(sorted(table.family(IDEAL).items()))
+    f = np.array(list(cases), float)
+    rows = [{"INS rate [Hz]": rate, "final ‖δr‖ [m]": spread(d, "final.position")[0],
+             "final ‖δv‖ [m/s]": spread(d, "final.velocity")[0]} for rate, d in cases.items()]
+    a, b, r2 = fit_power_law(f, [r["final ‖δr‖ [m]"] for r in rows])
+    e = {r["INS rate [Hz]"]: r["final ‖δr‖ [m]"] for r in rows}
+    knee = None if not {100.0, 200.0, 400.0} <= set(e) else (e[100.0] - e[200.0]) > (e[200.0] - e[400.0]) > 0
+    end = spread(next(iter(cases.values())), "whole run.end")[0]
+    explanation = (f"Final position error at t = {end:g} s: E = {a:.3g}/f^{b:.3g} m (r² {r2:.3f}; b > 0: "
+                   f"{_fmt(b > 0)}). The gain from 100 to 200 Hz is {e.get(100.0, math.nan) - e.get(200.0, math.nan):.3g} m, "
+                   f"from 200 to 400 Hz {e.get(200.0, math.nan) - e.get(400.0, math.nan):.3g} m (the first larger: "
+                   f"{_fmt(knee)}). The source gives the law's form, not a and b: no magnitude to compare.")
+    plot = {"file": "ideal_rate.png", "x": "INS rate [Hz]", "y": "final ‖δr‖ [m]", "log_x": True,
+            "series": [Series("ours (ideal sensors)", list(f), [r["final ‖δr‖ [m]"] for r in rows]),
+                       Series(f"fit {a:.3g}/f^{b:.3g}", list(f), list(a / f ** b))]}
+    return Finding("ideal sensors: E(f) = a/f^b", "§7.1.1, §7.2.1", "E(f) = a/f^b; 200 Hz is a good rate", rows,
+                   bool(b > 0) and knee is not False, None, explanation, [plot])
+
+
+def attitude_functions(table: Table, values: dict, isa: dict) -> Finding:
+    """§7.1.2: the error an added body rate adds, ‖δr(case) − δr(reference)‖ at the end (RSW)."""
+    reference = table.family(IDEAL)[200.0]
+
+    def final(draws):
+        return np.median([[row[f"final.position_{a}"] for a in "RSW"] for row in draws], axis=0)
+
+    rows = []
+    for label, when in (("7.1.2 attitude function early about axis", "early"),
+                        ("7.1.2 attitude function late about axis", "late")):
+        for axis, draws in table.family(label).items():
+            rows.append({"law": f"{when}, about body {'xyz'[int(axis) - 1]}", "when": when, "axis": int(axis),
+                         "added ‖δr‖ at the end [m]": float(np.linalg.norm(final(draws) - final(reference))),
+                         "final ‖δr‖ [m]": spread(draws, "final.position")[0]})
+    added = {(r["when"], r["axis"]): r["added ‖δr‖ at the end [m]"] for r in rows}
+    orthogonal = [v for (w, k), v in added.items() if w == "early" and k in (2, 3)]
+    others = [v for (w, k), v in added.items() if not (w == "early" and k in (2, 3))]
+    trend = bool(orthogonal and others) and min(orthogonal) > max(others)
+    laws = ", ".join(f"{r['law']} {r['added ‖δr‖ at the end [m]']:.3g} m" for r in rows)
+    explanation = (f"Added at the end by each law: {laws}; "
+                   f"the early laws orthogonal to body x (the velocity and, nearly, the thrust) add "
+                   f"{min(orthogonal):.3g}–{max(orthogonal):.3g} m against at most {max(others):.3g} m for the others "
+                   f"(more: {_fmt(trend)}). The reference's own final error is "
+                   f"{spread(reference, 'final.position')[0]:.3g} m: the added errors are compared, not the norms.")
+    return Finding("sensitivity to attitude functions", "§7.1.2",
+                   "high turn rates orthogonal to the acceleration early on give more error than along it or later",
+                   [{k: v for k, v in r.items() if k not in ("when", "axis")} for r in rows], trend, None, explanation)
+
+
+def calibration(table: Table, values: dict, isa: dict) -> Finding:
+    """§7.1.3, §7.2.3: scale-factor calibration, gyros against accelerometers."""
+    rows = []
+    for sensor, label in (("gyro", "7.1.3 gyro scale-factor calibration"),
+                          ("accelerometer", "7.1.3 accelerometer scale-factor calibration")):
+        for ppm, draws in table.family(label).items():
+            rows.append({"sensor": sensor, "uncertainty [ppm]": ppm, "max attitude error [rad]": _attitude(draws),
+                         "max ‖δr‖ [m]": spread(draws, f"{WHOLE}.position")[0],
+                         "max ‖δr‖ 390–3345 s [m]": spread(draws, f"{CRUISE}.position")[0]})
+    top = {r["sensor"]: r for r in rows if r["uncertainty [ppm]"] == max(x["uncertainty [ppm]"] for x in rows)}
+    g, a = top["gyro"], top["accelerometer"]
+    trend = g["max attitude error [rad]"] > a["max attitude error [rad]"]
+    explanation = (f"At {g['uncertainty [ppm]']:g} ppm the gyro gives {g['max attitude error [rad]']:.3g} rad of attitude "
+                   f"error, the accelerometer {a['max attitude error [rad]']:.3g} rad "
+                   f"({_ratio_text(g['max attitude error [rad]'], a['max attitude error [rad]'])}; gyro more: {_fmt(trend)}); "
+                   f"on the position the accelerometer's is {_ratio_text(a['max ‖δr‖ [m]'], g['max ‖δr‖ [m]'])} the gyro's "
+                   f"over the whole run and {_ratio_text(a['max ‖δr‖ 390–3345 s [m]'], g['max ‖δr‖ 390–3345 s [m]'])} over "
+                   f"390–3345 s, where the GNSS corrects position and velocity but never the attitude.")
+    return Finding("calibration: gyro against accelerometer scale factor", "§7.1.3, §7.2.3",
+                   "accelerometer parameters matter less than gyro parameters (the attitude is never corrected)",
+                   rows, trend, None, explanation)
+
+
+def _growth_of(table: Table, label: str, default: float, unit: str, name: str, cite: str, values: dict) -> Finding:
+    """A family without a figure from the source: how our attitude and position maxima move
+    with the value, said from the numbers."""
+    sig = values["significant_ratio"]
+    cases = table.with_base(label, default)
+    rows = [{"value": v, "default": v == default, "max attitude error [rad]": _attitude(d),
+             "max ‖δr‖ [m]": spread(d, f"{WHOLE}.position")[0]} for v, d in cases.items()]
+    parts = []
+    for column in ("max attitude error [rad]", "max ‖δr‖ [m]"):
+        series = [r[column] for r in rows]
+        ratio = series[-1] / series[0]
+        parts.append(f"{column.removeprefix('max ').split(' [')[0]} {series[0]:.3g} → {series[-1]:.3g} "
+                     f"({ratio:.3g}×, {change(ratio, sig)}; {'grows at every step' if grows(series) else 'not at every step'})")
+    explanation = (f"From {rows[0]['value']:g} to {rows[-1]['value']:g} {unit}: " + "; ".join(parts)
+                   + ". The seed ran the test; its result is not in DESIGN §8: ours only.")
+    return Finding(name, cite, "no figure", rows, None, None, explanation)
+
+
+def temperature(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_of(table, "7.1.4 temperature error", isa["temperature_max_error_c"], "°C", "temperature error",
+                      "§7.1.4", values)
+
+
+def random_error(table: Table, values: dict, isa: dict) -> Finding:
+    return _growth_of(table, "7.1.5 gyro random error", isa["gyro_random_max_deg_h"], "°/h", "gyro random error",
+                      "§7.1.5, §7.2.2", values)
+
+
+def hybridisation(table: Table, values: dict, isa: dict) -> Finding:
+    """§7.3, §6.5: the three update designs."""
+    cases = {"position and velocity update from 137 s (default)": table.base(),
+             "position update only": table.family("7.3 without velocity update")["position"],
+             "modified position update only": table.family("7.3 without velocity update")["modified"],
+             "velocity update from the first fix": table.family("7.3 velocity update from")[35.0]}
+    rows = [{"design": name, "max ‖δr‖ 390–3345 s [m]": spread(d, f"{CRUISE}.position")[0],
+             "max ‖δv‖ 390–3345 s [m/s]": spread(d, f"{CRUISE}.velocity")[0],
+             "max ‖δv‖ before 1st velocity update [m/s]": spread(d, f"{BEFORE_VU}.velocity")[0]} for name, d in cases.items()]
+    by = {r["design"]: r for r in rows}
+    default, position, modified = (by[k] for k in list(cases)[:3])
+    over = modified["max ‖δr‖ 390–3345 s [m]"] > position["max ‖δr‖ 390–3345 s [m]"]
+    velocity = default["max ‖δv‖ 390–3345 s [m/s]"] < position["max ‖δv‖ 390–3345 s [m/s]"]
+    explanation = (f"Over 390–3345 s the modified update's position error is "
+                   f"{_ratio_text(modified['max ‖δr‖ 390–3345 s [m]'], position['max ‖δr‖ 390–3345 s [m]'])} the plain "
+                   f"update's (over-corrects: {_fmt(over)}); the velocity update takes the velocity error to "
+                   f"{_ratio_text(default['max ‖δv‖ 390–3345 s [m/s]'], position['max ‖δv‖ 390–3345 s [m/s]'])} of the "
+                   f"position-only design's (better: {_fmt(velocity)}).")
+    return Finding("hybridisation designs", "§6.5, §7.3",
+                   "the modified position update over-corrects; position and velocity update is the design kept",
+                   rows, over and velocity, None, explanation)
+
+
+def replay(table: Table, values: dict, isa: dict) -> Finding:
+    """§7.2: the INS on replayed (recorded) truth."""
+    draws = table.base()
+    rows = [{"segment": WHOLE, "end [s]": spread(draws, f"{WHOLE}.end")[0],
+             "max ‖δr‖ [m]": spread(draws, f"{WHOLE}.position")[0], "max ‖δv‖ [m/s]": spread(draws, f"{WHOLE}.velocity")[0],
+             "max attitude error [rad]": _attitude(draws)}]
+    explanation = (f"Ideal sensors and free navigation with J4 on our recorded orbit, 0–{rows[0]['end [s]']:g} s: "
+                   f"max ‖δr‖ {rows[0]['max ‖δr‖ [m]']:.3g} m, ‖δv‖ {rows[0]['max ‖δv‖ [m/s]']:.3g} m/s, attitude "
+                   f"{rows[0]['max attitude error [rad]']:.3g} rad: the algorithm's own error on replayed truth (a spline or "
+                   f"time-tag fault would show far above). The seed validated on flight data and gives no figure.")
+    return Finding("replay of a recorded orbit (i ≈ 79°)", "§7.2", "validated on 10 Hz recorded flight data; no figure",
+                   rows, None, None, explanation)
+
+
+# -- computations independent of the navigation code ---------------------------------------
+def _profile(trajectory: dict):
+    """The truth profile of the Trajectory parameters ``trajectory`` (over the defaults), and
+    the truth's gravity order."""
+    from trajectory_fmu.aldebaran import AldebaranProfile
+    from trajectory_fmu.trajectory import default_parameters
+    parameters = {**default_parameters(), **trajectory}
+    return AldebaranProfile(parameters, 1), int(parameters["gravity_order"])
+
+
+def zonal_velocity_error(t_end: float, trajectory: dict, samples: int = 20001) -> dict[str, np.ndarray]:
+    """The velocity error of a J2 algorithm against a J2..J4 truth at ``t_end``, to first order
+    (the position error's own gravity left out): δv = −∫₀ᵗ (g_Jn − g_J(n−1))(r(t)) dt per term
+    n = 3, 4, each in the truth's RSW frame at ``t_end`` [m/s]."""
+    from scipy.integrate import simpson
+    from insfmu.physics.earth import gravity_i
+    from insfmu.study.analysis import rsw_frame
+    profile, _ = _profile(trajectory)
+    t = np.linspace(0.0, t_end, samples)
+    state = profile.evaluate(t[None, :])
+    r_i = state.r_i[0]
+    rsw = rsw_frame(state.r_i[0, -1], state.v_i[0, -1])
+    terms = {}
+    for order in (3, 4):
+        dg = gravity_i(r_i, order) - gravity_i(r_i, order - 1)
+        terms[f"J{order}"] = rsw @ -simpson(dg, x=t, axis=0)
+    return terms
+
+
+def altitude_error_growth(dr0_i: np.ndarray, t_end: float, trajectory: dict) -> dict:
+    """δr(t_end) [m] in RSW of an initial position error ``dr0_i`` (no velocity error), by
+    δr̈ = ∂g/∂r (r(t)) δr along the truth (central differences of the J4 gravity), and the
+    source's Eq. 63 δh0 cosh(√(2 ḡ/r̄) t) with the truth's mean ḡ and r̄ over [0, t_end]."""
+    from scipy.integrate import solve_ivp
+    from insfmu.physics.earth import gravity_i
+    from insfmu.study.analysis import rsw_frame
+    profile, order = _profile(trajectory)
+
+    def r_at(t):
+        return profile.evaluate(np.array([[t]])).r_i[0, 0]
+
+    def gradient(r):
+        h = 1.0
+        return np.column_stack([(gravity_i(r + h * e, order) - gravity_i(r - h * e, order)) / (2 * h)
+                                for e in np.eye(3)])
+
+    def rate(t, y):
+        return np.concatenate([y[3:], gradient(r_at(t)) @ y[:3]])
+
+    solution = solve_ivp(rate, (0.0, t_end), np.concatenate([dr0_i, np.zeros(3)]), method="DOP853",
+                         rtol=1e-10, atol=1e-9, max_step=5.0)
+    end = profile.evaluate(np.array([[t_end]]))
+    dr = rsw_frame(end.r_i[0, 0], end.v_i[0, 0]) @ solution.y[:3, -1]
+    t = np.linspace(0.0, t_end, 1801)
+    r_i = profile.evaluate(t[None, :]).r_i[0]
+    r_mean = float(np.linalg.norm(r_i, axis=-1).mean())
+    g_mean = float(np.linalg.norm(gravity_i(r_i, order), axis=-1).mean())
+    h0 = float(np.linalg.norm(dr0_i))
+    return {"rsw": dr, "eq63": h0 * math.cosh(math.sqrt(2 * g_mean / r_mean) * t_end), "g_mean": g_mean,
+            "r_mean": r_mean}
+
+
+def accelerometer_floor(t_end: float, scale_factor_ppm: float, bias_ug: float, trajectory: dict,
+                        samples: int = 4001) -> dict:
+    """The largest ‖δr(T)‖ the accelerometer's scale-factor and bias uncertainties give over
+    [0, T] (every axis at its bound): s ∫₀ᵀ (T − t) ‖f(t)‖ dt + √3 b T²/2, with f = a − g(r)
+    the truth's specific force; also ∫₀ᵀ ‖f‖ dt, the velocity the accelerometers sense."""
+    from scipy.integrate import simpson
+    from insfmu.physics.earth import gravity_i
+    profile, order = _profile(trajectory)
+    t = np.linspace(0.0, t_end, samples)
+    state = profile.evaluate(t[None, :])
+    f = np.linalg.norm(state.a_i[0] - gravity_i(state.r_i[0], order), axis=-1)
+    s, b = scale_factor_ppm * 1e-6, bias_ug * UG
+    scale = s * simpson((t_end - t) * f, x=t)
+    bias = math.sqrt(3) * b * t_end ** 2 / 2
+    return {"sensed_dv": float(simpson(f, x=t)), "scale_factor_m": float(scale), "bias_m": float(bias),
+            "bound_m": float(scale + bias)}
+
+
+def gravity_model(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src, factor = values["figure44"], values["factor"]
+    j2 = table.family("5.3 gravity order in the algorithm")[2.0][0]
+    j4 = table.base()[0]
+    measured = np.array([j2[f"final.velocity_{a}"] - j4[f"final.velocity_{a}"] for a in "RSW"])
+    terms = zonal_velocity_error(src["time_s"], trajectory)
+    predicted = terms["J3"] + terms["J4"]
+    rows = [{"": name, "δv_R [m/s]": v[0], "δv_S [m/s]": v[1], "δv_W [m/s]": v[2], "‖δv‖ [m/s]": float(np.linalg.norm(v))}
+            for name, v in (("ours: J2 − J4 algorithm", measured), ("−∫ J3 term", terms["J3"]),
+                            ("−∫ J4 term", terms["J4"]), ("−∫ J3 + J4", predicted))]
+    norm = float(np.linalg.norm(measured))
+    close = float(np.linalg.norm(measured - predicted) / np.linalg.norm(predicted))
+    j4_norm, j3_norm = float(np.linalg.norm(terms["J4"])), float(np.linalg.norm(terms["J3"]))
+    explanation = (
+        f"Our difference at {src['time_s']:g} s is {norm * 1e3:.3g} mm/s against the source's "
+        f"{src['velocity_difference_m_s'] * 1e3:g} ({norm / src['velocity_difference_m_s']:.3g}×); the integral of "
+        f"the missing zonal terms along the truth gives it to {close:.2g} of it. The J3 term lies along "
+        f"{_axis(terms['J3'])} ({j3_norm * 1e3:.3g} mm/s), the J4 term along {_axis(terms['J4'])} "
+        f"({j4_norm * 1e3:.3g} mm/s): J4 alone is {j4_norm / src['velocity_difference_m_s']:.3g}× the "
+        f"source's figure, J3 alone {j3_norm / src['velocity_difference_m_s']:.3g}×: "
+        + _which_term({"J3": j3_norm, "J4": j4_norm, "J3 + J4": norm}, src["velocity_difference_m_s"], factor))
+    return Finding("J2 instead of J4 in the algorithm", src["cite"], src["text"], rows, None,
+                   agrees(norm, src["velocity_difference_m_s"], factor), explanation)
+
+
+def _axis(vector_rsw: np.ndarray) -> str:
+    """The RSW axis that holds most of ``vector_rsw``, and its share of the norm."""
+    k = int(np.argmax(np.abs(vector_rsw)))
+    return f"{'RSW'[k]} ({abs(vector_rsw[k]) / np.linalg.norm(vector_rsw):.3g} of it)"
+
+
+def _which_term(terms: dict[str, float], theirs: float, factor: float) -> str:
+    """Which of ``terms`` the source's figure agrees with (within ``factor``), said from the numbers."""
+    matching = [name for name, value in terms.items() if agrees(value, theirs, factor)]
+    closest = min(terms, key=lambda name: abs(math.log(terms[name] / theirs)))
+    if not matching:
+        return (f"none of {', '.join(terms)} is within ×{factor:g} of the source's figure (closest: {closest}); "
+                f"what gravity its truth had is not known to us.")
+    return f"within ×{factor:g} of the source's figure: {', '.join(matching)} (closest: {closest})."
+
+
+def vertical_channel(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src, factor = values["figure48"], values["factor"]
+    error = table.family("6.3 initial altitude error")[src["initial_altitude_error_m"]][0]
+    base = table.base()[0]
+    t_end = float(error["whole run.end"])
+    ours = np.array([error[f"final.position_{a}"] - base[f"final.position_{a}"] for a in "RSW"])
+    profile, _ = _profile(trajectory)
+    r0 = profile.evaluate(np.array([[0.0]])).r_i[0, 0]
+    growth = altitude_error_growth(src["initial_altitude_error_m"] * r0 / np.linalg.norm(r0), t_end, trajectory)
+    rows = [{"": "ours (7 m case − no-error case)", "δr_R [m]": ours[0], "δr_S [m]": ours[1], "δr_W [m]": ours[2]},
+            {"": "δr̈ = ∂g/∂r δr along the truth", "δr_R [m]": growth["rsw"][0], "δr_S [m]": growth["rsw"][1],
+             "δr_W [m]": growth["rsw"][2]},
+            {"": "Eq. 63 with our mean g, r", "δr_R [m]": growth["eq63"], "δr_S [m]": None, "δr_W [m]": None},
+            {"": "source, Figure 48", "δr_R [m]": src["altitude_error_m"], "δr_S [m]": None, "δr_W [m]": None}]
+    close = float(np.linalg.norm(ours - growth["rsw"]) / np.linalg.norm(growth["rsw"]))
+    explanation = (
+        f"After {t_end:g} s of free navigation our altitude error from {src['initial_altitude_error_m']:g} m is "
+        f"{ours[0]:.3g} m ({ours[0] / src['altitude_error_m']:.3g}× the source's {src['altitude_error_m']:g} m); "
+        f"the gravity-gradient equation integrated along our trajectory gives {growth['rsw'][0]:.3g} m radial and "
+        f"{growth['rsw'][1]:.3g} m along track, ours to {close:.2g} of it. Eq. 63 with our trajectory's mean g = "
+        f"{growth['g_mean']:.4g} m/s² and r = {growth['r_mean'] / 1e3:.6g} km gives {growth['eq63']:.3g} m "
+        f"({growth['eq63'] / src['altitude_error_m']:.3g}× the source's"
+        + ("; the source's figure is Eq. 63's, not a navigation run's" if agrees(growth["eq63"], src["altitude_error_m"], 1.1)
+           else "") + f"). Eq. 63 is the vertical channel alone (horizontal motion held); along the trajectory the "
+        f"radial error also feeds an along-track one ({abs(growth['rsw'][1]) / abs(growth['rsw'][0]):.3g} times the "
+        f"radial here), and our radial error is {ours[0] / growth['eq63']:.3g}× Eq. 63's.")
+    return Finding("vertical channel on the mission", src["cite"], src["text"], rows, None,
+                   agrees(ours[0], src["altitude_error_m"], factor), explanation)
+
+
+def accelerometer_floor_finding(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    src = values["table12"]
+    base = table.base()
+    t_fix = float(np.median([row[f"{BEFORE_FIX}.end"] for row in base]))
+    sf, bias = isa["accel_scale_factor_ppm_uncertainty"], isa["accel_bias_ug_uncertainty"]
+    floor = accelerometer_floor(t_fix, sf, bias, trajectory)
+    ours = [row[f"{BEFORE_FIX}.position"] for row in base]
+    within = all(v <= floor["bound_m"] for v in ours)
+    rows = [{"ours, each draw [m]": ", ".join(f"{v:.3g}" for v in ours), "bound [m]": floor["bound_m"],
+             "scale-factor part [m]": floor["scale_factor_m"], "bias part [m]": floor["bias_m"],
+             "sensed Δv [m/s]": floor["sensed_dv"], "source [m]": src["before_position_corrections_m"][0]}]
+    explanation = (
+        f"Before the first fix ({t_fix:g} s) the accelerometers sense {floor['sensed_dv']:.3g} m/s; the "
+        f"scale-factor uncertainty ({sf:g} ppm) over it gives at most {floor['scale_factor_m']:.3g} m and the bias "
+        f"uncertainty ({bias:g} µg per axis) {floor['bias_m']:.3g} m: {floor['bound_m']:.3g} m in all. Our draws "
+        f"({', '.join(f'{v:.3g}' for v in ours)} m) are {'within' if within else 'NOT within'} it; the source's "
+        f"{src['before_position_corrections_m'][0]:g} m is {src['before_position_corrections_m'][0] / floor['bound_m']:.2g} "
+        f"of it: the zero-error floor is the Quasar table's accelerometer terms, not the GNSS (no fix before "
+        f"{t_fix:g} s).")
+    return Finding("zero-error floor before the first fix", f"{src['cite']} (zero row)",
+                   "0.52 m before position corrections with no initial error", rows, None, within, explanation)
+
+
+#: campaign file (scenarios/campaigns/NAME.toml, its output folder NAME) → its findings; those
+#: of the second group also need the truth trajectory
+FAMILIES = {"source8": ((table11, tables12_13, initial_position, accelerometer_random_walk, gyro_random_walk, accelerometer_bias,
+                         gyro_bias, accelerometer_scale_factor, gyro_scale_factor, ins_rate, doubled_rate),
+                        (accelerometer_floor_finding,)),
+            "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,)),
+            "validation": ((ideal_rate, attitude_functions, calibration, temperature, random_error, hybridisation), ()),
+            "validation_replay": ((replay,), ())}
+CAMPAIGNS = ROOT / "scenarios" / "campaigns"
+
+
+def build(campaigns: Path, values: dict) -> tuple[list[Finding], list[str]]:
+    """The findings of every campaign in ``campaigns`` (folders named as the files) that exists,
+    each judged with the ISA and trajectory of its own campaign file's base; and the names of
+    the campaigns read."""
+    from insfmu.study import campaign_file
+    from insfmu.study.report import isa_parameters
+    found, read = [], []
+    for name, (plain, with_truth) in FAMILIES.items():
+        folder = Path(campaigns) / name
+        if not (folder / "table.csv").is_file():
+            continue
+        read.append(name)
+        table = read_table(folder)
+        base = campaign_file.load(CAMPAIGNS / f"{name}.toml").scenario
+        isa = isa_parameters(base.component("ImuSensor").parameters)
+        trajectory = dict(base.component("Trajectory").parameters)
+        found += [function(table, values, isa) for function in plain]
+        found += [function(table, values, isa, trajectory) for function in with_truth]
+    return found, read
+
+
+# -- output ---------------------------------------------------------------------------------
+def markdown(findings: list[Finding], values: dict, campaigns: list[str]) -> str:
+    lines = ["# Validation against the source: its §7 set and §8 study beside ours", "",
+             f"Campaigns {', '.join(f'`scenarios/campaigns/{n}.toml`' for n in campaigns)} (source-like GNSS over "
+             f"the whole mission where fixes are used); the source's values: "
+             f"`scenarios/campaigns/source8_values.toml`. Ours: the median of a case's draws. Magnitudes agree "
+             f"within ×{values['factor']:g}; a change is significant beyond ×{values['significant_ratio']:g}. "
+             f"Every verdict and every number in the text below is computed (`insfmu/validation_report.py`).", "",
+             "| finding | source | trend agrees | magnitude agrees |", "|---|---|---|---|"]
+    lines += [f"| {f.name} | {f.cite} | {_fmt(f.trend)} | {_fmt(f.magnitude)} |" for f in findings]
+    for f in findings:
+        lines += ["", f"## {f.name} ({f.cite})", "", f"Source: {f.source}.", "", f.explanation, ""]
+        if f.rows:
+            keys = list(dict.fromkeys(k for row in f.rows for k in row))
             lines += ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-            lines += ["| " + " | ".join(_fmt(row.get(k)) for k in keys) + " |" for row in f["rows"]]
-    lines += ["", "## Segment maxima per case", "",
-              "| case | segment | start | end | max ‖δr‖ [m] | max ‖δv‖ [m/s] | roll | pitch | yaw [rad] |",
-              "|---|---|---|---|---|---|---|---|---|"]
-    for name, r in report["cases"].items():
-        for seg, m in r["segments"].items():
-            lines.append(f"| {name} | {seg} | {m['start']:.4g} | {m['end']:.4g} | {m['position']:.4g} | "
-                         f"{m['velocity']:.4g} | {m['roll']:.3g} | {m['pitch']:.3g} | {m['yaw']:.3g} |")
+            lines += ["| " + " | ".join(_fmt(row.get(k)) for k in keys) + " |" for row in f.rows]
+        lines += [f"\n![{plot['y']}]({plot['file']})" for plot in f.plots]
     return "\n".join(lines) + "\n"
 
 
-def run_cases(names: list[str] | None = None, stop_time: float | None = None, out: Path | None = None,
-              fmus: Path | None = None, overrides: dict | None = None, draws: int = 1,
-              folder: Path = CASES, progress=None, checkpoints: Path | None = None) -> dict:
-    """Run the cases (names or families; None → all) and write ``validation.md`` and
-    ``validation.json`` into ``out`` (if given); returns the report.
-
-    Each case's result is also written to ``checkpoints`` (default ``out/cases``) as soon
-    as it is done, and a case found there with the same window, draws and parameters is
-    not run again: a run that was stopped resumes where it was (delete the folder after
-    changing the code)."""
-    table = load_cases(folder)
-    chosen = select(names, table)
-    if checkpoints is None and out is not None:
-        checkpoints = Path(out) / "cases"
-    settings = {"stop_time": stop_time, "draws": draws, "overrides": overrides or {}}
-    results = {}
-    for name in chosen:
-        saved = None if checkpoints is None else Path(checkpoints) / f"{name}.json"
-        if saved is not None and saved.is_file():
-            kept = json.loads(saved.read_text())
-            if kept["settings"] == json.loads(json.dumps(settings, default=_json)):
-                results[name] = kept["result"]
-                if progress:
-                    progress(f"{name}: kept from {saved}")
-                continue
-        results[name] = run_case(name, draws=draws, progress=progress, stop_time=stop_time, fmus=fmus,
-                                 overrides=overrides, folder=folder)
-        if saved is not None:
-            saved.parent.mkdir(parents=True, exist_ok=True)
-            record = {"settings": settings, "result": results[name]}
-            atomic_write(saved, lambda stream, record=record: json.dump(record, stream, indent=1, default=_json))
-    window = None if stop_time is None else float(stop_time)
-    report = {"stop_time": window, "draws": draws, "overrides": overrides or {},
-              "cases": {n: {"claim": table[n]["claim"], "family": table[n]["family"], **results[n]}
-                        for n in chosen},
-              "findings": compare(results, table, window)}
-    if out is not None:
-        write(report, out)
-    return report
+def _plot(plot: dict) -> bytes:
+    import io
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for series in plot["series"]:
+        if series.low is not None:
+            line, = ax.plot(series.x, series.y, "o-", label=series.label)
+            ax.fill_between(series.x, series.low, series.high, color=line.get_color(), alpha=0.25)
+        else:
+            ax.plot(series.x, series.y, "s--", color="black", label=series.label)
+    ax.set_xlabel(plot["x"])
+    ax.set_ylabel(plot["y"])
+    if plot["log_x"]:
+        ax.set_xscale("log")
+    ys = [y for s in plot["series"] for y in (s.high or s.y) if y is not None]
+    if ys and min(ys) > 0 and max(ys) / min(ys) > 100:
+        ax.set_yscale("log")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
+    plt.close(fig)
+    return buffer.getvalue()
 
 
-def run_in_jobs(names: list[str], jobs: int, argv: list[str], out: Path, folder: Path = CASES) -> dict:
-    """The cases split over ``jobs`` processes (``python -m insfmu.study.validation_report`` with
-    the same options ``argv`` on a share of the cases, balanced by INS rate), then ONE
-    report of all of them in ``out``."""
-    table = load_cases(folder)
-    groups: list[list[str]] = [[] for _ in range(jobs)]
-    load = [0.0] * jobs
-    for name in sorted(names, key=lambda n: -(table[n].get("rate_hz") or 200)):
-        k = load.index(min(load))
-        groups[k].append(name)
-        load[k] += table[name].get("rate_hz") or 200
-    parts = [Path(out) / f"part_{k}" for k in range(jobs)]
-    children = [subprocess.Popen([sys.executable, "-m", "insfmu.study.validation_report", *argv, "--jobs", "1",
-                                  "--out", str(part), "--checkpoints", str(Path(out) / "cases"), "--cases", *group])
-                for group, part in zip(groups, parts) if group]
-    codes = [child.wait() for child in children]
-    lost = [f"{', '.join(g)} (exit code {code})" for g, code in zip([g for g in groups if g], codes) if code]
-    if lost:
-        raise RuntimeError(f"validation worker(s) failed, their output is above: {'; '.join(lost)}. The cases "
-                           f"they finished are kept in {Path(out) / 'cases'}: the same command again runs only "
-                           f"the others")
-    reports = [json.loads((part / "validation.json").read_text()) for part, g in zip(parts, groups) if g]
-    cases = {n: c for r in reports for n, c in r["cases"].items()}
-    report = {**reports[0], "cases": {n: cases[n] for n in names}}
-    report["findings"] = compare(report["cases"], table, report["stop_time"])
-    write(report, out)
-    for part in parts:
-        shutil.rmtree(part, ignore_errors=True)
-    return report
-
-
-def write(report: dict, out: Path) -> None:
+def write(findings: list[Finding], values: dict, campaigns: list[str], out: Path) -> None:
+    """``validation.md``, ``validation.json`` and the plots in ``out``, each atomically."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "validation.json", lambda stream: json.dump(report, stream, indent=1, default=_json))
-    atomic_write(out / "validation.md", lambda stream: stream.write(markdown(report)))
-
-
-def rerender(out: Path, folder: Path = CASES) -> dict:
-    """Recompute the findings of ``out/validation.json`` (runs kept) and rewrite both files."""
-    report = json.loads((Path(out) / "validation.json").read_text())
-    report["findings"] = compare(report["cases"], load_cases(folder), report["stop_time"])
-    write(report, out)
-    return report
+    for f in findings:
+        for plot in f.plots:
+            png = _plot(plot)
+            atomic_write(out / plot["file"], lambda stream, png=png: stream.write(png), binary=True)
+    text = markdown(findings, values, campaigns)
+    atomic_write(out / "validation.md", lambda stream: stream.write(text))
+    data = {"campaigns": campaigns, "findings": [
+        {"name": f.name, "cite": f.cite, "source": f.source, "trend": f.trend, "magnitude": f.magnitude,
+         "explanation": f.explanation, "rows": f.rows} for f in findings]}
+    atomic_write(out / "validation.json", lambda stream: json.dump(data, stream, indent=1, default=_json))
 
 
 def _json(value):
@@ -613,80 +910,30 @@ def _json(value):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m insfmu.study.validation_report", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--stop-time", type=float, default=None, help="run each case on [0, T] only")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "validation")
-    parser.add_argument("--cases", nargs="*", default=None, help="case or family names (default: all)")
-    parser.add_argument("--fmus", type=Path, default=None, help="take the FMUs from this folder")
-    parser.add_argument("--draws", type=int, default=1, help="runs per case with seeds seed, seed+1, …")
-    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="Component.param=value",
-                        help="extra parameter for every case")
-    parser.add_argument("--jobs", type=int, default=1, help="processes to share the cases (default 1)")
-    parser.add_argument("--checkpoints", type=Path, default=None,
-                        help="folder of the finished cases' results (default OUT/cases): kept cases are not rerun")
-    parser.add_argument("--rerender", action="store_true",
-                        help="run nothing: recompute the findings of OUT/validation.json and rewrite the report")
+    from insfmu.cosim.outfolder import OUTCOME_FILES, OutputFolder
+    parser = argparse.ArgumentParser(prog="python -m insfmu.validation_report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--campaigns", type=Path, default=Path("results") / "campaigns",
+                        help="folder of the campaigns' output folders (default results/campaigns)")
+    parser.add_argument("--out", type=Path, default=Path("results") / "validation",
+                        help="where the report goes (default results/validation)")
     args = parser.parse_args(argv)
     try:
-        if args.rerender:
-            check_outcome(args.out, "validation")
-            with OutputFolder(args.out, "validation runner --rerender", clear=(".*.tmp",)) as folder:
-                rerender(args.out)
-                folder.done()
-            print(f"rewrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
-            return 0
-        chosen, overrides = _settings(args)
-        with OutputFolder(args.out, f"validation runner {' '.join(args.cases or ['(all cases)'])}") as folder:
-            if args.jobs > 1:
-                report = run_in_jobs(chosen, args.jobs, argv_of(args), args.out)
-            else:
-                report = run_cases(args.cases, args.stop_time, args.out, args.fmus, overrides or None, args.draws,
-                                   progress=lambda text: print(text, flush=True), checkpoints=args.checkpoints)
+        with OutputFolder(args.out, "validation report", clear=(*OUTCOME_FILES, "*.png")) as folder:
+            values = load_values()
+            findings, read = build(args.campaigns, values)
+            if not findings:
+                raise FileNotFoundError(f"no campaign table under {args.campaigns} (one of {', '.join(FAMILIES)}); "
+                                        "run insfmu campaign on their files first")
+            write(findings, values, read, args.out)
             folder.done()
-    except ValueError as error:  # bad input, an output folder that cannot be used (OutputError)
+    except (FileNotFoundError, ValueError, KeyError) as error:   # OutputError is a ValueError
         print(f"error: {error}", file=sys.stderr)
         return 2
-    except RuntimeError as error:  # a worker failed: the folder is marked failed
-        print(f"error: {error}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:  # the batch engine has no FMU: safe to stop anywhere; the folder is marked failed
-        print(f"error: interrupted; the finished cases are kept in {args.out / 'cases'}", file=sys.stderr)
-        return 130
-    for f in report["findings"]:
-        print(f"{f['name']}: trend {_fmt(f['trend_agrees'])}, magnitude {_fmt(f['magnitude_agrees'])}")
-    print(f"wrote {args.out / 'validation.md'} and {args.out / 'validation.json'}")
+    for f in findings:
+        print(f"{f.name}: trend {_fmt(f.trend)}, magnitude {_fmt(f.magnitude)}")
+    print(f"wrote {args.out / 'validation.md'}")
     return 0
 
 
-def _settings(args) -> tuple[list[str], dict[str, dict]]:
-    """The cases and extra parameters of ``args``, checked (ValueError: what is wrong)."""
-    chosen = select(args.cases, load_cases())
-    overrides: dict[str, dict] = {}
-    reference = ssp.load(CASES / chosen[0]) if args.sets else None
-    for text in args.sets:
-        component, parameter, value = ssp.parse_override(reference, text)
-        overrides.setdefault(component, {})[parameter] = value
-    if args.jobs < 1:
-        raise ValueError(f"--jobs {args.jobs}: give at least 1")
-    return chosen, overrides
-
-
-def argv_of(args) -> list[str]:
-    """The options of ``args`` a worker of :func:`run_in_jobs` repeats (not the cases, out, jobs)."""
-    argv = ["--draws", str(args.draws)]
-    if args.stop_time is not None:
-        argv += ["--stop-time", repr(args.stop_time)]
-    if args.fmus is not None:
-        argv += ["--fmus", str(args.fmus)]
-    for text in args.sets:
-        argv += ["--set", text]
-    return argv
-
-
-def entry() -> None:
-    """``main``, then :func:`insfmu.cosim.interrupts.leave` (no interpreter finalisation: see there)."""
-    leave(main())
-
-
 if __name__ == "__main__":
-    entry()
+    raise SystemExit(main())

@@ -1,55 +1,24 @@
-"""Writes the validation scenarios of issue 6, item 4 (the source's §7 tests, DESIGN §8).
-
-One SSP folder per case and value, ``scenarios/validation/<case>/SystemStructure.ssd``,
-each the default scenario (``scenarios/aldebaran``, loaded with ``insfmu.cosim.ssp.load``) with
-only the parameters and steps the case names changed, plus ``cases.json`` listing every
-case: family, value, the parameter overrides and the INS step. The scenario files are the
+"""Writes the replay scenario of the validation set (the source's §7.2 trajectory validation
+on recorded flight data; the rest of the §7 set is ``scenarios/campaigns/validation.toml``):
+the "recorded" orbit ``data/orbit_i79.csv`` and ``replay_orbit_i79/SystemStructure.ssd``, the
+default scenario (``scenarios/aldebaran``) with the Trajectory replaying it. The files are the
 data; run this after a change of the default scenario and commit what it writes:
 
     python scenarios/validation/generate.py
 
-``python -m insfmu.study.validation_report`` runs them and writes the comparison report.
-
-Conventions (the source gives magnitudes, not directions):
-- initial velocity error: the value along ECI x (``initial_v_error_i[1]``), so |δv0| = value;
-- initial attitude error: the value about each body axis (``initial_attitude_error_b[1..3]``);
-- ideal-sensor INS-rate cases: ``preset = ideal`` on ImuSensor and SensorCorrection, free
-  navigation with J4 gravity in the algorithm (the truth's model), so that what is left is
-  the algorithm's own error (the source's E(f) = a/f^b); every component's step and the
-  sensor's ``sample_rate_hz`` change together;
-- calibration cases: the scale-factor calibration uncertainty (half-width of the per-run
-  draw of the true value) set to 1 % or 10 ppm, gyros and accelerometers separately so
-  that the two sensitivities can be compared; the draws are the run seed's (the runner's
-  ``--draws`` repeats a case with other seeds);
-- the ISA parameters are bound identically on ImuSensor and SensorCorrection (README);
-- attitude-function cases (the source's §7.1.2, "sensitivity to attitude functions": 200 Hz,
-  ideal sensors, the same trajectory with other turn-rate equations): the ideal-sensor setting
-  of ``ideal_rate_200hz`` and the Trajectory's ``attitude_law`` (trajectory_fmu/aldebaran.py):
-  none (the reference), or a sine of :data:`LAW_RATE` rad/s and period :data:`LAW_PERIOD` s
-  under a Hann window about one body axis — y or z, orthogonal to the thrust (body x, the
-  velocity), or x, along it — early (:data:`LAW_EARLY`, stage 1) or, about y, late
-  (:data:`LAW_LATE`, the last 60 s of the stage-3 burn, so that the law acts under thrust over
-  its whole window as the early one does). Why 0.05 rad/s and 10 s: a few deg/s (2.9°/s), the
-  size of the profile's own early turn rate (0.036–0.046 rad/s in the free fall: the source
-  chose "similar functions"); 6 whole periods in 60 s bring the body back onto the profile
-  (α = 0 after the window) and the largest angle, 2A P/2π = 0.16 rad, keeps it near the
-  velocity; 2.5e-4 rad per 5 ms step keeps the algorithm's coning and sculling terms in their
-  small-angle regime, so what differs between the cases is ω × f, not a saturation;
-- replay case (DESIGN §4: the source's 10 Hz flight data of an i ≈ 79° orbit, replayed with
-  cubic splines): :func:`write_orbit` propagates an orbit of its own (i = 79°, e = 0.01,
-  perigee altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.physics.earth.gravity_i`, DOP853)
-  and writes it as the "recorded" CSV :data:`ORBIT_CSV` (10 Hz, 600 s); the case replays
-  it with ideal sensors and free navigation (J4 in the algorithm, the truth's model), the
-  Strapdown starting on the replay's state at t = 0 (:func:`nav_fmu.handover.release_state`)
-  and stops at 600 s, the end of the data. ``replay_file`` is written relative to the
-  case's ``.ssd`` (``../data/orbit_i79.csv``): the SSP loader resolves ``*_file``
-  parameters against the scenario file (:mod:`insfmu.cosim.ssp`).
+(DESIGN §4: the source's 10 Hz flight data of an i ≈ 79° orbit, replayed with cubic
+splines.) :func:`write_orbit` propagates an orbit of its own (i = 79°, e = 0.01, perigee
+altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.earth.gravity_i`, DOP853) and writes
+it as the "recorded" CSV :data:`ORBIT_CSV` (10 Hz, 600 s); the scenario replays it with ideal
+sensors and free navigation (J4 in the algorithm, the truth's model), the Strapdown starting
+on the replay's state at t = 0 (:func:`nav_fmu.handover.release_state`), and stops at 600 s,
+the end of the data. ``replay_file`` is written relative to the scenario's ``.ssd``
+(``../data/orbit_i79.csv``): the SSP loader resolves ``*_file`` parameters against the
+scenario file (:mod:`insfmu.ssp`).
 """
 from __future__ import annotations
 
 import dataclasses
-import json
-import shutil
 from fractions import Fraction
 from pathlib import Path
 
@@ -63,7 +32,6 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 DEFAULT = HERE.parent / "aldebaran"
 ISA = ("ImuSensor", "SensorCorrection")
-FIRST_FIX = 35.0  # end of the default GNSS outage "0 35": the first fix epoch [s]
 
 # -- the "recorded" orbit of the replay case ---------------------------------------------
 ORBIT_CSV = HERE / "data" / "orbit_i79.csv"
@@ -194,131 +162,40 @@ def write_orbit(path: Path = ORBIT_CSV) -> Path:
     return path
 
 
-#: the attitude-function family's sine law: amplitude [rad/s], period [s], windows [s]
-LAW_RATE, LAW_PERIOD = 0.05, 10.0
-LAW_EARLY, LAW_LATE = (0.0, 60.0), (285.0, 345.0)
-LAW_AXES = {1: "x (along the thrust)", 2: "y (orthogonal to the thrust)", 3: "z (orthogonal to the thrust)"}
-
-
 def _isa(**values) -> dict:
     return {name: dict(values) for name in ISA}
 
 
-def _case(family: str, value, overrides: dict, claim: str, rate_hz: int | None = None, **extra) -> dict:
-    return {"family": family, "value": value, "overrides": overrides, "claim": claim,
-            "rate_hz": rate_hz, **extra}
-
-
 def replay_case() -> dict:
     """The replay of :data:`ORBIT_CSV`: ideal sensors, free navigation with J4, the
-    Strapdown's initial state the replay's at t = 0, stop at the end of the data."""
+    Strapdown's initial state the replay's at t = 0, stop at the end of the data; its overrides
+    ({component: {parameter: value}}) and stop time."""
     from nav_fmu.handover import release_state
     trajectory = {"motion": "replay", "replay_file": ORBIT_REPLAY_FILE}
     start = release_state({**trajectory, "replay_file": str(ORBIT_CSV)}, 0.0)
-    return _case("replay", "orbit_i79",
-                 {"Trajectory": trajectory, **_isa(preset="ideal"),
-                  "Strapdown": {"hybridisation": "free", "gravity_order": 4, **start}},
-                 f"replay of a recorded orbit (i = 79°, e = 0.01, perigee 600 km; {ORBIT_CSV.relative_to(ROOT).as_posix()}, "
-                 f"{ORBIT_RATE_HZ} Hz, cubic splines): ideal sensors, free navigation, J4 in the algorithm, "
-                 f"0–{ORBIT_DURATION:g} s", stop_time=ORBIT_DURATION, spline_error_bounds=spline_error_bounds())
+    return {"overrides": {"Trajectory": trajectory, **_isa(preset="ideal"),
+                          "Strapdown": {"hybridisation": "free", "gravity_order": 4, **start}},
+            "stop_time": ORBIT_DURATION}
 
 
-def cases() -> dict[str, dict]:
-    """{case name: description}; the order is the report's."""
-    found: dict[str, dict] = {}
-    for f in (50, 100, 200, 400):
-        found[f"ideal_rate_{f}hz"] = _case(
-            "ideal_rate", f, {**_isa(preset="ideal", sample_rate_hz=float(f)),
-                              "Strapdown": {"hybridisation": "free", "gravity_order": 4}},
-            f"ideal sensors, free navigation, J4 in the algorithm, every step 1/{f} s", rate_hz=f)
-    for dv in (0.0, 0.5, 1.0, 1.5, 2.0):
-        found[f"velocity_error_{dv:g}"] = _case(
-            "initial_velocity_error", dv, {"Strapdown": {"initial_v_error_i[1]": dv}},
-            f"initial velocity error {dv:g} m/s along ECI x")
-    for da in (0.0, 0.005, 0.01, 0.05, 0.1):
-        found[f"attitude_error_{da:g}"] = _case(
-            "initial_attitude_error", da,
-            {"Strapdown": {f"initial_attitude_error_b[{k}]": da for k in (1, 2, 3)}},
-            f"initial attitude error {da:g} rad about each body axis")
-    for sensor, label in (("gyro", "gyro"), ("accel", "accelerometer")):
-        for name, ppm in (("1pct", 10000.0), ("10ppm", 10.0)):
-            found[f"calibration_{sensor}_sf_{name}"] = _case(
-                "calibration", {"sensor": sensor, "ppm": ppm},
-                _isa(**{f"{sensor}_scale_factor_ppm_uncertainty": ppm}),
-                f"{label} scale-factor calibration uncertainty {ppm:g} ppm")
-    for dt in (0.0, 1.0, 5.0, 10.0):
-        found[f"temperature_error_{dt:g}c"] = _case(
-            "temperature_error", dt, _isa(temperature_max_error_c=dt),
-            f"maximum temperature measurement error {dt:g} degC")
-    for label, value in (("off", 0.0), ("quasar", 2.616), ("x10", 26.16)):
-        found[f"random_walk_{label}"] = _case(
-            "random_walk", value, _isa(gyro_random_max_deg_h=value),
-            f"gyro dynamic random error (the source's random walk) {value:g} deg/h")
-    for name, hyb, vu, tv in (("position_vu_none", "position", False, 137.0),
-                              ("modified_vu_none", "modified", False, 137.0),
-                              ("position_vu_always", "position", True, FIRST_FIX),
-                              ("position_vu_137", "position", True, 137.0)):
-        found[f"hybridisation_{name}"] = _case(
-            "hybridisation", {"hybridisation": hyb, "velocity_update": vu, "t_velocity_update": tv},
-            {"Strapdown": {"hybridisation": hyb, "velocity_update": vu, "t_velocity_update": tv}},
-            f"{hyb} update, velocity update " + ("none" if not vu else f"from t = {tv:g} s"))
-    found["gravity_j2_200hz"] = _case(
-        "gravity_model", 2, {**_isa(preset="ideal", sample_rate_hz=200.0),
-                             "Strapdown": {"hybridisation": "free", "gravity_order": 2}},
-        "ideal sensors, free navigation, J2 in the algorithm (compare with ideal_rate_200hz, J4)", rate_hz=200)
-    for interval in (1.0, 2.0, 3.0):
-        found[f"gnss_interval_{interval:g}s"] = _case(
-            "gnss_interval", interval, {"Gnss": {"fix_interval": interval}},
-            f"GNSS fix every {interval:g} s ({1 / interval:.2g} Hz)")
-    ideal_200 = {**_isa(preset="ideal", sample_rate_hz=200.0),
-                 "Strapdown": {"hybridisation": "free", "gravity_order": 4}}
-    setting = "ideal sensors, free navigation, J4 in the algorithm, 200 Hz"
-    found["attitude_function_none"] = _case(
-        "attitude_function", {"law": "none"}, {"Trajectory": {"attitude_law": "none"}, **ideal_200},
-        f"{setting}; the profile's attitude alone (reference; as ideal_rate_200hz)", rate_hz=200)
-    for label, axis, (start, end) in (("y_early", 2, LAW_EARLY), ("z_early", 3, LAW_EARLY),
-                                      ("x_early", 1, LAW_EARLY), ("y_late", 2, LAW_LATE)):
-        law = {"attitude_law": "sine", "attitude_law_axis": axis, "attitude_law_rate": LAW_RATE,
-               "attitude_law_period": LAW_PERIOD, "attitude_law_start": start, "attitude_law_end": end}
-        found[f"attitude_function_{label}"] = _case(
-            "attitude_function", {"law": "sine", "axis": axis, "start": start, "end": end},
-            {"Trajectory": law, **ideal_200},
-            f"{setting}; plus a body rate {LAW_RATE:g} rad/s sin(2π t/{LAW_PERIOD:g} s) under a Hann window "
-            f"about body {LAW_AXES[axis]} over {start:g}–{end:g} s", rate_hz=200)
-    found["replay_orbit_i79"] = replay_case()
-    return found
+REPLAY = "replay_orbit_i79"
 
 
-def scenario(name: str, case: dict, default: Scenario) -> Scenario:
-    """``default`` with the case's parameters merged in, for a rate case every step but the
-    Gnss's (its own 0.1 s) and the base step 1/f, and the case's own stop time if it has one."""
-    overrides = {component: {p: str((HERE / name / v).resolve()) if ssp.is_file_parameter(p, v) else v
+def scenario(case: dict, default: Scenario) -> Scenario:
+    """``default`` with the replay case's parameters merged in and its own stop time."""
+    overrides = {component: {p: str((HERE / REPLAY / v).resolve()) if ssp.is_file_parameter(p, v) else v
                              for p, v in values.items()}
                  for component, values in case["overrides"].items()}  # files: relative to the case's .ssd
     result = default.with_parameters(overrides)
-    result = dataclasses.replace(result, name=f"validation_{name}", origin=None)
-    if case.get("stop_time") is not None:
-        result = dataclasses.replace(result, stop_time=Fraction(str(case["stop_time"])))
-    if case["rate_hz"] is not None:
-        step = Fraction(1, case["rate_hz"])
-        result = dataclasses.replace(result, base_step=step, components=tuple(
-            c if c.name == "Gnss" else dataclasses.replace(c, step=step) for c in result.components))
-    return result
+    result = dataclasses.replace(result, name=f"validation_{REPLAY}", origin=None)
+    return dataclasses.replace(result, stop_time=Fraction(str(case["stop_time"])))
 
 
 def main() -> None:
     written = write_orbit()
     print(f"wrote {written.relative_to(ROOT)} ({written.stat().st_size} bytes)")
-    default = ssp.load(DEFAULT)
-    table = cases()
-    for old in HERE.iterdir():  # cases that no longer exist
-        if old.is_dir() and (old / "SystemStructure.ssd").exists() and old.name not in table:
-            shutil.rmtree(old)
-    for name, case in table.items():
-        written = ssp.save(scenario(name, case, default), HERE / name)
-        print(f"wrote {written.relative_to(HERE.parent.parent)}")
-    (HERE / "cases.json").write_text(json.dumps(table, indent=1) + "\n")
-    print(f"wrote {len(table)} cases to {HERE / 'cases.json'}")
+    written = ssp.save(scenario(replay_case(), ssp.load(DEFAULT)), HERE / REPLAY)
+    print(f"wrote {written.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from insfmu import campaign_cluster, campaign_file, source_report as sr
+from insfmu.study import campaign_cluster, campaign_file, validation_report as sr
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGNS = sorted((ROOT / "scenarios" / "campaigns").glob("*.toml"))
