@@ -36,7 +36,7 @@ validate: fmus
 	for name in $(CAMPAIGNS); do \
 	  $(VENV)/bin/insfmu campaign scenarios/campaigns/$$name.toml --workers $(WORKERS) $(if $(STOP),--stop-time $(STOP)) || exit $$?; \
 	done
-	$(PY) -m insfmu.validation_report
+	$(PY) -m insfmu.study.validation_report
 
 bench: fmus
 	$(PY) benchmarks/bench_master.py

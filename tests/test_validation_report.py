@@ -130,3 +130,20 @@ def test_the_j2_j4_verdict_follows_the_source_figure():
                                                                     float(np.linalg.norm(measured))}}, QUASAR, trajectory)
     assert far.magnitude is False and near.magnitude is True
     assert abs(terms["J3"][2]) > 0.99 * np.linalg.norm(terms["J3"])
+
+
+def _gnss_grid(e2):
+    rows = []
+    for preset, errors in (("source", (0.05, e2, 0.2)), ("insfmu", (8.8, 8.8, 8.8))):
+        for interval, e in zip((1.0, 2.0, 3.0), errors):
+            rows.append({"case": f"Gnss.preset={preset};Gnss.fix_interval={interval}", "Gnss.preset": preset,
+                         "Gnss.fix_interval": interval, f"{sr.CRUISE}.position": e, f"{sr.CRUISE}.velocity": e / 10,
+                         f"{sr.BEFORE_VU}.position": 3.0})
+    return sr.Table(rows)
+
+
+def test_the_gnss_rate_verdict_needs_both_longer_intervals_worse_and_alike():
+    assert sr.gnss_rate(_gnss_grid(0.15), VALUES, QUASAR).trend is True
+    assert sr.gnss_rate(_gnss_grid(0.06), VALUES, QUASAR).trend is False     # 2 s as good as 1 s
+    finding = sr.gnss_rate(_gnss_grid(0.15), VALUES, QUASAR)
+    assert "3× and 4× the 1 s one" in finding.explanation and "our extension" in finding.explanation

@@ -632,6 +632,30 @@ def replay(table: Table, values: dict, isa: dict) -> Finding:
                    rows, None, None, explanation)
 
 
+def gnss_rate(table: Table, values: dict, isa: dict) -> Finding:
+    """§8.6, Figures 99-100: the GNSS interval, with the source-like GNSS and with ours."""
+    src, sig = values["figures99_100"], values["significant_ratio"]
+    grid: dict[tuple[str, float], list[dict]] = {}
+    for row in table.rows:
+        grid.setdefault((row["Gnss.preset"], row["Gnss.fix_interval"]), []).append(row)
+    rows = [{"GNSS": preset, "fix interval [s]": interval, "max ‖δr‖ 390–3345 s [m]": spread(d, CRUISE_R[1])[0],
+             "max ‖δv‖ 390–3345 s [m/s]": spread(d, CRUISE_V[1])[0], "max ‖δr‖ before 1st velocity update [m]":
+             spread(d, EARLY[1])[0]} for (preset, interval), d in sorted(grid.items())]
+    ours = {r["fix interval [s]"]: r for r in rows if r["GNSS"] == "source"}
+    e1, e2, e3 = (ours[k]["max ‖δr‖ 390–3345 s [m]"] for k in src["intervals_s"])
+    worse = change(e2 / e1, sig) == "raises" and change(e3 / e1, sig) == "raises"
+    alike = change(e3 / e2, sig) == "negligible"
+    noisy = {r["fix interval [s]"]: r for r in rows if r["GNSS"] != "source"}
+    explanation = (f"With the source-like GNSS the 390–3345 s position maximum at {src['intervals_s'][1]:g} s and "
+                   f"{src['intervals_s'][2]:g} s is {e2 / e1:.3g}× and {e3 / e1:.3g}× the 1 s one (clearly worse: "
+                   f"{_fmt(worse)}), the two {e3 / e2:.3g}× apart (alike: {_fmt(alike)}).")
+    if noisy:
+        n = [noisy[k]["max ‖δr‖ 390–3345 s [m]"] for k in src["intervals_s"] if k in noisy]
+        explanation += (f" With our receiver's errors (our extension) the same maxima are "
+                        f"{_joined(n, ' m')}: {n[-1] / n[0]:.3g}× from 1 s to 3 s, the GNSS's own error at every rate.")
+    return Finding("GNSS rate", src["cite"], src["text"], rows, worse and alike, None, explanation)
+
+
 # -- computations independent of the navigation code ---------------------------------------
 def _profile(trajectory: dict):
     """The truth profile of the Trajectory parameters ``trajectory`` (over the defaults), and
@@ -813,7 +837,7 @@ FAMILIES = {"source8": ((table11, tables12_13, initial_position, accelerometer_r
                         (accelerometer_floor_finding,)),
             "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,)),
             "validation": ((ideal_rate, attitude_functions, calibration, temperature, random_error, hybridisation), ()),
-            "validation_replay": ((replay,), ())}
+            "validation_replay": ((replay,), ()), "gnss_rate": ((gnss_rate,), ())}
 CAMPAIGNS = ROOT / "scenarios" / "campaigns"
 
 
