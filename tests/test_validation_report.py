@@ -147,3 +147,14 @@ def test_the_gnss_rate_verdict_needs_both_longer_intervals_worse_and_alike():
     assert sr.gnss_rate(_gnss_grid(0.06), VALUES, QUASAR).trend is False     # 2 s as good as 1 s
     finding = sr.gnss_rate(_gnss_grid(0.15), VALUES, QUASAR)
     assert "3× and 4× the 1 s one" in finding.explanation and "our extension" in finding.explanation
+
+
+def test_the_coast_window_is_judged_against_the_burn_on_the_profile():
+    """The circularisation burns at the apogee passage of our profile (3199 s): a 390–3345 s
+    window holds it, one stopped at 3195 s does not."""
+    trajectory = dict(campaign_file.load(sr.CAMPAIGNS / "source8_coast.toml").scenario.component("Trajectory").parameters)
+    burn = sr._burn_start(trajectory)
+    assert 3190 < burn < 3200
+    assert "holds the circularisation burn" in sr._coast_note(burn, 3345.0)
+    assert "the coast alone" in sr._coast_note(burn, float(campaign_file.load(sr.CAMPAIGNS / "source8_coast.toml")
+                                               .scenario.stop_time))

@@ -241,7 +241,13 @@ def table11(table: Table, values: dict, isa: dict) -> Finding:
     return Finding("initial velocity error", src["cite"], src["text"], rows, trend, magnitude, explanation, plots)
 
 
-def tables12_13(table: Table, values: dict, isa: dict) -> Finding:
+def _burn_start(trajectory: dict) -> float:
+    """When the circularisation burns on the truth profile: at the apogee passage [s]."""
+    profile, _ = _profile(trajectory)
+    return float(profile.orbit.t_apogee[0])
+
+
+def tables12_13(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
     """§8.1.2, Tables 12 and 13: the initial attitude error, the value about each body axis."""
     t12, t13, factor = values["table12"], values["table13"], values["factor"]
     ours = table.with_base("8.1.2 initial attitude error", 0.0)
@@ -273,13 +279,55 @@ def tables12_13(table: Table, values: dict, isa: dict) -> Finding:
         f"is {'near' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not near'} √3, so the source's error was "
         f"{'most likely about one axis (like its Table 11 velocity error on one ECI axis)' if abs(np.mean(early) / math.sqrt(3) - 1) < 0.3 else 'not simply one axis against our three'}. "
         f"Zero row: ours {rows[0]['r before 1st fix [m]']:.3g} m before the first fix, the source's "
-        f"{rows[0]['source r before 1st fix [m]']:g} m (see the accelerometer floor).")
+        f"{rows[0]['source r before 1st fix [m]']:g} m (see the accelerometer floor). "
+        + _coast_note(_burn_start(trajectory), spread(table.base(), f"{CRUISE}.end")[0]))
     trend = all(t for _, t, _, _ in per_column if t is not None)
     magnitude = all(m for _, _, m, _ in per_column[:2] + per_column[3:4])
     plots = [_sweep_plot(f"tables12_13_{k}.png", "initial attitude error per axis [rad]", name, ours, key,
                          Series("source, Tables 12/13", list(x), src), log_x=False)
              for k, (name, key, src) in enumerate(columns)]
     return Finding("initial attitude error", f"{t12['cite']}; {t13['cite']}", t12["text"], rows, trend, magnitude,
+                   explanation, plots)
+
+
+def _coast_note(burn: float, end: float) -> str:
+    """Whether the 390–3345 s window (ending at ``end``) holds the circularisation burn."""
+    if end <= burn:
+        return (f"The window 390–{end:g} s ends before the circularisation burn ({burn:.1f} s): the coast alone, "
+                f"as the source's intermediate orbit.")
+    return (f"Our 390–{end:g} s window holds the circularisation burn, which starts at the apogee passage "
+            f"({burn:.1f} s) on our profile, after 3345 s on the source's: thrust under an uncorrected attitude "
+            f"error; source8_coast.toml gives the coast alone.")
+
+
+def tables12_13_coast(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    """Tables 12 and 13's 390–3345 s columns on the coast alone (the window stopped before the burn)."""
+    t12, t13, factor = values["table12"], values["table13"], values["factor"]
+    ours = table.with_base("8.1.2 initial attitude error", 0.0)
+    x = t12["initial_attitude_error_rad"]
+    rows = []
+    for k, angle in enumerate(x):
+        r, v = spread(ours[angle], f"{CRUISE}.position")[0], spread(ours[angle], f"{CRUISE}.velocity")[0]
+        rows.append({"δθ0 per axis [rad]": angle, "r coast [m]": r, "source r [m]": t12["from_390_to_3345_s_m"][k],
+                     "ratio r": r / t12["from_390_to_3345_s_m"][k], "v coast [m/s]": v,
+                     "source v [m/s]": t13["from_390_to_3345_s_m_s"][k], "ratio v": v / t13["from_390_to_3345_s_m_s"][k]})
+    trend = bool(same_trend([r["r coast [m]"] for r in rows], t12["from_390_to_3345_s_m"]) and
+                 same_trend([r["v coast [m/s]"] for r in rows], t13["from_390_to_3345_s_m_s"]))
+    magnitude = all(agrees(r["r coast [m]"], r["source r [m]"], factor) and agrees(r["v coast [m/s]"], r["source v [m/s]"], factor)
+                    for r in rows)
+    ratios = [r["ratio r"] for r in rows] + [r["ratio v"] for r in rows]
+    explanation = (_coast_note(_burn_start(trajectory), spread(table.base(), f"{CRUISE}.end")[0])
+                   + f" Ours over the source's: {min(ratios):.3g}–{max(ratios):.3g}. With a fix every second the "
+                   f"position is reset at each fix: the coast maximum is what the INS adds between fixes and the "
+                   f"update's own residual.")
+    plots = [_sweep_plot("tables12_13_coast_position.png", "initial attitude error per axis [rad]",
+                         "max ‖δr‖ on the coast [m]", ours, f"{CRUISE}.position",
+                         Series("source, Table 12 (390–3345 s)", list(x), t12["from_390_to_3345_s_m"])),
+             _sweep_plot("tables12_13_coast_velocity.png", "initial attitude error per axis [rad]",
+                         "max ‖δv‖ on the coast [m/s]", ours, f"{CRUISE}.velocity",
+                         Series("source, Table 13 (390–3345 s)", list(x), t13["from_390_to_3345_s_m_s"]))]
+    return Finding("initial attitude error on the coast", f"{t12['cite']}; {t13['cite']}: 390–3345 s columns",
+                   "the intermediate orbit's maxima grow with the initial attitude error", rows, trend, magnitude,
                    explanation, plots)
 
 
@@ -323,20 +371,33 @@ CRUISE_R = ("max ‖δr‖ 390–3345 s [m]", f"{CRUISE}.position")
 CRUISE_V = ("max ‖δv‖ 390–3345 s [m/s]", f"{CRUISE}.velocity")
 
 
-def initial_position(table: Table, values: dict, isa: dict) -> Finding:
-    """§8.1.3, Figure 81: the initial position error (on ECI x) through the first updates."""
+def initial_position(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
+    """§8.1.3, Figure 81: the initial position error (on ECI x, radial at release) through the
+    first updates; the velocity error its gravity error makes, 2 g/r δr0 t, set beside the
+    default case's own velocity maximum."""
+    from .earth import gravity_i
     src, sig = values["figure81"], values["significant_ratio"]
     ours, rows = _relative(table, "8.1.3 initial position error", 0.0, [FIRST_FIX, EARLY_V, CRUISE_R])
     top = rows[-1]
+    profile, order = _profile(trajectory)
+    r0 = profile.evaluate(np.array([[0.0]])).r_i[0, 0]
+    gradient = 2 * np.linalg.norm(gravity_i(r0, order)) / np.linalg.norm(r0)
+    t_fix = float(np.median([row[f"{BEFORE_FIX}.end"] for row in table.base()]))
+    gravity_dv = gradient * top["value"] * t_fix
+    floor = spread(table.base(), EARLY_V[1])[0]
     lingers = change(top[f"{EARLY_V[0]} / default"], sig) == "raises"
     removed = all(change(r[f"{CRUISE_R[0]} / default"], sig) == "negligible" for r in rows)
     explanation = (
         f"Before the first fix the position error is the initial one ({_joined([r[FIRST_FIX[0]] for r in rows], ' m')} "
-        f"for δr0 = {_joined([r['value'] for r in rows], ' m')}). It does not vanish at the first position update: "
-        f"the gravity computed at the wrong position makes a velocity error, whose maximum before the first velocity "
-        f"update is {_changes(rows, EARLY_V[0], sig, 'm')} the default's (raised at the largest level: "
-        f"{_fmt(lingers)}). From 390 s to 3345 s: {_changes(rows, CRUISE_R[0], sig, 'm')} (back to the default at "
-        f"every level: {_fmt(removed)}). The seed gives the levels only in Figure 81: ours.")
+        f"for δr0 = {_joined([r['value'] for r in rows], ' m')}). The gravity computed at the wrong position makes "
+        f"a velocity error, which the source sees last past the first position update; our maximum velocity error "
+        f"before the first velocity update is {_changes(rows, EARLY_V[0], sig, 'm')} the default's (raised at the "
+        f"largest level: "
+        f"{_fmt(lingers)}): {top['value']:g} m of radial error gives a gravity error of 2g/r δr0 = "
+        f"{gradient * top['value']:.3g} m/s², {gravity_dv:.3g} m/s by the first fix ({t_fix:g} s), against the "
+        f"default's own {floor:.3g} m/s ({gravity_dv / floor:.2g} of it). From 390 s to 3345 s: "
+        f"{_changes(rows, CRUISE_R[0], sig, 'm')} (back to the default at every level: {_fmt(removed)}). The seed "
+        f"gives the levels only in Figure 81: ours.")
     return Finding("initial position error", src["cite"], src["text"], rows, lingers and removed, None, explanation,
                    [_sweep_plot("figure81.png", "initial position error on ECI x [m]", EARLY_V[0], ours, EARLY_V[1],
                                 log_x=True)])
@@ -455,7 +516,10 @@ def ins_rate(table: Table, values: dict, isa: dict) -> Finding:
     explanation = (f"Ratio to 200 Hz of the maximum velocity error before the first velocity update: "
                    f"{_changes(rows, velocity[0], sig, 'Hz')}. A lower rate raises it significantly: "
                    f"{_fmt(lower_raises)}; a higher one improves it slightly (ratio ≤ 1, within ×{sig:g}): "
-                   f"{_fmt(higher_slight)}.")
+                   f"{_fmt(higher_slight)}."
+                   + ("" if lower_raises else " Our figures before the first velocity update are the Quasar 3000's "
+                      "sensor errors, not the algorithm's (its own error against the rate is the §7.1.1 finding, ideal "
+                      "sensors): the rate does not reach them."))
     return Finding("INS rate", src["cite"], src["text"], rows, lower_raises and higher_slight, None, explanation,
                    [_sweep_plot("figures97_98.png", "INS rate [Hz]", velocity[0], ours, velocity[1], log_x=True)])
 
@@ -832,9 +896,10 @@ def accelerometer_floor_finding(table: Table, values: dict, isa: dict, trajector
 
 #: campaign file (scenarios/campaigns/NAME.toml, its output folder NAME) → its findings; those
 #: of the second group also need the truth trajectory
-FAMILIES = {"source8": ((table11, tables12_13, initial_position, accelerometer_random_walk, gyro_random_walk, accelerometer_bias,
+FAMILIES = {"source8": ((table11, accelerometer_random_walk, gyro_random_walk, accelerometer_bias,
                          gyro_bias, accelerometer_scale_factor, gyro_scale_factor, ins_rate, doubled_rate),
-                        (accelerometer_floor_finding,)),
+                        (tables12_13, initial_position, accelerometer_floor_finding)),
+            "source8_coast": ((), (tables12_13_coast,)),
             "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,)),
             "validation": ((ideal_rate, attitude_functions, calibration, temperature, random_error, hybridisation), ()),
             "validation_replay": ((replay,), ()), "gnss_rate": ((gnss_rate,), ())}
