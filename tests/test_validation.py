@@ -1,7 +1,7 @@
 """The validation set (issue 16 item 3): the source's §7 set is the campaign file
 scenarios/campaigns/validation.toml and its replay case validation_replay.toml, whose
 scenario and recorded orbit scenarios/validation/generate.py writes; the report beside the
-source is insfmu/validation_report.py (its verdicts: tests/test_validation_report.py)."""
+source is insfmu/study/validation_report.py (its verdicts: tests/test_validation_report.py)."""
 import dataclasses
 import importlib.util
 from fractions import Fraction

@@ -11,7 +11,7 @@ each generated from the numbers (no number is typed into a sentence), and the fi
 sweep against the swept value with the source's points beside ours and the spread of the draws
 as a band (``*.png``)::
 
-    python -m insfmu.validation_report [--campaigns DIR] [--out DIR]
+    python -m insfmu.study.validation_report [--campaigns DIR] [--out DIR]
 
 (``--campaigns`` default ``results/campaigns``, ``--out`` default ``results/validation``; the
 reports kept are in ``docs/validation/``). A campaign whose folder is missing is left out.
@@ -21,7 +21,7 @@ magnitudes agree within ``factor`` of the values file; a change from the default
 significant above ``significant_ratio`` (either way) and negligible within it.
 
 Three explanations need a computation of their own, each independent of the navigation code
-(the truth profile of :mod:`trajectory_fmu.aldebaran` and the gravity of :mod:`insfmu.earth`):
+(the truth profile of :mod:`trajectory_fmu.aldebaran` and the gravity of :mod:`insfmu.physics.earth`):
 
 * :func:`zonal_velocity_error`: J2 instead of J4 in the algorithm, −∫ (g_J4 − g_J2)(r(t)) dt
   along the truth, the J3 and J4 terms apart, in the RSW frame at the end;
@@ -150,7 +150,7 @@ class Table:
 
 
 def read_table(folder: Path) -> Table:
-    """``folder/table.csv`` of :func:`insfmu.campaign_cluster.write_table`."""
+    """``folder/table.csv`` of :func:`insfmu.study.campaign_cluster.write_table`."""
     path = Path(folder) / "table.csv"
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no campaign table; run insfmu campaign on its file first")
@@ -934,7 +934,7 @@ def markdown(findings: list[Finding], values: dict, campaigns: list[str]) -> str
              f"the whole mission where fixes are used); the source's values: "
              f"`scenarios/campaigns/source8_values.toml`. Ours: the median of a case's draws. Magnitudes agree "
              f"within ×{values['factor']:g}; a change is significant beyond ×{values['significant_ratio']:g}. "
-             f"Every verdict and every number in the text below is computed (`insfmu/validation_report.py`).", "",
+             f"Every verdict and every number in the text below is computed (`insfmu/study/validation_report.py`).", "",
              "| finding | source | trend agrees | magnitude agrees |", "|---|---|---|---|"]
     lines += [f"| {f.name} | {f.cite} | {_fmt(f.trend)} | {_fmt(f.magnitude)} |" for f in findings]
     for f in findings:
@@ -1000,7 +1000,7 @@ def _json(value):
 
 def main(argv: list[str] | None = None) -> int:
     from insfmu.cosim.outfolder import OUTCOME_FILES, OutputFolder
-    parser = argparse.ArgumentParser(prog="python -m insfmu.validation_report", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m insfmu.study.validation_report", description=__doc__.split("\n\n")[0])
     parser.add_argument("--campaigns", type=Path, default=Path("results") / "campaigns",
                         help="folder of the campaigns' output folders (default results/campaigns)")
     parser.add_argument("--out", type=Path, default=Path("results") / "validation",
