@@ -375,7 +375,7 @@ def initial_position(table: Table, values: dict, isa: dict, trajectory: dict) ->
     """§8.1.3, Figure 81: the initial position error (on ECI x, radial at release) through the
     first updates; the velocity error its gravity error makes, 2 g/r δr0 t, set beside the
     default case's own velocity maximum."""
-    from .earth import gravity_i
+    from insfmu.physics.earth import gravity_i
     src, sig = values["figure81"], values["significant_ratio"]
     ours, rows = _relative(table, "8.1.3 initial position error", 0.0, [FIRST_FIX, EARLY_V, CRUISE_R])
     top = rows[-1]
