@@ -317,9 +317,12 @@ def tables12_13_coast(table: Table, values: dict, isa: dict, trajectory: dict) -
                     for r in rows)
     ratios = [r["ratio r"] for r in rows] + [r["ratio v"] for r in rows]
     explanation = (_coast_note(_burn_start(trajectory), spread(table.base(), f"{CRUISE}.end")[0])
-                   + f" Ours over the source's: {min(ratios):.3g}–{max(ratios):.3g}. With a fix every second the "
-                   f"position is reset at each fix: the coast maximum is what the INS adds between fixes and the "
-                   f"update's own residual.")
+                   + f" Ours over the source's: {min(ratios):.3g}–{max(ratios):.3g}. Our zero row, "
+                   f"{rows[0]['r coast [m]']:.3g} m and {rows[0]['v coast [m/s]']:.3g} m/s, is "
+                   f"{rows[0]['ratio r']:.3g}× and {rows[0]['ratio v']:.3g}× the source's: a floor of the Quasar 3000's "
+                   f"errors between fixes that the source's 1 mm does not have; above it ours grows by "
+                   f"{rows[-1]['r coast [m]'] - rows[0]['r coast [m]']:.3g} m up to {x[-1]:g} rad, the source's by "
+                   f"{t12['from_390_to_3345_s_m'][-1] - t12['from_390_to_3345_s_m'][0]:.3g} m.")
     plots = [_sweep_plot("tables12_13_coast_position.png", "initial attitude error per axis [rad]",
                          "max ‖δr‖ on the coast [m]", ours, f"{CRUISE}.position",
                          Series("source, Table 12 (390–3345 s)", list(x), t12["from_390_to_3345_s_m"])),
