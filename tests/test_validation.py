@@ -57,8 +57,8 @@ def _orbit_columns():
 
 
 def _zonal_potential(r_i):
-    """U = μ/r [1 − Σ J_n (a/r)^n P_n(z/r)], n = 2..4 (the potential of insfmu.earth.gravity_i)."""
-    from insfmu.earth import A_WGS84, J_ZONAL, MU_EARTH
+    """U = μ/r [1 − Σ J_n (a/r)^n P_n(z/r)], n = 2..4 (the potential of insfmu.physics.earth.gravity_i)."""
+    from insfmu.physics.earth import A_WGS84, J_ZONAL, MU_EARTH
     r = np.linalg.norm(r_i, axis=-1)
     u = r_i[..., 2] / r
     legendre = {2: (3 * u**2 - 1) / 2, 3: (5 * u**3 - 3 * u) / 2, 4: (35 * u**4 - 30 * u**2 + 3) / 8}
@@ -92,7 +92,7 @@ def test_recorded_orbit_in_the_repo_is_what_the_generator_writes(tmp_path):
 
 
 def test_recorded_orbit_has_the_claimed_elements_and_conserves_what_zonal_gravity_conserves():
-    from insfmu.earth import A_WGS84, MU_EARTH, gravity_i
+    from insfmu.physics.earth import A_WGS84, MU_EARTH, gravity_i
     t, r, v = _orbit_columns()
     # osculating elements of the first row: i = 79°, e = 0.01, perigee altitude 600 km
     h = np.cross(r, v)

@@ -8,13 +8,13 @@ data; run this after a change of the default scenario and commit what it writes:
 
 (DESIGN §4: the source's 10 Hz flight data of an i ≈ 79° orbit, replayed with cubic
 splines.) :func:`write_orbit` propagates an orbit of its own (i = 79°, e = 0.01, perigee
-altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.earth.gravity_i`, DOP853) and writes
+altitude 600 km, zonal gravity J2..J4 of :func:`insfmu.physics.earth.gravity_i`, DOP853) and writes
 it as the "recorded" CSV :data:`ORBIT_CSV` (10 Hz, 600 s); the scenario replays it with ideal
 sensors and free navigation (J4 in the algorithm, the truth's model), the Strapdown starting
 on the replay's state at t = 0 (:func:`nav_fmu.handover.release_state`), and stops at 600 s,
 the end of the data. ``replay_file`` is written relative to the scenario's ``.ssd``
 (``../data/orbit_i79.csv``): the SSP loader resolves ``*_file`` parameters against the
-scenario file (:mod:`insfmu.ssp`).
+scenario file (:mod:`insfmu.cosim.ssp`).
 """
 from __future__ import annotations
 
