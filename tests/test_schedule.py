@@ -4,7 +4,7 @@ from fractions import Fraction
 import pytest
 from conftest import component, scenario
 
-from insfmu.cosim.schedule import ScheduleError, gauss_seidel_order, make_schedule
+from insfmu.cosim.schedule import READ, STEP, ScheduleError, gauss_seidel_order, make_schedule
 
 
 def _scenario(tmp_path, steps, links=(), stop="1", **kwargs):
@@ -124,3 +124,39 @@ def test_a_slower_destination_samples_its_faster_source_at_its_step_start(tmp_pa
     assert schedule.due(0) == ["gnss", "truth", "nav"] and schedule.due(20) == ["gnss", "truth", "nav"]
     assert schedule.due(1) == ["truth", "nav"]
     assert schedule.epoch_lags(jacobi=True) == {"truth": 0, "gnss": 20, "nav": 1}   # nav follows the truth
+
+
+def _walked(schedule, jacobi, recorded):
+    """What :meth:`Schedule.walk` hands an engine, the units being the component names."""
+    calls = []
+    ticks = [(tick, t, list(actions)) for tick, t, actions in schedule.walk(
+        {name: name for name in schedule.periods}, jacobi, recorded,
+        lambda tick: calls.append(("record", tick)), lambda done, total: calls.append(("progress", done, total)))]
+    return ticks, calls
+
+
+def test_walk_reads_before_each_step_or_all_first_and_cuts_the_last_step(tmp_path):
+    """fast (0.5 s) → slow (1.5 s), stop 2 s (4 ticks): slow steps at ticks 0 and 3, the second
+    step cut to the one tick left; Gauss-Seidel reads each just before its step, Jacobi
+    reads every due component first."""
+    schedule = make_schedule(_scenario(tmp_path, {"fast": "0.5", "slow": "1.5"}, ["fast.y -> slow.u"], stop="2"))
+    gauss_seidel, _ = _walked(schedule, False, schedule.recorded())
+    jacobi, _ = _walked(schedule, True, schedule.recorded())
+    # slow samples fast at its step start: it goes first at a tick where both step
+    assert gauss_seidel[0] == (0, 0.0, [(READ, "slow", 1.5), (STEP, "slow", 1.5),
+                                        (READ, "fast", 0.5), (STEP, "fast", 0.5)])
+    assert jacobi[0] == (0, 0.0, [(READ, "slow", 1.5), (READ, "fast", 0.5),
+                                  (STEP, "slow", 1.5), (STEP, "fast", 0.5)])
+    assert gauss_seidel[1] == (1, 0.5, [(READ, "fast", 0.5), (STEP, "fast", 0.5)])
+    assert gauss_seidel[3] == (3, 1.5, [(READ, "slow", 0.5), (STEP, "slow", 0.5),
+                                        (READ, "fast", 0.5), (STEP, "fast", 0.5)])
+    assert [t for _, t, _ in gauss_seidel] == [0.0, 0.5, 1.0, 1.5]
+
+
+def test_walk_records_the_rows_asked_for_after_their_tick(tmp_path):
+    schedule = make_schedule(_scenario(tmp_path, {"a": "0.1"}, stop="1", output_interval=Fraction(4, 10)))
+    _, calls = _walked(schedule, False, schedule.recorded())
+    assert [c[1] for c in calls if c[0] == "record"] == [4, 8, 10]   # row 0 is the engine's, at the start
+    assert calls[-2:] == [("record", 10), ("progress", 10, 10)]
+    _, lagged = _walked(schedule, False, schedule.recorded(3))
+    assert [c[1] for c in lagged if c[0] == "record"] == [3, 4, 7, 8, 10]

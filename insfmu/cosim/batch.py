@@ -40,7 +40,7 @@ from fmpy import read_model_description
 
 from insfmu.cosim.master import Result
 from insfmu.cosim.scenario import Component, Scenario
-from insfmu.cosim.schedule import make_schedule
+from insfmu.cosim.schedule import READ, make_schedule
 from insfmu.fmi.ports import Ports, element_names
 from insfmu.fmi.seeding import MAX_SEED, component_seed
 
@@ -262,29 +262,21 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
     for observer in observers:
         observer.record(0, t0, lanes)
     startup = wallclock.perf_counter() - started
-    n_ticks, record_every, h_base = schedule.n_ticks, schedule.record_every, float(schedule.base_step)
-    due_cycle = [[(blocks[name], schedule.periods[name], float(schedule.periods[name] * schedule.base_step))
-                  for name in names] for names in schedule.due_cycle()]
-    cycle, every, row = len(due_cycle), max(1, n_ticks // 200), 0
-    for tick in range(n_ticks):
-        t = tick_times[tick]
-        due = due_cycle[tick % cycle]
-        if jacobi:
-            for block, _, _ in due:
+    row = 0
+
+    def record(tick: int) -> None:
+        nonlocal row
+        row += 1
+        for observer in observers:
+            observer.record(row, tick_times[tick], lanes)
+
+    for _, t, actions in schedule.walk(blocks, jacobi, schedule.recorded(), record, progress):
+        for kind, block, h in actions:
+            if kind == READ:
                 block.gather()
-        for block, k, h in due:
-            if not jacobi:
-                block.gather()
-            if tick + k > n_ticks:
-                h = (n_ticks - tick) * h_base
-            block.call("step", t, block.instance.step, t, h, block.inputs)
-            block.steps += 1
-        if (tick + 1) % record_every == 0 or tick + 1 == n_ticks:
-            row += 1
-            for observer in observers:
-                observer.record(row, tick_times[tick + 1], lanes)
-        if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
-            progress(tick + 1, n_ticks)
+            else:
+                block.call("step", t, block.instance.step, t, h, block.inputs)
+                block.steps += 1
     return {"wall_time": wallclock.perf_counter() - started, "startup_time": startup,
             "step_counts": {name: b.steps for name, b in blocks.items()},
             "lanes_stepped": {name: b.n for name, b in blocks.items()}, "jacobi": jacobi}

@@ -50,7 +50,7 @@ from fmpy.logging import addLoggerProxy
 from insfmu.cosim import scratch
 from insfmu.cosim.interrupts import StopRequest
 from insfmu.cosim.scenario import Component, Scenario, recorded_outputs
-from insfmu.cosim.schedule import Schedule, make_schedule
+from insfmu.cosim.schedule import READ, Schedule, make_schedule
 from insfmu.fmi import bundles
 from insfmu.fmi.calls import bare_function
 from insfmu.fmi.seeding import takes_run_seed
@@ -479,8 +479,8 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
     plan = _record_plan(recorded, instances)
     # rows also where the components whose epoch t is recorded hold each recorded epoch
     lags = schedule.epoch_lags(jacobi)
-    record_ticks = schedule.record_ticks(max((lags[c] for c, v in recorded if v == "t"), default=0))
-    n_rows = len(record_ticks)
+    lag = max((lags[c] for c, v in recorded if v == "t"), default=0)
+    n_rows = len(schedule.record_ticks(lag))
     times = np.empty(n_rows)
     values = np.empty((n_rows, len(recorded)))
     rows = 0
@@ -536,35 +536,15 @@ def _simulate(scenario: Scenario, schedule: Schedule, instances: dict[str, _Inst
             instance.read_outputs(t0)
         record(0)
         startup = wallclock.perf_counter() - started
-        # the inner loop: plain floats and lists prepared once (see insfmu/cosim/schedule.py)
-        n_ticks = schedule.n_ticks
-        recording = np.zeros(n_ticks + 1, dtype=bool)
-        recording[record_ticks] = True
-        recording = recording.tolist()
-        h_base = float(schedule.base_step)
-        due_cycle = [[(instances[name], schedule.periods[name], float(schedule.periods[name] * schedule.base_step))
-                      for name in names] for names in schedule.due_cycle()]
-        cycle = len(due_cycle)
-        every = max(1, n_ticks // 200)
-        for tick in range(n_ticks):
-            t = tick_times[tick]
+        for _, t, actions in schedule.walk(instances, jacobi, schedule.recorded(lag), record, progress):
             if interrupt.signal:
                 raise Interrupted(interrupt, t)
-            due = due_cycle[tick % cycle]
-            if jacobi:
-                for instance, _, _ in due:
+            for kind, instance, h in actions:
+                if kind == READ:
                     instance.write_inputs(t)
-            for instance, k, h in due:
-                if not jacobi:
-                    instance.write_inputs(t)
-                if tick + k > n_ticks:  # the last step, cut at the stop time
-                    h = (n_ticks - tick) * h_base
-                instance.do_step(t, h)
-                instance.read_outputs(t + h)
-            if recording[tick + 1]:
-                record(tick + 1)
-            if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
-                progress(tick + 1, n_ticks)
+                else:
+                    instance.do_step(t, h)
+                    instance.read_outputs(t + h)
         check_finite()
         for instance in order:
             instance.call("fmi2Terminate", stop, instance.fmu.terminate)

@@ -1,7 +1,8 @@
 """The multi-rate schedule: which component steps at which tick, and in which order.
 
-Computed once from a :class:`~insfmu.cosim.scenario.Scenario` and used by every engine that
-runs it (the fmpy master, later the batch engine), so that they step the blocks alike.
+Computed once from a :class:`~insfmu.cosim.scenario.Scenario` and walked by every engine that
+runs it (the fmpy master, the batch engine): :meth:`Schedule.walk` is their one tick loop,
+so that they step the blocks alike.
 
 * Time is an integer count of ticks of the base step h (the greatest common divisor of
   the component steps, or the scenario's ``baseStepSize``): t_n = t_0 + n·h, never an
@@ -28,10 +29,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Callable, Iterator, Mapping, TypeVar
 
 import numpy as np
 
 from insfmu.cosim.scenario import Connection, Scenario
+
+#: what a tick does to a due component: READ its inputs (set them from its sources' outputs
+#: as they are now), or STEP it over [t, t + h]
+READ, STEP = 0, 1
+Unit = TypeVar("Unit")
 
 
 class ScheduleError(ValueError):
@@ -102,6 +109,47 @@ class Schedule:
     def step_count(self, name: str) -> int:
         """How many times ``name`` is stepped over the run."""
         return -(-self.n_ticks // self.periods[name])
+
+    def actions(self, jacobi: bool) -> list[list[tuple[int, str]]]:
+        """(READ or STEP, component) in the order they happen at tick n, for n in one
+        cycle of the pattern (:meth:`due_cycle`): under Gauss-Seidel each due component
+        reads just before its own step, so it gets the outputs of those that stepped
+        before it at this tick; under Jacobi every due component reads first, then all step."""
+        if jacobi:
+            return [[(READ, name) for name in due] + [(STEP, name) for name in due] for due in self.due_cycle()]
+        return [[(kind, name) for name in due for kind in (READ, STEP)] for due in self.due_cycle()]
+
+    def walk(self, units: Mapping[str, Unit], jacobi: bool, recorded: np.ndarray,
+             record: Callable[[int], None] | None = None,
+             progress: Callable[[int, int], None] | None = None) -> Iterator[tuple[int, float, list]]:
+        """The tick loop of every engine (the fmpy master, the batch engine): for each tick n,
+        ``(n, t_n, actions)`` with actions ``(READ or STEP, units[component], h)`` in the
+        order of :meth:`actions`, h = k·h_base the component's step, the last one cut at
+        the stop time; the caller does them. Then, once the caller asks for the next tick,
+        ``record(n + 1)`` if ``recorded[n + 1]`` (a bool per tick 0 … n_ticks) and
+        ``progress(n + 1, n_ticks)`` some 200 times over the run and at its end."""
+        n_ticks, h_base = self.n_ticks, float(self.base_step)
+        times, recorded = self.times().tolist(), np.asarray(recorded, dtype=bool).tolist()
+        named = self.actions(jacobi)
+        cycle = [[(kind, units[name], float(self.periods[name] * self.base_step)) for kind, name in actions]
+                 for actions in named]
+        longest, every = max(self.periods.values()), max(1, n_ticks // 200)
+        for tick in range(n_ticks):
+            actions = cycle[tick % len(cycle)]
+            if tick + longest > n_ticks:  # near the stop: a step that would pass it is cut there
+                actions = [(kind, unit, self.step_ticks(name, tick) * h_base if tick + self.periods[name] > n_ticks
+                            else h) for (kind, unit, h), (_, name) in zip(actions, named[tick % len(cycle)])]
+            yield tick, times[tick], actions
+            if record is not None and recorded[tick + 1]:
+                record(tick + 1)
+            if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
+                progress(tick + 1, n_ticks)
+
+    def recorded(self, lag: int = 0) -> np.ndarray:
+        """A bool per tick 0 … n_ticks: a row is recorded there (:meth:`record_ticks`)."""
+        recorded = np.zeros(self.n_ticks + 1, dtype=bool)
+        recorded[self.record_ticks(lag)] = True
+        return recorded
 
 
 def _gcd(values: list[Fraction]) -> Fraction:
