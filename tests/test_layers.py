@@ -73,6 +73,36 @@ def test_imports_run_only_downward(path):
     assert found == [], f"{module} ({layer(module)}) imports from a higher layer: {found}"
 
 
+def _exists(module: str) -> bool:
+    path = ROOT.joinpath(*module.split("."))
+    return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+
+
+def imported_modules(source: str, module: str, is_package: bool = False) -> set[str]:
+    """The modules of ours that ``source`` imports from (``from M import …``, ``import M``),
+    relative imports resolved: each must exist."""
+    package = module.split(".") if is_package else module.split(".")[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
+            found.add(base)
+    return {name for name in found if name.split(".")[0] in ("insfmu", *BLOCKS)}
+
+
+@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_imported_modules_of_the_project_exist(path):
+    """An import from a module of ours names one that exists: a relative import left by a
+    move (``from .earth import …`` in the study) fails only when it runs."""
+    missing = sorted(name for name in imported_modules(path.read_text(), module_name(path), path.name == "__init__.py")
+                     if not _exists(name))
+    assert missing == [], f"{module_name(path)} imports modules that do not exist: {missing}"
+
+
 def test_the_check_finds_upward_imports():
     """The checker itself, on made-up sources: an import of the study hidden in a function
     of the physics, and a relative import of the CLI from the study, are both found; a
@@ -81,3 +111,5 @@ def test_the_check_finds_upward_imports():
     assert upward(hidden, "insfmu.physics.earth") == ["insfmu.study", "insfmu.study.analysis"]
     assert upward("from ..cli import leave\n", "insfmu.study.report") == ["insfmu.cli", "insfmu.cli.leave"]
     assert upward("from insfmu.physics.attitude import rotate\n", "nav_fmu.strapdown") == []
+    stale = imported_modules("def f():\n    from .earth import gravity_i\n", "insfmu.study.report")
+    assert stale == {"insfmu.study.earth"} and not _exists("insfmu.study.earth") and _exists("insfmu.physics.earth")
