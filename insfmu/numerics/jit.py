@@ -37,8 +37,8 @@ CACHE = Path(os.environ.get("INSFMU_CACHE") or
 class ContentCacheLocator(caching.InTreeCacheLocator):
     """numba cache locator: ``CACHE/<module>-<sha256>``, whatever folder the source file
     is in. The digest covers the function's source file and the files of every kernel it
-    calls (found in its globals, recursively): numba compiles a callee into its caller, and
-    its own cache check looks at the caller's file only."""
+    calls (found in its globals, recursively) and of the layouts they read: numba compiles a
+    callee into its caller, and its own cache check looks at the caller's file only."""
 
     def __init__(self, py_func, py_file):
         super().__init__(py_func, py_file)
@@ -49,8 +49,13 @@ class ContentCacheLocator(caching.InTreeCacheLocator):
 
 
 def _kernel_sources(py_func, found: set[str]) -> set[str]:
-    """The source files of the kernels ``py_func`` refers to by global name, and theirs."""
+    """The source files of the kernels ``py_func`` refers to by global name, and theirs, and
+    of the layouts (:func:`insfmu.numerics.layout.layout`) they read: numba freezes a global's value
+    into the machine code."""
     for value in py_func.__globals__.values():
+        layout_source = getattr(type(value), "source", None) if isinstance(value, tuple) else None
+        if layout_source is not None:
+            found.add(layout_source)
         callee = getattr(value, "py_func", None)
         if isinstance(value, numba.core.registry.CPUDispatcher) and callee is not None:
             source = callee.__code__.co_filename
