@@ -26,13 +26,13 @@ Integrated over a sample interval the angular-acceleration term is exact for any
 ∫P·α_o dt = P·Δω_o (:class:`imu_fmu.imu_sensor.ImuSensorBlock` passes the mean
 α = Δω/Δt).
 
-The coefficient array ``c`` is (N, 3, 11) in SI, laid out by
-:data:`imu_fmu.calibration.ACCEL_LAYOUT`.
+The coefficient array ``c`` is (N, 3, 11) in SI, its columns
+:data:`imu_fmu.calibration.ACCEL` (from :data:`~imu_fmu.calibration.COEFFICIENTS`).
 
 **Implementation** (as :mod:`imu_fmu.gyro_model`): :func:`accel_axis_error` is the model
 of one accelerometer of one run in a numba kernel, called by the ImuSensor's and the
 SensorCorrection's step kernels; :func:`accel_error` loops it over runs and axes. Terms
-as a bit mask (:func:`term_mask`); the operations in numpy's former order.
+as a bit mask (:func:`term_mask`).
 
 Public: :func:`accel_axis_error`, :func:`accel_error`, :func:`accel_output`,
 :func:`term_mask`, :data:`KEYS`, :data:`ALL_TERMS`.
@@ -41,14 +41,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from imu_fmu.calibration import ACCEL
 from imu_fmu.gyro_model import NEXT, OTHER
 from insfmu.numerics.jit import kernel
 
 #: pendulum axis p and hinge axis o of the accelerometer on body axis k
 PENDULUM, HINGE = NEXT, OTHER
-#: coefficient keys in layout order (bit i of a term mask is KEYS[i])
-KEYS = ("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment_hinge", "misalignment_pendulum",
-        "cross_coupling", "angular_acceleration", "angular_rate")
+#: coefficient keys in column order (bit i of a term mask is KEYS[i])
+KEYS = tuple(ACCEL.widths)
 ALL_TERMS = frozenset(KEYS)
 _ASYMMETRY, _K2, _K3, _MIS_HINGE, _MIS_PENDULUM, _CROSS, _ANGULAR_ACCELERATION, _ANGULAR_RATE = (
     1 << KEYS.index(k) for k in KEYS[2:])
@@ -63,19 +63,20 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
 def accel_axis_error(c, k, a, fp, fo, alpha_o, w, wp, terms):
     """e_k of the module docstring (without the random error) for one run.
 
-    c : (3, ≥11) coefficients of the run, SI; k : sensor (input) axis; a : the input the
+    c : (3, ≥ ACCEL.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.ACCEL`); k : sensor (input) axis; a : the input the
     accelerometer senses on its own axis (f_k, or after a dead band / threshold); fp, fo :
     specific force on its pendulum and hinge axes; alpha_o : angular acceleration about
     the hinge axis; w, wp : body rate about the input and pendulum axes; terms : bit mask
     (:func:`term_mask`) of the non-zero terms.
     """
-    e = c[k, 0] + c[k, 1] * a
-    e = e + c[k, 2] * abs(a) if terms & _ASYMMETRY else e
-    e = e + (c[k, 3] + c[k, 4] * a) * (a * a) if terms & (_K2 | _K3) else e
-    e = e + c[k, 5] * fp - c[k, 6] * fo if terms & (_MIS_HINGE | _MIS_PENDULUM) else e
-    e = e + a * (c[k, 7] * fp + c[k, 8] * fo) if terms & _CROSS else e
-    e = e + c[k, 9] * alpha_o if terms & _ANGULAR_ACCELERATION else e
-    e = e + c[k, 10] * w * wp if terms & _ANGULAR_RATE else e
+    e = c[k, ACCEL.bias] + c[k, ACCEL.scale_factor] * a
+    e = e + c[k, ACCEL.asymmetry] * abs(a) if terms & _ASYMMETRY else e
+    e = e + (c[k, ACCEL.k2] + c[k, ACCEL.k3] * a) * (a * a) if terms & (_K2 | _K3) else e
+    e = e + c[k, ACCEL.misalignment_hinge] * fp - c[k, ACCEL.misalignment_pendulum] * fo \
+        if terms & (_MIS_HINGE | _MIS_PENDULUM) else e
+    e = e + a * (c[k, ACCEL.cross_coupling] * fp + c[k, ACCEL.cross_coupling + 1] * fo) if terms & _CROSS else e
+    e = e + c[k, ACCEL.angular_acceleration] * alpha_o if terms & _ANGULAR_ACCELERATION else e
+    e = e + c[k, ACCEL.angular_rate] * w * wp if terms & _ANGULAR_RATE else e
     return e
 
 
@@ -95,7 +96,7 @@ def accel_error(c: np.ndarray, f: np.ndarray, omega: np.ndarray, domega: np.ndar
 
     Parameters
     ----------
-    c : (N, 3, 11) coefficients, SI
+    c : (N, 3, ACCEL.size) coefficients, SI
     f : (N, 3) specific force [m/s²]
     omega : (N, 3) body rate [rad/s]
     domega : (N, 3) body angular acceleration [rad/s²]

@@ -32,11 +32,11 @@ ImuSensor (they are in no output and no file); a test or a report gets them from
 The block kernels evaluate the temperature laws with :func:`coefficients_at` on a bank's
 :meth:`~CoefficientBank.packed` arrays (one run at a time, Horner as below).
 
-Public: :class:`Coefficient`, :data:`COEFFICIENTS`, :data:`GYRO_LAYOUT`,
-:data:`ACCEL_LAYOUT`, :class:`CoefficientBank` (``at``, ``get``, ``active_terms``,
-``corrected_only``, ``packed``), :func:`coefficients_at`,
-:func:`coefficient_parameter_names`, :func:`calibrated_banks`, :func:`draw_true_bank`,
-:func:`real_parameter`.
+Public: :class:`Coefficient`, :data:`COEFFICIENTS`, :data:`GYRO`, :data:`ACCEL` (the banks'
+columns, :func:`insfmu.numerics.layout.layout`), :data:`GYRO_LAYOUT`, :data:`ACCEL_LAYOUT`,
+:class:`CoefficientBank` (``at``, ``get``, ``active_terms``, ``corrected_only``, ``packed``),
+:func:`coefficients_at`, :func:`coefficient_parameter_names`, :func:`calibrated_banks`,
+:func:`draw_true_bank`, :func:`real_parameter`.
 """
 from __future__ import annotations
 
@@ -47,6 +47,7 @@ import numpy as np
 
 from insfmu.fmi import units as fmi
 from insfmu.numerics.jit import kernel
+from insfmu.numerics.layout import layout
 from insfmu.numerics.random_streams import RandomStreams
 
 #: suffixes of the parameters that every coefficient has besides its calibrated value
@@ -71,7 +72,7 @@ class Coefficient:
         return self.unit.factor
 
 
-#: the coefficients, in layout order (the model modules index them by position)
+#: the coefficients, in column order of the banks (:data:`GYRO`, :data:`ACCEL`): a new term is one line here
 COEFFICIENTS: tuple[Coefficient, ...] = (
     Coefficient("gyro", "bias", "gyro_bias_deg_h", 1, fmi.DEG_H, "gyro bias B (fixed part; the draw is the turn-on part)"),
     Coefficient("gyro", "scale_factor", "gyro_scale_factor_ppm", 1, fmi.PPM, "gyro scale-factor error"),
@@ -108,19 +109,19 @@ COEFFICIENTS: tuple[Coefficient, ...] = (
 )
 
 
-def _layout(sensor: str) -> dict[str, slice]:
-    layout, start = {}, 0
-    for c in COEFFICIENTS:
-        if c.sensor == sensor:
-            layout[c.key] = slice(start, start + c.elements)
-            start += c.elements
-    return layout
+def _columns(name: str, sensor: str):
+    return layout(name, *((c.key, c.elements) for c in COEFFICIENTS if c.sensor == sensor))
 
 
-#: coefficient key → slice of the last axis of a gyro bank (total 17 elements per axis)
-GYRO_LAYOUT = _layout("gyro")
-#: coefficient key → slice of the last axis of an accelerometer bank (11 elements per axis)
-ACCEL_LAYOUT = _layout("accel")
+#: the columns of a gyro bank's last axis: coefficient key → its first element, ``size`` 17 elements
+#: per axis (the output model reads ``c[k, GYRO.misalignment + 1]``)
+GYRO = _columns("GyroCoefficients", "gyro")
+#: the columns of an accelerometer bank's last axis (``size`` 11 elements per axis)
+ACCEL = _columns("AccelCoefficients", "accel")
+#: coefficient key → slice of the last axis of a gyro bank
+GYRO_LAYOUT = {key: GYRO.span(key) for key in GYRO.widths}
+#: coefficient key → slice of the last axis of an accelerometer bank
+ACCEL_LAYOUT = {key: ACCEL.span(key) for key in ACCEL.widths}
 SENSORS = ("gyro", "accel")
 
 
@@ -249,8 +250,7 @@ def calibrated_banks(parameters: Mapping, n_runs: int = 1) -> tuple[CoefficientB
     """
     banks, uncertainty = {}, {}
     for sensor in SENSORS:
-        layout = GYRO_LAYOUT if sensor == "gyro" else ACCEL_LAYOUT
-        size = max(s.stop for s in layout.values())
+        layout, size = (GYRO_LAYOUT, GYRO.size) if sensor == "gyro" else (ACCEL_LAYOUT, ACCEL.size)
         value = np.zeros((n_runs, 3, size))
         spread = np.zeros((n_runs, 3, size))
         temperature = np.zeros((n_runs, 3, size, 3))

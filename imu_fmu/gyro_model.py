@@ -30,8 +30,8 @@ with ω = ω_ib_b the body rate and f = f_b the specific force. Notes:
   §4.5), whatever the coefficients say;
 * asymmetry: the slope is 1 + S + A for positive and 1 + S − A for negative rates.
 
-The coefficient array ``c`` is (N, 3, 17) in SI, laid out by
-:data:`imu_fmu.calibration.GYRO_LAYOUT`; the same function evaluated with the
+The coefficient array ``c`` is (N, 3, 17) in SI, its columns
+:data:`imu_fmu.calibration.GYRO` (from :data:`~imu_fmu.calibration.COEFFICIENTS`); the same function evaluated with the
 calibrated coefficients is the model that SensorCorrection inverts.
 
 **Implementation.** :func:`gyro_axis_error` is the model of one sensor of one run, scalar
@@ -39,9 +39,9 @@ arithmetic in a numba kernel (:mod:`insfmu.numerics.jit`): the ImuSensor's and t
 SensorCorrection's step kernels call it, so both blocks evaluate the same compiled
 function; :func:`gyro_rate_error` loops it over runs and axes (tests, analysis). The
 terms in use are a bit mask (:func:`term_mask`, bit i for key i of :data:`KEYS`); a term
-off is skipped, not added as zero. The operations are in the order numpy evaluated
-them before (the products with the g-sensitivities summed as numpy's ``einsum`` does,
-even and odd elements apart), so the numbers are the same bit for bit.
+off is skipped, not added as zero. The sums are in one fixed order (the g-sensitivity
+products even elements, then odd ones), the one the regression references
+(``scenarios/reference/``) were recorded with: another order changes the last bits.
 
 Public: :func:`gyro_axis_error`, :func:`gyro_rate_error`, :func:`gyro_output`,
 :func:`term_mask`, :data:`KEYS`, :data:`NEXT`, :data:`OTHER`,
@@ -51,14 +51,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from imu_fmu.calibration import GYRO
 from insfmu.numerics.jit import kernel
 
 #: for sensor axis k, the cyclically next axis j = k + 1 and the other l = k + 2
 NEXT = np.array([1, 2, 0])
 OTHER = np.array([2, 0, 1])
-#: coefficient keys in layout order (bit i of a term mask is KEYS[i])
-KEYS = ("bias", "scale_factor", "asymmetry", "k2", "k3", "misalignment", "g_sensitivity", "g2_sensitivity",
-        "anisoinertia")
+#: coefficient keys in column order (bit i of a term mask is KEYS[i])
+KEYS = tuple(GYRO.widths)
 ALL_TERMS = frozenset(KEYS)
 _ASYMMETRY, _K2, _K3, _MISALIGNMENT, _G, _G2, _ANISOINERTIA = (1 << KEYS.index(k) for k in KEYS[2:])
 
@@ -72,22 +72,24 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
 def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
     """e_k of the module docstring (without the random drift) for one run.
 
-    c : (3, ≥17) coefficients of the run, SI; k : sensor axis; w : the rate the gyro senses
+    c : (3, ≥ GYRO.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.GYRO`); k : sensor axis; w : the rate the gyro senses
     on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
     l = k+2 cyclic); fx, fy, fz : specific force; optical : drop the acceleration terms;
     terms : bit mask (:func:`term_mask`) of the non-zero terms.
     """
-    e = c[k, 0] + c[k, 1] * w
-    e = e + c[k, 2] * abs(w) if terms & _ASYMMETRY else e
-    e = e + (c[k, 3] + c[k, 4] * w) * (w * w) if terms & (_K2 | _K3) else e
-    e = e + c[k, 5] * wj + c[k, 6] * wl if terms & _MISALIGNMENT else e
-    e = e + c[k, 16] * (wj * wl) if terms & _ANISOINERTIA else e
+    e = c[k, GYRO.bias] + c[k, GYRO.scale_factor] * w
+    e = e + c[k, GYRO.asymmetry] * abs(w) if terms & _ASYMMETRY else e
+    e = e + (c[k, GYRO.k2] + c[k, GYRO.k3] * w) * (w * w) if terms & (_K2 | _K3) else e
+    e = e + c[k, GYRO.misalignment] * wj + c[k, GYRO.misalignment + 1] * wl if terms & _MISALIGNMENT else e
+    e = e + c[k, GYRO.anisoinertia] * (wj * wl) if terms & _ANISOINERTIA else e
     if optical:
         return e
-    # Σ_m D_km f_m, summed as numpy's einsum did: even elements, then the odd ones
-    e = e + (0.0 + ((c[k, 7] * fx + c[k, 9] * fz) + c[k, 8] * fy)) if terms & _G else e
-    e = e + (0.0 + (((c[k, 10] * (fx * fx) + c[k, 12] * (fz * fz)) + c[k, 14] * (fx * fz)) +
-                    ((c[k, 11] * (fy * fy) + c[k, 13] * (fx * fy)) + c[k, 15] * (fy * fz)))) if terms & _G2 else e
+    # Σ_m D_km f_m, even elements then odd ones: the order the regression references were recorded with
+    d, d2 = GYRO.g_sensitivity, GYRO.g2_sensitivity   # D_kx, D_ky, D_kz; D_kxx, D_kyy, D_kzz, D_kxy, D_kxz, D_kyz
+    e = e + (0.0 + ((c[k, d] * fx + c[k, d + 2] * fz) + c[k, d + 1] * fy)) if terms & _G else e
+    e = e + (0.0 + (((c[k, d2] * (fx * fx) + c[k, d2 + 2] * (fz * fz)) + c[k, d2 + 4] * (fx * fz)) +
+                    ((c[k, d2 + 1] * (fy * fy) + c[k, d2 + 3] * (fx * fy)) + c[k, d2 + 5] * (fy * fz)))) \
+        if terms & _G2 else e
     return e
 
 
@@ -107,7 +109,7 @@ def gyro_rate_error(c: np.ndarray, omega: np.ndarray, f: np.ndarray, optical: bo
 
     Parameters
     ----------
-    c : (N, 3, 17) coefficients, SI (rad/s, 1, s/rad, s²/rad², rad, (rad/s)/(m/s²), ...)
+    c : (N, 3, GYRO.size) coefficients, SI (rad/s, 1, s/rad, s²/rad², rad, (rad/s)/(m/s²), ...)
     omega : (N, 3) body rate [rad/s]
     f : (N, 3) specific force [m/s²]
     optical : bool

@@ -12,9 +12,10 @@ one run, the FMU, and a thousand, the batch engine) and writes the outputs in pl
 :class:`insfmu.fmi.ports.PortArrays` (the ports' own, no copy); the slave ``imu_sensor_slave.py`` only
 copies values in and out. Its arguments are few arrays (numba's dispatch costs per array
 argument at one run): the epoch, the three inputs, the coefficient bank, and packed arrays of
-switches and counters, of the block's values and of each run's (layouts: the module's
-constants); it checks the epochs itself and returns a status, from which the block raises
-the errors. It reads the noise draws from one array holding the next few hundred samples'
+switches and counters, of the block's values and of each run's (layouts CONFIG, SHARED,
+VALUES, DRAW, each declared once with :func:`insfmu.numerics.layout.layout`); it checks the
+epochs itself and returns a status, from which the block raises the errors. It reads the
+noise draws from one array holding the next few hundred samples'
 draws of every stream (copied from :meth:`insfmu.numerics.random_streams.RandomStreams.ahead`); the few
 exponentials (temperature bump, asymptotic in-run law, bias-instability decay) are numpy's,
 computed before the call (the decay once per sample interval, kept), so that the numbers
@@ -90,7 +91,8 @@ import numpy as np
 
 from imu_fmu import units
 from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
-from imu_fmu.calibration import CoefficientBank, calibrated_banks, coefficients_at, draw_true_bank, real_parameter
+from imu_fmu.calibration import ACCEL, GYRO, CoefficientBank, calibrated_banks, coefficients_at, draw_true_bank, \
+    real_parameter
 from imu_fmu.failures import FAILURE_MODES, FAILURE_SENSORS, FailureInjection, failed
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.limits import dead_band, saturate, threshold
@@ -100,6 +102,7 @@ from imu_fmu.quantisation import quantise
 from imu_fmu.temperature import TemperatureProfile, reading, temperature_at
 from insfmu.fmi.ports import Port, PortArrays
 from insfmu.numerics.jit import kernel
+from insfmu.numerics.layout import check_columns, layout, port_layouts
 from insfmu.numerics.pairwise import pairwise_sum
 from insfmu.numerics.random_streams import BUFFER, RandomStreams
 
@@ -229,56 +232,59 @@ class _Triad:
 # --- the step kernel ---------------------------------------------------------------
 # Its arrays: config (int), shared (float, the block's) and values (float, per run), with the layouts below;
 # draws (float, per run: the draws in hand of each stream of DRAWS); the inputs and the output arrays.
-#
-# the streams the kernel reads, in this order, and how
-DRAWS = (("temperature", "random"), ("gyro_uniform", "random"), ("accel_uniform", "random"),
-         ("gyro_white", "standard_normal"), ("accel_white", "standard_normal"),
-         ("gyro_bias_instability", "standard_normal"), ("accel_bias_instability", "standard_normal"),
-         ("gyro_rate_random_walk", "standard_normal"), ("accel_rate_random_walk", "standard_normal"),
-         ("failure", "standard_normal"))
-D_TEMPERATURE, D_UNIFORM, D_WHITE, D_INSTABILITY, D_RRW, D_FAILURE = 0, 1, 3, 5, 7, 9   # + s for a triad's
+# A triad s is 0 for the gyros, 1 for the accelerometers (TRIADS).
+TRIADS = ("gyro", "accel")
+# the draws the kernel reads, in this order: (name, streams, method); two streams: one per triad, "<triad>_<name>"
+_DRAWN = (("temperature", 1, "random"), ("uniform", 2, "random"), ("white", 2, "standard_normal"),
+          ("bias_instability", 2, "standard_normal"), ("rate_random_walk", 2, "standard_normal"),
+          ("failure", 1, "standard_normal"))
+#: the index d of a draw's stream in DRAWS (+ s for triad s)
+DRAW = layout("Draw", *((name, streams) for name, streams, _ in _DRAWN))
+#: the streams the kernel reads, in the order of DRAW, and how they are drawn
+DRAWS = tuple((name if streams == 1 else f"{TRIADS[s]}_{name}", method)
+              for name, streams, method in _DRAWN for s in range(streams))
 #: samples' worth of draws taken in hand at a time (at most BUFFER per run and stream)
 IN_HAND = 256
 #: sample intervals whose bias-instability decay factors are kept
 DECAY_ROWS = 64
-# config: the block's switches and counters
-C_GYRO_TERMS, C_ACCEL_TERMS, C_OPTICAL, C_PROCESSES, C_RATIO, C_SAMPLES, C_FLAT, C_FAILURE_MODE, \
-    C_FAILURE_SENSOR, C_FAILURE_AXES, C_HELD, C_SHARED_FACTOR, C_IN_RUN, C_DECAYS, C_DECAY_ROWS = \
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 12, 14, 15, 16, 17
-# per triad s at C_TRIAD + C_TRIAD_SIZE·s: input limits, quantiser (0 off, 1 some axes, 2 all), in-run law
-# (-1 off, index in BIAS_LAWS), then whether each noise term is on
-C_TRIAD, C_TRIAD_SIZE = 18, 7
-T_LIMITS, T_QUANTISER, T_LAW, T_UNIFORM, T_INSTABILITY, T_RRW, T_WHITE = range(7)
-# per stream d of DRAWS: its draws per run and step (0: unused) at C_DRAWS + d, the column of draws where
-# the next is at C_CURSOR + d, the end of the ones in hand at C_END + d
-C_DRAWS = C_TRIAD + 2 * C_TRIAD_SIZE
-C_CURSOR = C_DRAWS + len(DRAWS)
-C_END = C_CURSOR + len(DRAWS)
-C_GYRO_THERMAL = C_END + len(DRAWS)             # the "has a temperature law" flags, gyro (17) then accelerometer (11)
-C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
-C_SIZE = C_ACCEL_THERMAL + 11
-# shared: the epoch of the last sample (NaN before the start), the start time t0, the sample period, the failure
-# onset, duration, magnitude, then numpy's exp factors: the temperature profile's exp(−½x²) (one, or one per run:
-# config[C_SHARED_FACTOR]), at config[C_IN_RUN] the asymptotic in-run laws' e^(−t_end/T) (triad, run, axis),
-# at config[C_DECAYS] DECAY_ROWS rows (config[C_DECAY_ROWS] filled) of a sample interval dt and the
-# bias-instability φ_j = e^(−dt/T_j) and √(1 − φ_j²), (1 + 2·J) each
-S_EPOCH, S_START, S_PERIOD, S_ONSET, S_DURATION, S_MAGNITUDE, S_FACTOR = range(7)
-# values, parameters: T_ref, thermometer e_max, T_set, ΔT_bump, then per triad at P_TRIAD + P_TRIAD_SIZE·s
-# (3 axes each): uniform m, 2m, N (white), K (RRW), dead band, threshold, range, LSB (1 where off), LSB on (0/1),
-# in-run A, T
-P_REFERENCE, P_MAX_ERROR, P_SETPOINT, P_BUMP, P_TRIAD, P_TRIAD_SIZE = 0, 1, 2, 3, 4, 33
-X_MAX, X_WIDTH, X_WHITE, X_RRW, X_DEAD_BAND, X_THRESHOLD, X_RANGE, X_LSB, X_ON, X_AMPLITUDE, X_TIME = range(0, 33, 3)
-# values, state: θ, ν, ω of the last sample, the temperature reading, the stuck increment; per triad at
-# Q_TRIAD + Q_TRIAD_SIZE·s: quantiser residual, RRW state, e^(−t/T) at the last sample end
-Q_THETA = P_TRIAD + 2 * P_TRIAD_SIZE
-Q_NU, Q_OMEGA, Q_MEASURED, Q_STUCK, Q_TRIAD, Q_TRIAD_SIZE = Q_THETA + 3, Q_THETA + 6, Q_THETA + 9, Q_THETA + 10, \
-    Q_THETA + 13, 9
-Y_RESIDUAL, Y_RRW, Y_DECAY = 0, 3, 6
-# values, then: the bias-instability σ of the gyro (3·J, axis-major) and of the accelerometer, then their states
-P_SIGMA = Q_TRIAD + 2 * Q_TRIAD_SIZE
-# output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
-O_DTHETA, O_DV, O_OMEGA, O_F, O_MEASURED, O_TRUE, O_T = 0, 3, 6, 9, 12, 13, 14
-O_SATURATED, O_VALID = 0, 1
+#: config, per triad s at CONFIG.triads + SWITCH.size·s: input limits on, quantiser (0 off, 1 some axes,
+#: 2 all), in-run law (-1 off, else its index in BIAS_LAWS), then whether each noise term is on
+SWITCH = layout("Switch", ("limits", 1), ("quantiser", 1), ("law", 1), ("uniform", 1),
+                      ("instability", 1), ("rrw", 1), ("white", 1))
+#: config (int): the block's switches and counters (shared_factor: one temperature factor for all runs; in_run,
+#: decays: where those parts of shared begin; decay_rows: the rows of decays filled); per triad SWITCH; per
+#: stream d of DRAWS its draws per run and sample (0: unused) at draws + d, the column of draws where its next is
+#: at cursor + d, the end of the ones in hand at end + d; the "has a temperature law" flags of the gyro and
+#: accelerometer coefficients
+CONFIG = layout("Config", ("gyro_terms", 1), ("accel_terms", 1), ("optical", 1), ("processes", 1), ("ratio", 1),
+                ("samples", 1), ("flat", 1), ("failure_mode", 1), ("failure_sensor", 1), ("failure_axes", 3),
+                ("held", 1), ("shared_factor", 1), ("in_run", 1), ("decays", 1), ("decay_rows", 1),
+                ("triads", 2 * SWITCH.size), ("draws", DRAW.size), ("cursor", DRAW.size), ("end", DRAW.size),
+                ("gyro_thermal", GYRO.size), ("accel_thermal", ACCEL.size))
+#: shared (float): the epoch of the last sample (NaN before the start), the start time t0, the sample period, the
+#: failure onset, duration, magnitude, then numpy's exp factors: the temperature profile's exp(−½x²) (one, or one
+#: per run: config[CONFIG.shared_factor]), at config[CONFIG.in_run] the asymptotic in-run laws' e^(−t_end/T)
+#: (triad, run, axis), at config[CONFIG.decays] DECAY_ROWS rows of a sample interval dt and the bias-instability
+#: φ_j = e^(−dt/T_j) and √(1 − φ_j²), (1 + 2·J) each
+SHARED = layout("Shared", ("epoch", 1), ("start", 1), ("period", 1), ("onset", 1), ("duration", 1),
+                ("magnitude", 1), ("factor", 0))
+#: values, a triad's parameters (3 axes each): uniform m, 2m, N (white), K (RRW), dead band, threshold, range,
+#: LSB (1 where off), LSB on (0/1), in-run A, T
+PARAM = layout("Param", ("max", 3), ("width", 3), ("white", 3), ("rrw", 3), ("dead_band", 3),
+                      ("threshold", 3), ("range", 3), ("lsb", 3), ("on", 3), ("amplitude", 3), ("time", 3))
+#: values, a triad's state: quantiser residual, RRW state, e^(−t/T) at the last sample end
+STATE = layout("State", ("residual", 3), ("rrw", 3), ("decay", 3))
+#: values (float, per run): T_ref, thermometer e_max, T_set, ΔT_bump, each triad's PARAM; θ, ν, ω of the
+#: last sample, the temperature reading, the stuck increment, each triad's STATE; then the bias-instability
+#: σ of the gyro (3·J, axis-major) and of the accelerometer, then their states
+VALUES = layout("Values", ("reference", 1), ("max_error", 1), ("setpoint", 1), ("bump", 1),
+                ("triads", 2 * PARAM.size), ("theta", 3), ("nu", 3), ("omega", 3), ("measured", 1),
+                ("stuck", 3), ("triad_states", 2 * STATE.size), ("sigma", 0))
+_OUT = port_layouts("ImuSensor", OUTPUTS, OUTPUT_KINDS)
+#: the output columns in the PortArrays flat arrays (checked against the ports' by the block)
+OUT_F, OUT_B = _OUT[float], _OUT[bool]
+#: the columns of the wider of the two banks
+_BANK_WIDTH = max(GYRO.size, ACCEL.size)
 # what a kernel returns: done, or done nothing because the draws in hand are too few, the sample interval has no
 # decay factors yet, or the error of the epochs
 DONE, REFILL, NEW_INTERVAL, NOT_STARTED, BAD_INTERVAL = range(5)
@@ -302,23 +308,25 @@ def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
     """The start of every run at the epoch t: the inputs held, the first temperature reading,
     outputs without a sample. REFILL (nothing done) if the temperature draws in hand are too few.
     Reference: ``ImuSensorReference.start``."""
-    at = config[C_CURSOR + D_TEMPERATURE]
-    if at + 1 > config[C_END + D_TEMPERATURE]:
+    at = config[CONFIG.cursor + DRAW.temperature]
+    if at + 1 > config[CONFIG.end + DRAW.temperature]:
         return REFILL
-    flat, shared_factor = config[C_FLAT] != 0, config[C_SHARED_FACTOR] != 0
+    flat, shared_factor = config[CONFIG.flat] != 0, config[CONFIG.shared_factor] != 0
     for n in range(values.shape[0]):
         for k in range(3):
-            values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+            values[n, VALUES.theta + k], values[n, VALUES.nu + k], values[n, VALUES.omega + k] = \
+                theta[n, k], nu[n, k], omega[n, k]
             for s in range(2):
-                values[n, Q_TRIAD + Q_TRIAD_SIZE * s + Y_DECAY + k] = 1.0  # e^(−0/T)
+                values[n, VALUES.triad_states + STATE.size * s + STATE.decay + k] = 1.0  # e^(−0/T)
         # reference.true_temperature, reference.temperature_reading
-        true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
-                              shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
-        values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, at])
-        out_f[n, O_TRUE], out_f[n, O_MEASURED], out_f[n, O_T] = true, values[n, Q_MEASURED], t
-        out_b[n, O_VALID] = False
-    config[C_CURSOR + D_TEMPERATURE] = at + 1
-    shared[S_EPOCH] = shared[S_START] = t
+        true = temperature_at(values[n, VALUES.setpoint], values[n, VALUES.bump],
+                              shared[SHARED.factor if shared_factor else SHARED.factor + n], flat)
+        values[n, VALUES.measured] = reading(true, values[n, VALUES.max_error], draws[n, at])
+        out_f[n, OUT_F.temperature_true], out_f[n, OUT_F.temperature_measured] = true, values[n, VALUES.measured]
+        out_f[n, OUT_F.t] = t
+        out_b[n, OUT_B.valid] = False
+    config[CONFIG.cursor + DRAW.temperature] = at + 1
+    shared[SHARED.epoch] = shared[SHARED.start] = t
     return DONE
 
 
@@ -327,7 +335,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     """The sample ending at the source epoch t of every run (module docstring, steps 1-7): the
     outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
     ``values``, ``shared`` and ``config``; the draws read in place from ``draws`` at the
-    columns config[C_CURSOR + d], which it advances. Returns DONE; or, having done nothing,
+    columns config[CONFIG.cursor + d], which it advances. Returns DONE; or, having done nothing,
     REFILL if a stream's draws in hand are too few for the sample, NEW_INTERVAL if the
     bias-instability decay factors of its interval are not in ``shared`` (add them, call
     again), or the error of the epochs: NOT_STARTED, BAD_INTERVAL (the interval is not the
@@ -339,63 +347,68 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     (temperature bump, asymptotic in-run law, bias-instability decay), computed before the call.
     Reference: ``ImuSensorReference.step`` (the steps' functions are named where they are done).
     """
-    last = shared[S_EPOCH]
+    last = shared[SHARED.epoch]
     if math.isnan(last):
         return NOT_STARTED
     dt = t - last
     if dt == 0.0:  # the source has not moved (a held input): no new sample
         for n in range(out_f.shape[0]):
             for k in range(3):
-                out_f[n, O_DTHETA + k] = 0.0
-                out_f[n, O_DV + k] = 0.0
-            out_b[n, O_VALID] = False
+                out_f[n, OUT_F.dtheta + k] = 0.0
+                out_f[n, OUT_F.dv + k] = 0.0
+            out_b[n, OUT_B.valid] = False
         return DONE
-    if abs(dt - shared[S_PERIOD]) > INTERVAL_TOLERANCE * shared[S_PERIOD] and not (
-            config[C_SAMPLES] == 0 and dt < shared[S_PERIOD]):  # a short first sample is one
+    if abs(dt - shared[SHARED.period]) > INTERVAL_TOLERANCE * shared[SHARED.period] and not (
+            config[CONFIG.samples] == 0 and dt < shared[SHARED.period]):  # a short first sample is one
         return BAD_INTERVAL
-    for d in range(len(DRAWS)):
-        if config[C_DRAWS + d] > 0 and config[C_CURSOR + d] + config[C_DRAWS + d] > config[C_END + d]:
+    for d in range(DRAW.size):
+        per_sample = config[CONFIG.draws + d]
+        if per_sample > 0 and config[CONFIG.cursor + d] + per_sample > config[CONFIG.end + d]:
             return REFILL
-    count = config[C_PROCESSES]
+    count = config[CONFIG.processes]
     decay = -1  # where φ_j of dt start in shared
-    for row in range(config[C_DECAY_ROWS]):
-        if shared[config[C_DECAYS] + (1 + 2 * count) * row] == dt:
-            decay = config[C_DECAYS] + (1 + 2 * count) * row + 1
+    for row in range(config[CONFIG.decay_rows]):
+        if shared[config[CONFIG.decays] + (1 + 2 * count) * row] == dt:
+            decay = config[CONFIG.decays] + (1 + 2 * count) * row + 1
             break
     if count and decay < 0:
         return NEW_INTERVAL
-    t_start, t_end = last - shared[S_START], t - shared[S_START]
-    samples = config[C_SAMPLES] + 1
-    new_reading = samples % config[C_RATIO] == 0
-    gyro_terms, accel_terms, optical = config[C_GYRO_TERMS], config[C_ACCEL_TERMS], config[C_OPTICAL] != 0
-    flat, shared_factor = config[C_FLAT] != 0, config[C_SHARED_FACTOR] != 0
-    gyro_in_limits, accel_in_limits = config[C_TRIAD + T_LIMITS] != 0, config[C_TRIAD + C_TRIAD_SIZE + T_LIMITS] != 0
-    mode = config[C_FAILURE_MODE]
-    rate_on = (mode == _BIAS_STEP or mode == _NOISE_BURST) and failed(mode, shared[S_ONSET], shared[S_DURATION],
-                                                                      t_end)
-    output_failed = failed(mode, shared[S_ONSET], shared[S_DURATION], t)
+    t_start, t_end = last - shared[SHARED.start], t - shared[SHARED.start]
+    samples = config[CONFIG.samples] + 1
+    new_reading = samples % config[CONFIG.ratio] == 0
+    gyro_terms, accel_terms = config[CONFIG.gyro_terms], config[CONFIG.accel_terms]
+    optical = config[CONFIG.optical] != 0
+    flat, shared_factor = config[CONFIG.flat] != 0, config[CONFIG.shared_factor] != 0
+    gyro_in_limits = config[CONFIG.triads + SWITCH.limits] != 0
+    accel_in_limits = config[CONFIG.triads + SWITCH.size + SWITCH.limits] != 0
+    mode = config[CONFIG.failure_mode]
+    rate_on = (mode == _BIAS_STEP or mode == _NOISE_BURST) and failed(mode, shared[SHARED.onset],
+                                                                      shared[SHARED.duration], t_end)
+    output_failed = failed(mode, shared[SHARED.onset], shared[SHARED.duration], t)
     stuck, dropout = mode == _STUCK and output_failed, mode == _DROPOUT and output_failed
-    failure_triad = config[C_FAILURE_SENSOR]
-    held = config[C_HELD] != 0
+    failure_triad = config[CONFIG.failure_sensor]
+    held = config[CONFIG.held] != 0
     sqrt_dt = math.sqrt(dt)
     n_runs = values.shape[0]
-    processes = P_SIGMA + 6 * count
-    coefficients = np.empty((2, 3, 17))
+    processes = VALUES.sigma + 6 * count
+    coefficients = np.empty((2, 3, _BANK_WIDTH))
     cg, ca = coefficients[0], coefficients[1]
     for n in range(n_runs):
-        d_theta = (theta[n, 0] - values[n, Q_THETA], theta[n, 1] - values[n, Q_THETA + 1],
-                   theta[n, 2] - values[n, Q_THETA + 2])
-        d_nu = (nu[n, 0] - values[n, Q_NU], nu[n, 1] - values[n, Q_NU + 1], nu[n, 2] - values[n, Q_NU + 2])
-        d_omega = (omega[n, 0] - values[n, Q_OMEGA], omega[n, 1] - values[n, Q_OMEGA + 1],
-                   omega[n, 2] - values[n, Q_OMEGA + 2])
+        d_theta = (theta[n, 0] - values[n, VALUES.theta], theta[n, 1] - values[n, VALUES.theta + 1],
+                   theta[n, 2] - values[n, VALUES.theta + 2])
+        d_nu = (nu[n, 0] - values[n, VALUES.nu], nu[n, 1] - values[n, VALUES.nu + 1],
+                nu[n, 2] - values[n, VALUES.nu + 2])
+        d_omega = (omega[n, 0] - values[n, VALUES.omega], omega[n, 1] - values[n, VALUES.omega + 1],
+                   omega[n, 2] - values[n, VALUES.omega + 2])
         for k in range(3):
-            values[n, Q_THETA + k], values[n, Q_NU + k], values[n, Q_OMEGA + k] = theta[n, k], nu[n, k], omega[n, k]
+            values[n, VALUES.theta + k], values[n, VALUES.nu + k], values[n, VALUES.omega + k] = \
+                theta[n, k], nu[n, k], omega[n, k]
         # reference.true_temperature; the coefficients at it: CoefficientBank.at
-        true = temperature_at(values[n, P_SETPOINT], values[n, P_BUMP],
-                              shared[S_FACTOR if shared_factor else S_FACTOR + n], flat)
-        delta_t = true - values[n, P_REFERENCE]
-        coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
-        coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
+        true = temperature_at(values[n, VALUES.setpoint], values[n, VALUES.bump],
+                              shared[SHARED.factor if shared_factor else SHARED.factor + n], flat)
+        delta_t = true - values[n, VALUES.reference]
+        coefficients_at(gyro_bank, config, CONFIG.gyro_thermal, n, delta_t, cg)
+        coefficients_at(accel_bank, config, CONFIG.accel_thermal, n, delta_t, ca)
         w = (d_theta[0] / dt, d_theta[1] / dt, d_theta[2] / dt)
         a = (d_nu[0] / dt, d_nu[1] / dt, d_nu[2] / dt)
         saturated = False
@@ -403,86 +416,94 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
             j, m = (k + 1) % 3, (k + 2) % 3
             own = w[k]
             if gyro_in_limits:  # step 1: reference.input_limits
-                own = threshold(dead_band(own, values[n, P_TRIAD + X_DEAD_BAND + k]),
-                                values[n, P_TRIAD + X_THRESHOLD + k])
+                own = threshold(dead_band(own, values[n, VALUES.triads + PARAM.dead_band + k]),
+                                values[n, VALUES.triads + PARAM.threshold + k])
             # step 2: reference.deterministic_errors
             gyro_error = gyro_axis_error(cg, k, own, w[j], w[m], a[0], a[1], a[2], optical, gyro_terms)
             gyro_in = own * dt if gyro_in_limits else d_theta[k]
             own = a[k]
             if accel_in_limits:  # step 1: reference.input_limits
-                p = P_TRIAD + P_TRIAD_SIZE
-                own = threshold(dead_band(own, values[n, p + X_DEAD_BAND + k]), values[n, p + X_THRESHOLD + k])
+                p = VALUES.triads + PARAM.size
+                own = threshold(dead_band(own, values[n, p + PARAM.dead_band + k]),
+                                values[n, p + PARAM.threshold + k])
             accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
             accel_in = own * dt if accel_in_limits else d_nu[k]
             # each triad's axis k: rate noise, in-run bias, white noise, failure rate, range, quantiser
             # (the draws read here, not in a helper: an array passed to one costs atomic reference counts)
             for s in range(2):
                 increment, e = (gyro_in, gyro_error) if s == 0 else (accel_in, accel_error)
-                base, p, q = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s, Q_TRIAD + Q_TRIAD_SIZE * s
-                if config[base + T_UNIFORM]:  # step 3: reference.uniform_error
-                    u = draws[n, config[C_CURSOR + D_UNIFORM + s] + k]
-                    e = e + (values[n, p + X_WIDTH + k] * u - values[n, p + X_MAX + k])
-                if config[base + T_INSTABILITY]:  # step 3: reference.bias_instability
+                base, p = CONFIG.triads + SWITCH.size * s, VALUES.triads + PARAM.size * s
+                q = VALUES.triad_states + STATE.size * s
+                if config[base + SWITCH.uniform]:  # step 3: reference.uniform_error
+                    u = draws[n, config[CONFIG.cursor + DRAW.uniform + s] + k]
+                    e = e + (values[n, p + PARAM.width + k] * u - values[n, p + PARAM.max + k])
+                if config[base + SWITCH.instability]:  # step 3: reference.bias_instability
                     first = processes + 3 * count * s + count * k
                     e = e + pairwise_sum(values, n, first, count)
-                    sigma, z = P_SIGMA + 3 * count * s + count * k, config[C_CURSOR + D_INSTABILITY + s] + count * k
+                    sigma = VALUES.sigma + 3 * count * s + count * k
+                    z = config[CONFIG.cursor + DRAW.bias_instability + s] + count * k
                     for i in range(count):
                         values[n, first + i] = shared[decay + i] * values[n, first + i] + \
                             (values[n, sigma + i] * shared[decay + count + i]) * draws[n, z + i]
-                if config[base + T_RRW]:  # step 3: reference.rate_random_walk
-                    start = values[n, q + Y_RRW + k]
-                    end = start + values[n, p + X_RRW + k] * sqrt_dt * draws[n, config[C_CURSOR + D_RRW + s] + k]
-                    values[n, q + Y_RRW + k] = end
+                if config[base + SWITCH.rrw]:  # step 3: reference.rate_random_walk
+                    start = values[n, q + STATE.rrw + k]
+                    z = draws[n, config[CONFIG.cursor + DRAW.rate_random_walk + s] + k]
+                    end = start + values[n, p + PARAM.rrw + k] * sqrt_dt * z
+                    values[n, q + STATE.rrw + k] = end
                     e = e + 0.5 * (start + end)
                 out = increment + e * dt
-                law = config[base + T_LAW]  # step 2: reference.in_run_increment
+                law = config[base + SWITCH.law]  # step 2: reference.in_run_increment
                 if law >= 0:
-                    e_end = shared[config[C_IN_RUN] + 3 * (n_runs * s + n) + k]
-                    out = out + _in_run_increment(law, values[n, p + X_AMPLITUDE + k], values[n, p + X_TIME + k],
-                                                  t_start, t_end, values[n, q + Y_DECAY + k], e_end)
-                    values[n, q + Y_DECAY + k] = e_end
-                if config[base + T_WHITE]:  # step 3: reference.white_noise
-                    out = out + values[n, p + X_WHITE + k] * sqrt_dt * draws[n, config[C_CURSOR + D_WHITE + s] + k]
+                    e_end = shared[config[CONFIG.in_run] + 3 * (n_runs * s + n) + k]
+                    out = out + _in_run_increment(law, values[n, p + PARAM.amplitude + k],
+                                                  values[n, p + PARAM.time + k], t_start, t_end, values[n, q + STATE.decay + k], e_end)
+                    values[n, q + STATE.decay + k] = e_end
+                if config[base + SWITCH.white]:  # step 3: reference.white_noise
+                    z = draws[n, config[CONFIG.cursor + DRAW.white + s] + k]
+                    out = out + values[n, p + PARAM.white + k] * sqrt_dt * z
                 # step 4: reference.failure_rate; bias step or burst: its rate, 0 off its axes
                 if rate_on and failure_triad == s:
                     extra = 0.0
-                    if config[C_FAILURE_AXES + k]:
-                        extra = shared[S_MAGNITUDE] if mode == _BIAS_STEP else \
-                            shared[S_MAGNITUDE] * draws[n, config[C_CURSOR + D_FAILURE] + k]
+                    if config[CONFIG.failure_axes + k]:
+                        extra = shared[SHARED.magnitude] if mode == _BIAS_STEP else \
+                            shared[SHARED.magnitude] * draws[n, config[CONFIG.cursor + DRAW.failure] + k]
                     out = out + extra * dt
-                out, clamped = saturate(out, values[n, p + X_RANGE + k] * dt)  # step 5: reference.saturate
+                out, clamped = saturate(out, values[n, p + PARAM.range + k] * dt)  # step 5: reference.saturate
                 saturated = saturated or clamped
-                if config[base + T_QUANTISER]:  # step 6: reference.quantise
-                    out, values[n, q + Y_RESIDUAL + k] = quantise(out, values[n, q + Y_RESIDUAL + k],
-                                                                  values[n, p + X_LSB + k], values[n, p + X_ON + k] != 0.0)
-                out_f[n, (O_DTHETA if s == 0 else O_DV) + k] = out
+                if config[base + SWITCH.quantiser]:  # step 6: reference.quantise
+                    out, values[n, q + STATE.residual + k] = quantise(
+                        out, values[n, q + STATE.residual + k], values[n, p + PARAM.lsb + k],
+                        values[n, p + PARAM.on + k] != 0.0)
+                out_f[n, (OUT_F.dtheta if s == 0 else OUT_F.dv) + k] = out
         # step 7: reference.failure_output; stuck: the axis repeats its last healthy increment; dropout: nothing,
         # not valid
-        column = O_DTHETA if failure_triad == 0 else O_DV
+        column = OUT_F.dtheta if failure_triad == 0 else OUT_F.dv
         for k in range(3):
             value = out_f[n, column + k]
             if mode == _STUCK:
                 if stuck:
-                    if config[C_FAILURE_AXES + k] and held:
-                        out_f[n, column + k] = values[n, Q_STUCK + k]
+                    if config[CONFIG.failure_axes + k] and held:
+                        out_f[n, column + k] = values[n, VALUES.stuck + k]
                 else:
-                    values[n, Q_STUCK + k] = value
-            elif dropout and config[C_FAILURE_AXES + k]:
+                    values[n, VALUES.stuck + k] = value
+            elif dropout and config[CONFIG.failure_axes + k]:
                 out_f[n, column + k] = 0.0
-            out_f[n, O_OMEGA + k] = out_f[n, O_DTHETA + k] / dt
-            out_f[n, O_F + k] = out_f[n, O_DV + k] / dt
+            out_f[n, OUT_F.omega_meas + k] = out_f[n, OUT_F.dtheta + k] / dt
+            out_f[n, OUT_F.f_meas + k] = out_f[n, OUT_F.dv + k] / dt
         if new_reading:  # reference.temperature_reading
-            values[n, Q_MEASURED] = reading(true, values[n, P_MAX_ERROR], draws[n, config[C_CURSOR + D_TEMPERATURE]])
-        out_f[n, O_MEASURED], out_f[n, O_TRUE], out_f[n, O_T] = values[n, Q_MEASURED], true, t
-        out_b[n, O_SATURATED], out_b[n, O_VALID] = saturated, not dropout
-    config[C_SAMPLES] = samples
+            values[n, VALUES.measured] = reading(true, values[n, VALUES.max_error],
+                                                 draws[n, config[CONFIG.cursor + DRAW.temperature]])
+        out_f[n, OUT_F.temperature_measured], out_f[n, OUT_F.temperature_true] = values[n, VALUES.measured], true
+        out_f[n, OUT_F.t] = t
+        out_b[n, OUT_B.saturated], out_b[n, OUT_B.valid] = saturated, not dropout
+    config[CONFIG.samples] = samples
     if mode == _STUCK and not stuck:
-        config[C_HELD] = 1
-    for d in range(1, len(DRAWS)):
-        config[C_CURSOR + d] += config[C_DRAWS + d]
+        config[CONFIG.held] = 1
+    for d in range(1, DRAW.size):
+        config[CONFIG.cursor + d] += config[CONFIG.draws + d]
     if new_reading:
-        config[C_CURSOR + D_TEMPERATURE] += 1
-    shared[S_EPOCH] = t
+        config[CONFIG.cursor + DRAW.temperature] += 1
+    shared[SHARED.epoch] = t
     return DONE
 
 
@@ -527,80 +548,75 @@ class ImuSensorBlock:
         self.out = PortArrays({name: Port(size, OUTPUT_KINDS.get(name, float)) for name, size in OUTPUTS.items()},
                               n_runs) if out is None else out
         self.outputs = self.out.views
-        columns = (self.out.column["dtheta"], self.out.column["dv"], self.out.column["omega_meas"],
-                   self.out.column["f_meas"], self.out.column["temperature_measured"],
-                   self.out.column["temperature_true"], self.out.column["t"], self.out.column["saturated"],
-                   self.out.column["valid"])
-        if columns != ((float, O_DTHETA), (float, O_DV), (float, O_OMEGA), (float, O_F), (float, O_MEASURED),
-                       (float, O_TRUE), (float, O_T), (bool, O_SATURATED), (bool, O_VALID)):
-            raise ValueError(f"ImuSensor: output columns {columns} are not the kernel's")
+        check_columns("ImuSensor outputs", self.out.column, _OUT)
         self._out_f, self._out_b = self.out.flat[float], self.out.flat[bool]
         self._pack(ratio, real_parameter(p, "temperature_max_error_c", (n_runs,)))
         self._shape = (n_runs, 3)
         self.t0 = math.nan
 
     def _pack(self, ratio: int, max_error: np.ndarray) -> None:
-        """The kernel's arrays (layouts: the module's constants C_…, S_…, P_…, Q_…)."""
+        """The kernel's arrays (layouts: CONFIG, SHARED, VALUES, DRAW)."""
         n_runs, triads = self.n_runs, (self.gyro, self.accel)
         count = 0 if self.gyro.bias_times is None and self.accel.bias_times is None else \
             (self.gyro.bias_times if self.gyro.bias_times is not None else self.accel.bias_times).shape[0]
         factors = 1 if self.profile.shared else n_runs
-        config = np.zeros(C_SIZE, np.int64)
-        config[C_GYRO_TERMS], config[C_ACCEL_TERMS] = gyro_mask(self.gyro_terms), accel_mask(self.accel_terms)
-        config[C_OPTICAL], config[C_PROCESSES], config[C_RATIO] = self.optical, count, ratio
-        config[C_FLAT], config[C_SHARED_FACTOR] = self.profile.flat, self.profile.shared
-        config[C_IN_RUN] = S_FACTOR + factors
-        config[C_DECAYS] = config[C_IN_RUN] + 2 * n_runs * 3
-        config[C_FAILURE_MODE] = self.failure.code
-        config[C_FAILURE_SENSOR] = FAILURE_SENSORS.index(self.failure.sensor)
-        config[C_FAILURE_AXES:C_FAILURE_AXES + 3] = self.failure.axes
-        shared = np.zeros(config[C_DECAYS] + (DECAY_ROWS * (1 + 2 * count) if count else 0))
-        shared[S_EPOCH], shared[S_PERIOD] = math.nan, self.period
-        shared[S_ONSET], shared[S_DURATION], shared[S_MAGNITUDE] = \
+        config = np.zeros(CONFIG.size, np.int64)
+        config[CONFIG.gyro_terms], config[CONFIG.accel_terms] = gyro_mask(self.gyro_terms), accel_mask(self.accel_terms)
+        config[CONFIG.optical], config[CONFIG.processes], config[CONFIG.ratio] = self.optical, count, ratio
+        config[CONFIG.flat], config[CONFIG.shared_factor] = self.profile.flat, self.profile.shared
+        config[CONFIG.in_run] = SHARED.factor + factors
+        config[CONFIG.decays] = config[CONFIG.in_run] + 2 * n_runs * 3
+        config[CONFIG.failure_mode] = self.failure.code
+        config[CONFIG.failure_sensor] = FAILURE_SENSORS.index(self.failure.sensor)
+        config[CONFIG.span("failure_axes")] = self.failure.axes
+        shared = np.zeros(config[CONFIG.decays] + (DECAY_ROWS * (1 + 2 * count) if count else 0))
+        shared[SHARED.epoch], shared[SHARED.period] = math.nan, self.period
+        shared[SHARED.onset], shared[SHARED.duration], shared[SHARED.magnitude] = \
             self.failure.onset, self.failure.duration, self.failure.magnitude
-        values = np.zeros((n_runs, P_SIGMA + 12 * count))
-        values[:, P_REFERENCE], values[:, P_MAX_ERROR] = self.reference_temperature, max_error
-        values[:, P_SETPOINT], values[:, P_BUMP] = self.profile.setpoint, self.profile.bump
-        draws = np.zeros(len(DRAWS), np.int64)
-        draws[D_TEMPERATURE] = 1
+        values = np.zeros((n_runs, VALUES.sigma + 12 * count))
+        values[:, VALUES.reference], values[:, VALUES.max_error] = self.reference_temperature, max_error
+        values[:, VALUES.setpoint], values[:, VALUES.bump] = self.profile.setpoint, self.profile.bump
+        draws = np.zeros(DRAW.size, np.int64)
+        draws[DRAW.temperature] = 1
         for s, triad in enumerate(triads):
-            c, x = C_TRIAD + C_TRIAD_SIZE * s, P_TRIAD + P_TRIAD_SIZE * s
+            c, x = CONFIG.triads + SWITCH.size * s, VALUES.triads + PARAM.size * s
             on = triad.lsb > 0
-            config[c + T_LIMITS] = triad.input_limits
-            config[c + T_QUANTISER] = 0 if not np.any(on) else 2 if np.all(on) else 1
-            config[c + T_LAW] = BIAS_LAWS.index(triad.in_run.law) if triad.in_run.active else -1
-            for flag, value, stream in ((T_UNIFORM, triad.random_max, D_UNIFORM), (T_RRW, triad.rate_random_walk, D_RRW),
-                                        (T_WHITE, triad.white, D_WHITE)):
+            config[c + SWITCH.limits] = triad.input_limits
+            config[c + SWITCH.quantiser] = 0 if not np.any(on) else 2 if np.all(on) else 1
+            config[c + SWITCH.law] = BIAS_LAWS.index(triad.in_run.law) if triad.in_run.active else -1
+            for flag, value, stream in ((SWITCH.uniform, triad.random_max, DRAW.uniform),
+                                        (SWITCH.rrw, triad.rate_random_walk, DRAW.rate_random_walk),
+                                        (SWITCH.white, triad.white, DRAW.white)):
                 config[c + flag] = bool(np.any(value))
                 draws[stream + s] = 3 * config[c + flag]
             if triad.bias_state is not None:
-                config[c + T_INSTABILITY] = 1
-                draws[D_INSTABILITY + s] = 3 * count
-                values[:, P_SIGMA + 3 * count * s:P_SIGMA + 3 * count * (s + 1)] = \
+                config[c + SWITCH.instability] = 1
+                draws[DRAW.bias_instability + s] = 3 * count
+                values[:, VALUES.sigma + 3 * count * s:VALUES.sigma + 3 * count * (s + 1)] = \
                     np.broadcast_to(triad.bias_sigma, (n_runs, 3, count)).reshape(n_runs, -1)
-                states = P_SIGMA + 6 * count + 3 * count * s
+                states = VALUES.sigma + 6 * count + 3 * count * s
                 values[:, states:states + 3 * count] = triad.bias_state.reshape(n_runs, -1)
-            for column, value in ((X_MAX, triad.random_max), (X_WIDTH, 2.0 * triad.random_max),
-                                  (X_WHITE, triad.white), (X_RRW, triad.rate_random_walk),
-                                  (X_DEAD_BAND, triad.dead_band), (X_THRESHOLD, triad.threshold),
-                                  (X_RANGE, triad.range), (X_LSB, np.where(on, triad.lsb, 1.0)), (X_ON, on),
-                                  (X_AMPLITUDE, triad.in_run.amplitude), (X_TIME, triad.in_run.time)):
+            for column, value in ((PARAM.max, triad.random_max), (PARAM.width, 2.0 * triad.random_max),
+                                  (PARAM.white, triad.white), (PARAM.rrw, triad.rate_random_walk),
+                                  (PARAM.dead_band, triad.dead_band), (PARAM.threshold, triad.threshold),
+                                  (PARAM.range, triad.range), (PARAM.lsb, np.where(on, triad.lsb, 1.0)), (PARAM.on, on),
+                                  (PARAM.amplitude, triad.in_run.amplitude), (PARAM.time, triad.in_run.time)):
                 values[:, x + column:x + column + 3] = value
         if self.failure.mode == "noise_burst":
-            draws[D_FAILURE] = 3
-        config[C_DRAWS:C_DRAWS + len(DRAWS)] = draws
-        config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = self.true_gyro.packed()[1]
-        config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = self.true_accel.packed()[1]
+            draws[DRAW.failure] = 3
+        config[CONFIG.span("draws")] = draws
+        config[CONFIG.span("gyro_thermal")] = self.true_gyro.packed()[1]
+        config[CONFIG.span("accel_thermal")] = self.true_accel.packed()[1]
         self._config, self._shared, self._values = config, shared, values
         self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
         # numpy's exp factors, written into shared (contiguous views): the temperature bump; the asymptotic in-run
         # laws' e^(−t_end/T) (per sample); the bias-instability decay (per new sample interval)
-        self._factor = shared[S_FACTOR:S_FACTOR + factors]
-        in_run = shared[config[C_IN_RUN]:config[C_DECAYS]].reshape(2, n_runs, 3)
+        self._factor = shared[SHARED.factor:SHARED.factor + factors]
+        in_run = shared[config[CONFIG.in_run]:config[CONFIG.decays]].reshape(2, n_runs, 3)
         self._asymptotic = [(triad.in_run.time, in_run[s]) for s, triad in enumerate(triads)
                             if triad.in_run.active and triad.in_run.law == "asymptotic"]
         self._times = next((t.bias_times for t in triads if t.bias_times is not None), None)
-        self._decays = shared[config[C_DECAYS]:].reshape(DECAY_ROWS, 1 + 2 * count) if count else None
+        self._decays = shared[config[CONFIG.decays]:].reshape(DECAY_ROWS, 1 + 2 * count) if count else None
         # the draws in hand: a region of columns per stream of DRAWS in use, the same number of samples' worth
         # for all (they run out together: a refill copies what was read)
         samples = max(1, min([IN_HAND] + [BUFFER // int(per_step) for per_step in draws if per_step]))
@@ -609,7 +625,7 @@ class ImuSensorBlock:
             if draws[d]:
                 size = int(draws[d]) * samples
                 self._regions.append((d, name, method, int(draws[d]), first, size))
-                config[C_CURSOR + d] = config[C_END + d] = first
+                config[CONFIG.cursor + d] = config[CONFIG.end + d] = first
                 first += size
         self._draws = np.zeros((n_runs, first))
 
@@ -617,27 +633,27 @@ class ImuSensorBlock:
         """Consume what the kernels read and take the streams' next draws in hand."""
         config = self._config
         for d, name, method, per_step, first, size in self._regions:
-            used = int(config[C_CURSOR + d]) - first
+            used = int(config[CONFIG.cursor + d]) - first
             if used:
                 self.streams.advance(name, used)
             buffer, start = self.streams.ahead(name, method, per_step, size)
             self._draws[:, first:first + size] = buffer[:, start:start + size]
-            config[C_CURSOR + d], config[C_END + d] = first, first + size
+            config[CONFIG.cursor + d], config[CONFIG.end + d] = first, first + size
 
     def _add_decay(self, dt: float) -> None:
         """φ_j = e^(−dt/T_j) and √(1 − φ_j²) of the bias-instability processes for the sample
         interval dt, into the table of the last DECAY_ROWS intervals (begun again when full)."""
-        row = int(self._config[C_DECAY_ROWS]) % DECAY_ROWS
+        row = int(self._config[CONFIG.decay_rows]) % DECAY_ROWS
         phi = np.exp(-dt / self._times)
         count = phi.shape[0]
         self._decays[row, 0], self._decays[row, 1:1 + count], self._decays[row, 1 + count:] = \
             dt, phi, np.sqrt(1.0 - phi ** 2)
-        self._config[C_DECAY_ROWS] = row + 1
+        self._config[CONFIG.decay_rows] = row + 1
 
     @property
     def samples(self) -> int:
         """Samples taken since the start."""
-        return int(self._config[C_SAMPLES])
+        return int(self._config[CONFIG.samples])
 
     def _rows(self, x) -> np.ndarray:
         if type(x) is not np.ndarray or x.dtype != np.float64 or x.shape != self._shape:
@@ -682,7 +698,7 @@ class ImuSensorBlock:
 
     def _resolve(self, status: int, t: float) -> None:
         """What :func:`_step` returned for the sample ending at ``t`` when it did nothing."""
-        last = float(self._shared[S_EPOCH])
+        last = float(self._shared[SHARED.epoch])
         if status == REFILL:
             self._refill()
         elif status == NEW_INTERVAL:

@@ -56,3 +56,12 @@ def test_port_layouts_are_where_port_arrays_put_the_ports():
     with pytest.raises(ValueError, match="Test: port columns .* are not the kernel's"):
         check_columns("Test", reordered.column, layouts)
 
+
+
+def test_the_kernel_cache_key_covers_the_files_of_the_layouts_a_kernel_reads():
+    """numba freezes a global layout into the machine code: a layout changed in another
+    file must give its readers another cache folder."""
+    from imu_fmu import calibration, gyro_model
+    assert calibration.GYRO.source == calibration.__file__
+    sources = jit._kernel_sources(gyro_model.gyro_axis_error.py_func, set())
+    assert calibration.__file__ in sources
