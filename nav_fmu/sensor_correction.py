@@ -105,13 +105,14 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
-from imu_fmu.calibration import calibrated_banks, coefficients_at, real_parameter
+from imu_fmu.calibration import ACCEL, GYRO, calibrated_banks, coefficients_at, real_parameter
 from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.presets import resolve_parameters
 from insfmu.fmi import units as fmi
 from insfmu.fmi.domains import integer, one_of, positive
 from insfmu.fmi.ports import Port, PortArrays
 from insfmu.numerics.jit import kernel
+from insfmu.numerics.layout import check_columns, layout, port_layouts
 
 #: the correction's own parameters (not in the ISA presets) and their defaults
 SETTINGS = {
@@ -167,36 +168,32 @@ _G_ASYMMETRY, _G_K23, _G_CROSS = (gyro_mask(frozenset(t)) for t in (
     ("asymmetry",), ("k2", "k3"), ("misalignment", "anisoinertia")))
 _A_ASYMMETRY, _A_K23, _A_CROSS_COUPLING, _A_MISALIGNMENT = (accel_mask(frozenset(t)) for t in (
     ("asymmetry",), ("k2", "k3"), ("cross_coupling",), ("misalignment_hinge", "misalignment_pendulum")))
-# config (int): settings, the "has a temperature law" flags of the gyro (17) and accelerometer (11) elements,
-# then the counters the kernel keeps: samples in the rate history (≤ 2), raw increments held (0/1), corrected
-# history (≤ 3)
-C_UNITS, C_MAX_ITERATIONS, C_OPTICAL, C_GYRO_TERMS, C_ACCEL_TERMS, C_PERSISTENCE, C_GYRO_THERMAL = range(7)
-C_ACCEL_THERMAL = C_GYRO_THERMAL + 17
-K_HISTORY, K_RAW, K_CORRECTED = C_ACCEL_THERMAL + 11, C_ACCEL_THERMAL + 12, C_ACCEL_THERMAL + 13
-C_SIZE = K_CORRECTED + 1
-# limits (float): the input epoch of the last sample (nan before the start; the kernel keeps it), the tolerance,
-# then the disagreement thresholds of dtheta x, y, z and dv x, y, z
-L_EPOCH, L_TOLERANCE, L_THRESHOLDS = 0, 1, 2
-L_SIZE = L_THRESHOLDS + 6
-# runs (float, per unit and run): T_ref, the recovered mean rates of the last two samples (newest first),
-# the raw increments of the last sample, the corrected increments of the last three (oldest first), the roughness
-R_TREF, R_HISTORY, R_RAW, R_CORRECTED, R_ROUGHNESS = 0, 1, 7, 13, 31
-R_SIZE = 32
-# flags (int, per unit and run): samples each raw channel repeated, the latch; unit 0 also the disagreement run
-F_CONSTANT, F_LATCHED, F_DISAGREEMENT = 0, 6, 7
-F_SIZE = 8
-# output columns in the PortArrays flat arrays (checked against OUTPUTS by the block)
-O_DTHETA, O_DV, O_OMEGA, O_F, O_T = 0, 3, 6, 9, 12
-O_CONVERGED, O_FAILED_1, O_FAILED_2 = 0, 1, 2
-O_ITERATIONS, O_UNITS_USED = 0, 1
+#: config (int): the settings, the "has a temperature law" flags of the gyro and accelerometer coefficients, then
+#: the counters the kernel keeps: samples in the rate history (≤ 2), raw increments held (0/1), samples in the
+#: corrected history (≤ 3)
+CONFIG = layout("Config", ("units", 1), ("max_iterations", 1), ("optical", 1), ("gyro_terms", 1), ("accel_terms", 1),
+                ("persistence", 1), ("gyro_thermal", GYRO.size), ("accel_thermal", ACCEL.size), ("history", 1),
+                ("raw", 1), ("corrected", 1))
+#: limits (float): the input epoch of the last sample (nan before the start; the kernel keeps it), the tolerance,
+#: the disagreement thresholds of dtheta x, y, z and dv x, y, z
+LIMITS = layout("Limits", ("epoch", 1), ("tolerance", 1), ("thresholds", 6))
+#: runs (float, per unit and run): T_ref, the recovered mean rates of the last two samples (newest first), the raw
+#: increments (Δθ, Δv) of the last sample, the corrected increments of the last three (oldest first), the roughness
+RUN = layout("Run", ("reference", 1), ("history", 6), ("raw", 6), ("corrected", 18), ("roughness", 1))
+#: flags (int, per unit and run): samples each raw channel repeated, the latch; unit 0 also the disagreement run
+FLAG = layout("Flag", ("constant", 6), ("latched", 1), ("disagreement", 1))
+_OUT = port_layouts("SensorCorrection", OUTPUTS, OUTPUT_KINDS)
+#: the output columns in the PortArrays flat arrays (checked against the ports' by the block)
+OUT_F, OUT_I, OUT_B = _OUT[float], _OUT[int], _OUT[bool]
+#: a unit's work arrays, per axis: its coefficients at its temperature, then the Newton step's 3×4 [J | r]
+GYRO_WORK = layout("GyroWork", ("coefficients", GYRO.size), ("jacobian", 3), ("residual", 1))
+ACCEL_WORK = layout("AccelWork", ("coefficients", ACCEL.size), ("jacobian", 3), ("residual", 1))
 # the FMU's flat inputs (the ports' PortArrays, checked by them): float columns, then bool columns
 I_DTHETA_1, I_DV_1, I_TEMPERATURE_1, I_DTHETA_2, I_DV_2, I_TEMPERATURE_2, I_T = 0, 3, 6, 7, 10, 13, 14
 I_SATURATED_1, I_VALID_1, I_SATURATED_2, I_VALID_2 = 0, 1, 2, 3
 # what a step kernel did: the sample corrected; no new sample (zero increments out); nothing, start() not called;
 # nothing, the epoch went back
 STEPPED, NO_SAMPLE, NOT_STARTED, WENT_BACK = 0, 1, 2, 3
-# work arrays of a unit's coefficients (gyro 17, accelerometer 11 per axis), then the 3×4 [J | r]
-W_GYRO, W_ACCEL = 17, 11
 
 
 @kernel
@@ -261,17 +258,17 @@ def _solve3(w, first):
 @kernel
 def _gyro_slope(c, k, w, terms):
     """∂e_g,k/∂ω_k + 1."""
-    slope = 1.0 + c[k, 1]
-    slope = slope + c[k, 2] * _sign(w) if terms & _G_ASYMMETRY else slope
-    return slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * w) * w if terms & _G_K23 else slope
+    slope = 1.0 + c[k, GYRO.scale_factor]
+    slope = slope + c[k, GYRO.asymmetry] * _sign(w) if terms & _G_ASYMMETRY else slope
+    return slope + (2.0 * c[k, GYRO.k2] + 3.0 * c[k, GYRO.k3] * w) * w if terms & _G_K23 else slope
 
 
 @kernel
 def _gyro_newton(c, omega, r, terms):
     """ω − J_g⁻¹ r, J_g = I + ∂e_g/∂ω (module docstring); only its diagonal when no
     cross-axis term (misalignment, anisoinertia) is in ``terms``. [J_g | r] is solved in
-    the work columns W_GYRO … W_GYRO + 3 of ``c``, after its coefficients."""
-    jac = W_GYRO  # first work column
+    the work columns of ``c`` after its coefficients (GYRO_WORK)."""
+    jac = GYRO_WORK.jacobian
     s0, s1, s2 = _gyro_slope(c, 0, omega[0], terms), _gyro_slope(c, 1, omega[1], terms), \
         _gyro_slope(c, 2, omega[2], terms)
     if not terms & _G_CROSS:
@@ -279,9 +276,9 @@ def _gyro_newton(c, omega, r, terms):
     c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
         j, m = (k + 1) % 3, (k + 2) % 3
-        c[k, jac + j] = 0.0 + (c[k, 5] + c[k, 16] * omega[m])
-        c[k, jac + m] = 0.0 + (c[k, 6] + c[k, 16] * omega[j])
-        c[k, jac + 3] = r[k]
+        c[k, jac + j] = 0.0 + (c[k, GYRO.misalignment] + c[k, GYRO.anisoinertia] * omega[m])
+        c[k, jac + m] = 0.0 + (c[k, GYRO.misalignment + 1] + c[k, GYRO.anisoinertia] * omega[j])
+        c[k, GYRO_WORK.residual] = r[k]
     step = _solve3(c, jac)
     return omega[0] - step[0], omega[1] - step[1], omega[2] - step[2]
 
@@ -290,27 +287,29 @@ def _gyro_newton(c, omega, r, terms):
 def _accel_slope(c, k, f, terms):
     """∂e_a,k/∂f_k + 1."""
     p, o = (k + 1) % 3, (k + 2) % 3
-    slope = 1.0 + c[k, 1]
-    slope = slope + c[k, 2] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
-    slope = slope + (2.0 * c[k, 3] + 3.0 * c[k, 4] * f[k]) * f[k] if terms & _A_K23 else slope
-    return slope + c[k, 7] * f[p] + c[k, 8] * f[o] if terms & _A_CROSS_COUPLING else slope
+    slope = 1.0 + c[k, ACCEL.scale_factor]
+    slope = slope + c[k, ACCEL.asymmetry] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
+    slope = slope + (2.0 * c[k, ACCEL.k2] + 3.0 * c[k, ACCEL.k3] * f[k]) * f[k] if terms & _A_K23 else slope
+    kip, kio = c[k, ACCEL.cross_coupling], c[k, ACCEL.cross_coupling + 1]
+    return slope + kip * f[p] + kio * f[o] if terms & _A_CROSS_COUPLING else slope
 
 
 @kernel
 def _accel_newton(c, f, r, terms):
     """f − J_a⁻¹ r, J_a = I + ∂e_a/∂f (module docstring); only its diagonal when no
     cross-axis term (misalignment, cross-coupling) is in ``terms``. [J_a | r] is solved in
-    the work columns of ``c`` after its coefficients."""
-    jac = W_ACCEL  # first work column
+    the work columns of ``c`` after its coefficients (ACCEL_WORK)."""
+    jac = ACCEL_WORK.jacobian
     s0, s1, s2 = _accel_slope(c, 0, f, terms), _accel_slope(c, 1, f, terms), _accel_slope(c, 2, f, terms)
     if not terms & (_A_CROSS_COUPLING | _A_MISALIGNMENT):
         return f[0] - r[0] / s0, f[1] - r[1] / s1, f[2] - r[2] / s2
     c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
         p, o = (k + 1) % 3, (k + 2) % 3
-        c[k, jac + p] = 0.0 + (c[k, 5] + c[k, 7] * f[k])
-        c[k, jac + o] = 0.0 + (-c[k, 6] + c[k, 8] * f[k])
-        c[k, jac + 3] = r[k]
+        kip, kio = c[k, ACCEL.cross_coupling], c[k, ACCEL.cross_coupling + 1]
+        c[k, jac + p] = 0.0 + (c[k, ACCEL.misalignment_hinge] + kip * f[k])
+        c[k, jac + o] = 0.0 + (-c[k, ACCEL.misalignment_pendulum] + kio * f[k])
+        c[k, ACCEL_WORK.residual] = r[k]
     step = _solve3(c, jac)
     return f[0] - step[0], f[1] - step[1], f[2] - step[2]
 
@@ -379,59 +378,60 @@ def _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, hel
         for c in range(6):
             value = raw[6 * u + c]
             if held:
-                flags[u, n, F_CONSTANT + c] = flags[u, n, F_CONSTANT + c] + 1 if value == runs[u, n, R_RAW + c] else 0
-            runs[u, n, R_RAW + c] = value
+                repeated = value == runs[u, n, RUN.raw + c]
+                flags[u, n, FLAG.constant + c] = flags[u, n, FLAG.constant + c] + 1 if repeated else 0
+            runs[u, n, RUN.raw + c] = value
             if n_corrected == 3:
-                runs[u, n, R_CORRECTED + c] = runs[u, n, R_CORRECTED + 6 + c]
-                runs[u, n, R_CORRECTED + 6 + c] = runs[u, n, R_CORRECTED + 12 + c]
-            runs[u, n, R_CORRECTED + 6 * slot + c] = corrected[u, c]
+                runs[u, n, RUN.corrected + c] = runs[u, n, RUN.corrected + 6 + c]
+                runs[u, n, RUN.corrected + 6 + c] = runs[u, n, RUN.corrected + 12 + c]
+            runs[u, n, RUN.corrected + 6 * slot + c] = corrected[u, c]
     disagree = False
     for c in range(6):
         if abs(corrected[0, c] - corrected[1, c]) > thresholds[c]:
             disagree = True
     disagree = disagree and usable_0 and usable_1
-    run = flags[0, n, F_DISAGREEMENT] + 1 if disagree else 0
+    run = flags[0, n, FLAG.disagreement] + 1 if disagree else 0
     for u in range(2):
         rough = 0.0
         if n_corrected >= 2:  # three samples in the history now
             for c in range(6):
-                second = ((runs[u, n, R_CORRECTED + 12 + c] - 2.0 * runs[u, n, R_CORRECTED + 6 + c]) +
-                          runs[u, n, R_CORRECTED + c]) / thresholds[c]
+                second = ((runs[u, n, RUN.corrected + 12 + c] - 2.0 * runs[u, n, RUN.corrected + 6 + c]) +
+                          runs[u, n, RUN.corrected + c]) / thresholds[c]
                 rough += second * second
-        runs[u, n, R_ROUGHNESS] = runs[u, n, R_ROUGHNESS] + rough if disagree else 0.0
+        runs[u, n, RUN.roughness] = runs[u, n, RUN.roughness] + rough if disagree else 0.0
     if run >= persistence:
         stuck_0 = stuck_1 = False
         for c in range(6):
             if abs(corrected[0, c] - corrected[1, c]) > thresholds[c]:
-                stuck_0 = stuck_0 or flags[0, n, F_CONSTANT + c] >= persistence - 1
-                stuck_1 = stuck_1 or flags[1, n, F_CONSTANT + c] >= persistence - 1
-        blame_1 = stuck_0 if stuck_0 != stuck_1 else runs[0, n, R_ROUGHNESS] > runs[1, n, R_ROUGHNESS]
+                stuck_0 = stuck_0 or flags[0, n, FLAG.constant + c] >= persistence - 1
+                stuck_1 = stuck_1 or flags[1, n, FLAG.constant + c] >= persistence - 1
+        blame_1 = stuck_0 if stuck_0 != stuck_1 else runs[0, n, RUN.roughness] > runs[1, n, RUN.roughness]
         if blame_1:
-            flags[0, n, F_LATCHED] = 1
+            flags[0, n, FLAG.latched] = 1
         else:
-            flags[1, n, F_LATCHED] = 1
+            flags[1, n, FLAG.latched] = 1
         run = 0
-    flags[0, n, F_DISAGREEMENT] = run
+    flags[0, n, FLAG.disagreement] = run
 
 
 @kernel
 def _epoch(t, limits, out_f, out_i, out_b):
     """(status, Δt) of a step to the input epoch ``t``, the epoch kept when it is a new sample;
     no new sample: zero increments, ``converged``, 0 iterations and units used."""
-    time = limits[L_EPOCH]
+    time = limits[LIMITS.epoch]
     if time != time:
         return NOT_STARTED, 0.0
     dt = t - time
     if dt == 0.0:
         for n in range(out_f.shape[0]):
-            for c in range(O_T):
+            for c in range(OUT_F.t):
                 out_f[n, c] = 0.0
-            out_i[n, O_ITERATIONS] = out_i[n, O_UNITS_USED] = 0
-            out_b[n, O_CONVERGED] = True
+            out_i[n, OUT_I.iterations] = out_i[n, OUT_I.units_used] = 0
+            out_b[n, OUT_B.converged] = True
         return NO_SAMPLE, dt
     if dt < 0.0:
         return WENT_BACK, dt
-    limits[L_EPOCH] = t
+    limits[LIMITS.epoch] = t
     return STEPPED, dt
 
 
@@ -441,17 +441,18 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
     arrays ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool), the state in ``config``,
     ``runs``, ``flags``. ``inputs``: the arrays of Δθ, Δv, temperature, saturated, valid of
     unit 1 then unit 2, each (N, ≥ 1) with its first column in ``columns``; the unit-2 inputs
-    are used when config[C_UNITS] = 2 only. Per run and unit everything is scalars and tuples
+    are used when config[CONFIG.units] = 2 only. Per run and unit everything is scalars and tuples
     but the work arrays made here (see above)."""
     (in_dtheta_1, in_dv_1, in_temperature_1, in_saturated_1, in_valid_1,
      in_dtheta_2, in_dv_2, in_temperature_2, in_saturated_2, in_valid_2) = inputs
-    units = config[C_UNITS]
-    n_history, held, n_corrected = config[K_HISTORY], config[K_RAW], config[K_CORRECTED]
-    tolerance, max_iterations, persistence = limits[L_TOLERANCE], config[C_MAX_ITERATIONS], config[C_PERSISTENCE]
-    optical, gyro_terms, accel_terms = config[C_OPTICAL] != 0, config[C_GYRO_TERMS], config[C_ACCEL_TERMS]
-    thresholds = (limits[L_THRESHOLDS], limits[L_THRESHOLDS + 1], limits[L_THRESHOLDS + 2],
-                  limits[L_THRESHOLDS + 3], limits[L_THRESHOLDS + 4], limits[L_THRESHOLDS + 5])
-    cg, ca = np.empty((3, W_GYRO + 4)), np.empty((3, W_ACCEL + 4))
+    units = config[CONFIG.units]
+    n_history, held, n_corrected = config[CONFIG.history], config[CONFIG.raw], config[CONFIG.corrected]
+    tolerance, max_iterations = limits[LIMITS.tolerance], config[CONFIG.max_iterations]
+    persistence, optical = config[CONFIG.persistence], config[CONFIG.optical] != 0
+    gyro_terms, accel_terms = config[CONFIG.gyro_terms], config[CONFIG.accel_terms]
+    thresholds = (limits[LIMITS.thresholds], limits[LIMITS.thresholds + 1], limits[LIMITS.thresholds + 2],
+                  limits[LIMITS.thresholds + 3], limits[LIMITS.thresholds + 4], limits[LIMITS.thresholds + 5])
+    cg, ca = np.empty((3, GYRO_WORK.size)), np.empty((3, ACCEL_WORK.size))
     corrected = np.empty((2, 6))
     for n in range(out_f.shape[0]):
         dtheta_1, dv_1 = _row(in_dtheta_1, n, columns[0]), _row(in_dv_1, n, columns[1])
@@ -462,22 +463,22 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
                                                in_valid_2[n, columns[9]])
         converged_0 = converged_1 = True
         iterations_0 = iterations_1 = 0
-        usable_0 = valid_1 and not saturated_1 and flags[0, n, F_LATCHED] == 0
-        usable_1 = units == 2 and valid_2 and not saturated_2 and flags[1, n, F_LATCHED] == 0
+        usable_0 = valid_1 and not saturated_1 and flags[0, n, FLAG.latched] == 0
+        usable_1 = units == 2 and valid_2 and not saturated_2 and flags[1, n, FLAG.latched] == 0
         for u in range(units):
             dtheta, dv, temperature = (dtheta_1, dv_1, temperature_1) if u == 0 else (dtheta_2, dv_2, temperature_2)
-            delta_t = temperature - runs[u, n, R_TREF]
-            coefficients_at(gyro_bank, config, C_GYRO_THERMAL, n, delta_t, cg)
-            coefficients_at(accel_bank, config, C_ACCEL_THERMAL, n, delta_t, ca)
+            delta_t = temperature - runs[u, n, RUN.reference]
+            coefficients_at(gyro_bank, config, CONFIG.gyro_thermal, n, delta_t, cg)
+            coefficients_at(accel_bank, config, CONFIG.accel_thermal, n, delta_t, ca)
             omega_m = (dtheta[0] / dt, dtheta[1] / dt, dtheta[2] / dt)
             f_m = (dv[0] / dt, dv[1] / dt, dv[2] / dt)
-            last = (runs[u, n, R_HISTORY], runs[u, n, R_HISTORY + 1], runs[u, n, R_HISTORY + 2])
-            before = (runs[u, n, R_HISTORY + 3], runs[u, n, R_HISTORY + 4], runs[u, n, R_HISTORY + 5])
+            last = (runs[u, n, RUN.history], runs[u, n, RUN.history + 1], runs[u, n, RUN.history + 2])
+            before = (runs[u, n, RUN.history + 3], runs[u, n, RUN.history + 4], runs[u, n, RUN.history + 5])
             omega, f, converged, iterations = _invert(cg, ca, omega_m, f_m, last, before, n_history, dt,
                                                       tolerance, max_iterations, optical, gyro_terms, accel_terms)
             for k in range(3):
-                runs[u, n, R_HISTORY + 3 + k] = last[k]
-                runs[u, n, R_HISTORY + k] = omega[k]
+                runs[u, n, RUN.history + 3 + k] = last[k]
+                runs[u, n, RUN.history + k] = omega[k]
                 # the raw increment less the error removed: nothing removed gives the input bit for bit
                 corrected[u, k] = dtheta[k] - (omega_m[k] - omega[k]) * dt
                 corrected[u, 3 + k] = dv[k] - (f_m[k] - f[k]) * dt
@@ -488,14 +489,14 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
         if units == 2:
             raw = dtheta_1 + dv_1 + dtheta_2 + dv_2
             _isolate(n, raw, corrected, usable_0, usable_1, thresholds, runs, flags, held, n_corrected, persistence)
-            usable_0 = usable_0 and flags[0, n, F_LATCHED] == 0
-            usable_1 = usable_1 and flags[1, n, F_LATCHED] == 0
+            usable_0 = usable_0 and flags[0, n, FLAG.latched] == 0
+            usable_1 = usable_1 and flags[1, n, FLAG.latched] == 0
         # weights: the usable units; if none, those not latched; if none, every unit
         count = usable_0 + usable_1
         if count > 0:
             weight_0, weight_1 = 1.0 if usable_0 else 0.0, 1.0 if usable_1 else 0.0
         else:
-            free_0, free_1 = flags[0, n, F_LATCHED] == 0, units == 2 and flags[1, n, F_LATCHED] == 0
+            free_0, free_1 = flags[0, n, FLAG.latched] == 0, units == 2 and flags[1, n, FLAG.latched] == 0
             weight_0, weight_1 = 1.0 if free_0 else 0.0, 1.0 if free_1 else 0.0
             count = free_0 + free_1
             if count == 0:
@@ -506,23 +507,23 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
             value = weight_0 * corrected[0, c]
             if units == 2:
                 value = value + weight_1 * corrected[1, c]
-            out_f[n, O_DTHETA + c] = value  # O_DV = O_DTHETA + 3
-            out_f[n, O_OMEGA + c] = value / dt  # O_F = O_OMEGA + 3
-        out_f[n, O_T] = t
+            out_f[n, OUT_F.dtheta_b + c] = value  # OUT_F.dv_b = OUT_F.dtheta_b + 3
+            out_f[n, OUT_F.omega_b + c] = value / dt  # OUT_F.f_b = OUT_F.omega_b + 3
+        out_f[n, OUT_F.t] = t
         all_converged, worst = True, 0
         if weight_0 != 0.0:
             all_converged, worst = converged_0, iterations_0
         if units == 2 and weight_1 != 0.0:
             all_converged, worst = all_converged and converged_1, max(worst, iterations_1)
-        out_b[n, O_CONVERGED] = all_converged
-        out_i[n, O_ITERATIONS] = worst
-        out_b[n, O_FAILED_1] = not usable_0
-        out_b[n, O_FAILED_2] = units == 2 and not usable_1
-        out_i[n, O_UNITS_USED] = count
-    config[K_HISTORY] = min(n_history + 1, 2)
+        out_b[n, OUT_B.converged] = all_converged
+        out_i[n, OUT_I.iterations] = worst
+        out_b[n, OUT_B.unit_failed_1] = not usable_0
+        out_b[n, OUT_B.unit_failed_2] = units == 2 and not usable_1
+        out_i[n, OUT_I.units_used] = count
+    config[CONFIG.history] = min(n_history + 1, 2)
     if units == 2:
-        config[K_RAW] = 1
-        config[K_CORRECTED] = min(n_corrected + 1, 3)
+        config[CONFIG.raw] = 1
+        config[CONFIG.corrected] = min(n_corrected + 1, 3)
 
 
 @kernel
@@ -587,39 +588,37 @@ class SensorCorrectionBlock:
         self.optical = bool(p["gyro_optical"])
         self.persistence = int(settings["persistence_samples"])
         (self._gyro, gyro_thermal), (self._accel, accel_thermal) = self.gyro_bank.packed(), self.accel_bank.packed()
-        self._config = np.zeros(C_SIZE, np.int64)
-        self._config[[C_UNITS, C_MAX_ITERATIONS, C_OPTICAL, C_GYRO_TERMS, C_ACCEL_TERMS, C_PERSISTENCE]] = (
-            self.n_units, self.max_iterations, self.optical, gyro_mask(self.gyro_terms),
-            accel_mask(self.accel_terms), self.persistence)
-        self._config[C_GYRO_THERMAL:C_GYRO_THERMAL + 17] = gyro_thermal
-        self._config[C_ACCEL_THERMAL:C_ACCEL_THERMAL + 11] = accel_thermal
+        self._config = np.zeros(CONFIG.size, np.int64)
+        self._config[[CONFIG.units, CONFIG.max_iterations, CONFIG.optical, CONFIG.gyro_terms, CONFIG.accel_terms,
+                      CONFIG.persistence]] = (self.n_units, self.max_iterations, self.optical,
+                                              gyro_mask(self.gyro_terms), accel_mask(self.accel_terms),
+                                              self.persistence)
+        self._config[CONFIG.span("gyro_thermal")] = gyro_thermal
+        self._config[CONFIG.span("accel_thermal")] = accel_thermal
         self._limits = np.array([math.nan, self.tolerance] + [settings["disagreement_dtheta_rad"]] * 3 +
                                 [settings["disagreement_dv_m_s"]] * 3, dtype=float)
-        self._runs = np.zeros((2, n_runs, R_SIZE))
-        self._runs[..., R_TREF] = real_parameter(p, "temperature_reference_c", (n_runs,))
-        self._flags = np.zeros((2, n_runs, F_SIZE), np.int64)
+        self._runs = np.zeros((2, n_runs, RUN.size))
+        self._runs[..., RUN.reference] = real_parameter(p, "temperature_reference_c", (n_runs,))
+        self._flags = np.zeros((2, n_runs, FLAG.size), np.int64)
         self._epoch = np.zeros(1)  # the epoch of step_units() for the kernel
         self.out = _outputs(n_runs) if out is None else out
-        for name, (kind, column) in self.out.column.items():  # the columns the kernel writes
-            assert column == {"dtheta_b": O_DTHETA, "dv_b": O_DV, "omega_b": O_OMEGA, "f_b": O_F, "t": O_T,
-                              "converged": O_CONVERGED, "unit_failed_1": O_FAILED_1, "unit_failed_2": O_FAILED_2,
-                              "iterations": O_ITERATIONS, "units_used": O_UNITS_USED}[name], name
+        check_columns("SensorCorrection outputs", self.out.column, _OUT)
         self.outputs = self.out.views
         self._f, self._i, self._b = self.out.flat[float], self.out.flat[int], self.out.flat[bool]
 
     @property
     def time(self) -> float:
         """The input epoch of the last sample (nan before the start)."""
-        return float(self._limits[L_EPOCH])
+        return float(self._limits[LIMITS.epoch])
 
     @property
     def latched(self) -> np.ndarray:
         """(n_units, N): the units latched failed."""
-        return self._flags[:self.n_units, :, F_LATCHED] != 0
+        return self._flags[:self.n_units, :, FLAG.latched] != 0
 
     def start(self, t0: float) -> dict:
         """Take the input epoch at the start time; outputs: no sample yet."""
-        self._limits[L_EPOCH] = t0
+        self._limits[LIMITS.epoch] = t0
         o = self.outputs
         o["t"][:] = self.time
         o["converged"][:] = True
