@@ -48,8 +48,8 @@ is an error that names ``history_duration``.
 
 Runs share the INS epochs; each run has its own fixes, validity and bookkeeping.
 
-Public: :data:`HYBRIDISATION_MODES`, :data:`EPOCH_TOLERANCE`, :data:`TIME`, :data:`ENTRY`,
-:data:`ENTRY_WIDTH`, :class:`History`, :class:`Fix`,
+Public: :data:`HYBRIDISATION_MODES`, :data:`EPOCH_TOLERANCE`, :data:`ROW`, :data:`ENTRY_COLUMNS`,
+:class:`History`, :class:`Fix`,
 :class:`Hybridisation`.
 """
 from __future__ import annotations
@@ -59,11 +59,15 @@ from typing import Callable
 
 import numpy as np
 
+from insfmu.numerics.layout import layout
+
 HYBRIDISATION_MODES = ("free", "position", "modified")
 #: two epochs closer than this [s] are the same epoch
 EPOCH_TOLERANCE = 1e-9
-#: columns of a row of :attr:`History.table`: the epoch, then the runs' entries, ENTRY_WIDTH columns each
-TIME, ENTRY, ENTRY_WIDTH = 0, 1, 12
+#: a row of :attr:`History.table`: the epoch, then the runs' entries, ENTRY_COLUMNS.size columns each
+ROW = layout("HistoryRow", ("time", 1), ("entries", 0))
+#: a run's entry: r_k, v_k, g_k, Δv_sf,k
+ENTRY_COLUMNS = layout("HistoryEntry", ("r", 3), ("v", 3), ("g", 3), ("dv", 3))
 
 
 @dataclass
@@ -90,8 +94,8 @@ class History:
     Entry k holds the epoch t_k, the state r_k, v_k, the gravity g_k = g(r_k) and the
     ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k]: the
     views ``t`` (capacity,) and ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3) of one array
-    ``table`` (capacity, 1 + 12 N), a row per entry: t_k (column :data:`TIME`), then each
-    run's r, v, g, Δv_sf (:data:`ENTRY_WIDTH` columns from ``ENTRY + ENTRY_WIDTH n``), so
+    ``table`` (capacity, 1 + 12 N), a row per entry (:data:`ROW`): t_k, then each run's r, v,
+    g, Δv_sf (:data:`ENTRY_COLUMNS`, from ``ROW.entries + ENTRY_COLUMNS.size·n``), so
     that the Strapdown's step kernel pushes an entry in place (into ``table`` and ``index``
     = [head, count]; :meth:`push` is the same from Python).
 
@@ -102,16 +106,13 @@ class History:
         Where to keep [head, count] (a view of the caller's counters); new by default.
     """
 
-    #: columns of an entry in ``data``
-    R, V, G, DV, WIDTH = 0, 3, 6, 9, ENTRY_WIDTH
-
     def __init__(self, capacity: int, n_runs: int, index: np.ndarray | None = None):
         self.capacity = int(capacity)
-        self.table = np.zeros((self.capacity, ENTRY + n_runs * ENTRY_WIDTH))
-        self.t = self.table[:, TIME]
+        self.table = np.zeros((self.capacity, ROW.entries + n_runs * ENTRY_COLUMNS.size))
+        self.t = self.table[:, ROW.time]
         self.t[:] = np.nan
-        self.data = self.table[:, ENTRY:].reshape(self.capacity, n_runs, ENTRY_WIDTH)   # a view: splits one axis
-        self.r, self.v, self.g, self.dv = (self.data[..., k:k + 3] for k in (self.R, self.V, self.G, self.DV))
+        self.data = self.table[:, ROW.entries:].reshape(self.capacity, n_runs, ENTRY_COLUMNS.size)   # a view
+        self.r, self.v, self.g, self.dv = (self.data[..., ENTRY_COLUMNS.span(field)] for field in ("r", "v", "g", "dv"))
         self.index = np.zeros(2, dtype=np.int64) if index is None else index
         self.index[:] = (-1, 0)
 

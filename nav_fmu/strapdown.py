@@ -101,12 +101,13 @@ import numpy as np
 from insfmu.fmi.ports import Port, PortArrays
 from insfmu.fmi.ssv import read_parameter_set
 from insfmu.numerics.jit import kernel
+from insfmu.numerics.layout import check_columns, layout, port_layouts
 from insfmu.numerics.pairwise import pairwise_sum
 from insfmu.physics.attitude import cross3, quat_multiply
 from insfmu.physics.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
-from nav_fmu.hybridisation import ENTRY, ENTRY_WIDTH, EPOCH_TOLERANCE, TIME, Fix, History, Hybridisation
+from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, Hybridisation
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
 #: output name → (number of components or None for a scalar, Python kind)
@@ -120,19 +121,32 @@ OUTPUTS = {
 #: the fix inputs, as the Gnss block outputs them
 FIX_INPUTS = ("fix_r_i", "fix_v_i", "fix_t", "fix_arrival_t", "fix_count", "fix_valid")
 
-# The step kernel's arrays (StrapdownBlock): ``state`` (N + 1, WINDOW + 4 M), a row per run: r, v,
-# g, q_bi, the coning state, then the last M = rate_window Δθ (the rate window's ring buffer) and
-# the last M window means about x (for the extrapolation);
-R, V, G, Q, CONING, WINDOW = 0, 3, 6, 9, 13, 13 + CONING_WIDTH
-# and a last row ``shared`` (one array argument less): the coning coefficients, the loop tolerance,
-# the epoch of the state, the epoch of the first queued GNSS fix (∞: none), the increments' period
-# (their first interval; 0 before it), then the window's M Δt;
-C1, C2, TOLERANCE, EPOCH, NEXT_FIX, PERIOD, WINDOW_DT = range(7)
-# ``counters`` ints: the settings, the counters, the history's [head, count], the output columns,
-# then from RUNS two per run: the last fix_count seen, and whether this step brought a new fix
-(CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE, EXTRAPOLATE, STORED, WINDOW_COUNT, HEAD, COUNT,
- OUT_R, OUT_V, OUT_DV, OUT_A, OUT_Q, OUT_EULER, OUT_OMEGA, OUT_T, OUT_ITERATIONS, RUNS) = range(19)
-LAST_COUNT, NEW = 0, 1
+# The step kernel's arrays (StrapdownBlock), with the layouts below: ``state`` (N + 1 rows), a row per run
+# (STATE) and a last row ``shared`` (SHARED; one array argument less); ``counters`` (int): the settings
+# (SETTING), the counts the kernel keeps (COUNT), then two per run (RUN, from RUNS); the history table
+# (:data:`nav_fmu.hybridisation.ROW`); the output arrays (OUT_F, OUT_I).
+#: a run's row of ``state``: r, v, g, q_bi, the coning state, then the last M = rate_window Δθ (the rate
+#: window's ring buffer) and the last M window means about x (for the extrapolation)
+STATE = layout("State", ("r", 3), ("v", 3), ("g", 3), ("q", 4), ("coning", CONING_WIDTH), ("window", 0))
+#: the last row of ``state``: the coning coefficients, the loop tolerance, the epoch of the state, the epoch of the
+#: first queued GNSS fix (∞: none), the increments' period (their first interval; 0 before it), then the window's
+#: M Δt
+SHARED = layout("Shared", ("c1", 1), ("c2", 1), ("tolerance", 1), ("epoch", 1), ("next_fix", 1), ("period", 1),
+                ("window_dt", 0))
+#: ``counters``, the settings (read only): the coning algorithm, the gravity order, the loop's passes at most, the
+#: rate window M, the rate extrapolation on
+SETTING = layout("Setting", ("code", 1), ("gravity", 1), ("max_iterations", 1), ("window_size", 1),
+                 ("extrapolate", 1))
+#: ``counters``, the counts: coning intervals stored (≤ 2), intervals into the rate window, the history's
+#: [head, count]; then from ``RUNS`` two per run (RUN)
+COUNT = layout("Count", ("stored", 1), ("window_count", 1), ("head", 1), ("count", 1), start=SETTING.size)
+RUNS = COUNT.size
+#: a run's counters: the last fix_count seen, whether this step brought a new fix
+RUN = layout("Run", ("last_count", 1), ("new", 1))
+_OUT = port_layouts("Strapdown", {name: size for name, (size, _) in OUTPUTS.items()},
+                    {name: kind for name, (_, kind) in OUTPUTS.items()})
+#: the output columns in the PortArrays flat arrays (checked against the ports' by the block)
+OUT_F, OUT_I = _OUT[float], _OUT[int]
 # what the step kernel did: an interval (with flags: a new fix arrived, the first queued fix is
 # due), or nothing, because the inputs have other shapes, the interval is not the increments'
 # period (samples were missed: a gap), t_imu has not advanced (a held input), the history is
@@ -250,11 +264,11 @@ def _interval(dt, shared, counters):
         return BACKWARD
     if not dt > EPOCH_TOLERANCE:
         return NOT_ADVANCED
-    period = shared[PERIOD]
+    period = shared[SHARED.period]
     if period > 0.0 and abs(dt - period) > PERIOD_TOLERANCE * period:
         ratio = dt / period
-        if counters[WINDOW_COUNT] == 1 and ratio > 1.0 and abs(ratio - round(ratio)) > PERIOD_TOLERANCE * ratio:
-            shared[PERIOD] = dt  # the first interval was a short first sample
+        if counters[COUNT.window_count] == 1 and ratio > 1.0 and abs(ratio - round(ratio)) > PERIOD_TOLERANCE * ratio:
+            shared[SHARED.period] = dt  # the first interval was a short first sample
         else:
             return GAP
     return STEPPED
@@ -286,12 +300,12 @@ def _attitude_update(q0, q1, q2, q3, p0, p1, p2):
 
 @kernel(inline="always")
 def _mean_rate(s, window, window_dt, out, o_omega):
-    """ω̄ = Σ Δθ over the last M intervals (the ring ``s[WINDOW:]``) / Σ Δt into the
+    """ω̄ = Σ Δθ over the last M intervals (the ring ``s[STATE.window:]``) / Σ Δt into the
     output row (reference.mean_rate)."""
     for k in range(3):
-        total = s[WINDOW + k]
+        total = s[STATE.window + k]
         for j in range(1, window):
-            total = total + s[WINDOW + 3 * j + k]
+            total = total + s[STATE.window + 3 * j + k]
         out[o_omega + k] = total / window_dt
 
 
@@ -299,7 +313,7 @@ def _mean_rate(s, window, window_dt, out, o_omega):
 def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
     (t_imu), in place; what it did (:data:`STEPPED` with the flags :data:`NEW_FIX`, new
-    fixes marked in the runs' NEW counters, and :data:`FIX_DUE`; or, changing nothing,
+    fixes marked in the runs' RUN.new counters, and :data:`FIX_DUE`; or, changing nothing,
     :data:`BAD_INPUTS` … :data:`NO_HISTORY`).
 
     Inputs: ``d_theta``, ``d_nu`` (N, 3), ``fix_count`` (N,) (a new fix when it changed and
@@ -310,9 +324,9 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
     :func:`insfmu.physics.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
     loop (:func:`translate_run`), the history entry (``history``: :attr:`History.table`),
-    the rate window, the outputs (columns in ``counters``; the Euler angles by
+    the rate window, the outputs (columns OUT_F, OUT_I; the Euler angles by
     :func:`nav_fmu.euler.euler_of_quaternion` with the previous roll as the hint). Array
-    layouts: the module's constants (R … LAST_COUNT).
+    layouts: STATE, SHARED, SETTING, COUNT, RUN.
     """
     n_runs = state.shape[0] - 1
     shared = state[n_runs]
@@ -320,55 +334,57 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
             or fix_count.shape[0] != n_runs or epoch.shape[0] < 1):
         return BAD_INPUTS
     t_imu = epoch[0]
-    dt = t_imu - shared[EPOCH]
+    dt = t_imu - shared[SHARED.epoch]
     status = _interval(dt, shared, counters)
     if status != STEPPED:
         return status
     capacity = history.shape[0]
     if capacity == 0:
         return NO_HISTORY
-    code, order, max_iterations, window = counters[CODE], counters[GRAVITY], counters[MAX_ITERATIONS], \
-        counters[WINDOW_SIZE]
-    stored = counters[STORED]
-    c1, c2, tolerance = shared[C1], shared[C2], shared[TOLERANCE]
-    slot = counters[WINDOW_COUNT] % window
-    shared[WINDOW_DT + slot] = dt
-    window_dt = pairwise_sum(state, n_runs, WINDOW_DT, window)  # numpy's sum, to the bit
-    head = (counters[HEAD] + 1) % capacity
-    history[head, TIME] = t_imu
-    coning = state[:, CONING:CONING + CONING_WIDTH]
-    o_r, o_v, o_dv, o_a = counters[OUT_R], counters[OUT_V], counters[OUT_DV], counters[OUT_A]
-    o_q, o_euler, o_omega = counters[OUT_Q], counters[OUT_EULER], counters[OUT_OMEGA]
-    extrapolate, full_windows = counters[EXTRAPOLATE] != 0, counters[WINDOW_COUNT] + 1 >= 2 * window
+    code, order = counters[SETTING.code], counters[SETTING.gravity]
+    max_iterations, window = counters[SETTING.max_iterations], counters[SETTING.window_size]
+    stored = counters[COUNT.stored]
+    c1, c2, tolerance = shared[SHARED.c1], shared[SHARED.c2], shared[SHARED.tolerance]
+    slot = counters[COUNT.window_count] % window
+    shared[SHARED.window_dt + slot] = dt
+    window_dt = pairwise_sum(state, n_runs, SHARED.window_dt, window)  # numpy's sum, to the bit
+    head = (counters[COUNT.head] + 1) % capacity
+    history[head, ROW.time] = t_imu
+    coning = state[:, STATE.coning:STATE.coning + CONING_WIDTH]
+    o_r, o_v, o_dv, o_a = OUT_F.r_i, OUT_F.v_i, OUT_F.dv_i, OUT_F.a_i
+    o_q, o_euler, o_omega = OUT_F.q_bi, OUT_F.euler, OUT_F.omega_ib_b
+    extrapolate, full_windows = counters[SETTING.extrapolate] != 0, counters[COUNT.window_count] + 1 >= 2 * window
     entry = history[head]
     new_fixes = 0
     for n in range(n_runs):
         s = state[n]
         # reference.rotation_vector, reference.body_velocity_increment
         p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
-        q0, q1, q2, q3 = s[Q], s[Q + 1], s[Q + 2], s[Q + 3]
+        q0, q1, q2, q3 = s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3]
         f0, f1, f2 = _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2)
         a0, a1, a2, a3 = _attitude_update(q0, q1, q2, q3, p0, p1, p2)
-        s[Q], s[Q + 1], s[Q + 2], s[Q + 3] = a0, a1, a2, a3
+        s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3] = a0, a1, a2, a3
         # position, velocity, gravity (reference.translate)
-        v0, v1, v2 = s[V], s[V + 1], s[V + 2]
+        v0, v1, v2 = s[STATE.v], s[STATE.v + 1], s[STATE.v + 2]
         (r0, r1, r2, u0, u1, u2, g0, g1, g2, passes) = translate_run(
-            s[R], s[R + 1], s[R + 2], v0, v1, v2, s[G], s[G + 1], s[G + 2], f0, f1, f2,
+            s[STATE.r], s[STATE.r + 1], s[STATE.r + 2], v0, v1, v2, s[STATE.g], s[STATE.g + 1], s[STATE.g + 2],
+            f0, f1, f2,
             dt, order, tolerance, max_iterations)
-        s[R], s[R + 1], s[R + 2] = r0, r1, r2
-        s[V], s[V + 1], s[V + 2] = u0, u1, u2
-        s[G], s[G + 1], s[G + 2] = g0, g1, g2
-        e = ENTRY + ENTRY_WIDTH * n
-        entry[e], entry[e + 1], entry[e + 2], entry[e + 3], entry[e + 4], entry[e + 5] = r0, r1, r2, u0, u1, u2
-        entry[e + 6], entry[e + 7], entry[e + 8], entry[e + 9], entry[e + 10], entry[e + 11] = g0, g1, g2, f0, f1, f2
+        s[STATE.r], s[STATE.r + 1], s[STATE.r + 2] = r0, r1, r2
+        s[STATE.v], s[STATE.v + 1], s[STATE.v + 2] = u0, u1, u2
+        s[STATE.g], s[STATE.g + 1], s[STATE.g + 2] = g0, g1, g2
+        e = ROW.entries + ENTRY_COLUMNS.size * n
+        er, ev, eg, edv = e + ENTRY_COLUMNS.r, e + ENTRY_COLUMNS.v, e + ENTRY_COLUMNS.g, e + ENTRY_COLUMNS.dv
+        entry[er], entry[er + 1], entry[er + 2], entry[ev], entry[ev + 1], entry[ev + 2] = r0, r1, r2, u0, u1, u2
+        entry[eg], entry[eg + 1], entry[eg + 2], entry[edv], entry[edv + 1], entry[edv + 2] = g0, g1, g2, f0, f1, f2
         # the rate window's ring, then its mean
-        base = WINDOW + 3 * slot
+        base = STATE.window + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
         out = out_f[n]
         _mean_rate(s, window, window_dt, out, o_omega)
         if extrapolate:   # to the window's end (reference.rate_at_window_end)
             out[o_omega], out[o_omega + 1], out[o_omega + 2] = rate_at_window_end(
-                out[o_omega], out[o_omega + 1], out[o_omega + 2], s, WINDOW + 3 * window + slot, window_dt,
+                out[o_omega], out[o_omega + 1], out[o_omega + 2], s, STATE.window + 3 * window + slot, window_dt,
                 full_windows)
         # outputs
         out[o_r], out[o_r + 1], out[o_r + 2] = r0, r1, r2
@@ -378,21 +394,21 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         out[o_a], out[o_a + 1], out[o_a + 2] = d0 / dt, d1 / dt, d2 / dt
         out[o_q], out[o_q + 1], out[o_q + 2], out[o_q + 3] = a0, a1, a2, a3
         out[o_euler], out[o_euler + 1], out[o_euler + 2] = euler_of_quaternion(a0, a1, a2, a3, out[o_euler])
-        out[counters[OUT_T]] = t_imu
-        out_i[n, counters[OUT_ITERATIONS]] = passes
+        out[OUT_F.t] = t_imu
+        out_i[n, OUT_I.loop_iterations] = passes
         # GNSS: a new fix when fix_count changed and is positive
         count = fix_count[n]
-        run = RUNS + 2 * n
-        new = count != counters[run + LAST_COUNT] and count > 0
-        counters[run + LAST_COUNT] = count
-        counters[run + NEW] = new
+        run = RUNS + RUN.size * n
+        new = count != counters[run + RUN.last_count] and count > 0
+        counters[run + RUN.last_count] = count
+        counters[run + RUN.new] = new
         new_fixes += new
-    counters[STORED] = min(stored + 1, 2)
-    counters[WINDOW_COUNT] += 1
-    counters[HEAD] = head
-    counters[COUNT] = min(counters[COUNT] + 1, capacity)
-    shared[EPOCH] = t_imu
-    return (NEW_FIX if new_fixes else STEPPED) | (FIX_DUE if shared[NEXT_FIX] <= t_imu + EPOCH_TOLERANCE else 0)
+    counters[COUNT.stored] = min(stored + 1, 2)
+    counters[COUNT.window_count] += 1
+    counters[COUNT.head] = head
+    counters[COUNT.count] = min(counters[COUNT.count] + 1, capacity)
+    shared[SHARED.epoch] = t_imu
+    return (NEW_FIX if new_fixes else STEPPED) | (FIX_DUE if shared[SHARED.next_fix] <= t_imu + EPOCH_TOLERANCE else 0)
 
 
 def _runs_of(values, n_runs: int, size: int | None, dtype) -> np.ndarray:
@@ -458,30 +474,26 @@ class StrapdownBlock:
         if self.rate_window < 1:
             raise ValueError(f"strapdown parameter rate_window={self.rate_window}: give at least 1 interval")
 
-        # the step kernel's arrays (layouts: the module's constants)
-        self.kernel_state = np.zeros((n + 1, WINDOW + 4 * window))
-        self.state, self.shared = self.kernel_state[:n], self.kernel_state[n, :WINDOW_DT + window]
-        self.r_i, self.v_i, self.g_i = self.state[:, R:R + 3], self.state[:, V:V + 3], self.state[:, G:G + 3]
-        self.q_bi = self.state[:, Q:Q + 4]
-        self.counters = np.zeros(RUNS + 2 * n, dtype=np.int64)
-        self.runs = self.counters[RUNS:].reshape(n, 2)
-        self.coning = ConingSculling(order, n, self.state[:, CONING:CONING + CONING_WIDTH],
-                                     self.counters[STORED:STORED + 1])
-        self.shared[[C1, C2, TOLERANCE, EPOCH, NEXT_FIX]] = (self.coning.c1, self.coning.c2, self.tolerance,
-                                                            float(t_start), math.inf)
-        self.counters[EXTRAPOLATE] = bool(p["rate_extrapolation"])
-        self.counters[[CODE, GRAVITY, MAX_ITERATIONS, WINDOW_SIZE]] = (self.coning.code, self.gravity_order,
-                                                                       self.max_iterations, window)
+        # the step kernel's arrays (layouts: STATE, SHARED, SETTING, COUNT, RUN)
+        self.kernel_state = np.zeros((n + 1, STATE.window + 4 * window))
+        self.state, self.shared = self.kernel_state[:n], self.kernel_state[n, :SHARED.window_dt + window]
+        self.r_i, self.v_i, self.g_i, self.q_bi = (self.state[:, STATE.span(field)] for field in ("r", "v", "g", "q"))
+        self.counters = np.zeros(RUNS + RUN.size * n, dtype=np.int64)
+        self.runs = self.counters[RUNS:].reshape(n, RUN.size)
+        self.coning = ConingSculling(order, n, self.state[:, STATE.span("coning")],
+                                     self.counters[COUNT.span("stored")])
+        self.shared[[SHARED.c1, SHARED.c2, SHARED.tolerance, SHARED.epoch, SHARED.next_fix]] = (
+            self.coning.c1, self.coning.c2, self.tolerance, float(t_start), math.inf)
+        self.counters[[SETTING.code, SETTING.gravity, SETTING.max_iterations, SETTING.window_size,
+                       SETTING.extrapolate]] = (self.coning.code, self.gravity_order, self.max_iterations, window,
+                                                bool(p["rate_extrapolation"]))
         self.history: History | None = None   # sized at the first interval, from Δt
-        self._history_table = np.zeros((0, ENTRY + ENTRY_WIDTH * n))   # the kernel's, until then
+        self._history_table = np.zeros((0, ROW.entries + ENTRY_COLUMNS.size * n))   # the kernel's, until then
         self.out = outputs if outputs is not None else PortArrays(
             {name: Port(size, kind) for name, (size, kind) in OUTPUTS.items()}, n)
         self.outputs = self.out.views
         self.out_f, self.out_i = self.out.flat[float], self.out.flat[int]
-        for name, column in (("r_i", OUT_R), ("v_i", OUT_V), ("dv_i", OUT_DV), ("a_i", OUT_A), ("q_bi", OUT_Q),
-                             ("euler", OUT_EULER), ("omega_ib_b", OUT_OMEGA), ("t", OUT_T),
-                             ("loop_iterations", OUT_ITERATIONS)):
-            self.counters[column] = self.out.column[name][1]
+        check_columns("Strapdown outputs", self.out.column, _OUT)
 
         r0 = vector_parameter(p, "initial_r_i", 3, n) + vector_parameter(p, "initial_r_error_i", 3, n)
         v0 = vector_parameter(p, "initial_v_i", 3, n) + vector_parameter(p, "initial_v_error_i", 3, n)
@@ -522,7 +534,7 @@ class StrapdownBlock:
     @property
     def t(self) -> float:
         """Epoch of the navigation state [s]."""
-        return float(self.shared[EPOCH])
+        return float(self.shared[SHARED.epoch])
 
     def step(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: float,
              fix: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
@@ -544,7 +556,7 @@ class StrapdownBlock:
         dict of arrays, updated in place (:data:`OUTPUTS`).
         """
         n = self.n_runs
-        count = self.runs[:, LAST_COUNT] if fix is None else _runs_of(fix["fix_count"], n, None, np.int64)
+        count = self.runs[:, RUN.last_count] if fix is None else _runs_of(fix["fix_count"], n, None, np.int64)
         self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
                      np.array([float(t_imu)]), count, fix)
         return self.outputs
@@ -569,7 +581,7 @@ class StrapdownBlock:
             self._make_history(float(t_imu[0]) - self.t)
             return self.advance(d_theta_b, d_nu_b, t_imu, fix_count, fix)
         if status == GAP:
-            period = float(self.shared[PERIOD])
+            period = float(self.shared[SHARED.period])
             raise ValueError(f"Strapdown: t_imu went from {self.t!r} to {float(t_imu[0])!r} s, an interval of "
                              f"{float(t_imu[0]) - self.t!r} s, but the increments cover one period of "
                              f"{period!r} s: samples were missed; step the Strapdown at least every {period!r} s "
@@ -580,9 +592,9 @@ class StrapdownBlock:
                              f"(SensorCorrection.t)")
         if status == NOT_ADVANCED:
             self.outputs["loop_iterations"][...] = 0
-            self.runs[:, NEW] = (fix_count != self.runs[:, LAST_COUNT]) & (fix_count > 0)
-            self.runs[:, LAST_COUNT] = fix_count
-            new = self.runs[:, NEW].any()
+            self.runs[:, RUN.new] = (fix_count != self.runs[:, RUN.last_count]) & (fix_count > 0)
+            self.runs[:, RUN.last_count] = fix_count
+            new = self.runs[:, RUN.new].any()
         else:
             new = status & NEW_FIX
         if new:
@@ -594,19 +606,19 @@ class StrapdownBlock:
             self.v_i[...] = self.history.v[newest]
             self.g_i[...] = self.history.g[newest]
             self._set_state_outputs()
-        self.shared[NEXT_FIX] = hybridisation.pending[0].due if hybridisation.pending else math.inf
+        self.shared[SHARED.next_fix] = hybridisation.pending[0].due if hybridisation.pending else math.inf
 
     def _make_history(self, dt: float) -> None:
-        self.shared[PERIOD] = dt
+        self.shared[SHARED.period] = dt
         capacity = int(np.ceil(self.history_duration / dt)) + 2
-        self.history = History(capacity, self.n_runs, self.counters[HEAD:COUNT + 1])
+        self.history = History(capacity, self.n_runs, self.counters[COUNT.head:COUNT.count + 1])
         self._history_table = self.history.table
         t0, r0, v0, g0 = self._start_history_entry
         self.history.push(t0, r0, v0, g0, np.zeros_like(r0))
 
     def _receive(self, fix: Mapping[str, np.ndarray]) -> None:
-        """Queue the new fixes (``runs[:, NEW]``) with the hybridisation."""
-        new = self.runs[:, NEW].astype(bool)
+        """Queue the new fixes (``runs[:, RUN.new]``) with the hybridisation."""
+        new = self.runs[:, RUN.new].astype(bool)
         epochs = np.asarray(fix["fix_t"], dtype=float).reshape(self.n_runs)[new]
         if np.ptp(epochs) > EPOCH_TOLERANCE:
             raise ValueError(f"new GNSS fixes of different epochs {sorted(set(epochs))} in one step: the runs "
