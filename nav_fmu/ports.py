@@ -22,22 +22,26 @@ applied when the state's epoch reaches the fix's epoch ``fix_t``.
 """
 from __future__ import annotations
 
-from operator import itemgetter
-
 from imu_fmu.presets import fmu_parameters as isa_parameters, parameter_domains as isa_domains
 from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from insfmu.fmi.units import DEGC, M_S, M_S2, ONE, RAD, RAD_S, M, S
+from insfmu.numerics.layout import check_columns
 from nav_fmu import sensor_correction as correction
 from nav_fmu.handover import declarations as strapdown_declarations, domains as strapdown_domains
 from nav_fmu.sensor_correction import (
-    OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS, SETTINGS, SensorCorrectionBlock)
+    INPUT_KINDS, INPUTS as CORRECTION_INPUTS, OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS,
+    SETTINGS, SensorCorrectionBlock)
 from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, default_parameters as strapdown_defaults
 
-UNIT_INPUTS = {"dtheta": Port(3, float, "raw angle increments of ISA {u} [rad]", RAD),
-               "dv": Port(3, float, "raw velocity increments of ISA {u} [m/s]", M_S),
-               "temperature": Port(None, float, "measured temperature of ISA {u} [degC]", DEGC),
-               "saturated": Port(None, bool, "ISA {u} clamped an axis in its last sample"),
-               "valid": Port(None, bool, "ISA {u}'s outputs are a new sample, not a dropout")}
+#: input → (description, unit of a Real)
+CORRECTION_INPUT_DESCRIPTIONS = {
+    **{f"{name}_{u}": (description.format(u=u), unit) for u in (1, 2) for name, (description, unit) in {
+        "dtheta": ("raw angle increments of ISA {u} [rad]", RAD),
+        "dv": ("raw velocity increments of ISA {u} [m/s]", M_S),
+        "temperature": ("measured temperature of ISA {u} [degC]", DEGC),
+        "saturated": ("ISA {u} clamped an axis in its last sample", None),
+        "valid": ("ISA {u}'s outputs are a new sample, not a dropout", None)}.items()},
+    "t_in": ("epoch of the inputs [s] (the ImuSensor's t output)", S)}
 #: output → (description, unit of a Real)
 CORRECTION_DESCRIPTIONS = {
     "dtheta_b": ("corrected angle increments of the last sample, body axes [rad]", RAD),
@@ -56,9 +60,8 @@ class SensorCorrectionPorts(Ports):
     epoch_inputs = ("t_in",)
     description = ("Sensor correction: inversion of the ISA output models with the calibrated coefficients "
                    "(Newton-Raphson), dual-ISA averaging and failure isolation (insfmu issue 5)")
-    inputs = {**{f"{name}_{u}": Port(port.size, port.kind, port.description.format(u=u), port.unit)
-                 for u in (1, 2) for name, port in UNIT_INPUTS.items()},
-              "t_in": Port(None, float, "epoch of the inputs [s] (the ImuSensor's t output)", S)}
+    inputs = {name: Port(size, INPUT_KINDS.get(name, float), *CORRECTION_INPUT_DESCRIPTIONS[name])
+              for name, size in CORRECTION_INPUTS.items()}
     outputs = {name: Port(size, OUTPUT_KINDS.get(name, float), *CORRECTION_DESCRIPTIONS[name])
                for name, size in CORRECTION_OUTPUTS.items()}
 
@@ -76,14 +79,10 @@ class SensorCorrectionPorts(Ports):
     def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
         self.out = PortArrays(self.outputs, n_runs)
         self.block = SensorCorrectionBlock({name: parameters[name] for name in assigned}, n_runs=n_runs, out=self.out)
-        self.unit_inputs = [f"{name}_{u}" for u in (1, 2) for name in UNIT_INPUTS]
-        self._arrays = itemgetter("t_in", *self.unit_inputs)   # step_inputs' argument order
-        assert {name: first for name, (kind, first) in PortArrays(self.inputs, 0).column.items()} == {
-            "dtheta_1": correction.I_DTHETA_1, "dv_1": correction.I_DV_1, "temperature_1": correction.I_TEMPERATURE_1,
-            "saturated_1": correction.I_SATURATED_1, "valid_1": correction.I_VALID_1, "dtheta_2": correction.I_DTHETA_2,
-            "dv_2": correction.I_DV_2, "temperature_2": correction.I_TEMPERATURE_2, "saturated_2": correction.I_SATURATED_2,
-            "valid_2": correction.I_VALID_2, "t_in": correction.I_T}, "the kernel's input columns"
+        self._own = PortArrays(self.inputs, n_runs)   # the kernel's flat inputs, filled from other mappings
+        check_columns("SensorCorrection inputs", self._own.column, correction.IN_LAYOUTS)
         self._inputs = self._flat = None
+        self._copied = False
 
     def start(self, inputs):
         self._bind(inputs)
@@ -92,18 +91,22 @@ class SensorCorrectionPorts(Ports):
     def step(self, t, h, inputs):
         if inputs is not self._inputs:
             self._bind(inputs)
-        if self._flat is not None:
-            return self.block.step_flat(*self._flat)
-        return self.block.step_inputs(*self._arrays(inputs))
+        if self._copied:
+            for name, view in self._own.views.items():
+                view[...] = inputs[name]
+        return self.block.step(*self._flat)
 
     def _bind(self, inputs):
-        """Step with the flat (float, bool) arrays the inputs are views of when they come
-        from an FMU (:func:`insfmu.fmi.ports.flat_inputs`): two kernel arguments instead of
-        eleven. Both engines step an adapter with the same mapping of the same arrays at
-        every step, so this is looked at when the mapping changes only."""
+        """Step on the flat (float, bool) arrays the inputs are views of when they are a
+        PortArrays' (an FMU's, the batch engine's: :func:`insfmu.fmi.ports.flat_inputs`), else on
+        the adapter's own, the inputs copied in at every step. Both engines step an adapter
+        with the same mapping of the same arrays at every step, so this is looked at when the
+        mapping changes only."""
         self._inputs = inputs
         flat = flat_inputs(inputs, self.inputs)
-        self._flat = None if flat is None else (flat[float], flat[bool])
+        self._copied = flat is None
+        flat = self._own.flat if flat is None else flat
+        self._flat = (flat[float], flat[bool])
 
 
 #: output → (description, unit of a Real)

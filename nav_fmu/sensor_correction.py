@@ -4,12 +4,13 @@ failure isolation.
 A leading run axis (DESIGN §10); the slave ``sensor_correction_slave.py`` only copies
 values in and out. The equations read as numpy and scipy in
 :mod:`nav_fmu.sensor_correction_reference` (one function per step, solved by a root
-finder instead of Newton-Raphson): open it first. The step is one numba kernel (:mod:`insfmu.numerics.jit`), :func:`correction_kernel` (the
-FMU's flat inputs) or :func:`correction_kernel_arrays` (one array per input), that checks the
-epoch (a status back) and loops over the runs with scalar arithmetic: the same machine code for one run (the
-FMU) and a thousand (the batch engine); it writes the outputs in place into the block's
-:class:`insfmu.fmi.ports.PortArrays`. Per run its vectors are tuples and its only arrays two
-work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
+finder instead of Newton-Raphson): open it first. A step, :meth:`SensorCorrectionBlock.step`, is
+one call of the numba kernel :func:`correction_kernel` (:mod:`insfmu.numerics.jit`) on the inputs'
+two flat arrays (float, bool: a :class:`insfmu.fmi.ports.PortArrays`, as an FMU and the batch
+engine hold them), that checks the epoch (a status back) and loops over the runs with scalar
+arithmetic: the same machine code for one run (the FMU) and a thousand (the batch engine); it
+writes the outputs in place into the block's :class:`insfmu.fmi.ports.PortArrays`. Per run its
+vectors are tuples and its only arrays two work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
 numba reference-counts an array on each call it is passed to (atomic operations that
 dominated a per-run loop at a thousand runs). Source: DESIGN §2 and §5, the source's "sensor
 corrections" block (§4.5, Fig. 34): the navigation side inverts the output models of the
@@ -95,12 +96,13 @@ step whose input epoch has not moved (no new sample) outputs zero increments and
 ``units_used`` 0.
 
 Public: :class:`SensorCorrectionBlock` (the solver is the kernel ``_invert``),
-:func:`check_settings`, :data:`SETTINGS`, :data:`OUTPUTS`, :data:`OUTPUT_KINDS`.
+:func:`correction_kernel`, :func:`check_settings`, :data:`SETTINGS`, :data:`INPUTS`,
+:data:`INPUT_KINDS`, :data:`OUTPUTS`, :data:`OUTPUT_KINDS`, the layouts :data:`IN_F`, :data:`IN_B`.
 """
 from __future__ import annotations
 
 import math
-from typing import Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 
@@ -137,6 +139,12 @@ SETTING_DECLARATIONS = {
     "persistence_samples": (None, "two-ISA check: samples of disagreement in a row before a unit is isolated, >= 1",
                             integer(1, None)),
 }
+#: input name → components (None: scalar per run): Δθ, Δv, measured temperature, saturated, valid of unit u = 1, 2,
+#: and the epoch of the sample's end
+INPUTS = {**{f"{name}_{u}": size for u in (1, 2)
+             for name, size in (("dtheta", 3), ("dv", 3), ("temperature", None), ("saturated", None), ("valid", None))},
+          "t_in": None}
+INPUT_KINDS = {f"{name}_{u}": bool for u in (1, 2) for name in ("saturated", "valid")}
 #: output name → components (None: scalar per run)
 OUTPUTS = {"dtheta_b": 3, "dv_b": 3, "omega_b": 3, "f_b": 3, "t": None, "converged": None, "iterations": None,
            "unit_failed_1": None, "unit_failed_2": None, "units_used": None}
@@ -188,9 +196,9 @@ OUT_F, OUT_I, OUT_B = _OUT[float], _OUT[int], _OUT[bool]
 #: a unit's work arrays, per axis: its coefficients at its temperature, then the Newton step's 3×4 [J | r]
 GYRO_WORK = layout("GyroWork", ("coefficients", GYRO.size), ("jacobian", 3), ("residual", 1))
 ACCEL_WORK = layout("AccelWork", ("coefficients", ACCEL.size), ("jacobian", 3), ("residual", 1))
-# the FMU's flat inputs (the ports' PortArrays, checked by them): float columns, then bool columns
-I_DTHETA_1, I_DV_1, I_TEMPERATURE_1, I_DTHETA_2, I_DV_2, I_TEMPERATURE_2, I_T = 0, 3, 6, 7, 10, 13, 14
-I_SATURATED_1, I_VALID_1, I_SATURATED_2, I_VALID_2 = 0, 1, 2, 3
+#: the input columns in the flat arrays of a PortArrays of INPUTS (checked against the ports' by them)
+IN_LAYOUTS = port_layouts("SensorCorrectionInputs", INPUTS, INPUT_KINDS)
+IN_F, IN_B = IN_LAYOUTS[float], IN_LAYOUTS[bool]
 # what a step kernel did: the sample corrected; no new sample (zero increments out); nothing, start() not called;
 # nothing, the epoch went back
 STEPPED, NO_SAMPLE, NOT_STARTED, WENT_BACK = 0, 1, 2, 3
@@ -436,15 +444,12 @@ def _epoch(t, limits, out_f, out_i, out_b):
 
 
 @kernel
-def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
-    """One sample of every run (module docstring) but the epoch: the outputs into the flat output
-    arrays ``out_f`` (float), ``out_i`` (int), ``out_b`` (bool), the state in ``config``,
-    ``runs``, ``flags``. ``inputs``: the arrays of Δθ, Δv, temperature, saturated, valid of
-    unit 1 then unit 2, each (N, ≥ 1) with its first column in ``columns``; the unit-2 inputs
-    are used when config[CONFIG.units] = 2 only. Per run and unit everything is scalars and tuples
-    but the work arrays made here (see above)."""
-    (in_dtheta_1, in_dv_1, in_temperature_1, in_saturated_1, in_valid_1,
-     in_dtheta_2, in_dv_2, in_temperature_2, in_saturated_2, in_valid_2) = inputs
+def _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
+    """One sample of every run (module docstring) but the epoch: the inputs from ``x`` (float)
+    and ``b`` (bool) in the columns IN_F, IN_B (the unit-2 inputs read when config[CONFIG.units]
+    = 2 only), the outputs into the flat output arrays ``out_f`` (float), ``out_i`` (int),
+    ``out_b`` (bool), the state in ``config``, ``runs``, ``flags``. Per run and unit everything is
+    scalars and tuples but the work arrays made here (see above)."""
     units = config[CONFIG.units]
     n_history, held, n_corrected = config[CONFIG.history], config[CONFIG.raw], config[CONFIG.corrected]
     tolerance, max_iterations = limits[LIMITS.tolerance], config[CONFIG.max_iterations]
@@ -455,12 +460,10 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
     cg, ca = np.empty((3, GYRO_WORK.size)), np.empty((3, ACCEL_WORK.size))
     corrected = np.empty((2, 6))
     for n in range(out_f.shape[0]):
-        dtheta_1, dv_1 = _row(in_dtheta_1, n, columns[0]), _row(in_dv_1, n, columns[1])
-        temperature_1, saturated_1, valid_1 = (in_temperature_1[n, columns[2]], in_saturated_1[n, columns[3]],
-                                               in_valid_1[n, columns[4]])
-        dtheta_2, dv_2 = _row(in_dtheta_2, n, columns[5]), _row(in_dv_2, n, columns[6])
-        temperature_2, saturated_2, valid_2 = (in_temperature_2[n, columns[7]], in_saturated_2[n, columns[8]],
-                                               in_valid_2[n, columns[9]])
+        dtheta_1, dv_1 = _row(x, n, IN_F.dtheta_1), _row(x, n, IN_F.dv_1)
+        temperature_1, saturated_1, valid_1 = x[n, IN_F.temperature_1], b[n, IN_B.saturated_1], b[n, IN_B.valid_1]
+        dtheta_2, dv_2 = _row(x, n, IN_F.dtheta_2), _row(x, n, IN_F.dv_2)
+        temperature_2, saturated_2, valid_2 = x[n, IN_F.temperature_2], b[n, IN_B.saturated_2], b[n, IN_B.valid_2]
         converged_0 = converged_1 = True
         iterations_0 = iterations_1 = 0
         usable_0 = valid_1 and not saturated_1 and flags[0, n, FLAG.latched] == 0
@@ -528,30 +531,13 @@ def _correct(t, dt, inputs, columns, gyro_bank, accel_bank, config, limits, runs
 
 @kernel
 def correction_kernel(x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
-    """One step of every run with the FMU's flat inputs ``x`` (float) and ``b`` (bool), columns
-    I_… (:func:`_correct`): the status, STEPPED, NO_SAMPLE, NOT_STARTED or WENT_BACK."""
-    t = x[0, I_T]
+    """One step of every run to the input epoch x[0, IN_F.t_in], the inputs in the flat arrays
+    ``x`` (float) and ``b`` (bool), columns IN_F, IN_B (:func:`_correct`): the status, STEPPED,
+    NO_SAMPLE, NOT_STARTED or WENT_BACK."""
+    t = x[0, IN_F.t_in]
     status, dt = _epoch(t, limits, out_f, out_i, out_b)
     if status == STEPPED:
-        _correct(t, dt, (x, x, x, b, b, x, x, x, b, b),
-                 (I_DTHETA_1, I_DV_1, I_TEMPERATURE_1, I_SATURATED_1, I_VALID_1,
-                  I_DTHETA_2, I_DV_2, I_TEMPERATURE_2, I_SATURATED_2, I_VALID_2),
-                 gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
-    return status
-
-
-@kernel
-def correction_kernel_arrays(t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2,
-                             temperature_2, saturated_2, valid_2, gyro_bank, accel_bank, config, limits, runs, flags,
-                             out_f, out_i, out_b):
-    """:func:`correction_kernel` with the epoch ``t_in[0]`` and one array per input."""
-    t = t_in[0]
-    status, dt = _epoch(t, limits, out_f, out_i, out_b)
-    if status == STEPPED:
-        _correct(t, dt, (dtheta_1, dv_1, temperature_1[:, np.newaxis], saturated_1[:, np.newaxis],
-                         valid_1[:, np.newaxis], dtheta_2, dv_2, temperature_2[:, np.newaxis],
-                         saturated_2[:, np.newaxis], valid_2[:, np.newaxis]),
-                 (0, 0, 0, 0, 0, 0, 0, 0, 0, 0), gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
+        _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
     return status
 
 
@@ -600,7 +586,6 @@ class SensorCorrectionBlock:
         self._runs = np.zeros((2, n_runs, RUN.size))
         self._runs[..., RUN.reference] = real_parameter(p, "temperature_reference_c", (n_runs,))
         self._flags = np.zeros((2, n_runs, FLAG.size), np.int64)
-        self._epoch = np.zeros(1)  # the epoch of step_units() for the kernel
         self.out = _outputs(n_runs) if out is None else out
         check_columns("SensorCorrection outputs", self.out.column, _OUT)
         self.outputs = self.out.views
@@ -624,42 +609,15 @@ class SensorCorrectionBlock:
         o["converged"][:] = True
         return o
 
-    def step(self, t: float, dtheta: Sequence[np.ndarray], dv: Sequence[np.ndarray], temperature: Sequence[np.ndarray],
-             saturated: Sequence[np.ndarray], valid: Sequence[np.ndarray]) -> dict:
-        """The sample ending at the input epoch ``t``; outputs updated in place and returned.
-
-        Parameters, one per unit: dtheta, dv (N, 3) raw increments; temperature (N,)
-        measured [°C]; saturated, valid (N,).
-        """
-        last = self.n_units - 1
-        return self.step_units(t, dtheta[0], dv[0], temperature[0], saturated[0], valid[0],
-                               dtheta[last], dv[last], temperature[last], saturated[last], valid[last])
-
-    def step_units(self, t: float, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
-                   dtheta_2, dv_2, temperature_2, saturated_2, valid_2) -> dict:
-        """:meth:`step` with the inputs of unit 1 and unit 2 (ignored for one unit) by name."""
-        self._epoch[0] = t
-        return self.step_inputs(self._epoch, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
-                                dtheta_2, dv_2, temperature_2, saturated_2, valid_2)
-
-    def step_inputs(self, t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1,
-                    dtheta_2, dv_2, temperature_2, saturated_2, valid_2) -> dict:
-        """:meth:`step_units` to the epoch ``t_in[0]`` (the ports' ``t_in`` input, whose run 0
-        is the epoch)."""
-        status = correction_kernel_arrays(t_in, dtheta_1, dv_1, temperature_1, saturated_1, valid_1, dtheta_2, dv_2,
-                                          temperature_2, saturated_2, valid_2, self._gyro, self._accel, self._config,
-                                          self._limits, self._runs, self._flags, self._f, self._i, self._b)
-        if status >= NOT_STARTED:
-            self._refuse(status, float(t_in[0]))
-        return self.outputs
-
-    def step_flat(self, x: np.ndarray, b: np.ndarray) -> dict:
-        """:meth:`step_units` with the inputs in the FMU's flat input arrays, ``x`` (float) and
-        ``b`` (bool) in the columns I_… of this module."""
+    def step(self, x: np.ndarray, b: np.ndarray) -> dict:
+        """The sample ending at the input epoch ``x[0, IN_F.t_in]``; outputs updated in place
+        and returned. ``x`` (N, IN_F.size) float and ``b`` (N, IN_B.size) bool hold the inputs
+        (:data:`INPUTS`) in the columns IN_F, IN_B: the flat arrays of a
+        :class:`insfmu.fmi.ports.PortArrays` of the inputs, as an FMU holds them."""
         status = correction_kernel(x, b, self._gyro, self._accel, self._config, self._limits, self._runs,
                                    self._flags, self._f, self._i, self._b)
         if status >= NOT_STARTED:
-            self._refuse(status, float(x[0, I_T]))
+            self._refuse(status, float(x[0, IN_F.t_in]))
         return self.outputs
 
     def _refuse(self, status: int, t: float) -> None:

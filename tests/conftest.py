@@ -91,6 +91,24 @@ def step_flat_and_separate(adapters, flat, separate, first: bool, t: float, h: f
             adapter.step(t, h, inputs)
 
 
+def step_correction(block, t: float, dtheta, dv, temperature, saturated, valid) -> dict:
+    """``block.step`` of a SensorCorrectionBlock on the inputs of each unit (item u of each
+    sequence is unit u's; with one unit, unit 2's are unit 1's), placed in a PortArrays of
+    its INPUTS as an FMU holds them."""
+    from insfmu.fmi.ports import Port, PortArrays
+    from nav_fmu.sensor_correction import INPUT_KINDS, INPUTS
+
+    arrays = PortArrays({name: Port(size, INPUT_KINDS.get(name, float)) for name, size in INPUTS.items()},
+                        block.n_runs)
+    for u in (1, 2):
+        unit = min(u, block.n_units) - 1
+        for name, values in (("dtheta", dtheta), ("dv", dv), ("temperature", temperature),
+                             ("saturated", saturated), ("valid", valid)):
+            arrays.views[f"{name}_{u}"][...] = values[unit]
+    arrays.views["t_in"][...] = t
+    return block.step(arrays.flat[float], arrays.flat[bool])
+
+
 #: Relative tolerance for numbers computed with transcendental functions and compared with
 #: numbers another machine computed and committed: numpy dispatches sin, cos, exp, log,
 #: power to SIMD variants by CPU (SVML on AVX-512, within 4 ulp), glibc's libm picks FMA

@@ -5,7 +5,7 @@ and isolation; bad parameters; the FMU in a Trajectory → ImuSensor → SensorC
 chain through the master."""
 import numpy as np
 import pytest
-from conftest import component, scenario, step_flat_and_separate
+from conftest import component, scenario, step_correction, step_flat_and_separate
 
 from imu_fmu import units
 from imu_fmu.accelerometer_model import accel_error
@@ -53,9 +53,9 @@ def run_blocks(motion, isa, correction, n, dt, isas=None):
         o = trajectory.step(k * dt, dt)
         raw = [{name: v.copy() for name, v in imu.step(t, o["theta_b"], o["nu_b"], o["omega_ib_b"]).items()}
                for imu in isas]
-        out = block.step(t, [r["dtheta"] for r in raw], [r["dv"] for r in raw],
-                         [r["temperature_measured"] for r in raw], [r["saturated"] for r in raw],
-                         [r["valid"] for r in raw])
+        out = step_correction(block, t, [r["dtheta"] for r in raw], [r["dv"] for r in raw],
+                              [r["temperature_measured"] for r in raw], [r["saturated"] for r in raw],
+                              [r["valid"] for r in raw])
         rows.append({"dtheta_true": (o["theta_b"] - theta)[0], "dv_true": (o["nu_b"] - nu)[0],
                      **{name: v[0].copy() for name, v in out.items()},
                      **{f"{name}_{u + 1}": r[name][0] for u, r in enumerate(raw) for name in ("dtheta", "dv")}})
@@ -250,9 +250,10 @@ def test_fmu_reports_a_bad_parameter_at_initialisation(product_fmus):
 
 @pytest.mark.parametrize("correction", [{}, {**EVERY_TERM, "preset": "ideal"}, {**DUAL}])
 def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(correction):
-    """The FMU's inputs (views of the flat float and bool arrays: two kernel arguments) and the
-    batch engine's (one array per input) give the same outputs bit for bit, with repeated
-    epochs (no new sample), dropouts and a failing unit 2; an epoch going back is refused."""
+    """The inputs of an FMU or the batch engine (views of flat float and bool arrays, stepped on
+    in place) and a mapping of one array per input (copied into the adapter's own flat arrays)
+    give the same outputs bit for bit, with repeated epochs (no new sample), dropouts and a
+    failing unit 2; an epoch going back is refused."""
     from insfmu.fmi.ports import PortArrays
     from nav_fmu.ports import SensorCorrectionPorts
 
@@ -274,7 +275,7 @@ def test_ports_step_the_same_with_flat_inputs_and_with_separate_arrays(correctio
         t += 0.005 if k % 9 else 0.0
         v["t_in"][:] = t
         step_flat_and_separate(adapters, flat, separate, k == 0, t, 0.005)
-        assert adapters[0]._flat is not None and adapters[1]._flat is None
+        assert not adapters[0]._copied and adapters[1]._copied
         for kind in adapters[0].out.flat:
             assert np.array_equal(adapters[0].out.flat[kind], adapters[1].out.flat[kind])
     flat.views["t_in"][:] = t - 0.001

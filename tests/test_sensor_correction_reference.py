@@ -15,6 +15,8 @@ from imu_fmu.presets import preset_names
 from nav_fmu.sensor_correction import SETTINGS, SensorCorrectionBlock
 from nav_fmu.sensor_correction_reference import SensorCorrectionReference
 
+from conftest import step_correction
+
 H = 0.005
 SAMPLES = 120
 #: every corrected term of both output models on, with temperature laws, well above the
@@ -60,7 +62,7 @@ def test_the_kernel_inverts_the_models_as_the_root_finder_does(isa, n_units):
     for k in range(SAMPLES):
         t = H * (k + 1)
         inputs = [list(x[k]) for x in (dtheta, dv, temperature, saturated, valid)]
-        out = block.step(t, *inputs)
+        out = step_correction(block, t, *inputs)
         expected = reference.step(t, *inputs)
         for name, raw in (("dtheta_b", dtheta[k]), ("dv_b", dv[k])):
             bound = 2 * tol * (1 + np.max(np.abs(raw), axis=(0, 2)) / H) * H
@@ -84,7 +86,7 @@ def test_the_comparison_sees_a_missing_temperature_law():
     model.coefficients_at_temperature = lambda bank, n, delta_t: original(bank, n, 0.0)
     try:
         inputs = [list(x[0]) for x in (dtheta, dv, temperature, saturated, valid)]
-        out, expected = block.step(H, *inputs), reference.step(H, *inputs)
+        out, expected = step_correction(block, H, *inputs), reference.step(H, *inputs)
     finally:
         model.coefficients_at_temperature = original
     bound = 2 * SETTINGS["tolerance"] * (1 + np.max(np.abs(dv[0])) / H) * H

@@ -6,7 +6,9 @@ schedule is the master's (:mod:`insfmu.cosim.schedule`): the same ticks, Gauss-S
 Jacobi, sample and hold, the last step cut at the stop time, and the same initialisation
 (each component leaves initialisation in order, after its inputs were set from the
 components that left before it). Values move between blocks as arrays: an input is a copy
-of the source's outputs taken when its component steps.
+of the source's outputs taken when its component steps, into a :class:`insfmu.fmi.ports.PortArrays`
+of the component's inputs (one flat array per kind, as an FMU holds them, so that a block
+steps on the same arrays in both engines).
 
 Runs ("lanes"): lane k runs with the run seed ``seed_k`` (:func:`run_seeds`); every
 component with a ``seed`` parameter the scenario leaves free gets
@@ -41,7 +43,7 @@ from fmpy import read_model_description
 from insfmu.cosim.master import Result
 from insfmu.cosim.scenario import Component, Scenario
 from insfmu.cosim.schedule import READ, make_schedule
-from insfmu.fmi.ports import Ports, element_names
+from insfmu.fmi.ports import PortArrays, Ports, element_names
 from insfmu.fmi.seeding import MAX_SEED, component_seed
 
 #: FMU model name → its block's ports (module:class)
@@ -216,9 +218,8 @@ def _plan(scenario: Scenario, runs: int) -> dict[str, _Block]:
     for c in scenario.components:
         n = runs if lane_dependent(c.name) else 1
         block = _Block(c, ports[c.name], n)
-        for name, port in block.ports.inputs.items():
-            block.inputs[name] = np.zeros((n,) if port.size is None else (n, port.size), dtype=port.kind)
-            block.columns[name] = _as_columns(block.inputs[name])
+        block.inputs = PortArrays(block.ports.inputs, n).views   # flat per kind, as an FMU holds its inputs
+        block.columns = {name: _as_columns(view) for name, view in block.inputs.items()}
         block.out = {name: np.zeros((1,) if port.size is None else (1, port.size), dtype=port.kind)
                      for name, port in block.ports.outputs.items()}
         blocks[c.name] = block
