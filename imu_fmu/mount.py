@@ -189,7 +189,7 @@ def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, cl
                     for channel, first, u in ((0, lin, d_nu / dt), (1, ang, (th - state[n, THETA_IN + k]) / dt)):
                         m = discrete[n, channel, k]
                         x0, x1, x2 = state[n, first], state[n, first + 1], state[n, first + 2]
-                        for i in range(3):  # the order numpy's einsum summed in (bit for bit)
+                        for i in range(3):  # this order: the regression references were recorded with it
                             state[n, first + i] = ((m[i, 0] * x0 + m[i, 2] * x2) + m[i, 1] * x1) + m[i, 3] * u
                 out[n, F_B + k] = state[n, lin]
                 out[n, NU + k] = state[n, lin + 2]
