@@ -35,9 +35,11 @@ SensorCorrection's step kernels; :func:`accel_error` loops it over runs and axes
 as a bit mask (:func:`term_mask`).
 
 Public: :func:`accel_axis_error`, :func:`accel_error`, :func:`accel_output`,
-:func:`term_mask`, :data:`KEYS`, :data:`ALL_TERMS`.
+:func:`term_mask`, :data:`KEYS`, :data:`TERM`, :data:`ALL_TERMS`.
 """
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 
@@ -50,8 +52,8 @@ PENDULUM, HINGE = NEXT, OTHER
 #: coefficient keys in column order (bit i of a term mask is KEYS[i])
 KEYS = tuple(ACCEL.widths)
 ALL_TERMS = frozenset(KEYS)
-_ASYMMETRY, _K2, _K3, _MIS_HINGE, _MIS_PENDULUM, _CROSS, _ANGULAR_ACCELERATION, _ANGULAR_RATE = (
-    1 << KEYS.index(k) for k in KEYS[2:])
+#: the bit of each term in a term mask (:func:`term_mask`): TERM.<key> = 1 << KEYS.index(key)
+TERM = namedtuple("AccelTerms", KEYS)(*(1 << i for i in range(len(KEYS))))
 
 
 def term_mask(terms: frozenset[str] | None = None) -> int:
@@ -63,20 +65,21 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
 def accel_axis_error(c, k, a, fp, fo, alpha_o, w, wp, terms):
     """e_k of the module docstring (without the random error) for one run.
 
-    c : (3, ≥ ACCEL.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.ACCEL`); k : sensor (input) axis; a : the input the
-    accelerometer senses on its own axis (f_k, or after a dead band / threshold); fp, fo :
-    specific force on its pendulum and hinge axes; alpha_o : angular acceleration about
-    the hinge axis; w, wp : body rate about the input and pendulum axes; terms : bit mask
-    (:func:`term_mask`) of the non-zero terms.
+    c : (3, ≥ ACCEL.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.ACCEL`);
+    k : sensor (input) axis; a : the input the accelerometer senses on its own axis (f_k, or
+    after a dead band / threshold); fp, fo : specific force on its pendulum and hinge axes;
+    alpha_o : angular acceleration about the hinge axis; w, wp : body rate about the input and
+    pendulum axes; terms : bit mask (:func:`term_mask`) of the non-zero terms.
     """
     e = c[k, ACCEL.bias] + c[k, ACCEL.scale_factor] * a
-    e = e + c[k, ACCEL.asymmetry] * abs(a) if terms & _ASYMMETRY else e
-    e = e + (c[k, ACCEL.k2] + c[k, ACCEL.k3] * a) * (a * a) if terms & (_K2 | _K3) else e
+    e = e + c[k, ACCEL.asymmetry] * abs(a) if terms & TERM.asymmetry else e
+    e = e + (c[k, ACCEL.k2] + c[k, ACCEL.k3] * a) * (a * a) if terms & (TERM.k2 | TERM.k3) else e
     e = e + c[k, ACCEL.misalignment_hinge] * fp - c[k, ACCEL.misalignment_pendulum] * fo \
-        if terms & (_MIS_HINGE | _MIS_PENDULUM) else e
-    e = e + a * (c[k, ACCEL.cross_coupling] * fp + c[k, ACCEL.cross_coupling + 1] * fo) if terms & _CROSS else e
-    e = e + c[k, ACCEL.angular_acceleration] * alpha_o if terms & _ANGULAR_ACCELERATION else e
-    e = e + c[k, ACCEL.angular_rate] * w * wp if terms & _ANGULAR_RATE else e
+        if terms & (TERM.misalignment_hinge | TERM.misalignment_pendulum) else e
+    kip, kio = c[k, ACCEL.cross_coupling], c[k, ACCEL.cross_coupling + 1]
+    e = e + a * (kip * fp + kio * fo) if terms & TERM.cross_coupling else e
+    e = e + c[k, ACCEL.angular_acceleration] * alpha_o if terms & TERM.angular_acceleration else e
+    e = e + c[k, ACCEL.angular_rate] * w * wp if terms & TERM.angular_rate else e
     return e
 
 

@@ -44,10 +44,12 @@ products even elements, then odd ones), the one the regression references
 (``scenarios/reference/``) were recorded with: another order changes the last bits.
 
 Public: :func:`gyro_axis_error`, :func:`gyro_rate_error`, :func:`gyro_output`,
-:func:`term_mask`, :data:`KEYS`, :data:`NEXT`, :data:`OTHER`,
+:func:`term_mask`, :data:`KEYS`, :data:`TERM`, :data:`NEXT`, :data:`OTHER`,
 :data:`ALL_TERMS`.
 """
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 
@@ -60,7 +62,8 @@ OTHER = np.array([2, 0, 1])
 #: coefficient keys in column order (bit i of a term mask is KEYS[i])
 KEYS = tuple(GYRO.widths)
 ALL_TERMS = frozenset(KEYS)
-_ASYMMETRY, _K2, _K3, _MISALIGNMENT, _G, _G2, _ANISOINERTIA = (1 << KEYS.index(k) for k in KEYS[2:])
+#: the bit of each term in a term mask (:func:`term_mask`): TERM.<key> = 1 << KEYS.index(key)
+TERM = namedtuple("GyroTerms", KEYS)(*(1 << i for i in range(len(KEYS))))
 
 
 def term_mask(terms: frozenset[str] | None = None) -> int:
@@ -72,24 +75,24 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
 def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
     """e_k of the module docstring (without the random drift) for one run.
 
-    c : (3, ≥ GYRO.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.GYRO`); k : sensor axis; w : the rate the gyro senses
-    on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
+    c : (3, ≥ GYRO.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.GYRO`);
+    k : sensor axis; w : the rate the gyro senses on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
     l = k+2 cyclic); fx, fy, fz : specific force; optical : drop the acceleration terms;
     terms : bit mask (:func:`term_mask`) of the non-zero terms.
     """
     e = c[k, GYRO.bias] + c[k, GYRO.scale_factor] * w
-    e = e + c[k, GYRO.asymmetry] * abs(w) if terms & _ASYMMETRY else e
-    e = e + (c[k, GYRO.k2] + c[k, GYRO.k3] * w) * (w * w) if terms & (_K2 | _K3) else e
-    e = e + c[k, GYRO.misalignment] * wj + c[k, GYRO.misalignment + 1] * wl if terms & _MISALIGNMENT else e
-    e = e + c[k, GYRO.anisoinertia] * (wj * wl) if terms & _ANISOINERTIA else e
+    e = e + c[k, GYRO.asymmetry] * abs(w) if terms & TERM.asymmetry else e
+    e = e + (c[k, GYRO.k2] + c[k, GYRO.k3] * w) * (w * w) if terms & (TERM.k2 | TERM.k3) else e
+    e = e + c[k, GYRO.misalignment] * wj + c[k, GYRO.misalignment + 1] * wl if terms & TERM.misalignment else e
+    e = e + c[k, GYRO.anisoinertia] * (wj * wl) if terms & TERM.anisoinertia else e
     if optical:
         return e
     # Σ_m D_km f_m, even elements then odd ones: the order the regression references were recorded with
     d, d2 = GYRO.g_sensitivity, GYRO.g2_sensitivity   # D_kx, D_ky, D_kz; D_kxx, D_kyy, D_kzz, D_kxy, D_kxz, D_kyz
-    e = e + (0.0 + ((c[k, d] * fx + c[k, d + 2] * fz) + c[k, d + 1] * fy)) if terms & _G else e
+    e = e + (0.0 + ((c[k, d] * fx + c[k, d + 2] * fz) + c[k, d + 1] * fy)) if terms & TERM.g_sensitivity else e
     e = e + (0.0 + (((c[k, d2] * (fx * fx) + c[k, d2 + 2] * (fz * fz)) + c[k, d2 + 4] * (fx * fz)) +
                     ((c[k, d2 + 1] * (fy * fy) + c[k, d2 + 3] * (fx * fy)) + c[k, d2 + 5] * (fy * fz)))) \
-        if terms & _G2 else e
+        if terms & TERM.g2_sensitivity else e
     return e
 
 

@@ -106,9 +106,9 @@ from typing import Mapping
 
 import numpy as np
 
-from imu_fmu.accelerometer_model import accel_axis_error, term_mask as accel_mask
+from imu_fmu.accelerometer_model import TERM as ACCEL_TERM, accel_axis_error, term_mask as accel_mask
 from imu_fmu.calibration import ACCEL, GYRO, calibrated_banks, coefficients_at, real_parameter
-from imu_fmu.gyro_model import gyro_axis_error, term_mask as gyro_mask
+from imu_fmu.gyro_model import TERM as GYRO_TERM, gyro_axis_error, term_mask as gyro_mask
 from imu_fmu.presets import resolve_parameters
 from insfmu.fmi import units as fmi
 from insfmu.fmi.domains import integer, one_of, positive
@@ -169,13 +169,7 @@ def check_settings(settings: Mapping) -> None:
             raise ValueError(f"sensor correction parameter {name}={x!r} must be a finite number > 0")
 
 
-
-
 # --- the step kernel ---------------------------------------------------------------
-_G_ASYMMETRY, _G_K23, _G_CROSS = (gyro_mask(frozenset(t)) for t in (
-    ("asymmetry",), ("k2", "k3"), ("misalignment", "anisoinertia")))
-_A_ASYMMETRY, _A_K23, _A_CROSS_COUPLING, _A_MISALIGNMENT = (accel_mask(frozenset(t)) for t in (
-    ("asymmetry",), ("k2", "k3"), ("cross_coupling",), ("misalignment_hinge", "misalignment_pendulum")))
 #: config (int): the settings, the "has a temperature law" flags of the gyro and accelerometer coefficients, then
 #: the counters the kernel keeps: samples in the rate history (≤ 2), raw increments held (0/1), samples in the
 #: corrected history (≤ 3)
@@ -267,8 +261,9 @@ def _solve3(w, first):
 def _gyro_slope(c, k, w, terms):
     """∂e_g,k/∂ω_k + 1."""
     slope = 1.0 + c[k, GYRO.scale_factor]
-    slope = slope + c[k, GYRO.asymmetry] * _sign(w) if terms & _G_ASYMMETRY else slope
-    return slope + (2.0 * c[k, GYRO.k2] + 3.0 * c[k, GYRO.k3] * w) * w if terms & _G_K23 else slope
+    slope = slope + c[k, GYRO.asymmetry] * _sign(w) if terms & GYRO_TERM.asymmetry else slope
+    k2, k3 = c[k, GYRO.k2], c[k, GYRO.k3]
+    return slope + (2.0 * k2 + 3.0 * k3 * w) * w if terms & (GYRO_TERM.k2 | GYRO_TERM.k3) else slope
 
 
 @kernel
@@ -279,7 +274,7 @@ def _gyro_newton(c, omega, r, terms):
     jac = GYRO_WORK.jacobian
     s0, s1, s2 = _gyro_slope(c, 0, omega[0], terms), _gyro_slope(c, 1, omega[1], terms), \
         _gyro_slope(c, 2, omega[2], terms)
-    if not terms & _G_CROSS:
+    if not terms & (GYRO_TERM.misalignment | GYRO_TERM.anisoinertia):
         return omega[0] - r[0] / s0, omega[1] - r[1] / s1, omega[2] - r[2] / s2
     c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
@@ -296,10 +291,11 @@ def _accel_slope(c, k, f, terms):
     """∂e_a,k/∂f_k + 1."""
     p, o = (k + 1) % 3, (k + 2) % 3
     slope = 1.0 + c[k, ACCEL.scale_factor]
-    slope = slope + c[k, ACCEL.asymmetry] * _sign(f[k]) if terms & _A_ASYMMETRY else slope
-    slope = slope + (2.0 * c[k, ACCEL.k2] + 3.0 * c[k, ACCEL.k3] * f[k]) * f[k] if terms & _A_K23 else slope
+    slope = slope + c[k, ACCEL.asymmetry] * _sign(f[k]) if terms & ACCEL_TERM.asymmetry else slope
+    k2, k3 = c[k, ACCEL.k2], c[k, ACCEL.k3]
+    slope = slope + (2.0 * k2 + 3.0 * k3 * f[k]) * f[k] if terms & (ACCEL_TERM.k2 | ACCEL_TERM.k3) else slope
     kip, kio = c[k, ACCEL.cross_coupling], c[k, ACCEL.cross_coupling + 1]
-    return slope + kip * f[p] + kio * f[o] if terms & _A_CROSS_COUPLING else slope
+    return slope + kip * f[p] + kio * f[o] if terms & ACCEL_TERM.cross_coupling else slope
 
 
 @kernel
@@ -309,7 +305,8 @@ def _accel_newton(c, f, r, terms):
     the work columns of ``c`` after its coefficients (ACCEL_WORK)."""
     jac = ACCEL_WORK.jacobian
     s0, s1, s2 = _accel_slope(c, 0, f, terms), _accel_slope(c, 1, f, terms), _accel_slope(c, 2, f, terms)
-    if not terms & (_A_CROSS_COUPLING | _A_MISALIGNMENT):
+    if not terms & (ACCEL_TERM.cross_coupling | ACCEL_TERM.misalignment_hinge |
+                     ACCEL_TERM.misalignment_pendulum):
         return f[0] - r[0] / s0, f[1] - r[1] / s1, f[2] - r[2] / s2
     c[0, jac], c[1, jac + 1], c[2, jac + 2] = s0, s1, s2
     for k in range(3):
