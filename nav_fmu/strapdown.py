@@ -309,6 +309,51 @@ def _mean_rate(s, window, window_dt, out, o_omega):
         out[o_omega + k] = total / window_dt
 
 
+# --- the bookkeeping of an interval, apart from its physics: the state row, the history ring, the outputs, the
+# fixes (each run's scalars in; nothing computed but what the outputs define)
+@kernel(inline="always")
+def _store_state(s, r, v, g, q):
+    """The run's state at t_k into its row ``s`` of ``state`` (STATE)."""
+    s[STATE.r], s[STATE.r + 1], s[STATE.r + 2] = r
+    s[STATE.v], s[STATE.v + 1], s[STATE.v + 2] = v
+    s[STATE.g], s[STATE.g + 1], s[STATE.g + 2] = g
+    s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3] = q
+
+
+@kernel(inline="always")
+def _push_entry(entry, n, r, v, g, dv_sf_i):
+    """Run n's r_k, v_k, g_k, Δv_sf,k into the history row ``entry`` (ROW, ENTRY_COLUMNS)."""
+    e = ROW.entries + ENTRY_COLUMNS.size * n
+    for first, x in ((ENTRY_COLUMNS.r, r), (ENTRY_COLUMNS.v, v), (ENTRY_COLUMNS.g, g), (ENTRY_COLUMNS.dv, dv_sf_i)):
+        entry[e + first], entry[e + first + 1], entry[e + first + 2] = x
+
+
+@kernel(inline="always")
+def _state_outputs(out, r, v, v_before, q, dt, t_imu):
+    """The outputs of the state at t_k into the output row ``out``: r_i, v_i, dv_i = v_k −
+    v_{k−1}, a_i = dv_i/Δt, q_bi, the Euler angles (the previous roll as the hint), t."""
+    out[OUT_F.r_i], out[OUT_F.r_i + 1], out[OUT_F.r_i + 2] = r
+    out[OUT_F.v_i], out[OUT_F.v_i + 1], out[OUT_F.v_i + 2] = v
+    d0, d1, d2 = v[0] - v_before[0], v[1] - v_before[1], v[2] - v_before[2]
+    out[OUT_F.dv_i], out[OUT_F.dv_i + 1], out[OUT_F.dv_i + 2] = d0, d1, d2
+    out[OUT_F.a_i], out[OUT_F.a_i + 1], out[OUT_F.a_i + 2] = d0 / dt, d1 / dt, d2 / dt
+    out[OUT_F.q_bi], out[OUT_F.q_bi + 1], out[OUT_F.q_bi + 2], out[OUT_F.q_bi + 3] = q
+    e = OUT_F.euler
+    out[e], out[e + 1], out[e + 2] = euler_of_quaternion(q[0], q[1], q[2], q[3], out[e])
+    out[OUT_F.t] = t_imu
+
+
+@kernel(inline="always")
+def _fix_arrived(counters, n, count):
+    """Whether run n's ``fix_count`` brings a new fix (it changed and is positive), kept in its
+    RUN counters with the count."""
+    run = RUNS + RUN.size * n
+    new = count != counters[run + RUN.last_count] and count > 0
+    counters[run + RUN.last_count] = count
+    counters[run + RUN.new] = new
+    return new
+
+
 @kernel
 def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f, out_i):
     """The INS interval of every run (module docstring, steps 1-3) that ends at ``epoch[0]``
@@ -320,13 +365,12 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     is positive). The interval is the epoch's advance since the last one, whatever the master's
     step: an epoch that has not moved is a held input (no new sample), one that moved by other
     than the increments' period means missed samples (:data:`GAP`).
-    Per run: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
+    Per run the physics: the coning/sculling compensation (:func:`nav_fmu.coning.compensate_run`),
     Δv_sf,i = C_ib(t_{k−1}) Δv_b (= q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, as
     :func:`insfmu.physics.attitude.rotate`), q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}) normalised, the
-    loop (:func:`translate_run`), the history entry (``history``: :attr:`History.table`),
-    the rate window, the outputs (columns OUT_F, OUT_I; the Euler angles by
-    :func:`nav_fmu.euler.euler_of_quaternion` with the previous roll as the hint). Array
-    layouts: STATE, SHARED, SETTING, COUNT, RUN.
+    loop (:func:`translate_run`); then the bookkeeping: the state row, the history entry
+    (``history``: :attr:`History.table`), the rate window, the outputs (columns OUT_F, OUT_I),
+    the fixes. Array layouts: STATE, SHARED, SETTING, COUNT, RUN.
     """
     n_runs = state.shape[0] - 1
     shared = state[n_runs]
@@ -351,58 +395,38 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     head = (counters[COUNT.head] + 1) % capacity
     history[head, ROW.time] = t_imu
     coning = state[:, STATE.coning:STATE.coning + CONING_WIDTH]
-    o_r, o_v, o_dv, o_a = OUT_F.r_i, OUT_F.v_i, OUT_F.dv_i, OUT_F.a_i
-    o_q, o_euler, o_omega = OUT_F.q_bi, OUT_F.euler, OUT_F.omega_ib_b
     extrapolate, full_windows = counters[SETTING.extrapolate] != 0, counters[COUNT.window_count] + 1 >= 2 * window
     entry = history[head]
     new_fixes = 0
     for n in range(n_runs):
-        s = state[n]
-        # reference.rotation_vector, reference.body_velocity_increment
+        s, out = state[n], out_f[n]
+        # the physics, steps 1-3: reference.rotation_vector, reference.body_velocity_increment,
+        # reference.specific_force_increment_i, reference.attitude_update, reference.translate
         p0, p1, p2, b0, b1, b2 = compensate_run(code, c1, c2, stored, d_theta, d_nu, coning, n)
         q0, q1, q2, q3 = s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3]
-        f0, f1, f2 = _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2)
-        a0, a1, a2, a3 = _attitude_update(q0, q1, q2, q3, p0, p1, p2)
-        s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3] = a0, a1, a2, a3
-        # position, velocity, gravity (reference.translate)
-        v0, v1, v2 = s[STATE.v], s[STATE.v + 1], s[STATE.v + 2]
+        dv_sf_i = _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2)
+        q = _attitude_update(q0, q1, q2, q3, p0, p1, p2)
+        v_before = (s[STATE.v], s[STATE.v + 1], s[STATE.v + 2])
         (r0, r1, r2, u0, u1, u2, g0, g1, g2, passes) = translate_run(
-            s[STATE.r], s[STATE.r + 1], s[STATE.r + 2], v0, v1, v2, s[STATE.g], s[STATE.g + 1], s[STATE.g + 2],
-            f0, f1, f2,
+            s[STATE.r], s[STATE.r + 1], s[STATE.r + 2], v_before[0], v_before[1], v_before[2],
+            s[STATE.g], s[STATE.g + 1], s[STATE.g + 2], dv_sf_i[0], dv_sf_i[1], dv_sf_i[2],
             dt, order, tolerance, max_iterations)
-        s[STATE.r], s[STATE.r + 1], s[STATE.r + 2] = r0, r1, r2
-        s[STATE.v], s[STATE.v + 1], s[STATE.v + 2] = u0, u1, u2
-        s[STATE.g], s[STATE.g + 1], s[STATE.g + 2] = g0, g1, g2
-        e = ROW.entries + ENTRY_COLUMNS.size * n
-        er, ev, eg, edv = e + ENTRY_COLUMNS.r, e + ENTRY_COLUMNS.v, e + ENTRY_COLUMNS.g, e + ENTRY_COLUMNS.dv
-        entry[er], entry[er + 1], entry[er + 2], entry[ev], entry[ev + 1], entry[ev + 2] = r0, r1, r2, u0, u1, u2
-        entry[eg], entry[eg + 1], entry[eg + 2], entry[edv], entry[edv + 1], entry[edv + 2] = g0, g1, g2, f0, f1, f2
-        # the rate window's ring, then its mean
+        r, v, g = (r0, r1, r2), (u0, u1, u2), (g0, g1, g2)
+        # the bookkeeping
+        _store_state(s, r, v, g, q)
+        _push_entry(entry, n, r, v, g, dv_sf_i)
+        # the rate window's ring, its mean, carried to its end (here, not in a helper: one that hands s and out on
+        # to kernels costs a reference count per run)
         base = STATE.window + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
-        out = out_f[n]
-        _mean_rate(s, window, window_dt, out, o_omega)
-        if extrapolate:   # to the window's end (reference.rate_at_window_end)
-            out[o_omega], out[o_omega + 1], out[o_omega + 2] = rate_at_window_end(
-                out[o_omega], out[o_omega + 1], out[o_omega + 2], s, STATE.window + 3 * window + slot, window_dt,
-                full_windows)
-        # outputs
-        out[o_r], out[o_r + 1], out[o_r + 2] = r0, r1, r2
-        out[o_v], out[o_v + 1], out[o_v + 2] = u0, u1, u2
-        d0, d1, d2 = u0 - v0, u1 - v1, u2 - v2
-        out[o_dv], out[o_dv + 1], out[o_dv + 2] = d0, d1, d2
-        out[o_a], out[o_a + 1], out[o_a + 2] = d0 / dt, d1 / dt, d2 / dt
-        out[o_q], out[o_q + 1], out[o_q + 2], out[o_q + 3] = a0, a1, a2, a3
-        out[o_euler], out[o_euler + 1], out[o_euler + 2] = euler_of_quaternion(a0, a1, a2, a3, out[o_euler])
-        out[OUT_F.t] = t_imu
+        o = OUT_F.omega_ib_b
+        _mean_rate(s, window, window_dt, out, o)
+        if extrapolate:
+            out[o], out[o + 1], out[o + 2] = rate_at_window_end(
+                out[o], out[o + 1], out[o + 2], s, STATE.window + 3 * window + slot, window_dt, full_windows)
+        _state_outputs(out, r, v, v_before, q, dt, t_imu)
         out_i[n, OUT_I.loop_iterations] = passes
-        # GNSS: a new fix when fix_count changed and is positive
-        count = fix_count[n]
-        run = RUNS + RUN.size * n
-        new = count != counters[run + RUN.last_count] and count > 0
-        counters[run + RUN.last_count] = count
-        counters[run + RUN.new] = new
-        new_fixes += new
+        new_fixes += _fix_arrived(counters, n, fix_count[n])
     counters[COUNT.stored] = min(stored + 1, 2)
     counters[COUNT.window_count] += 1
     counters[COUNT.head] = head
