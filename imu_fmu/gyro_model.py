@@ -76,9 +76,10 @@ def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
     """e_k of the module docstring (without the random drift) for one run.
 
     c : (3, ≥ GYRO.size) coefficients of the run, SI (columns :data:`imu_fmu.calibration.GYRO`);
-    k : sensor axis; w : the rate the gyro senses on its own axis (ω_k, or after a dead band / threshold); wj, wl : ω_j, ω_l (j = k+1,
-    l = k+2 cyclic); fx, fy, fz : specific force; optical : drop the acceleration terms;
-    terms : bit mask (:func:`term_mask`) of the non-zero terms.
+    k : sensor axis; w : the rate the gyro senses on its own axis (ω_k, or after a dead band /
+    threshold); wj, wl : ω_j, ω_l (j = k+1, l = k+2 cyclic); fx, fy, fz : specific force;
+    optical : drop the acceleration terms; terms : bit mask (:func:`term_mask`) of the non-zero
+    terms.
     """
     e = c[k, GYRO.bias] + c[k, GYRO.scale_factor] * w
     e = e + c[k, GYRO.asymmetry] * abs(w) if terms & TERM.asymmetry else e

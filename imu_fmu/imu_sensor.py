@@ -447,8 +447,8 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
                             (values[n, sigma + i] * shared[decay + count + i]) * draws[n, z + i]
                 if config[base + SWITCH.rrw]:  # step 3: reference.rate_random_walk
                     start = values[n, q + STATE.rrw + k]
-                    z = draws[n, config[CONFIG.cursor + DRAW.rate_random_walk + s] + k]
-                    end = start + values[n, p + PARAM.rrw + k] * sqrt_dt * z
+                    draw = draws[n, config[CONFIG.cursor + DRAW.rate_random_walk + s] + k]
+                    end = start + values[n, p + PARAM.rrw + k] * sqrt_dt * draw
                     values[n, q + STATE.rrw + k] = end
                     e = e + 0.5 * (start + end)
                 out = increment + e * dt
@@ -456,11 +456,12 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
                 if law >= 0:
                     e_end = shared[config[CONFIG.in_run] + 3 * (n_runs * s + n) + k]
                     out = out + _in_run_increment(law, values[n, p + PARAM.amplitude + k],
-                                                  values[n, p + PARAM.time + k], t_start, t_end, values[n, q + STATE.decay + k], e_end)
+                                                  values[n, p + PARAM.time + k], t_start, t_end,
+                                                  values[n, q + STATE.decay + k], e_end)
                     values[n, q + STATE.decay + k] = e_end
                 if config[base + SWITCH.white]:  # step 3: reference.white_noise
-                    z = draws[n, config[CONFIG.cursor + DRAW.white + s] + k]
-                    out = out + values[n, p + PARAM.white + k] * sqrt_dt * z
+                    draw = draws[n, config[CONFIG.cursor + DRAW.white + s] + k]
+                    out = out + values[n, p + PARAM.white + k] * sqrt_dt * draw
                 # step 4: reference.failure_rate; bias step or burst: its rate, 0 off its axes
                 if rate_on and failure_triad == s:
                     extra = 0.0

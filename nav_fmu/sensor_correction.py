@@ -10,8 +10,8 @@ two flat arrays (float, bool: a :class:`insfmu.fmi.ports.PortArrays`, as an FMU 
 engine hold them), that checks the epoch (a status back) and loops over the runs with scalar
 arithmetic: the same machine code for one run (the FMU) and a thousand (the batch engine); it
 writes the outputs in place into the block's :class:`insfmu.fmi.ports.PortArrays`. Per run its
-vectors are tuples and its only arrays two work arrays (a unit's coefficients at its temperature, with the Newton step's [J | r]):
-numba reference-counts an array on each call it is passed to (atomic operations that
+vectors are tuples and its only arrays two work arrays (GYRO_WORK, ACCEL_WORK: a unit's
+coefficients at its temperature, with the Newton step's [J | r]): numba reference-counts an array on each call it is passed to (atomic operations that
 dominated a per-run loop at a thousand runs). Source: DESIGN §2 and §5, the source's "sensor
 corrections" block (§4.5, Fig. 34): the navigation side inverts the output models of the
 ImuSensor with the *calibrated* coefficients at the *measured* temperature.
