@@ -30,21 +30,27 @@ def module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imported(source: str, module: str, is_package: bool = False) -> set[str]:
-    """Every module that the code ``source`` of ``module`` imports, absolute (relative
-    imports resolved)."""
+def statements(source: str, module: str, is_package: bool = False) -> list[tuple[str, list[str]]]:
+    """Each import of the code ``source`` of ``module``: (the module it imports, absolute,
+    relative imports resolved; the names taken from it by ``from M import …``)."""
     package = module.split(".") if is_package else module.split(".")[:-1]
-    names = set()
+    found = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
+            found += [(alias.name, []) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
                 base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
-            names.add(base)
-            names.update(f"{base}.{alias.name}" for alias in node.names)  # `from pkg import module`
-    return names
+            found.append((base, [alias.name for alias in node.names]))
+    return found
+
+
+def imported(source: str, module: str, is_package: bool = False) -> set[str]:
+    """Every module that the code ``source`` of ``module`` imports, or may import by
+    ``from pkg import module``."""
+    return {name for base, names in statements(source, module, is_package)
+            for name in (base, *(f"{base}.{n}" for n in names))}
 
 
 def upward(source: str, module: str, is_package: bool = False) -> list[str]:
@@ -79,19 +85,9 @@ def _exists(module: str) -> bool:
 
 
 def imported_modules(source: str, module: str, is_package: bool = False) -> set[str]:
-    """The modules of ours that ``source`` imports from (``from M import …``, ``import M``),
-    relative imports resolved: each must exist."""
-    package = module.split(".") if is_package else module.split(".")[:-1]
-    found = set()
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.Import):
-            found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
-            found.add(base)
-    return {name for name in found if name.split(".")[0] in ("insfmu", *BLOCKS)}
+    """The modules of ours that ``source`` imports from (``from M import …``, ``import M``):
+    each must exist."""
+    return {base for base, _ in statements(source, module, is_package) if base.split(".")[0] in ("insfmu", *BLOCKS)}
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
