@@ -76,8 +76,8 @@ def cmd_run(args) -> int:
     check_fmus(scenario)
     out = default_folder(args.out, scenario.name)
     needs = (estimated_csv_bytes(scenario, schedule, args.jacobi), "result.csv")
+    compiled = _compile_ahead(scenario)
     with OutputFolder(out, f"insfmu run {scenario.name}", needs=needs) as folder, caught() as stop:
-        compiled = _announce_compilation()
         try:
             result = run(scenario, jacobi=args.jacobi, progress=Progress() if sys.stderr.isatty() else None,
                          stop=stop)
@@ -118,11 +118,20 @@ def _failed_run(folder, error, code: int) -> int:
     return code
 
 
-def _announce_compilation():
-    """:func:`insfmu.numerics.jit.announce_compilation` for the code of this tree, on stderr."""
-    from insfmu.numerics.jit import announce_compilation
+def _compile_ahead(scenario, lanes=(1,)):
+    """The marker of this tree's kernels compiled for ``lanes`` runs a block
+    (:func:`insfmu.numerics.jit.compiled_marker`); if it is missing, the kernels of
+    ``scenario``'s blocks compiled now, in parallel, saying so on stderr
+    (:mod:`insfmu.cosim.warmup`)."""
+    from insfmu.cosim.warmup import compile_kernels
+    from insfmu.numerics.jit import CACHE, compiled_marker
     from insfmu.study.campaign_file import code_digest
-    return announce_compilation(code_digest(), sys.stderr)
+    marker = compiled_marker(code_digest(), lanes)
+    if not marker.exists():
+        print(f"insfmu: first run of this code on this machine: numba compiles the kernels now, once "
+              f"(kept in {CACHE})", file=sys.stderr, flush=True)
+        compile_kernels(scenario, sys.stderr, lanes)
+    return marker
 
 
 def cmd_batch(args) -> int:
@@ -132,16 +141,19 @@ def cmd_batch(args) -> int:
     from insfmu.cosim.preflight import check
     from insfmu.cosim.schedule import make_schedule
     from insfmu.numerics.jit import mark_compiled
-    from insfmu.study.campaign import LostRuns, run_campaign
+    from insfmu.study.campaign import LostRuns, lane_groups, run_campaign
     scenario = _load(args)
     make_schedule(scenario)
     for name, value in (("--runs", args.runs), ("--workers", args.workers)):
         if value is not None and value < 1:
             raise BatchError(f"{name} {value}: give at least 1")
-    _warn("batch", check(scenario, args.runs, min(args.runs, args.workers or os.cpu_count() or 1)))
+    workers = min(args.runs, args.workers or os.cpu_count() or 1)
+    _warn("batch", check(scenario, args.runs, workers))
     out = default_folder(args.out, scenario.name, "-batch")
+    # a worker of one lane steps contiguous arrays, of more strided ones: other kernel signatures
+    lanes = {min(len(group), 2) for group in lane_groups(list(range(args.runs)), workers)}
+    compiled = _compile_ahead(scenario, tuple(sorted(lanes)))
     with caught() as stop:
-        compiled = _announce_compilation()
         try:
             campaign = run_campaign(scenario, args.runs, args.seed, args.workers, out,
                                     progress=sys.stderr.isatty(), stop=stop)

@@ -169,17 +169,22 @@ def test_export_packs_a_scenario_with_its_fmus_into_one_ssp(tmp_path, capsys):
     assert "a.zip: an exported scenario is an .ssp archive; give a file name ending in .ssp" in capsys.readouterr().err
 
 
-def test_the_first_run_of_a_code_says_that_the_kernels_compile(tmp_path, monkeypatch, capsys):
-    """The cold start (half a minute of numba compilation) is said on screen, once per code
-    version: after a run marks it compiled, the same code says nothing, other code does."""
-    import sys
-
+def test_the_first_run_of_a_code_compiles_its_kernels_ahead_and_says_so(tmp_path, monkeypatch, capsys):
+    """The cold start (numba compiling the kernels) is said on screen and done ahead, once per
+    code version: after a run marks it compiled, the same code does neither, other code does."""
+    from insfmu import cli
+    from insfmu.cosim import warmup
     from insfmu.numerics import jit
+    from insfmu.study import campaign_file
+    compiled = []
     monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
-    marker = jit.announce_compilation("a" * 64, sys.stderr)
-    assert "numba compiles the kernels now" in capsys.readouterr().err
+    monkeypatch.setattr(warmup, "compile_kernels", lambda scenario, stream, lanes: compiled.append(scenario))
+    monkeypatch.setattr(campaign_file, "code_digest", lambda: "a" * 64)
+    marker = cli._compile_ahead("the scenario")
+    assert "numba compiles the kernels now" in capsys.readouterr().err and compiled == ["the scenario"]
     jit.mark_compiled(marker)
-    jit.announce_compilation("a" * 64, sys.stderr)
-    assert capsys.readouterr().err == ""
-    jit.announce_compilation("b" * 64, sys.stderr)
-    assert "numba compiles the kernels now" in capsys.readouterr().err
+    cli._compile_ahead("the scenario")
+    assert capsys.readouterr().err == "" and len(compiled) == 1
+    monkeypatch.setattr(campaign_file, "code_digest", lambda: "b" * 64)
+    cli._compile_ahead("the scenario")
+    assert "numba compiles the kernels now" in capsys.readouterr().err and len(compiled) == 2

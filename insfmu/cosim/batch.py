@@ -24,7 +24,7 @@ What a batch keeps is decided by the observers given to :func:`run_lanes`, calle
 recorded tick (:class:`LaneRecorder` keeps whole time series of a few lanes;
 :mod:`insfmu.study.campaign` reduces every lane on the fly).
 
-Public: :func:`run_lanes`, :func:`run_seeds`, :func:`block_ports`, :class:`LaneRecorder`,
+Public: :func:`run_lanes`, :func:`run_seeds`, :func:`block_ports`, :func:`plan`, :class:`LaneRecorder`,
 :class:`Lanes`, :class:`BatchError`.
 """
 from __future__ import annotations
@@ -199,8 +199,9 @@ def _parameters(component: Component, ports: type[Ports], seeds: Sequence[int]):
     return values, assigned
 
 
-def _plan(scenario: Scenario, runs: int) -> dict[str, _Block]:
-    """The blocks in scenario order, each with its lane count and input buffers."""
+def plan(scenario: Scenario, runs: int) -> dict[str, _Block]:
+    """The blocks in scenario order, each with its lane count (1 for a block alike in
+    every run: no free ``seed`` and sources alike) and input buffers."""
     ports = {c.name: block_ports(c) for c in scenario.components}
     sources = {c.name: {k.start_element for k in scenario.connections if k.end_element == c.name}
                for c in scenario.components}
@@ -248,7 +249,7 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
     started = wallclock.perf_counter()
     schedule = make_schedule(scenario)
     runs = len(seeds)
-    blocks = _plan(scenario, runs)
+    blocks = plan(scenario, runs)
     lanes = Lanes(runs, blocks)
     tick_times = schedule.times().tolist()
     t0, stop = tick_times[0], float(scenario.stop_time)

@@ -17,8 +17,8 @@ batch lane run the same machine code.
   the content key every copy of the same source shares one compilation: the first
   process compiles (the start-up cost ``make bench`` reports), later ones load.
 
-Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`, :func:`announce_compilation`,
-:func:`mark_compiled`.
+Public: :func:`kernel`, :class:`ContentCacheLocator`, :data:`CACHE`, :func:`compiled_marker`,
+:func:`mark_compiled`, :class:`PlainArgumentDispatcher`.
 """
 from __future__ import annotations
 
@@ -27,7 +27,8 @@ import os
 from pathlib import Path
 
 import numba
-from numba.core import caching
+from numba.core import caching, types
+from numba.core.registry import CPUDispatcher
 
 #: where compiled kernels are kept (one folder per source file content)
 CACHE = Path(os.environ.get("INSFMU_CACHE") or
@@ -69,15 +70,11 @@ if ContentCacheLocator not in caching.CacheImpl._locator_classes:
     caching.CacheImpl._locator_classes.insert(0, ContentCacheLocator)
 
 
-def announce_compilation(code: str, stream) -> Path:
-    """Say on ``stream`` that the kernels are compiled now unless a process already did for
-    this ``code`` (a digest of the sources, :func:`insfmu.study.campaign_file.code_digest`); the
-    marker to write once they are (:func:`mark_compiled`)."""
-    marker = CACHE / f"compiled-{code[:20]}"
-    if not marker.exists():
-        print(f"insfmu: first run of this code on this machine: numba compiles the kernels now (about half a "
-              f"minute, once; kept in {CACHE})", file=stream, flush=True)
-    return marker
+def compiled_marker(code: str, lanes: tuple[int, ...] = (1,)) -> Path:
+    """The file that says the kernels of ``code`` (a digest of the sources,
+    :func:`insfmu.study.campaign_file.code_digest`) are compiled on this machine for blocks
+    of ``lanes`` runs; written by :func:`mark_compiled` after a run that used them."""
+    return CACHE / f"compiled-{code[:20]}-lanes-{'-'.join(map(str, lanes))}"
 
 
 def mark_compiled(marker: Path) -> None:
@@ -98,5 +95,24 @@ def kernel(function=None, *, inline: str = "never"):
     ns a time) of every array passed to a helper that calls further kernels, or sliced in
     the loop, inlined or not: the blocks' kernels hand their inner helpers scalars and
     tuples, or a base array and indices, instead of row views."""
-    compile = numba.njit(cache=True, error_model="numpy", inline=inline)
+    def compile(py_func):
+        if numba.config.DISABLE_JIT:
+            return py_func
+        dispatcher = PlainArgumentDispatcher(py_func=py_func, locals={}, targetoptions={
+            "nopython": True, "error_model": "numpy", "inline": inline})
+        dispatcher.enable_caching()
+        return dispatcher
     return compile if function is None else compile(function)
+
+
+class PlainArgumentDispatcher(CPUDispatcher):
+    """numba's CPU dispatcher, typing a kernel called from a kernel on its arguments'
+    plain types: numba's own types a constant argument as its value (``Literal[int](0)``)
+    and compiles the callee once per constant, so a helper called for axes 0, 1 and 2
+    compiled three times, its callees three times each (a third of the SensorCorrection's
+    compilation, BENCHMARKS.md). The machine code is the same: LLVM folds the constant
+    after inlining either way."""
+
+    def get_call_template(self, args, kws):
+        return super().get_call_template(tuple(types.unliteral(a) for a in args),
+                                         {key: types.unliteral(a) for key, a in kws.items()})

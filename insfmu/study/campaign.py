@@ -25,7 +25,7 @@ finished group's part in ``parts/`` until the end: a worker that dies is reporte
 runs it lost (:class:`LostRuns`), the folder marked failed, and the same command again
 runs only those runs.
 
-Public: :func:`run_campaign`, :class:`Campaign`, :class:`FigureReducer`, :class:`LostRuns`,
+Public: :func:`run_campaign`, :func:`lane_groups`, :class:`Campaign`, :class:`FigureReducer`, :class:`LostRuns`,
 :data:`ENVELOPE`, :data:`PERCENTILES`.
 """
 from __future__ import annotations
@@ -291,13 +291,19 @@ PARTS = "parts"
 BAD_INPUT, FAILED = 2, 3
 
 
+def lane_groups(seeds: list[int], workers: int) -> list[list[int]]:
+    """``seeds`` in ``workers`` contiguous groups of sizes differing by one at most, a
+    worker's lanes each."""
+    return [[int(s) for s in g] for g in np.array_split(np.array(seeds), workers)]
+
+
 def _campaign(scenario: Scenario, seeds: list[int], workers: int, parts: Path, progress: bool,
               stop: StopRequest) -> Campaign:
     """The campaign of ``seeds`` in ``workers`` groups, each group's part in ``parts``
     (a part already there from an earlier run of the same campaign is taken as it is)."""
     started = wallclock.perf_counter()
     schedule = make_schedule(scenario)
-    groups = [[int(s) for s in g] for g in np.array_split(np.array(seeds), workers)]
+    groups = lane_groups(seeds, workers)
     keys = [_group_key(scenario, group) for group in groups]
     parts.mkdir(parents=True, exist_ok=True)
     for stale in (p for p in parts.iterdir() if p.stem not in keys):

@@ -1,0 +1,117 @@
+"""A cold start's compilation, in parallel: every kernel a scenario's blocks call, compiled
+before its first run, one block per process.
+
+numba compiles a kernel the first time it is called, so a chain's first run compiles its
+blocks' kernels one after another in the one process that steps them (BENCHMARKS.md,
+"Cold start"). The compiled code is cached on disk under a
+key of the sources' content (:mod:`insfmu.numerics.jit`), so a process can compile kernels
+for another. :func:`compile_kernels` builds each component's block from the scenario's
+values in a pool of processes (one block a task, the slowest to compile first) and steps it
+twice on zero inputs, its epoch inputs set as an unconnected FMU sets them, with one run
+(an FMU, a batch worker of one lane) and with two (a batch worker of more: its inputs are
+strided views of the flat port arrays, another array type for numba). That calls every
+kernel the block's steps call with the argument types of the real run — a kernel is
+compiled for its argument types, not its values, and a step kernel is compiled whole,
+every branch — so the run that follows, in this process, in an FMU or in a batch worker,
+loads them from the cache.
+
+Public: :func:`compile_kernels`.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import TextIO
+
+from insfmu.cosim.batch import plan
+from insfmu.cosim.preflight import block_values, interface
+from insfmu.cosim.scenario import Scenario
+from insfmu.cosim.schedule import make_schedule
+from insfmu.fmi.ports import PortArrays, Ports
+
+#: the blocks whose kernels take longest to compile (BENCHMARKS.md), started first
+SLOWEST_FIRST = ("ImuSensor", "SensorCorrection", "Strapdown")
+
+
+def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] = (1,),
+                    workers: int | None = None) -> None:
+    """Compile the kernels of ``scenario``'s blocks for each lane count of ``lanes`` (1: an
+    FMU or a batch of one run; 2: any batch of more, whose inputs are strided views and so
+    other argument types) in ``workers`` processes (default: the cores this process may use),
+    saying on ``stream`` which block's are done and how long they took. A block that fails on
+    zero inputs is named and left to its run, which compiles what is missing itself."""
+    schedule = make_schedule(scenario)
+    t0, stop = float(scenario.start_time), float(scenario.stop_time)
+    counts = _lane_counts(scenario, lanes)
+    tasks = []
+    for component in scenario.components:
+        ports = interface(component)
+        if ports is None:
+            continue
+        values, assigned = block_values(scenario, component, ports)
+        h = float(schedule.base_step * schedule.periods[component.name])
+        for n in sorted(counts[component.name]):
+            label = component.name if lanes == (1,) else f"{component.name}[{n}]"
+            tasks.append((label, ports, values, assigned, n, t0, h, stop))
+    if not tasks:   # no block of ours: nothing of this code to compile
+        return
+    tasks.sort(key=lambda task: (SLOWEST_FIRST + (task[1].model_name,)).index(task[1].model_name))
+    workers = min(len(tasks), workers or len(os.sched_getaffinity(0)))
+    started = time.perf_counter()
+    print(f"insfmu: {len(tasks)} blocks in {workers} process{'es' if workers > 1 else ''}:", end="", file=stream,
+          flush=True)
+    if workers <= 1:
+        for k, task in enumerate(tasks):
+            _report(k, task[0], _compile_block(*task[1:]), stream)
+    else:
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+        try:
+            pending = {pool.submit(_compile_block, *task[1:]): task[0] for task in tasks}
+            for k, done in enumerate(as_completed(pending)):
+                _report(k, pending[done], done.result(), stream)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    print(f"; compiled in {time.perf_counter() - started:.1f} s", file=stream, flush=True)
+
+
+def _lane_counts(scenario: Scenario, lanes: tuple[int, ...]) -> dict[str, set[int]]:
+    """Per component, the lane counts its block is stepped with in a batch of ``n`` runs for
+    each ``n`` of ``lanes``: ``n``, or 1 for a block alike in every run
+    (:func:`insfmu.cosim.batch.plan`)."""
+    counts: dict[str, set[int]] = {c.name: set() for c in scenario.components}
+    for n in lanes:
+        blocks = plan(scenario, n) if n > 1 else {}
+        for name in counts:
+            counts[name].add(blocks[name].n if name in blocks else 1)
+    return counts
+
+
+def _report(k: int, name: str, outcome: tuple[float, str | None], stream: TextIO) -> None:
+    seconds, failure = outcome
+    print(("," if k else "") + (f" {name} {seconds:.1f} s" if failure is None else
+                                f" {name} not ahead ({failure}: its run compiles it)"), end="", file=stream, flush=True)
+
+
+def _compile_block(ports: type[Ports], values: dict, assigned: set, n: int, t0: float, h: float,
+                   stop: float) -> tuple[float, str | None]:
+    """Build ``n`` runs of the block (one seed for all) and step them twice from ``t0`` by
+    ``h`` on zero inputs; the CPU time it took and, if the block refused, the reason."""
+    started = time.process_time()
+    if n > 1 and "seed" in values:
+        values = {**values, "seed": [values["seed"]] * n}
+    try:
+        block = ports(values, assigned, n, t0, stop)
+        inputs = PortArrays(ports.inputs, n).views
+        for name in ports.epoch_inputs:
+            inputs[name][:] = t0
+        block.start(inputs)
+        for k in range(2):
+            for name in ports.epoch_inputs:
+                inputs[name][:] = t0 + (k + 1) * h
+            block.step(t0 + k * h, h, inputs)
+    except Exception as error:   # the run reports it with its context; here it only costs the head start
+        return time.process_time() - started, f"{type(error).__name__}: {error}"
+    return time.process_time() - started, None
