@@ -205,6 +205,7 @@ def _print_summary(result, out: Path, rows: int = 40) -> None:
 def cmd_campaign(args) -> int:
     from insfmu.cosim.batch import BatchError
     from insfmu.cosim.outfolder import OutputFolder, folder_name
+    from insfmu.numerics.jit import mark_compiled
     from insfmu.study import campaign_cluster, campaign_file
     campaign = campaign_file.load(args.file, args.stop_time)
     if args.workers < 1:
@@ -216,11 +217,15 @@ def cmd_campaign(args) -> int:
           f"{float(campaign.scenario.start_time):g}–{float(campaign.scenario.stop_time):g} s, {where}"
           f"{f', {len(campaign.budgets)} budgets in this process' if campaign.budgets else ''}",
           file=sys.stderr)
+    # each case's draws are one batch; a cluster elsewhere compiles on its own machines
+    compiled = None if args.scheduler else _compile_ahead(campaign.scenario, (min(campaign.draws, 2),))
     # claimed as a run's folder is, but its stored cases kept: a rerun resumes from them
     with OutputFolder(out, f"insfmu campaign {campaign.name}", clear=("table.csv", "table.parquet")) as folder:
         summary = campaign_cluster.run(campaign, out, workers=args.workers, scheduler=args.scheduler,
                                        in_process=args.in_process, progress=sys.stderr.isatty())
         folder.done()
+    if compiled is not None and not summary["failed"]:
+        mark_compiled(compiled)
     for budget in summary["budgets"]:
         print(f"budget {budget['parameter']}: passes at {budget['passes']!r}, fails at {budget['fails']!r}"
               f"{' (' + budget['missed'] + ')' if budget['missed'] else ''}, {budget['evaluations']} evaluations"
