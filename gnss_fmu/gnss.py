@@ -50,7 +50,7 @@ too, so the draws do not depend on the outage windows.
 ``source``, fixes without error as the source's hybridisation study had them
 (``presets/source.ssv``); parameters set beside a preset override it.
 
-Public: :class:`GnssBlock`, :func:`parse_outages`, :func:`default_parameters`,
+Public: :class:`GnssBlock`, :func:`gnss_tick`, :func:`parse_outages`, :func:`default_parameters`,
 :func:`preset_parameters`, :data:`PRESETS`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
@@ -62,6 +62,8 @@ from typing import Mapping
 import numpy as np
 
 from insfmu.fmi.ssv import read_parameter_set
+from insfmu.fmi.ticks import IN_PYTHON, STEPPED
+from insfmu.numerics.jit import kernel
 from insfmu.numerics.random_streams import RandomStreams
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "gnss.ssv"
@@ -228,6 +230,10 @@ class GnssBlock:
         self._release(float(t))
         return self.outputs
 
+    def tick_state(self, column: int) -> tuple:
+        """The ``state`` of :func:`gnss_tick`, the truth epoch at ``column`` of the inputs."""
+        return column, self.measure_from, self.release_at
+
     def step(self, r_i: np.ndarray, v_i: np.ndarray, t_truth: float, t: float, h: float
              ) -> dict[str, np.ndarray]:
         """Step [t, t + h] with the truth ``r_i``, ``v_i`` (N, 3) of epoch ``t_truth``.
@@ -241,3 +247,14 @@ class GnssBlock:
         if self.release_at <= t + h + TIME_TOLERANCE:
             self._release(float(t) + float(h))
         return self.outputs
+
+
+@kernel
+def gnss_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:meth:`GnssBlock.step` as a tick kernel (:mod:`insfmu.fmi.ticks`) for the steps that
+    neither measure nor release (most: two comparisons, nothing to do), ``state`` = (the
+    column of the truth epoch, :attr:`GnssBlock.measure_from`, :attr:`GnssBlock.release_at`);
+    the others in Python (:data:`insfmu.fmi.ticks.IN_PYTHON`)."""
+    if not x_f[0, state[0]] < state[1] or state[2] <= t + h + TIME_TOLERANCE:
+        return IN_PYTHON
+    return STEPPED

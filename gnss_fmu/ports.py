@@ -7,11 +7,12 @@ that the fix epochs fall on its steps; a step that also divides the latency rele
 each fix at its arrival under any master (the shipped scenarios step it at 0.1 s)."""
 from __future__ import annotations
 
-from gnss_fmu.gnss import OUTPUTS, PRESETS, GnssBlock, default_parameters, preset_parameters
+from gnss_fmu.gnss import OUTPUTS, PRESETS, GnssBlock, default_parameters, gnss_tick, preset_parameters
 from gnss_fmu.gnss_log import GnssLogBlock
 from insfmu.fmi.domains import non_negative, one_of, positive, text
-from insfmu.fmi.ports import Port, PortArrays, Ports, epoch
+from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from insfmu.fmi.seeding import SEED
+from insfmu.fmi.ticks import Ticks
 from insfmu.fmi.units import M_S, M, S
 
 #: output → (description, unit of a Real)
@@ -81,6 +82,12 @@ class GnssPorts(Ports):
     def step(self, t, h, inputs):
         self.block.step(inputs["r_i"], inputs["v_i"], epoch(inputs, "t"), t, h)
         return self.views
+
+    def ticks(self, inputs):
+        if flat_inputs(inputs, self.inputs) is None:
+            return None
+        block, column = self.block, inputs.column["t"][1]
+        return Ticks(gnss_tick, lambda first, stop, times, h_base: block.tick_state(column))
 
 
 #: GnssLog parameter → (start value, unit of a Real or None, description, domain)

@@ -79,7 +79,7 @@ dropout), ``t`` (epoch of the end of the sample).
 Parameters: every name of ``presets/quasar3000.ssv`` (:mod:`imu_fmu.presets`), all
 validated here (ValueError naming parameter, value and what is valid).
 
-Public: :class:`ImuSensorBlock`, :func:`check_parameters`, :data:`OUTPUTS`,
+Public: :class:`ImuSensorBlock`, :func:`check_parameters`, :func:`imu_tick`, :data:`OUTPUTS`,
 :data:`STREAMS`, :data:`BIAS_LAWS`.
 """
 from __future__ import annotations
@@ -288,6 +288,10 @@ _BANK_WIDTH = max(GYRO.size, ACCEL.size)
 # what a kernel returns: done, or done nothing because the draws in hand are too few, the sample interval has no
 # decay factors yet, or the error of the epochs
 DONE, REFILL, NEW_INTERVAL, NOT_STARTED, BAD_INTERVAL = range(5)
+#: what :func:`imu_tick` returns, having done nothing, for an epoch whose bump factor it was not given
+UNFORESEEN = 5
+#: ticks before its own at whose foreseen epochs :func:`imu_tick` looks too (a source that lags, Jacobi coupling)
+FORESEEN_LAG = 4
 _LINEAR = BIAS_LAWS.index("linear")
 _STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
 
@@ -508,6 +512,29 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     return DONE
 
 
+@kernel
+def imu_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:func:`_step` as a tick kernel (:mod:`insfmu.fmi.ticks`) on the flat inputs ``x_f``,
+    ``state`` = (the input columns of θ_b, ν_b, ω_ib_b, t_in; the gyro bank, the accelerometer
+    bank, config, shared, values, draws; the epochs foreseen, their bump factors, the tick
+    of the first: :meth:`ImuSensorBlock.tick_state`). The bump factor (numpy's exp, as
+    :meth:`ImuSensorBlock.sample` computes it) is that of the input epoch among the ones
+    foreseen at ticks n − :data:`FORESEEN_LAG` … n; another epoch: :data:`UNFORESEEN`."""
+    columns, config, shared = state[0], state[3], state[4]
+    epoch = x_f[0, columns[3]]
+    if config[CONFIG.flat] == 0:
+        epochs, j = state[7], n - state[9]
+        last = max(j - FORESEEN_LAG, 0)
+        while j >= last and epochs[j] != epoch:
+            j -= 1
+        if j < last:
+            return UNFORESEEN
+        shared[SHARED.factor] = state[8][j]
+    theta, nu, omega = columns[0], columns[1], columns[2]
+    return _step(epoch, x_f[:, theta:theta + 3], x_f[:, nu:nu + 3], x_f[:, omega:omega + 3], state[1], state[2],
+                 config, shared, state[5], state[6], y_f, y_b)
+
+
 class ImuSensorBlock:
     """One ISA for ``n_runs`` runs (module docstring).
 
@@ -554,6 +581,7 @@ class ImuSensorBlock:
         self._pack(ratio, real_parameter(p, "temperature_max_error_c", (n_runs,)))
         self._shape = (n_runs, 3)
         self.t0 = math.nan
+        self._foreseen = None   # what tick_state computed last: epochs, their factors, first tick, stop, h
 
     def _pack(self, ratio: int, max_error: np.ndarray) -> None:
         """The kernel's arrays (layouts: CONFIG, SHARED, VALUES, DRAW)."""
@@ -696,6 +724,26 @@ class ImuSensorBlock:
                               self._draws, self._out_f, self._out_b):
             self._resolve(status, t)
         return self.outputs
+
+    @property
+    def ticks_ahead(self) -> bool:
+        """Whether :func:`imu_tick` can take its samples: the factors it needs beyond numpy's
+        bump factor of one profile for all runs are none (no asymptotic in-run law)."""
+        return not self._asymptotic and (self.profile.flat or self.profile.shared)
+
+    def tick_state(self, columns: np.ndarray, first: int, stop: int, times: np.ndarray, h_source: float) -> tuple:
+        """The ``state`` of :func:`imu_tick` for the ticks ``first`` … ``stop`` − 1 of the tick
+        times ``times``, the inputs at ``columns`` (θ_b, ν_b, ω_ib_b, t_in): the epochs
+        foreseen are t_k + ``h_source``, the source's epoch when it steps at the tick k (from
+        :data:`FORESEEN_LAG` ticks before ``first``)."""
+        low = max(first - FORESEEN_LAG, 0)
+        foreseen = self._foreseen
+        if foreseen is None or not (foreseen[2] <= low and foreseen[3] == stop and foreseen[4] == h_source):
+            # a stretch goes back to Python now and then: the factors of its epochs are kept for the rest of it
+            epochs = times[low:stop] + h_source if not self.profile.flat else times[:0]
+            foreseen = self._foreseen = (epochs, self.profile.bump_factors(epochs), low, stop, h_source)
+        return (columns, self._gyro_bank, self._accel_bank, self._config, self._shared, self._values, self._draws,
+                *foreseen[:3])
 
     def _resolve(self, status: int, t: float) -> None:
         """What :func:`_step` returned for the sample ending at ``t`` when it did nothing."""

@@ -44,7 +44,7 @@ The step is one call of the kernel :func:`mount_kernel` (the FMU's flat input ar
 loop over runs and axes; the vibration's value and integral, when there is vibration, are
 numpy's. The block writes its outputs into the array it is given (the ports' flat output array).
 
-Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`mount_kernel_arrays`, :func:`augmented_state_space`,
+Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`mount_kernel_arrays`, :func:`mount_tick`, :func:`augmented_state_space`,
 :func:`discretise`, :func:`step_response`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
@@ -225,6 +225,14 @@ def mount_kernel(x, out, state, discrete, clock, mode):
 
 
 @kernel
+def mount_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:func:`mount_kernel` as a tick kernel (:mod:`insfmu.fmi.ticks`): ``state`` = (state,
+    discrete, clock, mode) of a mount without vibration (the vibration is numpy's, before
+    the kernel)."""
+    return mount_kernel(x_f, y_f, state[0], state[1], state[2], state[3])
+
+
+@kernel
 def mount_kernel_arrays(t_in, f_b, omega, domega, theta, nu, out, state, discrete, clock, mode):
     """:func:`_advance` with the epoch ``t_in[0]`` and one (N, 3) array per input."""
     return _advance(t_in[0], f_b, omega, domega, theta, nu, (0, 0, 0, 0, 0), out, state, discrete, clock, mode)
@@ -313,6 +321,10 @@ class MountBlock:
             self._discrete_cache[dt] = matrices[inverse.ravel()].reshape(self.discrete.shape)
         self.discrete = self._discrete_cache[dt]
         self.clock[CLOCK_STEP] = dt
+
+    def tick_state(self) -> tuple:
+        """The ``state`` of :func:`mount_tick` (a mount without vibration)."""
+        return self.state, self.discrete, self.clock, self.mode
 
     def _shape(self, x) -> np.ndarray:
         """(N, 3) floats (the kernel reads the caller's arrays; it keeps what it needs)."""

@@ -20,13 +20,17 @@ epoch output ``t``); outputs below. The step must be 1/``sample_rate_hz``.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from imu_fmu.imu_log import ANGLE_UNITS, ImuLogBlock
-from imu_fmu.imu_sensor import ImuSensorBlock
-from imu_fmu.mount import OUTPUTS as MOUNT_OUTPUTS, MountBlock, default_parameters as mount_defaults
+from imu_fmu.imu_sensor import ImuSensorBlock, imu_tick
+from imu_fmu.mount import (
+    OUTPUTS as MOUNT_OUTPUTS, VIBRATING, MountBlock, default_parameters as mount_defaults, mount_tick)
 from imu_fmu.presets import fmu_parameters, parameter_domains, resolve_parameters
 from insfmu.fmi.domains import boolean, integer, one_of, positive, real, text
 from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
 from insfmu.fmi.seeding import SEED
+from insfmu.fmi.ticks import Ticks
 from insfmu.fmi.units import DEGC, HZ, M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, S
 
 #: the signals between the Trajectory, the Mount and the ImuSensor: (description, unit)
@@ -106,6 +110,12 @@ class MountPorts(Ports):
             self.block.advance_to(*self._arrays(inputs))
         return self.views
 
+    def ticks(self, inputs):
+        block = self.block
+        if block.mode & VIBRATING or flat_inputs(inputs, self.inputs) is None:
+            return None
+        return Ticks(mount_tick, lambda first, stop, times, h_base: block.tick_state())
+
     def _bind(self, inputs):
         """Step with the one array the inputs are views of when they come from an FMU
         (:func:`insfmu.fmi.ports.flat_inputs`; its layout is the outputs'): one kernel argument
@@ -157,6 +167,14 @@ class ImuSensorPorts(Ports):
 
     def step(self, t, h, inputs):
         return self.block.sample(epoch(inputs, "t_in"), inputs["theta_b"], inputs["nu_b"], inputs["omega_ib_b"])
+
+    def ticks(self, inputs):
+        block = self.block
+        if not block.ticks_ahead or flat_inputs(inputs, self.inputs) is None:
+            return None
+        column = inputs.column
+        columns = np.array([column[name][1] for name in ("theta_b", "nu_b", "omega_ib_b", "t_in")], dtype=np.int64)
+        return Ticks(imu_tick, lambda *stretch: block.tick_state(columns, *stretch))
 
 
 #: ImuLog parameter → (start value, unit of a Real or None, description, domain)

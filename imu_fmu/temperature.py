@@ -59,12 +59,21 @@ class TemperatureProfile:
         if self.flat:
             return
         if self.shared:
-            x = (t - self._time) / self._width
-            x2 = x * x
-            out[0] = np.exp(-0.5 * x2) if x2 <= UNDERFLOW_X2 else 0.0
+            out[0] = self._shared_factor(t)
         else:
             x = (t - self.bump_time) / self.bump_width
             np.exp(-0.5 * x * x, out=out)
+
+    def bump_factors(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`bump_factor` of a ``shared`` profile at each of the times ``t``: the same
+        numbers, each from the same scalar expression (numpy's exp of a whole array may take
+        another code path than of one value, and round otherwise)."""
+        return np.array([self._shared_factor(x) for x in t.tolist()])
+
+    def _shared_factor(self, t: float) -> float:
+        x = (t - self._time) / self._width
+        x2 = x * x
+        return np.exp(-0.5 * x2) if x2 <= UNDERFLOW_X2 else 0.0
 
 
 @kernel(inline="always")

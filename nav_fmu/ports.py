@@ -22,8 +22,11 @@ applied when the state's epoch reaches the fix's epoch ``fix_t``.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from imu_fmu.presets import fmu_parameters as isa_parameters, parameter_domains as isa_domains
 from insfmu.fmi.ports import Port, PortArrays, Ports, epoch, flat_inputs
+from insfmu.fmi.ticks import Ticks
 from insfmu.fmi.units import DEGC, M_S, M_S2, ONE, RAD, RAD_S, M, S
 from insfmu.numerics.layout import check_columns
 from nav_fmu import sensor_correction as correction
@@ -31,7 +34,8 @@ from nav_fmu.handover import declarations as strapdown_declarations, domains as 
 from nav_fmu.sensor_correction import (
     INPUT_KINDS, INPUTS as CORRECTION_INPUTS, OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS,
     SETTINGS, SensorCorrectionBlock)
-from nav_fmu.strapdown import OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, default_parameters as strapdown_defaults
+from nav_fmu.strapdown import (
+    OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, default_parameters as strapdown_defaults, strapdown_tick)
 
 #: input → (description, unit of a Real)
 CORRECTION_INPUT_DESCRIPTIONS = {
@@ -95,6 +99,12 @@ class SensorCorrectionPorts(Ports):
             for name, view in self._own.views.items():
                 view[...] = inputs[name]
         return self.block.step(*self._flat)
+
+    def ticks(self, inputs):
+        if flat_inputs(inputs, self.inputs) is None:
+            return None
+        block = self.block
+        return Ticks(correction.correction_tick, lambda first, stop, times, h_base: block.tick_state())
 
     def _bind(self, inputs):
         """Step on the flat (float, bool) arrays the inputs are views of when they are a
@@ -165,3 +175,15 @@ class StrapdownPorts(Ports):
         self.block.advance(inputs["dtheta_b"], inputs["dv_b"], inputs["t_imu"], inputs["fix_count"],
                            inputs)   # the other fix inputs by name
         return self.out.views
+
+    def ticks(self, inputs):
+        if flat_inputs(inputs, self.inputs) is None:
+            return None
+        block, column = self.block, inputs.column
+        columns = np.array([column[name][1] for name in ("dtheta_b", "dv_b", "t_imu", "fix_count")], dtype=np.int64)
+
+        def finish(status, t, h, inputs):
+            block.finish(status, inputs["dtheta_b"], inputs["dv_b"], inputs["t_imu"], inputs["fix_count"], inputs)
+            return self.out.views
+
+        return Ticks(strapdown_tick, lambda first, stop, times, h_base: block.tick_state(columns), finish)

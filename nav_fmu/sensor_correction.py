@@ -96,7 +96,7 @@ step whose input epoch has not moved (no new sample) outputs zero increments and
 ``units_used`` 0.
 
 Public: :class:`SensorCorrectionBlock` (the solver is the kernel ``_invert``),
-:func:`correction_kernel`, :func:`check_settings`, :data:`SETTINGS`, :data:`INPUTS`,
+:func:`correction_kernel`, :func:`correction_tick`, :func:`check_settings`, :data:`SETTINGS`, :data:`INPUTS`,
 :data:`INPUT_KINDS`, :data:`OUTPUTS`, :data:`OUTPUT_KINDS`, the layouts :data:`IN_F`, :data:`IN_B`.
 """
 from __future__ import annotations
@@ -538,6 +538,15 @@ def correction_kernel(x, b, gyro_bank, accel_bank, config, limits, runs, flags, 
     return status
 
 
+@kernel
+def correction_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:func:`correction_kernel` as a tick kernel (:mod:`insfmu.fmi.ticks`): ``state`` = (gyro
+    bank, accelerometer bank, config, limits, runs, flags); STEPPED for a sample or none (a
+    held input), the error statuses else."""
+    status = correction_kernel(x_f, x_b, state[0], state[1], state[2], state[3], state[4], state[5], y_f, y_i, y_b)
+    return STEPPED if status == NO_SAMPLE else status
+
+
 def _outputs(n_runs: int) -> PortArrays:
     return PortArrays({name: Port(size, OUTPUT_KINDS.get(name, float)) for name, size in OUTPUTS.items()}, n_runs)
 
@@ -616,6 +625,10 @@ class SensorCorrectionBlock:
         if status >= NOT_STARTED:
             self._refuse(status, float(x[0, IN_F.t_in]))
         return self.outputs
+
+    def tick_state(self) -> tuple:
+        """The ``state`` of :func:`correction_tick`."""
+        return self._gyro, self._accel, self._config, self._limits, self._runs, self._flags
 
     def _refuse(self, status: int, t: float) -> None:
         if status == NOT_STARTED:

@@ -86,7 +86,7 @@ Parameters not given take their defaults from ``strapdown.ssv`` beside this modu
 unknown name is an error. Vector parameters are FMI-style elements ``name[1]`` … (a
 scalar or one value per run each).
 
-Public: :class:`StrapdownBlock`, :func:`default_parameters`, :func:`vector_parameter`,
+Public: :class:`StrapdownBlock`, :func:`strapdown_tick`, :func:`default_parameters`, :func:`vector_parameter`,
 :func:`quat_of_rotation_vector`, the kernels :func:`step_kernel`, :func:`translate_run`,
 :func:`rotation_quaternion`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
@@ -435,6 +435,19 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
     return (NEW_FIX if new_fixes else STEPPED) | (FIX_DUE if shared[SHARED.next_fix] <= t_imu + EPOCH_TOLERANCE else 0)
 
 
+@kernel
+def strapdown_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:func:`step_kernel` as a tick kernel (:mod:`insfmu.fmi.ticks`) on the flat inputs
+    ``x_f``, ``x_i``: ``state`` = (the input columns of dtheta_b, dv_b, t_imu (float) and
+    fix_count (int); the kernel's state, counters, history). Its status: STEPPED, or a fix
+    (:data:`NEW_FIX`, :data:`FIX_DUE`, the interval stepped) or a refusal for
+    :meth:`StrapdownBlock.finish`."""
+    columns = state[0]
+    d_theta, d_nu = columns[0], columns[1]
+    return step_kernel(x_f[:, d_theta:d_theta + 3], x_f[:, d_nu:d_nu + 3], x_f[:, columns[2]], x_i[:, columns[3]],
+                       state[1], state[2], state[3], y_f, y_i)
+
+
 def _runs_of(values, n_runs: int, size: int | None, dtype) -> np.ndarray:
     """``values`` as an (N, size) or (N,) array of ``dtype``, without a copy if it is one."""
     shape = (n_runs,) if size is None else (n_runs, size)
@@ -594,8 +607,19 @@ class StrapdownBlock:
         went back."""
         status = step_kernel(d_theta_b, d_nu_b, t_imu, fix_count, self.kernel_state, self.counters,
                              self._history_table, self.out_f, self.out_i)
-        if status == STEPPED:
-            return
+        if status != STEPPED:
+            self.finish(status, d_theta_b, d_nu_b, t_imu, fix_count, fix)
+
+    def tick_state(self, columns: np.ndarray) -> tuple:
+        """The ``state`` of :func:`strapdown_tick`, the inputs at ``columns`` (dtheta_b, dv_b,
+        t_imu in the float array, fix_count in the int one)."""
+        return columns, self.kernel_state, self.counters, self._history_table
+
+    def finish(self, status: int, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: np.ndarray,
+               fix_count: np.ndarray, fix: Mapping[str, np.ndarray] | None) -> None:
+        """What :meth:`advance` does once :func:`step_kernel` returned ``status`` (not
+        :data:`STEPPED`) on these inputs: the fixes (NEW_FIX, FIX_DUE: the kernel stepped),
+        or the kernel called again, or the error (the kernel did nothing)."""
         n = self.n_runs
         if status == BAD_INPUTS:
             return self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),

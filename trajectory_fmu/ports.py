@@ -14,11 +14,12 @@ import numpy as np
 
 from insfmu.fmi.domains import Domain, boolean, integer, non_negative, one_of, positive, real, text
 from insfmu.fmi.ports import Port, PortArrays, Ports
+from insfmu.fmi.ticks import Ticks
 from insfmu.fmi.units import M_S, M_S2, ONE, RAD, RAD_S, RAD_S2, M, S, Unit
 from insfmu.physics.earth import GRAVITY_ORDERS
 from trajectory_fmu.aldebaran import ATTITUDE_LAWS
 from trajectory_fmu.replay import ANGLE_UNITS, FORMATS
-from trajectory_fmu.trajectory import MOTIONS, OUTPUTS, TrajectoryBlock, default_parameters
+from trajectory_fmu.trajectory import MOTIONS, OUTPUTS, TrajectoryBlock, default_parameters, trajectory_tick
 
 OUTPUT_PORTS = {
     "r_i": ("position, ECI [m]", M), "v_i": ("velocity, ECI [m/s]", M_S), "a_i": ("acceleration, ECI [m/s2]", M_S2),
@@ -205,3 +206,6 @@ class TrajectoryPorts(Ports):
     def step(self, t, h, inputs):
         self.block.step(t, h)
         return self.views
+
+    def ticks(self, inputs):
+        return Ticks(trajectory_tick, lambda first, stop, times, h_base: self.block.tick_state())

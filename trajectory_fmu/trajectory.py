@@ -27,10 +27,12 @@ Speed: the truth has no inputs, so the block integrates the next steps ahead
 (:meth:`~trajectory_fmu.increments.RunningIntegrals.steps`, about
 :data:`LOOKAHEAD_POINTS` quadrature points in one evaluation of the motion) and
 tabulates their output rows (the kernel :func:`tabulate_steps`); a step copies one row
-into the output array the ports hand it.
+into the output array the ports hand it. In the batch engine's compiled ticks
+(:mod:`insfmu.fmi.ticks`) that copy is :func:`trajectory_tick`; Python integrates the next
+table when it is used up.
 
 Public: :class:`TrajectoryBlock`, :func:`default_parameters`, :func:`make_motion`,
-:func:`replay_motion`, :func:`tabulate_steps`, :func:`serve_step`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
+:func:`replay_motion`, :func:`tabulate_steps`, :func:`serve_step`, :func:`trajectory_tick`, :data:`OUTPUTS`, :data:`COLUMNS`, :data:`ROW_WIDTH`,
 :data:`DEFAULTS_FILE`, :data:`MOTIONS`.
 """
 from __future__ import annotations
@@ -200,6 +202,10 @@ class TrajectoryBlock:
                                f"[{t!r}, {t + h!r}] s")
         return self.outputs
 
+    def tick_state(self) -> tuple:
+        """The ``state`` of :func:`trajectory_tick`: the table of the steps integrated ahead, the clock."""
+        return self._table, self.clock
+
     def _integrate_ahead(self, h: float) -> None:
         """Integrate the next m steps of length ``h`` from ``self.time`` (m as many as
         :data:`LOOKAHEAD_POINTS` quadrature points and :data:`LOOKAHEAD_ROWS` allow, at
@@ -240,6 +246,13 @@ def serve_step(table, clock, row, t, h):
             row[n, j] = table[n, k, j]
         row[n, ROW_WIDTH - 1] = epoch
     return SERVED
+
+
+@kernel
+def trajectory_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    """:func:`serve_step` as a tick kernel (:mod:`insfmu.fmi.ticks`): ``state`` = (table,
+    clock), the outputs' flat float array ``y_f`` the row."""
+    return serve_step(state[0], state[1], y_f, t, h)
 
 
 @kernel

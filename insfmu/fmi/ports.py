@@ -29,12 +29,15 @@ Public: :class:`Port`, :class:`Ports`, :class:`PortArrays`, :class:`PortViews`,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
 from insfmu.fmi.domains import Domain, check_values
 from insfmu.fmi.units import Unit
+
+if TYPE_CHECKING:
+    from insfmu.fmi.ticks import Ticks
 
 
 @dataclass(frozen=True)
@@ -132,6 +135,12 @@ class Ports:
         """Advance from ``t`` to ``t + h`` with the inputs held over the step; the outputs
         at ``t + h`` (arrays the block may update in place later: copy to keep)."""
         raise NotImplementedError
+
+    def ticks(self, inputs: "PortViews") -> "Ticks | None":
+        """How the batch engine's compiled ticks step this started block on ``inputs`` (the
+        views of a :class:`PortArrays` of :attr:`inputs`): its :class:`insfmu.fmi.ticks.Ticks`,
+        or None to be stepped in Python only (the default; a block so configured)."""
+        return None
 
 
 def flat_inputs(inputs: Mapping[str, np.ndarray], ports: Mapping[str, Port]) -> dict[type, np.ndarray] | None:
