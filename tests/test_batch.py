@@ -53,7 +53,7 @@ def batch(fmu_runs):
     sc, _ = fmu_runs
     recorder = LaneRecorder(sc, [0, 2])
     reducer = FigureReducer(4, 0.0, float(STOP))
-    timings = run_lanes(sc, run_seeds(sc.seed, 4), [recorder, reducer])
+    timings = run_lanes(sc, run_seeds(sc.seed, 4), [recorder, reducer], compiled=True)   # the per-tick walk: test_compiled_ticks
     return recorder, reducer, timings
 
 
@@ -61,6 +61,7 @@ def test_lane_k_is_the_fmu_run_of_seed_k_bit_for_bit(fmu_runs, batch):
     _, runs = fmu_runs
     recorder, _, timings = batch
     assert timings["lanes_stepped"]["Trajectory"] == 1            # alike in every lane: stepped once
+    assert timings["compiled"]
     assert timings["lanes_stepped"]["ImuSensor"] == 4
     for k, (result, _) in runs.items():
         lane = recorder.result(k, timings)

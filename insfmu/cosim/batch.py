@@ -8,7 +8,8 @@ Jacobi, sample and hold, the last step cut at the stop time, and the same initia
 components that left before it). Values move between blocks as arrays: an input is a copy
 of the source's outputs taken when its component steps, into a :class:`insfmu.fmi.ports.PortArrays`
 of the component's inputs (one flat array per kind, as an FMU holds them, so that a block
-steps on the same arrays in both engines).
+steps on the same arrays in both engines). Where the blocks declare how, stretches of ticks
+run compiled across blocks, Python only between them (:mod:`insfmu.cosim.compiled_ticks`).
 
 Runs ("lanes"): lane k runs with the run seed ``seed_k`` (:func:`run_seeds`); every
 component with a ``seed`` parameter the scenario leaves free gets
@@ -40,6 +41,7 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 from fmpy import read_model_description
 
+from insfmu.cosim.compiled_ticks import compiled_ticks
 from insfmu.cosim.master import Result
 from insfmu.cosim.scenario import Component, Scenario
 from insfmu.cosim.schedule import READ, make_schedule
@@ -242,10 +244,15 @@ def plan(scenario: Scenario, runs: int) -> dict[str, _Block]:
 
 
 def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Observer] = (),
-              jacobi: bool = False, progress: Callable[[int, int], None] | None = None) -> dict:
+              jacobi: bool = False, progress: Callable[[int, int], None] | None = None,
+              compiled: bool | None = None) -> dict:
     """Step ``scenario`` for one lane per run seed in ``seeds``; observers see every
-    recorded tick (row 0 at the start time). Returns the run's timings: ``wall_time``,
-    ``startup_time`` [s], ``step_counts``, ``lanes_stepped`` (component → 1 or N)."""
+    recorded tick (row 0 at the start time). ``compiled``: run stretches of ticks in
+    compiled code where the blocks declare how (:mod:`insfmu.cosim.compiled_ticks`; False:
+    tick by tick in Python, the same numbers; None: compiled when the batch is long enough
+    to pay for it, :func:`insfmu.cosim.compiled_ticks.worth_compiling`). Returns the run's timings:
+    ``wall_time``, ``startup_time`` [s], ``step_counts``, ``lanes_stepped`` (component → 1
+    or N), ``compiled`` (whether it ran compiled ticks)."""
     started = wallclock.perf_counter()
     schedule = make_schedule(scenario)
     runs = len(seeds)
@@ -263,6 +270,7 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
         block.call("initialisation", t0, block.instance.start, block.inputs)
     for observer in observers:
         observer.record(0, t0, lanes)
+    ahead = compiled_ticks(schedule, blocks, jacobi, runs, always=bool(compiled)) if compiled is not False else None
     startup = wallclock.perf_counter() - started
     row = 0
 
@@ -272,7 +280,7 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
         for observer in observers:
             observer.record(row, tick_times[tick], lanes)
 
-    for _, t, actions in schedule.walk(blocks, jacobi, schedule.recorded(), record, progress):
+    for _, t, actions in schedule.walk(blocks, jacobi, schedule.recorded(), record, progress, ahead):
         for kind, block, h in actions:
             if kind == READ:
                 block.gather()
@@ -281,7 +289,8 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
                 block.steps += 1
     return {"wall_time": wallclock.perf_counter() - started, "startup_time": startup,
             "step_counts": {name: b.steps for name, b in blocks.items()},
-            "lanes_stepped": {name: b.n for name, b in blocks.items()}, "jacobi": jacobi}
+            "lanes_stepped": {name: b.n for name, b in blocks.items()}, "jacobi": jacobi,
+            "compiled": ahead is not None}
 
 
 def _build(block: _Block, values: dict, assigned: set, t0: float, stop: float) -> Ports:

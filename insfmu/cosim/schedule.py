@@ -121,20 +121,40 @@ class Schedule:
 
     def walk(self, units: Mapping[str, Unit], jacobi: bool, recorded: np.ndarray,
              record: Callable[[int], None] | None = None,
-             progress: Callable[[int, int], None] | None = None) -> Iterator[tuple[int, float, list]]:
+             progress: Callable[[int, int], None] | None = None,
+             ahead: Callable[[int, int], int] | None = None) -> Iterator[tuple[int, float, list]]:
         """The tick loop of every engine (the fmpy master, the batch engine): for each tick n,
         ``(n, t_n, actions)`` with actions ``(READ or STEP, units[component], h)`` in the
         order of :meth:`actions`, h = k·h_base the component's step, the last one cut at
         the stop time; the caller does them. Then, once the caller asks for the next tick,
         ``record(n + 1)`` if ``recorded[n + 1]`` (a bool per tick 0 … n_ticks) and
-        ``progress(n + 1, n_ticks)`` some 200 times over the run and at its end."""
+        ``progress(n + 1, n_ticks)`` some 200 times over the run and at its end.
+
+        ``ahead(n, stop)``, if given, is asked first at each tick n from which no step up to
+        ``stop`` is cut, ``stop`` at the latest the next tick with a recorded row: it does the
+        actions of the ticks n … stop − 1 itself (compiled, :mod:`insfmu.cosim.compiled_ticks`)
+        and returns stop; the walk records and reports as after each of them, and goes on
+        from stop."""
         n_ticks, h_base = self.n_ticks, float(self.base_step)
+        rows = np.flatnonzero(recorded)
         times, recorded = self.times().tolist(), np.asarray(recorded, dtype=bool).tolist()
         named = self.actions(jacobi)
         cycle = [[(kind, units[name], float(self.periods[name] * self.base_step)) for kind, name in actions]
                  for actions in named]
         longest, every = max(self.periods.values()), max(1, n_ticks // 200)
-        for tick in range(n_ticks):
+        # the first recorded tick after each tick
+        next_row = np.append(rows, n_ticks + 1)[np.searchsorted(rows, np.arange(n_ticks + 1), side="right")].tolist()
+        last_ahead = n_ticks - longest   # the last tick from which no step is cut
+        tick = 0
+        while tick < n_ticks:
+            if ahead is not None and tick <= last_ahead:
+                reached = ahead(tick, min(next_row[tick], last_ahead + 1))
+                if record is not None and recorded[reached]:
+                    record(reached)
+                if progress is not None and ((reached - 1) // every > (tick - 1) // every or reached == n_ticks):
+                    progress(reached, n_ticks)
+                tick = reached
+                continue
             actions = cycle[tick % len(cycle)]
             if tick + longest > n_ticks:  # near the stop: a step that would pass it is cut there
                 actions = [(kind, unit, self.step_ticks(name, tick) * h_base if tick + self.periods[name] > n_ticks
@@ -144,6 +164,7 @@ class Schedule:
                 record(tick + 1)
             if progress is not None and (tick % every == 0 or tick + 1 == n_ticks):
                 progress(tick + 1, n_ticks)
+            tick += 1
 
     def recorded(self, lag: int = 0) -> np.ndarray:
         """A bool per tick 0 … n_ticks: a row is recorded there (:meth:`record_ticks`)."""
