@@ -5,16 +5,19 @@ Python in it (draws refilled, a table integrated ahead, fixes measured, released
 applied, epochs not foreseen at a Jacobi start). The compiled path against the FMUs:
 tests/test_batch.py."""
 import dataclasses
+import importlib.util
+import sys
 from fractions import Fraction
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from insfmu.cosim import ssp
+from insfmu.cosim import compiled_ticks, ssp
 from insfmu.cosim.batch import run_lanes, run_seeds
-from insfmu.cosim.compiled_ticks import COLD_COMPILE, SAVED_PER_TICK, worth_compiling
+from insfmu.numerics import jit
+from insfmu.numerics.jit import mark_compiled
+from trajectory_fmu.trajectory import trajectory_tick
 
 ALDEBARAN = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran"
 
@@ -74,12 +77,49 @@ def test_a_block_without_a_declaration_walks_tick_by_tick(product_fmus):
     assert all(np.array_equal(a[1][key], b[1][key]) for a, b in zip(compiled, per_tick) for key in b[1])
 
 
-def test_a_short_batch_is_not_worth_a_cold_compilation(tmp_path):
-    """The rule: compiled ticks when what they save (per tick, and per further run) is more
-    than their start-up: nothing once loaded, more when compiled cold."""
-    cold = SimpleNamespace(run_ticks=SimpleNamespace(signatures=[]), __file__=str(tmp_path / "chain.py"))
-    loaded = SimpleNamespace(run_ticks=SimpleNamespace(signatures=["(...)"]), __file__=cold.__file__)
-    ticks = int(COLD_COMPILE / SAVED_PER_TICK)
-    assert not worth_compiling(cold, ticks // 2, 1) and worth_compiling(cold, 2 * ticks, 1)
-    assert worth_compiling(cold, ticks // 2, 1000)
-    assert worth_compiling(loaded, 10, 1)
+#: measured, not derived from the rule's constants (BENCHMARKS.md, "Compiled ticks"; the default
+#: chain over 0–40 s in one process): the stepping per tick at one run walked tick by tick and on
+#: compiled ticks [s], the CPU of the chain's run_ticks compiled cold [s]; at 1000 runs the two
+#: steppings took the same CPU to some 5 %
+WALKED, COMPILED, COLD = 33e-6, 11e-6, 17.4
+
+
+@pytest.mark.parametrize("ticks", [200, 8_000, 100_000, 2_000_000, 6_000_000],
+                         ids=["1 s", "0-40 s", "500 s", "10,000 s", "30,000 s"])
+def test_a_cold_compilation_only_for_a_batch_that_wins_it_back(tmp_path, monkeypatch, ticks):
+    """The rule against the measured figures, on batches they decide by a factor 2 at least
+    either way (a cold cache: no chain compiled)."""
+    monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
+    monkeypatch.setattr(compiled_ticks, "CACHE", tmp_path / "numba")
+    module = compiled_ticks.chain_module([trajectory_tick])
+    wins = ticks * (WALKED - COMPILED) / COLD
+    assert not 0.5 < wins < 2, "a case the figures do not decide"
+    assert compiled_ticks.worth_compiling(module, ticks) == (wins > 1)
+
+
+def test_once_compiled_always_until_a_kernel_changes(tmp_path, monkeypatch):
+    """A chain an earlier process compiled is worth loading for a batch of any length; an
+    edit of one of its kernels makes the next compilation a cold one again."""
+    monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
+    monkeypatch.setattr(compiled_ticks, "CACHE", tmp_path / "numba")
+    source = tmp_path / "insfmu_test_tick.py"
+    source.write_text(TICK.format(status=0))
+    spec = importlib.util.spec_from_file_location("insfmu_test_tick", source)
+    tick = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "insfmu_test_tick", tick)
+    spec.loader.exec_module(tick)
+    module = compiled_ticks.chain_module([tick.tick])
+    assert not compiled_ticks.worth_compiling(module, 10)
+    mark_compiled(compiled_ticks._marker(module))      # what compiled_ticks() does once it is compiled
+    assert compiled_ticks.worth_compiling(module, 10)
+    source.write_text(TICK.format(status=1))
+    assert not compiled_ticks.worth_compiling(module, 10)
+
+
+TICK = """from insfmu.numerics.jit import kernel
+
+
+@kernel
+def tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
+    return {status}
+"""

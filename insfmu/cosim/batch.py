@@ -270,7 +270,7 @@ def run_lanes(scenario: Scenario, seeds: Sequence[int], observers: Sequence[Obse
         block.call("initialisation", t0, block.instance.start, block.inputs)
     for observer in observers:
         observer.record(0, t0, lanes)
-    ahead = compiled_ticks(schedule, blocks, jacobi, runs, always=bool(compiled)) if compiled is not False else None
+    ahead = compiled_ticks(schedule, blocks, jacobi, always=bool(compiled)) if compiled is not False else None
     startup = wallclock.perf_counter() - started
     row = 0
 

@@ -20,8 +20,9 @@ order.
 ``run_ticks`` calls the kernels of the chain's blocks by name, so it is written per chain
 (the tick kernels in slot order) as the source of a module in the kernel cache
 (:data:`insfmu.numerics.jit.CACHE`) and compiled once per machine and chain, the kernels it
-calls compiled into it: some 5 s of CPU (BENCHMARKS.md), which a short batch does not win
-back; it then walks tick by tick (:func:`worth_compiling`).
+calls compiled into it again for the types it passes them: some 17 s of CPU for the default
+chain (BENCHMARKS.md, "Compiled ticks"), which only a long batch wins back; until then the
+batch walks tick by tick (:func:`worth_compiling`).
 
 Public: :func:`compiled_ticks`, :func:`worth_compiling`, :func:`chain_module`, :func:`gather`.
 """
@@ -37,15 +38,16 @@ import numpy as np
 
 from insfmu.cosim.schedule import READ, Schedule
 from insfmu.fmi.ticks import STEPPED
-from insfmu.numerics.jit import CACHE, kernel, mark_compiled
+from insfmu.numerics.jit import CACHE, ContentCacheLocator, kernel, mark_compiled
 
 #: the kinds of the flat arrays, in the gathers' rows
 KINDS = (float, int, bool)
-#: the rule of :func:`worth_compiling` (its figures: BENCHMARKS.md, session 9): what a chain's
-#: ``run_ticks`` costs before its first tick, compiled cold or loaded from the kernel cache [s of
-#: CPU], and what the compiled ticks save per tick, at one run and for each further run [s]
-COLD_COMPILE, CACHE_LOAD = 5.2, 0.2
-SAVED_PER_TICK, SAVED_PER_RUN_TICK = 20e-6, 0.35e-6
+#: the rule of :func:`worth_compiling` (its figures: BENCHMARKS.md, "Compiled ticks"): what
+#: compiling the default chain's ``run_ticks`` cold costs [s of CPU], and what the compiled ticks
+#: save per tick [s], whatever the number of runs (Python's work per tick; per run they step the
+#: same kernels)
+COLD_COMPILE = 17.0
+SAVED_PER_TICK = 22e-6
 
 _TEMPLATE = '''"""The compiled ticks of the chain {chain} (insfmu.cosim.compiled_ticks writes this file)."""
 from insfmu.cosim.compiled_ticks import gather
@@ -110,17 +112,23 @@ def gather(slot, gathers, first, x_f, x_i, x_b, y_f, y_i, y_b):
             _copy(x_b[slot], to_column, y_b[source], of_column, width)
 
 
-def worth_compiling(module, n_ticks: int, runs: int) -> bool:
-    """Whether a batch of ``n_ticks`` ticks of ``runs`` runs saves more than its compiled
-    ticks' ``run_ticks`` (in ``module``, :func:`chain_module`) costs: nothing once this process
-    has it, :data:`CACHE_LOAD` if an earlier process compiled it, else :data:`COLD_COMPILE`."""
-    cost = 0.0 if module.run_ticks.signatures else CACHE_LOAD if _marker(module).exists() else COLD_COMPILE
-    return n_ticks * (SAVED_PER_TICK + SAVED_PER_RUN_TICK * (runs - 1)) > cost
+def worth_compiling(module, n_ticks: int) -> bool:
+    """Whether a batch of ``n_ticks`` ticks steps compiled ticks with the ``run_ticks`` of
+    ``module`` (:func:`chain_module`): always once it is compiled (in this process, or in the
+    kernel cache by an earlier one: loading it costs what some 1,000 ticks save); a cold
+    compilation only for a batch whose ticks save more than its :data:`COLD_COMPILE`
+    (:data:`SAVED_PER_TICK` each)."""
+    if module.run_ticks.signatures or _marker(module).exists():
+        return True
+    return n_ticks * SAVED_PER_TICK > COLD_COMPILE
 
 
 def _marker(module) -> Path:
-    """The file that says ``module``'s ``run_ticks`` was compiled into the kernel cache."""
-    return Path(module.__file__).with_suffix(".compiled")
+    """The file that says ``module``'s ``run_ticks`` was compiled into the kernel cache: in
+    the folder of its compilations there, which the content of its source and of every
+    kernel it calls names (:class:`insfmu.numerics.jit.ContentCacheLocator`), so that after
+    an edit of a block's kernel the compilation is a cold one again."""
+    return Path(ContentCacheLocator(module.run_ticks.py_func, module.__file__).get_cache_path()) / "run_ticks.compiled"
 
 
 def chain_module(kernels: list[Callable]):
@@ -172,10 +180,10 @@ def _gather_rows(block, slot_of: dict) -> list[tuple[int, int, int, int, int]]:
     return [tuple(r) for r in rows]
 
 
-def compiled_ticks(schedule: Schedule, blocks: dict, jacobi: bool, runs: int,
+def compiled_ticks(schedule: Schedule, blocks: dict, jacobi: bool,
                    always: bool = False) -> Callable[[int, int], int] | None:
     """The ``ahead`` of :meth:`Schedule.walk` for the batch engine's ``blocks`` (name →
-    :class:`insfmu.cosim.batch._Block`, built and started) of ``runs`` runs, or None: when a
+    :class:`insfmu.cosim.batch._Block`, built and started), or None: when a
     block has no :class:`insfmu.fmi.ticks.Ticks` declaration (it steps in Python only) or
     hands back other output arrays than its ports' own, or, unless ``always``, when the
     batch is too short to pay for them (:func:`worth_compiling`). ``ahead(tick, stop)`` does the
@@ -185,7 +193,7 @@ def compiled_ticks(schedule: Schedule, blocks: dict, jacobi: bool, runs: int,
     if any(d is None for d in declared):
         return None
     module = chain_module([d.kernel for d in declared])
-    if not always and not worth_compiling(module, schedule.n_ticks, runs):
+    if not always and not worth_compiling(module, schedule.n_ticks):
         return None
     slot_of = {b.name: slot for slot, b in enumerate(order)}
 
