@@ -8,10 +8,16 @@ wall time (process start to results written), the stepping time of the slowest w
 aggregated IMU samples per second (one sample = one 200 Hz tick of one run), µs per tick,
 peak memory per worker, and the whole mission (678,000 ticks) extrapolated from the
 stepping rate — stated as such. ``--full`` also runs the whole mission at N = 1000.
-Two 1 s campaigns (N = 1 and 10) run first so that no timed row compiles kernels.
+Two 1 s campaigns (N = 1 and 10) and a 1 s batch on compiled ticks run first so that no
+timed row compiles kernels (a batch too short to win back a cold compilation of its
+compiled ticks walks tick by tick: :func:`insfmu.cosim.compiled_ticks.worth_compiling`); the
+CPU that batch took beyond one walked tick by tick is printed: the compiled ticks' start-up,
+a cold compilation with an empty ``INSFMU_CACHE`` (the block kernels compiled before it), a
+load from the kernel cache else. ``--walk`` also steps each N of ``--runs`` on one process
+walked tick by tick and on compiled ticks, in turn (``run_lanes``, no campaign around it).
 Asserts nothing: figures, not tests.
 
-    make bench             # or: python benchmarks/bench_batch.py [--seconds S] [--runs 1 10 ...] [--full]
+    make bench             # or: python benchmarks/bench_batch.py [--seconds S] [--runs 1 10 ...] [--full] [--walk]
 """
 from __future__ import annotations
 
@@ -19,10 +25,13 @@ import argparse
 import dataclasses
 import platform
 import subprocess
+import time
 from fractions import Fraction
 from pathlib import Path
 
 from insfmu.cosim import ssp
+from insfmu.cosim.batch import run_lanes, run_seeds
+from insfmu.numerics.jit import CACHE
 from insfmu.study.campaign import run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,11 +56,30 @@ def row(label: str, runs: int, workers: int, seconds: Fraction) -> None:
           f"{1e6 * stepping / ticks:9.0f} {memory:9.0f} {mission / 60:12.1f}", flush=True)
 
 
+def cpu(function) -> float:
+    """The CPU seconds of this process that ``function()`` took."""
+    started = time.process_time()
+    function()
+    return time.process_time() - started
+
+
+def walk_against_compiled(runs: int, seconds: Fraction) -> None:
+    """One batch of ``runs`` runs walked tick by tick, then one on compiled ticks."""
+    sc, ticks = scenario(seconds), int(seconds * 200)
+    for compiled in (False, True):
+        timings = {}
+        spent = cpu(lambda: timings.update(run_lanes(sc, run_seeds(0, runs), compiled=compiled)))
+        stepping = timings["wall_time"] - timings["startup_time"]
+        print(f"{runs:>6} {'compiled' if timings['compiled'] else 'walked':>9} {stepping:11.2f} "
+              f"{1e6 * stepping / ticks:9.1f} {1e6 * stepping / ticks / runs:12.3f} {spent:8.2f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=Fraction, default=Fraction(40), help="mission window [s]")
     parser.add_argument("--runs", type=int, nargs="+", default=[1, 10, 100, 1000])
     parser.add_argument("--full", action="store_true", help="also the whole mission at N = 1000")
+    parser.add_argument("--walk", action="store_true", help="also each N walked and on compiled ticks, one process")
     args = parser.parse_args()
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
@@ -61,10 +89,19 @@ def main() -> None:
           f"{'µs/tick':>9} {'peak MiB':>9} {'mission [min]':>12}")
     for runs in (1, 10):  # compile the kernels first (a fresh machine has none cached); one run's
         run_campaign(scenario(Fraction(1)), runs, workers=1)  # arrays are contiguous, several runs' strided
+    one_second = scenario(Fraction(1))
+    walked = cpu(lambda: run_lanes(one_second, run_seeds(0, 1), compiled=False))
+    start_up = cpu(lambda: run_lanes(one_second, run_seeds(0, 1), compiled=True)) - walked   # and the compiled ticks
     for runs in args.runs:
         row(str(runs), runs, 1 if runs < 100 else 2, args.seconds)
     print("samples/s: IMU samples of all runs per second of the slowest worker's stepping; µs/tick: per "
           "tick of the mission (all runs); mission: 0–3390 s extrapolated from that rate")
+    print(f"compiled ticks' start-up: {start_up:.2f} s of CPU (compiled now, or loaded from {CACHE.parent})")
+    if args.walk:
+        print(f"\n{'N':>6} {'ticks':>9} {'stepping [s]':>11} {'µs/tick':>9} {'µs/run-tick':>12} {'CPU [s]':>8}")
+        for runs in args.runs:
+            walk_against_compiled(runs, args.seconds)
+        print("one process; CPU: of the whole batch, its start-up too")
     if args.full:
         print("\nthe whole mission, N = 1000, two workers:")
         row("1000", 1000, 2, MISSION)
