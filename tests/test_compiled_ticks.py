@@ -78,14 +78,14 @@ def test_a_block_without_a_declaration_walks_tick_by_tick(product_fmus):
 
 
 #: measured, not derived from the rule's constants (BENCHMARKS.md, "Compiled ticks"; the default
-#: chain over 0–40 s in one process): the stepping per tick at one run walked tick by tick and on
-#: compiled ticks [s], the CPU of the chain's run_ticks compiled cold [s]; at 1000 runs the two
-#: steppings took the same CPU to some 5 %
-WALKED, COMPILED, COLD = 33e-6, 11e-6, 17.4
+#: chain over 0–40 s in one process, medians of three): the stepping per tick at one run walked
+#: tick by tick and on compiled ticks [s]; the CPU of the chain's run_ticks compiled cold, the
+#: most of four [s]; at 1000 runs the two steppings took the same CPU to some 5 %
+WALKED, COMPILED, COLD = 33.4e-6, 13.8e-6, 20.3
 
 
-@pytest.mark.parametrize("ticks", [200, 8_000, 100_000, 2_000_000, 6_000_000],
-                         ids=["1 s", "0-40 s", "500 s", "10,000 s", "30,000 s"])
+@pytest.mark.parametrize("ticks", [200, 8_000, 100_000, 4_000_000, 20_000_000],
+                         ids=["1 s", "0-40 s", "500 s", "20,000 s", "100,000 s"])
 def test_a_cold_compilation_only_for_a_batch_that_wins_it_back(tmp_path, monkeypatch, ticks):
     """The rule against the measured figures, on batches they decide by a factor 2 at least
     either way (a cold cache: no chain compiled)."""

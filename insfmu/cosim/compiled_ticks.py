@@ -20,9 +20,10 @@ order.
 ``run_ticks`` calls the kernels of the chain's blocks by name, so it is written per chain
 (the tick kernels in slot order) as the source of a module in the kernel cache
 (:data:`insfmu.numerics.jit.CACHE`) and compiled once per machine and chain, the kernels it
-calls compiled into it again for the types it passes them: some 17 s of CPU for the default
-chain (BENCHMARKS.md, "Compiled ticks"), which only a long batch wins back; until then the
-batch walks tick by tick (:func:`worth_compiling`).
+calls compiled into it, for the types it passes them (strided input columns: the
+specialisations a batch of several runs uses): 10–20 s of CPU for the default chain
+(BENCHMARKS.md, "Compiled ticks"), which only a long batch wins back; until then the batch
+walks tick by tick (:func:`worth_compiling`).
 
 Public: :func:`compiled_ticks`, :func:`worth_compiling`, :func:`chain_module`, :func:`gather`.
 """
@@ -43,11 +44,13 @@ from insfmu.numerics.jit import CACHE, ContentCacheLocator, kernel, mark_compile
 #: the kinds of the flat arrays, in the gathers' rows
 KINDS = (float, int, bool)
 #: the rule of :func:`worth_compiling` (its figures: BENCHMARKS.md, "Compiled ticks"): what
-#: compiling the default chain's ``run_ticks`` cold costs [s of CPU], and what the compiled ticks
-#: save per tick [s], whatever the number of runs (Python's work per tick; per run they step the
-#: same kernels)
-COLD_COMPILE = 17.0
-SAVED_PER_TICK = 22e-6
+#: compiling the default chain's ``run_ticks`` cold costs [s of CPU] (the most measured: after
+#: the block kernels were compiled for one run; some 10 s once also for several, whose
+#: strided inputs take the specialisations ``run_ticks`` calls), and what the compiled ticks
+#: save per tick [s], whatever the number of runs (Python's work per tick; per run they step
+#: the same kernels)
+COLD_COMPILE = 20.0
+SAVED_PER_TICK = 20e-6
 
 _TEMPLATE = '''"""The compiled ticks of the chain {chain} (insfmu.cosim.compiled_ticks writes this file)."""
 from insfmu.cosim.compiled_ticks import gather
@@ -115,7 +118,7 @@ def gather(slot, gathers, first, x_f, x_i, x_b, y_f, y_i, y_b):
 def worth_compiling(module, n_ticks: int) -> bool:
     """Whether a batch of ``n_ticks`` ticks steps compiled ticks with the ``run_ticks`` of
     ``module`` (:func:`chain_module`): always once it is compiled (in this process, or in the
-    kernel cache by an earlier one: loading it costs what some 1,000 ticks save); a cold
+    kernel cache by an earlier one: loading it costs what fewer than 1,000 ticks save); a cold
     compilation only for a batch whose ticks save more than its :data:`COLD_COMPILE`
     (:data:`SAVED_PER_TICK` each)."""
     if module.run_ticks.signatures or _marker(module).exists():
