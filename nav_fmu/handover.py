@@ -11,7 +11,7 @@ trajectory family is not bundled with the Strapdown).
 :func:`release_state` also serves tests and studies that start the navigation on another
 motion or at another time: it returns the ``initial_*`` parameters of the truth at ``t``.
 
-Public: :func:`release_state`, :func:`default_values`, :func:`declarations`, :func:`domains`, :func:`render`,
+Public: :data:`NAVIGATION_MODELS`, :func:`release_state`, :func:`default_values`, :func:`declarations`, :func:`domains`, :func:`render`,
 :func:`write_defaults`, :data:`HANDOVER`, :data:`SETTINGS`.
 """
 from __future__ import annotations
@@ -32,6 +32,8 @@ from nav_fmu.coning import CONING_ORDERS
 from nav_fmu.hybridisation import HYBRIDISATION_MODES
 
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
+#: the navigation FMUs (model names), whose parameters hold the hand-over state
+NAVIGATION_MODELS = ("Strapdown", "StrapdownEkf")
 
 # -- the domains' limits (insfmu.fmi.domains)
 #: an ECI position within 100,000 km of the Earth's centre (the geostationary orbit is at 42,164 km)

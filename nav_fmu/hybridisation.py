@@ -50,10 +50,11 @@ Runs share the INS epochs; each run has its own fixes, validity and bookkeeping.
 
 Public: :data:`HYBRIDISATION_MODES`, :data:`EPOCH_TOLERANCE`, :data:`ROW`, :data:`ENTRY_COLUMNS`,
 :class:`History`, :class:`Fix`,
-:class:`Hybridisation`.
+:class:`Hybridisation`, :func:`hermite_position`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -66,8 +67,8 @@ HYBRIDISATION_MODES = ("free", "position", "modified")
 EPOCH_TOLERANCE = 1e-9
 #: a row of :attr:`History.table`: the epoch, then the runs' entries, ENTRY_COLUMNS.size columns each
 ROW = layout("HistoryRow", ("time", 1), ("entries", 0))
-#: a run's entry: r_k, v_k, g_k, Δv_sf,k
-ENTRY_COLUMNS = layout("HistoryEntry", ("r", 3), ("v", 3), ("g", 3), ("dv", 3))
+#: a run's entry: r_k, v_k, g_k, Δv_sf,k, q_bi(t_k) (the attitude, for the error-state filter: :mod:`nav_fmu.ekf`)
+ENTRY_COLUMNS = layout("HistoryEntry", ("r", 3), ("v", 3), ("g", 3), ("dv", 3), ("q", 4))
 
 
 @dataclass
@@ -91,11 +92,12 @@ class Fix:
 class History:
     """The last ``capacity`` INS epochs of N runs, in a ring buffer.
 
-    Entry k holds the epoch t_k, the state r_k, v_k, the gravity g_k = g(r_k) and the
-    ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k]: the
-    views ``t`` (capacity,) and ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3) of one array
-    ``table`` (capacity, 1 + 12 N), a row per entry (:data:`ROW`): t_k, then each run's r, v,
-    g, Δv_sf (:data:`ENTRY_COLUMNS`, from ``ROW.entries + ENTRY_COLUMNS.size·n``), so
+    Entry k holds the epoch t_k, the state r_k, v_k, the gravity g_k = g(r_k), the
+    ECI specific-force velocity increment Δv_sf,k of the interval (t_{k−1}, t_k] and the
+    attitude q_bi(t_k): the views ``t`` (capacity,), ``r``, ``v``, ``g``, ``dv`` (capacity, N, 3)
+    and ``q`` (capacity, N, 4) of one array ``table`` (capacity, 1 + 16 N), a row per entry
+    (:data:`ROW`): t_k, then each run's r, v, g, Δv_sf, q (:data:`ENTRY_COLUMNS`, from
+    ``ROW.entries + ENTRY_COLUMNS.size·n``), so
     that the Strapdown's step kernel pushes an entry in place (into ``table`` and ``index``
     = [head, count]; :meth:`push` is the same from Python).
 
@@ -112,7 +114,8 @@ class History:
         self.t = self.table[:, ROW.time]
         self.t[:] = np.nan
         self.data = self.table[:, ROW.entries:].reshape(self.capacity, n_runs, ENTRY_COLUMNS.size)   # a view
-        self.r, self.v, self.g, self.dv = (self.data[..., ENTRY_COLUMNS.span(field)] for field in ("r", "v", "g", "dv"))
+        self.r, self.v, self.g, self.dv, self.q = (self.data[..., ENTRY_COLUMNS.span(field)]
+                                                   for field in ("r", "v", "g", "dv", "q"))
         self.index = np.zeros(2, dtype=np.int64) if index is None else index
         self.index[:] = (-1, 0)
 
@@ -125,13 +128,14 @@ class History:
     def count(self) -> int:
         return int(self.index[1])
 
-    def push(self, t: float, r: np.ndarray, v: np.ndarray, g: np.ndarray, dv: np.ndarray) -> None:
+    def push(self, t: float, r: np.ndarray, v: np.ndarray, g: np.ndarray, dv: np.ndarray, q: np.ndarray) -> None:
         head = (self.head + 1) % self.capacity
         self.t[head] = t
         self.r[head] = r
         self.v[head] = v
         self.g[head] = g
         self.dv[head] = dv
+        self.q[head] = q
         self.index[:] = (head, min(self.count + 1, self.capacity))
 
     def slots(self) -> np.ndarray:
@@ -200,6 +204,10 @@ class Hybridisation:
         if self.mode != "free" and np.any(fix.valid):
             self.pending.append(fix)
 
+    def next_due(self) -> float:
+        """The INS epoch from which :meth:`update` has something to do (∞: nothing queued)."""
+        return self.pending[0].due if self.pending else math.inf
+
     def update(self, history: History, now: float) -> bool:
         """Apply the queued fixes whose epoch and arrival the INS has reached
         (:attr:`Fix.due`); True if the state changed."""
@@ -221,7 +229,7 @@ class Hybridisation:
         if abs(times[k] - fix.t) <= EPOCH_TOLERANCE:
             r_at_fix = history.r[slot]
         else:
-            r_at_fix = _hermite(history, slots[k - 1], slot, fix.t)
+            r_at_fix = hermite_position(history, slots[k - 1], slot, fix.t)
         valid = fix.valid[:, None]
         y = np.where(valid, fix.r_i - r_at_fix, 0.0)
         latency = now - fix.t
@@ -265,7 +273,7 @@ class Hybridisation:
         self.last_latency = np.where(used, latency, self.last_latency)
 
 
-def _hermite(history: History, before: int, after: int, t: float) -> np.ndarray:
+def hermite_position(history: History, before: int, after: int, t: float) -> np.ndarray:
     """Position at ``t`` between two history epochs: cubic Hermite on r and v = ṙ."""
     t0, t1 = history.t[before], history.t[after]
     h = t1 - t0

@@ -34,8 +34,10 @@ from nav_fmu.handover import declarations as strapdown_declarations, domains as 
 from nav_fmu.sensor_correction import (
     INPUT_KINDS, INPUTS as CORRECTION_INPUTS, OUTPUT_KINDS, OUTPUTS as CORRECTION_OUTPUTS, SETTING_DECLARATIONS,
     SETTINGS, SensorCorrectionBlock)
+from nav_fmu import ekf
 from nav_fmu.strapdown import (
     OUTPUTS as STRAPDOWN_OUTPUTS, StrapdownBlock, default_parameters as strapdown_defaults, strapdown_tick)
+from nav_fmu.strapdown_ekf import UNCOUPLED, StrapdownEkfBlock
 
 #: input → (description, unit of a Real)
 CORRECTION_INPUT_DESCRIPTIONS = {
@@ -187,3 +189,36 @@ class StrapdownPorts(Ports):
             return self.out.views
 
         return Ticks(strapdown_tick, lambda first, stop, times, h_base: block.tick_state(columns), finish)
+
+
+class StrapdownEkfPorts(StrapdownPorts):
+    """The Strapdown hybridised by the error-state filter (:mod:`nav_fmu.strapdown_ekf`): the
+    Strapdown's inputs, its outputs then the filter's, its parameters but the uncoupled
+    designs' then the filter's."""
+
+    model_name = "StrapdownEkf"
+    description = ("Strapdown INS in ECI hybridised by a loosely coupled error-state Kalman filter: attitude, "
+                   "velocity, position and sensor biases corrected (insfmu issue 18)")
+    outputs = {**StrapdownPorts.outputs,
+               **{name: Port(size, float, description, unit) for name, (size, description, unit) in ekf.OUTPUTS.items()}}
+
+    @classmethod
+    def parameters(cls):
+        return {**{name: declared for name, declared in super().parameters().items() if name not in UNCOUPLED},
+                **{name: (default, description, unit) for name, default, unit, description, _ in ekf.SETTINGS}}
+
+    @classmethod
+    def domains(cls):
+        return {**{name: domain for name, domain in super().domains().items() if name not in UNCOUPLED},
+                **{name: domain for name, *_, domain in ekf.SETTINGS}}
+
+    def __init__(self, parameters, assigned, n_runs, start_time, stop_time):
+        self.out = PortArrays(self.outputs, n_runs)
+        self.block = StrapdownEkfBlock({name: parameters[name] for name in self.parameters()}, n_runs, start_time,
+                                       stop_time, self.out)
+
+    def ticks(self, inputs):
+        """None: no compiled tick. The filter's increments are corrected by its estimates and its
+        fixes applied in Python (:meth:`StrapdownEkfBlock.advance`), so the batch engine walks this
+        block tick by tick, as the FMU steps it."""
+        return None

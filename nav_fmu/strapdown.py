@@ -321,11 +321,13 @@ def _store_state(s, r, v, g, q):
 
 
 @kernel(inline="always")
-def _push_entry(entry, n, r, v, g, dv_sf_i):
-    """Run n's r_k, v_k, g_k, Δv_sf,k into the history row ``entry`` (ROW, ENTRY_COLUMNS)."""
+def _push_entry(entry, n, r, v, g, dv_sf_i, q):
+    """Run n's r_k, v_k, g_k, Δv_sf,k, q_bi(t_k) into the history row ``entry`` (ROW, ENTRY_COLUMNS)."""
     e = ROW.entries + ENTRY_COLUMNS.size * n
     for first, x in ((ENTRY_COLUMNS.r, r), (ENTRY_COLUMNS.v, v), (ENTRY_COLUMNS.g, g), (ENTRY_COLUMNS.dv, dv_sf_i)):
         entry[e + first], entry[e + first + 1], entry[e + first + 2] = x
+    o = e + ENTRY_COLUMNS.q
+    entry[o], entry[o + 1], entry[o + 2], entry[o + 3] = q
 
 
 @kernel(inline="always")
@@ -414,7 +416,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         r, v, g = (r0, r1, r2), (u0, u1, u2), (g0, g1, g2)
         # the bookkeeping
         _store_state(s, r, v, g, q)
-        _push_entry(entry, n, r, v, g, dv_sf_i)
+        _push_entry(entry, n, r, v, g, dv_sf_i, q)
         # the rate window's ring, its mean, carried to its end (here, not in a helper: one that hands s and out on
         # to kernels costs a reference count per run)
         base = STATE.window + 3 * slot
@@ -497,15 +499,7 @@ class StrapdownBlock:
         if not history_duration > 0:
             raise ValueError(f"strapdown parameter history_duration={history_duration!r} s: give a positive "
                              f"value, longer than the GNSS latency")
-        mode = str(p["hybridisation"])
-        velocity_update = bool(p["velocity_update"])
-        t_v = float(p["t_velocity_update"])
-        if not math.isfinite(t_v):   # a time past the stop (or before the start) is not an error
-            raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s: give a finite time (the velocity "
-                             f"updates start at the first fix past it)")
         order = check_order(str(p["coning"]))
-        self.hybridisation = Hybridisation(mode, velocity_update, t_v, int(p["velocity_update_fixes"]), n,
-                                           float(t_start), self.translate, self.gravity)
         self.history_duration = history_duration
         self.rate_window = window = int(p["rate_window"])
         if self.rate_window < 1:
@@ -530,7 +524,8 @@ class StrapdownBlock:
             {name: Port(size, kind) for name, (size, kind) in OUTPUTS.items()}, n)
         self.outputs = self.out.views
         self.out_f, self.out_i = self.out.flat[float], self.out.flat[int]
-        check_columns("Strapdown outputs", self.out.column, _OUT)
+        check_columns("Strapdown outputs", {name: self.out.column[name] for name in OUTPUTS}, _OUT)
+        self.hybridisation = self._hybridisation(p, n, float(t_start))
 
         r0 = vector_parameter(p, "initial_r_i", 3, n) + vector_parameter(p, "initial_r_error_i", 3, n)
         v0 = vector_parameter(p, "initial_v_i", 3, n) + vector_parameter(p, "initial_v_error_i", 3, n)
@@ -542,12 +537,21 @@ class StrapdownBlock:
         self.q_bi[...] = quat_multiply(quat_of_rotation_vector(-attitude_error), q0 / norm)
         self.r_i[...], self.v_i[...] = r0, v0
         self.g_i[...] = self.gravity(r0)
-        self._start_history_entry = (self.t, r0.copy(), v0.copy(), self.g_i.copy())
+        self._start_history_entry = (self.t, r0.copy(), v0.copy(), self.g_i.copy(), self.q_bi.copy())
         out = self.outputs
         out["q_bi"][...] = self.q_bi
         out["euler"][...] = euler_zyx(self.q_bi, out["euler"][:, 0])
         out["t"][...] = self.t
         self._set_state_outputs()
+
+    def _hybridisation(self, p: Mapping, n_runs: int, t_start: float) -> Hybridisation:
+        """The GNSS hybridisation of the parameters ``p`` (the uncoupled designs)."""
+        t_v = float(p["t_velocity_update"])
+        if not math.isfinite(t_v):   # a time past the stop (or before the start) is not an error
+            raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s: give a finite time (the velocity "
+                             f"updates start at the first fix past it)")
+        return Hybridisation(str(p["hybridisation"]), bool(p["velocity_update"]), t_v,
+                             int(p["velocity_update_fixes"]), n_runs, t_start, self.translate, self.gravity)
 
     # -- mechanisation -----------------------------------------------------------------
     def gravity(self, r_i: np.ndarray) -> np.ndarray:
@@ -605,6 +609,10 @@ class StrapdownBlock:
         element is the epoch; ``fix`` holds the other fix inputs (read when a fix is new).
         Raises ValueError, changing nothing, on a gap (increments missed) or an epoch that
         went back."""
+        self._advance(d_theta_b, d_nu_b, t_imu, fix_count, fix)
+
+    def _advance(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: np.ndarray, fix_count: np.ndarray,
+                 fix: Mapping[str, np.ndarray] | None) -> None:
         status = step_kernel(d_theta_b, d_nu_b, t_imu, fix_count, self.kernel_state, self.counters,
                              self._history_table, self.out_f, self.out_i)
         if status != STEPPED:
@@ -622,12 +630,12 @@ class StrapdownBlock:
         or the kernel called again, or the error (the kernel did nothing)."""
         n = self.n_runs
         if status == BAD_INPUTS:
-            return self.advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
+            return self._advance(_runs_of(d_theta_b, n, 3, np.float64), _runs_of(d_nu_b, n, 3, np.float64),
                                 np.array([float(np.asarray(t_imu).flat[0])]),
                                 _runs_of(fix_count, n, None, np.int64), fix)
         if status == NO_HISTORY:
             self._make_history(float(t_imu[0]) - self.t)
-            return self.advance(d_theta_b, d_nu_b, t_imu, fix_count, fix)
+            return self._advance(d_theta_b, d_nu_b, t_imu, fix_count, fix)
         if status == GAP:
             period = float(self.shared[SHARED.period])
             raise ValueError(f"Strapdown: t_imu went from {self.t!r} to {float(t_imu[0])!r} s, an interval of "
@@ -648,21 +656,25 @@ class StrapdownBlock:
         if new:
             self._receive(fix)
         hybridisation = self.hybridisation
-        if hybridisation.pending and self.history is not None and hybridisation.update(self.history, self.t):
-            newest = self.history.newest
-            self.r_i[...] = self.history.r[newest]
-            self.v_i[...] = self.history.v[newest]
-            self.g_i[...] = self.history.g[newest]
-            self._set_state_outputs()
-        self.shared[SHARED.next_fix] = hybridisation.pending[0].due if hybridisation.pending else math.inf
+        if self.history is not None and hybridisation.update(self.history, self.t):
+            self._take_newest()
+        self.shared[SHARED.next_fix] = hybridisation.next_due()
+
+    def _take_newest(self) -> None:
+        """The state from the history's newest entry, after a GNSS update re-propagated it."""
+        newest = self.history.newest
+        self.r_i[...] = self.history.r[newest]
+        self.v_i[...] = self.history.v[newest]
+        self.g_i[...] = self.history.g[newest]
+        self._set_state_outputs()
 
     def _make_history(self, dt: float) -> None:
         self.shared[SHARED.period] = dt
         capacity = int(np.ceil(self.history_duration / dt)) + 2
         self.history = History(capacity, self.n_runs, self.counters[COUNT.head:COUNT.count + 1])
         self._history_table = self.history.table
-        t0, r0, v0, g0 = self._start_history_entry
-        self.history.push(t0, r0, v0, g0, np.zeros_like(r0))
+        t0, r0, v0, g0, q0 = self._start_history_entry
+        self.history.push(t0, r0, v0, g0, np.zeros_like(r0), q0)
 
     def _receive(self, fix: Mapping[str, np.ndarray]) -> None:
         """Queue the new fixes (``runs[:, RUN.new]``) with the hybridisation."""

@@ -55,7 +55,7 @@ def test_product_fmus_describe_every_variable_and_give_every_real_a_declared_uni
     its description names in brackets; the SI units have a BaseUnit (issue 14, item 6)."""
     fmus = sorted(product_fmus.glob("*.fmu"))
     assert [f.stem for f in fmus] == ["Gnss", "GnssLog", "ImuLog", "ImuSensor", "Mount", "SensorCorrection", "Strapdown",
-                                      "Trajectory"]
+                                      "StrapdownEkf", "Trajectory"]
     for fmu in fmus:
         model = read_model_description(str(fmu))
         defined = {unit.name: unit for unit in model.unitDefinitions}

@@ -15,6 +15,7 @@ H = 0.02                        # s: INS at 50 Hz (the hybridisation does not de
 T_FIX, LATENCY = 1.0, 0.1
 T_V = 137.0
 VELOCITY_ERROR = np.array([0.6, 0.8, 0.0])      # m/s, |δv| = 1
+IDENTITY = np.array([[1.0, 0.0, 0.0, 0.0]])       # a run's attitude in the history entries
 PERFECT_GNSS = {"position_white_sigma": 0.0, "position_markov_sigma": 0.0, "velocity_white_sigma": 0.0,
                 "velocity_markov_sigma": 0.0, "latency": LATENCY, "fix_interval": T_FIX}
 HANDOVER = {f"initial_v_error_i[{k}]": float(VELOCITY_ERROR[k - 1]) for k in (1, 2, 3)}
@@ -131,7 +132,7 @@ def _straight_line(epochs, offset):
 
     history = History(len(epochs) + 1, 1)
     for t in epochs:
-        history.push(t, V * t + offset, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
+        history.push(t, V * t + offset, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)), IDENTITY)
     hybridisation = Hybridisation("position", False, 0.0, 4, 1, epochs[0], propagate, lambda r: np.zeros_like(r))
     return history, hybridisation
 
@@ -158,8 +159,8 @@ def test_a_fix_ahead_of_the_ins_waits_and_an_invalid_fix_is_ignored():
     assert not hybridisation.update(history, epochs[-1])    # the INS is at 0.5 s
     hybridisation.receive(Fix(0.3, 0.3, V * 0.3, V.copy(), np.array([False])))
     assert hybridisation.pending and len(hybridisation.pending) == 1
-    history.push(0.6, V * 0.6 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
-    history.push(0.7, V * 0.7 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
+    history.push(0.6, V * 0.6 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)), IDENTITY)
+    history.push(0.7, V * 0.7 + 1.0, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)), IDENTITY)
     assert hybridisation.update(history, 0.7)
     assert hybridisation.fixes_used[0] == 1
 
@@ -168,7 +169,7 @@ def test_a_fix_older_than_the_history_is_an_error_naming_history_duration():
     epochs = np.arange(0, 6) * 0.1
     history, hybridisation = _straight_line(epochs, np.zeros((1, 3)))
     for t in np.arange(6, 20) * 0.1:                      # the ring keeps the last 7 epochs
-        history.push(t, V * t, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)))
+        history.push(t, V * t, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)), IDENTITY)
     hybridisation.receive(Fix(0.2, 0.2, V * 0.2, V.copy(), np.array([True])))
     with pytest.raises(ValueError, match=r"older than the navigation history.*history_duration"):
         hybridisation.update(history, 1.9)
@@ -177,8 +178,9 @@ def test_a_fix_older_than_the_history_is_an_error_naming_history_duration():
 def test_history_entries_are_rows_of_one_table_the_views_share():
     history = History(3, 2)
     r, v, g, dv = (np.arange(6.0).reshape(2, 3) + offset for offset in (10, 20, 30, 40))
-    history.push(0.5, r, v, g, dv)
+    q = np.arange(8.0).reshape(2, 4) + 50
+    history.push(0.5, r, v, g, dv, q)
     row = history.table[history.head]
     assert row[0] == 0.5 and history.t[history.head] == 0.5
-    assert np.array_equal(row[1:].reshape(2, 12), np.concatenate([r, v, g, dv], axis=1))  # each run's entry
+    assert np.array_equal(row[1:].reshape(2, 16), np.concatenate([r, v, g, dv, q], axis=1))  # each run's entry
     assert np.shares_memory(history.data, history.table) and np.shares_memory(history.t, history.table)

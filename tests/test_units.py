@@ -91,4 +91,4 @@ def test_names_that_say_a_unit_declare_it(model):
         if said is not None:
             assert unit.name in said, f"{model}.{parameter}: its name says {said}, its unit is {unit.name}"
             checked += 1
-    assert checked or model in ("Trajectory", "Strapdown", "Gnss", "ImuLog", "GnssLog")
+    assert checked or model in ("Trajectory", "Strapdown", "StrapdownEkf", "Gnss", "ImuLog", "GnssLog")

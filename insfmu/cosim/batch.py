@@ -52,7 +52,8 @@ from insfmu.fmi.seeding import MAX_SEED, component_seed
 BLOCKS = {"Trajectory": "trajectory_fmu.ports:TrajectoryPorts", "Mount": "imu_fmu.ports:MountPorts",
           "ImuSensor": "imu_fmu.ports:ImuSensorPorts",
           "SensorCorrection": "nav_fmu.ports:SensorCorrectionPorts",
-          "Strapdown": "nav_fmu.ports:StrapdownPorts", "Gnss": "gnss_fmu.ports:GnssPorts",
+          "Strapdown": "nav_fmu.ports:StrapdownPorts",
+          "StrapdownEkf": "nav_fmu.ports:StrapdownEkfPorts", "Gnss": "gnss_fmu.ports:GnssPorts",
           "ImuLog": "imu_fmu.ports:ImuLogPorts", "GnssLog": "gnss_fmu.ports:GnssLogPorts"}
 _ELEMENT = re.compile(r"(.+)\[(\d+)\]")
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from insfmu.cosim import ssp
 from insfmu.cosim.scenario import Component, Scenario
-from nav_fmu.handover import release_state
+from nav_fmu.handover import NAVIGATION_MODELS, release_state
 
 
 def truth_component(scenario: Scenario) -> Component | None:
@@ -49,7 +49,7 @@ def handed_over(scenario: Scenario, keep: set[str] = frozenset()) -> Scenario:
     state = release_state(truth.parameters, float(scenario.start_time))
     overrides = {}
     for c in scenario.components:
-        if _model(c) == "Strapdown":
+        if _model(c) in NAVIGATION_MODELS:
             overrides[c.name] = {name: value for name, value in state.items() if f"{c.name}.{name}" not in keep}
     return scenario.with_parameters(overrides)
 

@@ -44,7 +44,7 @@ from insfmu.cosim.schedule import make_schedule
 from insfmu.fmi.domains import DomainError
 from insfmu.fmi.ports import Ports
 from insfmu.fmi.seeding import component_seed, takes_run_seed
-from nav_fmu.handover import release_state
+from nav_fmu.handover import NAVIGATION_MODELS, release_state
 
 #: the largest share of the machine's physical memory a run may be estimated to need
 MEMORY_FRACTION = 0.5
@@ -144,7 +144,7 @@ def handover_warnings(scenario: Scenario) -> list[str]:
     messages = []
     for c in scenario.components:
         ports = interface(c)
-        if ports is None or ports.model_name != "Strapdown":
+        if ports is None or ports.model_name not in NAVIGATION_MODELS:
             continue
         values, _ = block_values(scenario, c, ports)
         r_nav, v_nav, q_nav = (_vector(values, name, n) for name, n in HANDOVER_STATE)

@@ -1,4 +1,5 @@
-"""Writes ``SystemStructure.ssd`` of the default scenario (DESIGN §2, issue 6).
+"""Writes ``SystemStructure.ssd`` of the default scenario (DESIGN §2, issue 6) and of its
+error-state filter variant ``scenarios/aldebaran-ekf`` (issue 18).
 
 The scenario file is the data; this script only saves typing its ~100 connections and
 keeps them in step with the FMUs' interfaces. Run it after an interface change and
@@ -11,6 +12,10 @@ Quasar 3000 ISA, INS 200 Hz, GNSS 1 Hz fixes, temperature 0.5 Hz, default hybrid
 (position update + velocity update every 4 fixes after 137 s), seed fixed. The Gnss steps
 at its own rate, 0.1 s: a divisor of its fix interval and of its 0.1 s latency, so that
 each fix is released at its arrival under any master (``gnss_fmu/ports.py``).
+
+``aldebaran-ekf``: the same chain and seed, the navigation component (still named
+``Strapdown``, so that reports and campaigns find it) the StrapdownEkf FMU: the
+Strapdown hybridised by the loosely coupled error-state filter (``nav_fmu/ekf.py``).
 """
 from __future__ import annotations
 
@@ -22,6 +27,8 @@ from insfmu.cosim.scenario import Component, Connection, Connector, Scenario
 
 HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"
+#: scenario name → (its folder, the FMU of the component Strapdown)
+VARIANTS = {"aldebaran": (HERE, "Strapdown"), "aldebaran-ekf": (HERE.parent / "aldebaran-ekf", "StrapdownEkf")}
 INS_STEP = Fraction("0.005")
 GNSS_STEP = Fraction("0.1")
 #: bound values: the rate output carried to the window's end, for a launcher that spins about x
@@ -58,25 +65,29 @@ def links() -> list[tuple[str, str, str, str]]:
     return wiring
 
 
-def scenario() -> Scenario:
+def scenario(name: str = "aldebaran") -> Scenario:
+    """The scenario ``name`` of :data:`VARIANTS`."""
     from fmpy import read_model_description
     wiring = links()
+    navigation = VARIANTS[name][1]
+    scenario_name = name
     names = ("Trajectory", "Mount", "ImuSensor", "SensorCorrection", "Gnss", "Strapdown")
     components = []
     for name in names:
-        source = FMUS / f"{name}.fmu"
+        source = FMUS / f"{navigation if name == 'Strapdown' else name}.fmu"
         variables = {v.name: v for v in read_model_description(str(source)).modelVariables}
         used = dict.fromkeys([a for s, a, _, _ in wiring if s == name] + [b for _, _, e, b in wiring if e == name])
         connectors = tuple(Connector(v, variables[v].causality, variables[v].type) for v in used)
         components.append(Component(name, source, step=GNSS_STEP if name == "Gnss" else INS_STEP,
                                     parameters=PARAMETERS.get(name, {}), connectors=connectors))
-    return Scenario("aldebaran", tuple(components), tuple(Connection(*w) for w in wiring),
+    return Scenario(scenario_name, tuple(components), tuple(Connection(*w) for w in wiring),
                     stop_time=Fraction(3390), output_interval=Fraction("0.5"), seed=20140601, recorded=RECORDED)
 
 
 def main() -> None:
-    written = ssp.save(scenario(), HERE)
-    print(f"wrote {written}")
+    for name, (folder, _) in VARIANTS.items():
+        folder.mkdir(exist_ok=True)
+        print(f"wrote {ssp.save(scenario(name), folder)}")
 
 
 if __name__ == "__main__":

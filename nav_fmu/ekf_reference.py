@@ -1,0 +1,122 @@
+"""The error-state filter's equations in plain numpy: the reference of its kernels.
+
+Open this module first. :mod:`nav_fmu.ekf` implements the same equations run by run in
+scalar arithmetic (numba) for speed; ``tests/test_ekf.py`` runs both on the same inputs
+and asserts that they agree. A loosely coupled error-state Kalman filter in the inertial
+frame (Groves 2013, *Principles of GNSS, Inertial, and Multisensor Integrated Navigation
+Systems*, 2nd ed.: ch. 14, §14.2.1 the ECI-frame system model, and the closed-loop
+correction; ch. 3 the Kalman filter and the Joseph form), with the error state, all ECI
+but the sensor errors (body axes),
+
+    x = (ψ, δv, δr, b_a, b_g, s_a, s_g):
+        ψ the attitude error, Ĉ_ib = (I + [ψ×]) C_ib; δv = v̂ − v, δr = r̂ − r;
+        b_a, b_g the residual accelerometer and gyro biases, s_a, s_g their residual
+        scale factors, per axis (after the corrections the measured specific force and
+        rate are f̃ = f + b_a + s_a ⊙ f, ω̃ = ω + b_g + s_g ⊙ ω), 21 states.
+
+One function per step:
+
+1. :func:`gravity_gradient`: Γ = ∂g/∂r = μ/|r|³ (3 r̂ r̂ᵀ − I) (point mass; the J2 part,
+   1e-3 of it, is left out);
+2. :func:`system_matrix`: the F of δẋ = F δx over an INS interval, from the mean ECI
+   specific force f = Δv_sf,i / Δt, the attitude Ĉ_ib at the interval's start, and in
+   body axes f_b = Ĉ_bi f and the mean rate ω_b:
+
+       ψ̇  = Ĉ_ib (b_g + ω_b ⊙ s_g),
+       δv̇ = −[f×] ψ + Γ δr + Ĉ_ib (b_a + f_b ⊙ s_a),
+       δṙ = δv,    ḃ_a = w_ba,  ḃ_g = w_bg,  ṡ_a = ṡ_g = 0;
+
+3. :func:`transition_matrix` Φ = I + F Δt (first order: Δt = 5 ms, |F Δt| < 1e-3) and
+   :func:`process_noise` Q = diag(S_g, S_a, 0, S_ba, S_bg, 0, 0) Δt from the white-noise PSDs
+   (isotropic, so that Ĉ_ib S Ĉ_ibᵀ = S);
+4. :func:`propagate`: P ← Φ P Φᵀ + Q;
+5. :func:`update`: a GNSS position and velocity fix, z = (r̂ − r_fix, v̂ − v_fix),
+   H = [[0 0 I 0 0 0 0], [0 I 0 0 0 0 0]], S = H P Hᵀ + R, K = P Hᵀ S⁻¹, δx̂ = K z, and the
+   Joseph form P ← (I − K H) P (I − K H)ᵀ + K R Kᵀ; the normalised innovation
+   squared zᵀ S⁻¹ z;
+6. :func:`corrected_attitude`: the closed-loop reset Ĉ_ib ← (I − [ψ̂×]) Ĉ_ib, as
+   q_bi ← q_bi ⊗ q(ψ̂) (the "to b from i" rule of :mod:`insfmu.physics.attitude`); the
+   position and velocity take −δr̂, −δv̂, the bias and scale-factor estimates applied to the
+   increments accumulate δb̂, δŝ.
+
+Public: the step functions, :data:`MEASURED`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from insfmu.physics.attitude import quat_from_rotvec, quat_multiply, quat_normalise
+from insfmu.physics.earth import MU_EARTH
+
+N_STATES = 21
+#: the states the fix measures, in the order of z: δr (6:9), then δv (3:6)
+MEASURED = np.array([6, 7, 8, 3, 4, 5])
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    """[a×] of (N, 3) vectors: (N, 3, 3)."""
+    z = np.zeros(len(a))
+    return np.stack([np.stack([z, -a[:, 2], a[:, 1]], -1), np.stack([a[:, 2], z, -a[:, 0]], -1),
+                     np.stack([-a[:, 1], a[:, 0], z], -1)], 1)
+
+
+def gravity_gradient(r_i: np.ndarray) -> np.ndarray:
+    """Γ = μ/|r|³ (3 r̂ r̂ᵀ − I), (N, 3, 3) (the gradient of the point-mass field −μ r/|r|³)."""
+    norm = np.linalg.norm(r_i, axis=-1)
+    unit = r_i / norm[:, None]
+    return MU_EARTH / norm[:, None, None] ** 3 * (3.0 * unit[:, :, None] * unit[:, None, :] - np.eye(3))
+
+
+def system_matrix(f_i: np.ndarray, c_ib: np.ndarray, gamma: np.ndarray, f_b: np.ndarray,
+                  omega_b: np.ndarray) -> np.ndarray:
+    """F (N, 21, 21) of the ECI error state (module docstring, step 2; Groves 2013 §14.2.1,
+    with the scale factors of its §14.2.4 as states)."""
+    n = len(f_i)
+    F = np.zeros((n, N_STATES, N_STATES))
+    F[:, 0:3, 12:15] = c_ib
+    F[:, 0:3, 18:21] = c_ib * omega_b[:, None, :]
+    F[:, 3:6, 0:3] = -skew(f_i)
+    F[:, 3:6, 6:9] = gamma
+    F[:, 3:6, 9:12] = c_ib
+    F[:, 3:6, 15:18] = c_ib * f_b[:, None, :]
+    F[:, 6:9, 3:6] = np.eye(3)
+    return F
+
+
+def transition_matrix(F: np.ndarray, dt: float) -> np.ndarray:
+    """Φ = I + F Δt (Groves 2013 ch. 3, to first order in Δt)."""
+    return np.eye(N_STATES) + F * dt
+
+
+def process_noise(psd: np.ndarray, dt: float) -> np.ndarray:
+    """Q = diag(S_g I, S_a I, 0, S_ba I, S_bg I, 0, 0) Δt from ``psd`` = (S_g, S_a, S_ba, S_bg)
+    (Groves 2013 ch. 14, from the white-noise PSDs: S_g = N_g², the angle random walk
+    squared; S_a the velocity random walk squared; S_ba, S_bg the bias random walks squared)."""
+    s_g, s_a, s_ba, s_bg = psd
+    return np.diag(np.repeat([s_g, s_a, 0.0, s_ba, s_bg, 0.0, 0.0], 3)) * dt
+
+
+def propagate(P: np.ndarray, phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """P ← Φ P Φᵀ + Q, (N, 21, 21)."""
+    return phi @ P @ np.swapaxes(phi, 1, 2) + Q
+
+
+def update(P: np.ndarray, z: np.ndarray, variances: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """δx̂ (N, 21), the Joseph-form P (N, 21, 21) and the NIS (N,) of the fix innovations
+    ``z`` (N, 6) = (r̂ − r_fix, v̂ − v_fix) with R = diag(``variances``) (module docstring,
+    step 5)."""
+    H = np.zeros((6, N_STATES))
+    H[np.arange(6), MEASURED] = 1.0
+    R = np.diag(variances)
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    dx = np.einsum("nij,nj->ni", K, z)
+    I_KH = np.eye(N_STATES) - K @ H
+    P_new = I_KH @ P @ np.swapaxes(I_KH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
+    nis = np.einsum("ni,ni->n", z, np.linalg.solve(S, z[..., None])[..., 0])
+    return dx, P_new, nis
+
+
+def corrected_attitude(q_bi: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """q_bi ⊗ q(ψ̂), normalised: Ĉ_ib ← (I − [ψ̂×]) Ĉ_ib exactly for the rotation ψ̂."""
+    return quat_normalise(quat_multiply(q_bi, quat_from_rotvec(psi)))

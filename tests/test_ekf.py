@@ -1,0 +1,255 @@
+"""The error-state filter (issue 18): its kernels against the numpy reference, its noise from
+the ISA's parameters, the stationary-site covariance against the closed-form tilt/bias
+coupling, and the StrapdownEkf FMU: the batch engine bit for bit, the scenario
+``aldebaran-ekf``, bad input."""
+import dataclasses
+import math
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imu_fmu.presets import read_preset
+from insfmu.cli import main
+from insfmu.cosim import ssp
+from insfmu.cosim.batch import LaneRecorder, run_lanes, run_seeds
+from insfmu.cosim.master import run
+from insfmu.physics.attitude import (quat_conjugate, quat_from_rotvec, quat_multiply, quat_normalise,
+                                     quat_to_dcm, quat_to_rotvec, rotate)
+from nav_fmu import ekf, ekf_reference as reference
+from nav_fmu.handover import release_state
+from nav_fmu.hybridisation import ENTRY_COLUMNS, History
+from nav_fmu.strapdown_ekf import StrapdownEkfBlock
+from trajectory_fmu.trajectory import TrajectoryBlock
+
+EKF_SCENARIO = Path(__file__).resolve().parent.parent / "scenarios" / "aldebaran-ekf"
+ROUNDING = 1e-9          # relative: the kernels' sums in another order than numpy's
+H = 0.005                # s: the INS interval
+G_SITE = 9.80            # m/s²: gravity at the test site, near enough for the closed forms (|g| = 9.80–9.81)
+
+
+def spd(rng, n_runs):
+    """Random symmetric positive definite covariances with the scales of the filter's states."""
+    scales = np.repeat([1e-3, 0.1, 3.0, 1e-3, 1e-7, 1e-4, 1e-5], 3)
+    a = rng.normal(size=(n_runs, ekf.N_STATES, ekf.N_STATES))
+    return (a @ np.swapaxes(a, 1, 2) / ekf.N_STATES + np.eye(ekf.N_STATES)) * np.outer(scales, scales)
+
+
+def random_history(rng, n_runs, entries):
+    """A history of ``entries`` INS epochs: a position near the Earth, specific-force increments of up to
+    50 m/s² and attitudes turning by up to 3 rad/s."""
+    history = History(entries, n_runs)
+    q = quat_normalise(rng.normal(size=(n_runs, 4)))
+    for k in range(entries):
+        history.push(k * H, rng.normal(size=(n_runs, 3)) * 3e6 + [6.7e6, 0, 0], rng.normal(size=(n_runs, 3)) * 7e3,
+                     np.zeros((n_runs, 3)), rng.normal(size=(n_runs, 3)) * 50 * H, q)
+        q = quat_normalise(quat_multiply(quat_from_rotvec(-rng.normal(size=(n_runs, 3)) * 3 * H), q))
+    return history
+
+
+def reference_propagation(P, history, psd):
+    """P over every interval of ``history`` by the reference functions, run by run."""
+    slots = history.slots()
+    for before, after in zip(slots[:-1], slots[1:]):
+        dt = history.t[after] - history.t[before]
+        c_ib = np.swapaxes(quat_to_dcm(history.q[before]), 1, 2)
+        f_i = history.dv[after] / dt
+        f_b = np.einsum("nji,nj->ni", c_ib, f_i)
+        omega_b = -quat_to_rotvec(quat_multiply(history.q[after], quat_conjugate(history.q[before]))) / dt
+        F = reference.system_matrix(f_i, c_ib, reference.gravity_gradient(history.r[before]), f_b, omega_b)
+        P = reference.propagate(P, reference.transition_matrix(F, dt), reference.process_noise(psd, dt))
+    return P
+
+
+def test_propagation_kernel_is_the_reference():
+    rng = np.random.default_rng(1)
+    history = random_history(rng, 3, 40)
+    P = spd(rng, 3)
+    psd = np.array([1e-12, 1e-8, 1e-12, 1e-16])
+    expected = reference_propagation(P.copy(), history, psd)
+    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd)
+    assert np.array_equal(P, np.swapaxes(P, 1, 2))      # symmetric by construction
+    scale = np.sqrt(np.einsum("nii,njj->nij", expected, expected))
+    assert np.max(np.abs(P - expected) / scale) < ROUNDING
+
+
+def test_update_kernel_is_the_reference_joseph_form():
+    rng = np.random.default_rng(2)
+    P = spd(rng, 4)
+    z = rng.normal(size=(4, 6)) * [3, 3, 3, 0.1, 0.1, 0.1]
+    variances = np.array([4.0, 4.0, 4.0, 3e-3, 3e-3, 3e-3])
+    valid = np.array([True, True, False, True])
+    dx_ref, P_ref, nis_ref = reference.update(P, z, variances)
+    dx, nis, failed = np.zeros((4, ekf.N_STATES)), np.zeros(4), np.zeros(1, dtype=np.int64)
+    P_kernel = P.copy()
+    assert ekf.update_kernel(P_kernel, z, variances, valid, dx, nis, failed) == ekf.SPD
+    scale = np.sqrt(np.einsum("nii,njj->nij", P_ref, P_ref))
+    assert np.max(np.abs(P_kernel - P_ref)[valid] / scale[valid]) < ROUNDING
+    assert np.array_equal(P_kernel[~valid], P[~valid]) and not dx[~valid].any()     # a run without a fix
+    assert np.max(np.abs(dx - dx_ref)[valid] / np.sqrt(np.diagonal(P, axis1=1, axis2=2))[valid]) < ROUNDING
+    assert np.allclose(nis[valid], nis_ref[valid], rtol=ROUNDING)
+
+
+def test_a_covariance_that_is_not_positive_definite_is_refused():
+    rng = np.random.default_rng(3)
+    P = spd(rng, 2)
+    P[1, 6, 6] = -1.0                                    # run 1: a negative position variance
+    dx, nis, failed = np.zeros((2, ekf.N_STATES)), np.zeros(2), np.zeros(1, dtype=np.int64)
+    status = ekf.update_kernel(P, np.zeros((2, 6)), np.full(6, 1e6), np.ones(2, bool), dx, nis, failed)
+    assert status in (ekf.S_NOT_SPD, ekf.P_NOT_SPD) and failed[0] == 1
+    assert not ekf.positive_definite(P, failed)
+
+
+def test_correction_kernel_is_the_reference_reset():
+    rng = np.random.default_rng(4)
+    history = random_history(rng, 2, 6)
+    before = history.table.copy()
+    dx = rng.normal(size=(2, ekf.N_STATES)) * 1e-3
+    valid = np.array([True, False])
+    slots = np.ascontiguousarray(history.slots()[2:])
+    ekf.correct_kernel(history.table, slots, dx, valid)
+    old = History(6, 2)
+    old.table[...] = before
+    assert np.array_equal(history.table[:, 1 + ENTRY_COLUMNS.size:], before[:, 1 + ENTRY_COLUMNS.size:])  # run 1
+    first = slots[0]
+    assert np.allclose(history.r[first, 0], old.r[first, 0] - dx[0, 6:9], rtol=1e-15)
+    assert np.allclose(history.v[first, 0], old.v[first, 0] - dx[0, 3:6], rtol=1e-15)
+    for slot in slots:
+        assert np.allclose(history.q[slot, 0], reference.corrected_attitude(old.q[slot, :1], dx[:1, :3])[0],
+                           rtol=0, atol=1e-15)
+    for slot in slots[1:]:    # Δv_sf,i = C_ib Δv_b with the corrected attitude: (I − [ψ×]) Δv_sf,i
+        c_ib = quat_to_dcm(history.q[slot - 1, :1])[0].T
+        c_ib_old = quat_to_dcm(old.q[slot - 1, :1])[0].T
+        assert np.allclose(history.dv[slot, 0], c_ib @ c_ib_old.T @ old.dv[slot, 0], rtol=0, atol=1e-13)
+        assert np.allclose(history.dv[slot, 0], rotate(quat_from_rotvec(-dx[:1, :3]), old.dv[slot, :1])[0],
+                           rtol=0, atol=1e-13)
+
+
+def test_the_noise_defaults_are_the_quasar_3000s_converted():
+    """SETTINGS' defaults are isa_noise of the preset the default scenario binds (imu_fmu/presets)."""
+    converted = ekf.isa_noise(read_preset("quasar3000"))
+    assert converted == pytest.approx({name: ekf.DEFAULTS[name] for name in converted}, rel=1e-12)
+    # the dynamic model's ±2.616 °/h uniform at 200 Hz: variance m²/3 per sample, N² = m² Δt / 3
+    m = 2.616 * math.pi / 180 / 3600
+    draws = np.random.default_rng(5).uniform(-m, m, 2_000_000)
+    angle_variance_per_second = np.var(draws.reshape(-1, 200).sum(axis=1) * H)
+    assert angle_variance_per_second == pytest.approx(ekf.DEFAULTS["ekf_gyro_arw"] ** 2, rel=0.01)
+
+
+# -- the stationary site (DESIGN §4 "stationary on the Earth's surface"), error-free GNSS fixes at 1 Hz
+SITE = {"motion": "stationary", "site_latitude": 0.76}
+ACCEL_BIAS = np.array([[3e-4, -2e-4, 5e-4]])     # m/s², body: x north, y east, z down
+GYRO_BIAS = np.array([[2e-8, -1e-8, 1e-8]])      # rad/s
+SIGMAS = {"ekf_initial_attitude_sigma": 0.01, "ekf_accel_bias_sigma": 1e-3, "ekf_accel_scale_factor_sigma": 1e-6,
+          "ekf_position_sigma": 0.1, "ekf_velocity_sigma": 0.01}
+STATIONARY = 300.0      # s
+
+
+@pytest.fixture(scope="module")
+def stationary():
+    """The filter over 300 s at a stationary site from biased increments: (epochs, its covariances
+    every 10 s, the block, the truth's r_i at the end). The navigation's gravity is the truth's
+    (J2..J4), so that a gravity difference does not pose as a vertical accelerometer bias."""
+    truth = TrajectoryBlock(SITE, 1)
+    out = truth.outputs_at_start()
+    theta, nu = out["theta_b"].copy(), out["nu_b"].copy()
+    nav = StrapdownEkfBlock({**release_state(SITE), **SIGMAS, "gravity_order": 4}, 1)
+    epochs, covariances = [], []
+    for k in range(int(round(STATIONARY / H))):
+        out = truth.step(k * H, H)
+        t = (k + 1) * H
+        fix = {"fix_r_i": out["r_i"], "fix_v_i": out["v_i"], "fix_t": np.array([float(round(t))]),
+               "fix_arrival_t": np.array([0.0]), "fix_count": np.array([int(t)]), "fix_valid": np.array([True])}
+        nav.step(out["theta_b"] - theta + GYRO_BIAS * H, out["nu_b"] - nu + ACCEL_BIAS * H, t, fix)
+        theta, nu = out["theta_b"].copy(), out["nu_b"].copy()
+        if (k + 1) % 2000 == 0:
+            epochs.append(t)
+            covariances.append(nav.hybridisation.P[0].copy())
+    return np.array(epochs), np.array(covariances), nav, out["r_i"][0]
+
+
+def test_stationary_covariance_stays_symmetric_positive_definite(stationary):
+    _, covariances, _, _ = stationary
+    assert all(np.array_equal(P, P.T) for P in covariances)
+    assert min(np.linalg.eigvalsh(P).min() for P in covariances) > 0
+
+
+def test_stationary_level_attitude_converges_to_the_closed_form_tilt_bias_coupling(stationary):
+    """A level tilt ψ_h and the horizontal accelerometer bias b_h make one measured error, g ψ_h + b_h
+    (the gravity tilted into the horizontal): with the fixes perfect the filter learns that sum,
+    whose posterior is Var ψ_h = σ_ψ² σ_b² / (g² σ_ψ² + σ_b²) (σ_ψ, σ_b the initial sigmas: the
+    conditional variance of ψ_h given g ψ_h + b_h; for σ_ψ ≫ σ_b/g the levelling limit σ_b/g of Titterton &
+    Weston 2004 ch. 10), 1.02e-4 rad here: within 5 % of it from 150 s on, 1 % at 300 s (the fixes at
+    0.1 m, 0.01 m/s); the horizontal biases keep their prior."""
+    epochs, covariances, nav, r_i = stationary
+    up = r_i / np.linalg.norm(r_i)
+    east = np.cross([0.0, 0.0, 1.0], up)
+    east /= np.linalg.norm(east)
+    north = np.cross(up, east)
+    s_psi, s_b = SIGMAS["ekf_initial_attitude_sigma"], SIGMAS["ekf_accel_bias_sigma"]
+    closed_form = s_psi * s_b / math.sqrt(G_SITE ** 2 * s_psi ** 2 + s_b ** 2)
+    after = epochs >= 150.0
+    for axis in (north, east):
+        sigma = np.sqrt(np.einsum("i,nij,j->n", axis, covariances[:, :3, :3], axis))
+        assert np.all(np.abs(sigma[after] / closed_form - 1) < 0.05), (axis, sigma[after], closed_form)
+        assert abs(sigma[-1] / closed_form - 1) < 0.01
+    sigma_bias_h = np.sqrt(np.diagonal(covariances[-1])[9:11])
+    assert np.all(sigma_bias_h > 0.99 * s_b * G_SITE * s_psi / math.sqrt(G_SITE ** 2 * s_psi ** 2 + s_b ** 2))
+
+
+def test_stationary_vertical_accelerometer_bias_converges_and_heading_does_not(stationary):
+    """The bias along the vertical is seen directly (σ below 2 µg = 2e-5 m/s² from 120 s on, from 1 mg;
+    with a scale factor σ of 1 ppm: bias and scale factor along g are one error at a stationary site,
+    whose closed form σ_b g σ_s / √(σ_b² + g² σ_s²) = 1e-5 m/s² is the floor) and its estimate holds the
+    bias; the heading (the attitude about the vertical) changes no measurement but through
+    the Earth's rotation of the vertical in inertial space, 4.4e-3 rad a minute at this latitude
+    (gyrocompassing): over the first minute, while the level σ falls 60-fold, the heading σ stays
+    above 80 % of its initial 0.01 rad, and at 300 s it is still ten times the level σ."""
+    epochs, covariances, nav, r_i = stationary
+    up = r_i / np.linalg.norm(r_i)
+    sigma_bz = np.sqrt(covariances[:, 11, 11])
+    assert np.all(sigma_bz[epochs >= 120.0] < 2e-5)
+    floor = SIGMAS["ekf_accel_bias_sigma"] * G_SITE * SIGMAS["ekf_accel_scale_factor_sigma"] / math.hypot(
+        SIGMAS["ekf_accel_bias_sigma"], G_SITE * SIGMAS["ekf_accel_scale_factor_sigma"])
+    assert sigma_bz[-1] > floor
+    assert abs(nav.hybridisation.accel_bias_b[0, 2] - ACCEL_BIAS[0, 2]) < 3 * sigma_bz[-1] + 1e-6
+    heading = np.sqrt(np.einsum("i,nij,j->n", up, covariances[:, :3, :3], up))
+    assert np.all(heading[epochs <= 60.0] > 0.8 * SIGMAS["ekf_initial_attitude_sigma"]), heading
+    east = np.cross([0.0, 0.0, 1.0], up)
+    east /= np.linalg.norm(east)
+    assert heading[-1] > 10 * math.sqrt(east @ covariances[-1, :3, :3] @ east)
+
+
+# -- the FMU and the scenario
+@pytest.fixture(scope="module")
+def ekf_window(product_fmus):
+    sc = ssp.load(EKF_SCENARIO)
+    return dataclasses.replace(sc, stop_time=Fraction(40), components=tuple(
+        dataclasses.replace(c, source=Path(product_fmus) / c.source.name) for c in sc.components))
+
+
+def test_the_batch_engine_runs_the_filter_as_the_fmu_does_bit_for_bit(ekf_window):
+    sc = ekf_window
+    result = run(dataclasses.replace(sc, seed=sc.seed + 1))
+    recorder = LaneRecorder(sc, [1])
+    timings = run_lanes(sc, run_seeds(sc.seed, 3), [recorder])
+    lane = recorder.result(1, timings)
+    assert lane.columns == result.columns and "Strapdown.sigma_attitude_i[1]" in result.columns
+    differ = [c for j, c in enumerate(result.columns) if not np.array_equal(lane.values[:, j], result.values[:, j])]
+    assert differ == []
+    j = result.columns.index("Strapdown.sigma_r_i[1]")
+    assert result.values[-1, j] < result.values[result.time.searchsorted(34.0), j]   # the fixes from 35 s on
+
+
+def test_the_ekf_scenario_runs(tmp_path, product_fmus):
+    assert main(["run", str(EKF_SCENARIO), "--stop-time", "40", "--fmus", str(product_fmus),
+                 "--out", str(tmp_path / "out")]) == 0
+    assert (tmp_path / "out" / "result.csv").is_file()
+
+
+def test_a_bad_filter_parameter_is_named():
+    with pytest.raises(ValueError, match="ekf_position_sigma=-1.0"):
+        StrapdownEkfBlock({"ekf_position_sigma": -1.0})
+    with pytest.raises(ValueError, match="hybridisation set the uncoupled designs"):
+        StrapdownEkfBlock({"hybridisation": "position"})
