@@ -99,6 +99,7 @@ CASES = {
                   IN_HAND - 56, 2 * IN_HAND),
     "SensorCorrection": ({}, _correction_inputs, H, 50, 100),
     "Strapdown": ({"t_velocity_update": 0.0, "velocity_update_fixes": 2}, _strapdown_inputs, H, 150, 300),
+    "StrapdownEkf": ({"history_duration": 1.0}, _strapdown_inputs, H, 150, 300),
     "Gnss": ({"outages": "", "seed": 7}, _gnss_inputs, H, 150, 400),
 }
 
