@@ -1,7 +1,7 @@
 """A loosely coupled error-state Kalman filter of the Strapdown, in ECI, for N runs (issue 18).
 
 The equations read as numpy in :mod:`nav_fmu.ekf_reference` (open it first): the error
-state x = (ψ, δv, δr, b_a, b_g, s_a, s_g) of 21 states, its propagation P ← Φ P Φᵀ + Q over each INS
+state x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v) of 27 states, its propagation P ← Φ P Φᵀ + Q over each INS
 interval, the GNSS position and velocity update in the Joseph form, the closed-loop
 correction. Here they run run by run in the kernels :func:`propagate_kernel`,
 :func:`update_kernel` and :func:`correct_kernel`, and :class:`ErrorStateFilter` applies
@@ -19,7 +19,8 @@ the same interface for the Strapdown block):
   to t_u. Without fixes (the GNSS gap) P is carried forward at least every half
   ``history_duration``;
 * **the closed loop**: position, velocity and attitude are reset at t_k; the bias and
-  scale-factor estimates b̂_a, b̂_g, ŝ_a, ŝ_g accumulate the estimated residuals and the
+  scale-factor estimates b̂_a, b̂_g, ŝ_a, ŝ_g accumulate the estimated residuals (as do the
+  GNSS errors' b̂_r, b̂_v, which stay in the filter) and the
   Strapdown removes them from the corrected increments it receives
   (:class:`nav_fmu.strapdown_ekf.StrapdownEkfBlock`; what arrived over the latency was
   corrected with the previous estimates: an error of the estimate's change times the
@@ -38,10 +39,15 @@ the measured temperature), σ_bg² = (U_bg² + (k_T ΔT_max)²)/3. A rate error 
 m²/3 per sample: the angle random walk of the same angle variance is N² = m² Δt/3, added
 to the IEEE 952 ARW N_952² (likewise the accelerometer's, into the VRW); the IEEE rate
 random walks K are the bias random walks. The GNSS errors (gnss_fmu: white + first-order
-Gauss-Markov per axis) are taken as white of the summed variance (an approximation: the
-Markov part is correlated over 600 s / 60 s), and the velocity measurement adds the
-velocity quantisation LSB²/12 (the quantiser's carry keeps the velocity error within one
-LSB, not a random walk).
+Gauss-Markov per axis) are the Gnss's model: the white part in R, the Gauss-Markov parts b_r, b_v
+(σ 2 m, τ 600 s; 0.02 m/s, 60 s) as states (state augmentation for time-correlated measurement
+noise, Gelb 1974, *Applied Optimal Estimation*, ch. 4; the discrete model of gnss_fmu, Gelb
+§3.8), whose estimates b̂_r, b̂_v are kept by the filter (the fix taken as r_fix − b̂_r, v_fix − b̂_v;
+they decay as exp(−Δt/τ) between fixes) rather than fed back to the INS. Treating them as white
+instead (R of the summed variance) leaves the filter confident of a position the fixes' 2 m
+Markov error, correlated over 600 s, keeps off by that much: over 40–100 s of the mission its
+position errors were 3–5 σ (4 runs). The velocity measurement adds the velocity quantisation
+LSB²/12 (the quantiser's carry keeps the velocity error within one LSB, not a random walk).
 
 Public: :data:`SETTINGS`, :data:`OUTPUTS`, :data:`STATES`, :func:`isa_noise`,
 :func:`initial_covariance`, :class:`ErrorStateFilter`, the kernels.
@@ -66,10 +72,13 @@ from nav_fmu.strapdown import rotation_quaternion
 #: the error state: attitude ψ (ECI), velocity δv, position δr (ECI), accelerometer and gyro biases and scale
 #: factors (body axes)
 STATES = layout("ErrorState", ("psi", 3), ("v", 3), ("r", 3), ("accel_bias", 3), ("gyro_bias", 3),
-                ("accel_scale", 3), ("gyro_scale", 3))
+                ("accel_scale", 3), ("gyro_scale", 3), ("gnss_r", 3), ("gnss_v", 3))
 N_STATES = STATES.size
-#: the states the fix measures, in the order of z = (r̂ − r_fix, v̂ − v_fix)
+#: the states the fix measures, in the order of z = (r̂ − r_fix + b̂_r, v̂ − v_fix + b̂_v): z_a = δx[MEASURED[a]] +
+#: δx[MEASURED_GNSS[a]] + noise (H: two ones a row)
 MEASURED = np.array([STATES.r, STATES.r + 1, STATES.r + 2, STATES.v, STATES.v + 1, STATES.v + 2])
+MEASURED_GNSS = np.array([STATES.gnss_r, STATES.gnss_r + 1, STATES.gnss_r + 2,
+                          STATES.gnss_v, STATES.gnss_v + 1, STATES.gnss_v + 2])
 #: the nonzero 3×3 blocks of F (row, column of their first element): ψ←b_g, δv←ψ, δv←δr, δv←b_a, δr←δv,
 #: δv←s_a, ψ←s_g
 F_BLOCKS = np.array([[STATES.psi, STATES.gyro_bias], [STATES.v, STATES.psi], [STATES.v, STATES.r],
@@ -114,11 +123,20 @@ SETTINGS: tuple = (
      "leaves out, summed in variance", real(0.0, None, "a noise density, zero or positive")),
     ("ekf_gyro_bias_rw", 0.0, fmi.RAD_S_RT_S, "EKF: gyro bias random walk [rad/s/sqrt(s)] (IEEE 952 RRW)",
      real(0.0, None, "a noise density, zero or positive")),
-    ("ekf_position_sigma", math.sqrt(1.0 ** 2 + 2.0 ** 2), fmi.M,
-     "EKF: GNSS position fix sigma per axis [m]: the Gnss white and Markov sigmas summed in variance", positive()),
-    ("ekf_velocity_sigma", math.sqrt(0.05 ** 2 + 0.02 ** 2 + SPEED_LSB ** 2 / 12.0), fmi.M_S,
-     "EKF: GNSS velocity fix sigma per axis [m/s]: the Gnss white and Markov sigmas and the velocity quantisation "
+    ("ekf_position_sigma", 1.0, fmi.M, "EKF: GNSS position fix white-noise sigma per axis [m] (the Gnss's)",
+     positive()),
+    ("ekf_velocity_sigma", math.sqrt(0.05 ** 2 + SPEED_LSB ** 2 / 12.0), fmi.M_S,
+     "EKF: GNSS velocity fix white-noise sigma per axis [m/s]: the Gnss's white sigma and the velocity quantisation "
      "LSB/sqrt(12), summed in variance", positive()),
+    ("ekf_gnss_position_markov_sigma", 2.0, fmi.M,
+     "EKF: GNSS position error, first-order Gauss-Markov state: stationary sigma per axis [m] (the Gnss's)", positive()),
+    ("ekf_gnss_position_markov_tau", 600.0, fmi.S,
+     "EKF: GNSS position error, first-order Gauss-Markov state: correlation time [s] (the Gnss's)", positive()),
+    ("ekf_gnss_velocity_markov_sigma", 0.02, fmi.M_S,
+     "EKF: GNSS velocity error, first-order Gauss-Markov state: stationary sigma per axis [m/s] (the Gnss's)",
+     positive()),
+    ("ekf_gnss_velocity_markov_tau", 60.0, fmi.S,
+     "EKF: GNSS velocity error, first-order Gauss-Markov state: correlation time [s] (the Gnss's)", positive()),
 )
 DEFAULTS = {name: default for name, default, *_ in SETTINGS}
 #: output → (size, description, unit)
@@ -130,12 +148,16 @@ OUTPUTS = {
     "sigma_gyro_bias_b": (3, "EKF: gyro bias sigma, body axes [rad/s]", fmi.RAD_S),
     "sigma_accel_scale_factor_b": (3, "EKF: accelerometer scale factor sigma, body axes [1]", fmi.ONE),
     "sigma_gyro_scale_factor_b": (3, "EKF: gyro scale factor sigma, body axes [1]", fmi.ONE),
+    "sigma_gnss_r_i": (3, "EKF: GNSS position error (Gauss-Markov state) sigma, ECI [m]", fmi.M),
+    "sigma_gnss_v_i": (3, "EKF: GNSS velocity error (Gauss-Markov state) sigma, ECI [m/s]", fmi.M_S),
     "accel_bias_b": (3, "EKF: accelerometer bias estimate subtracted from dv_b / dt, body axes [m/s2]", fmi.M_S2),
     "gyro_bias_b": (3, "EKF: gyro bias estimate subtracted from dtheta_b / dt, body axes [rad/s]", fmi.RAD_S),
     "accel_scale_factor_b": (3, "EKF: accelerometer scale factor estimate, dv_b corrected by dv_b * (1 - s), body "
                                 "axes [1]", fmi.ONE),
     "gyro_scale_factor_b": (3, "EKF: gyro scale factor estimate, dtheta_b corrected by dtheta_b * (1 - s), body "
                                "axes [1]", fmi.ONE),
+    "gnss_r_error_i": (3, "EKF: GNSS position error estimate b_r, the fix taken as r_fix - b_r, ECI [m]", fmi.M),
+    "gnss_v_error_i": (3, "EKF: GNSS velocity error estimate b_v, the fix taken as v_fix - b_v, ECI [m/s]", fmi.M_S),
     "nis": (None, "EKF: normalised innovation squared of the last fix (chi-square, 6 degrees of freedom) [1]",
             fmi.ONE),
     "covariance_t": (None, "EKF: epoch of the covariance behind the sigma outputs [s]", fmi.S),
@@ -168,10 +190,12 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
 
 
 def initial_covariance(settings: Mapping[str, float], n_runs: int) -> np.ndarray:
-    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg²), (N, 21, 21)."""
+    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg², σ_br², σ_bv²), (N, 27, 27): the GNSS
+    errors' stationary variances (the Gnss draws b_0 so)."""
     sigmas = [settings[f"ekf_{name}"] for name in ("initial_attitude_sigma", "initial_velocity_sigma",
                                                    "initial_position_sigma", "accel_bias_sigma", "gyro_bias_sigma",
-                                                   "accel_scale_factor_sigma", "gyro_scale_factor_sigma")]
+                                                   "accel_scale_factor_sigma", "gyro_scale_factor_sigma",
+                                                   "gnss_position_markov_sigma", "gnss_velocity_markov_sigma")]
     return np.broadcast_to(np.diag(np.repeat(np.square(sigmas), 3)), (n_runs, N_STATES, N_STATES)).copy()
 
 
@@ -191,12 +215,15 @@ def _dcm_ib(q0, q1, q2, q3, c):
 
 
 @kernel
-def propagate_kernel(P, table, slots, psd):
+def propagate_kernel(P, table, slots, psd, markov):
     """P ← Φ P Φᵀ + Q over the history intervals of the ordered ``slots`` (rows of a
     :attr:`History.table`: from the entry at P's epoch to the target), in place, every run
-    (reference.system_matrix … reference.propagate). With A = F Δt, M = A P:
-    Φ P Φᵀ = P + M + Mᵀ + M Aᵀ, each 3×3 block of A (:data:`F_BLOCKS`) applied on its own."""
+    (reference.system_matrix … reference.propagate); ``psd`` = (S_g, S_a, S_ba, S_bg), ``markov``
+    = (τ_r, σ_r, τ_v, σ_v) of the GNSS error states. With A = F Δt for the INS states, M = A P, and
+    D = diag(1, …, φ_r, φ_v) the GNSS states' exp(−Δt/τ): Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3
+    block of A (:data:`F_BLOCKS`) applied on its own."""
     n_runs = P.shape[0]
+    phi = np.ones(N_STATES)
     A = np.zeros((len(F_BLOCKS), 3, 3))
     M = np.zeros((DYNAMIC, N_STATES))
     c = np.zeros((3, 3))
@@ -207,6 +234,9 @@ def propagate_kernel(P, table, slots, psd):
         for j in range(1, slots.shape[0]):
             before, after = table[slots[j - 1]], table[slots[j]]
             dt = after[ROW.time] - before[ROW.time]
+            phi_r, phi_v = math.exp(-dt / markov[0]), math.exp(-dt / markov[2])
+            for a in range(3):
+                phi[STATES.gnss_r + a], phi[STATES.gnss_v + a] = phi_r, phi_v
             # F at the interval's start: Ĉ_ib there, the interval's mean specific force, Γ(r)
             q = e + ENTRY_COLUMNS.q
             _dcm_ib(before[q], before[q + 1], before[q + 2], before[q + 3], c)
@@ -266,11 +296,13 @@ def propagate_kernel(P, table, slots, psd):
                             if row <= m < row + 3:
                                 for b in range(3):
                                     total += M[i, col + b] * A[k, m - row, b]
-                    p[i, m] = total
+                    p[i, m] = total * (phi[i] * phi[m])
             for i in range(N_STATES):
                 for m in range(i):
                     p[m, i] = p[i, m]
             for a in range(3):
+                p[STATES.gnss_r + a, STATES.gnss_r + a] += markov[1] * markov[1] * (1.0 - phi_r * phi_r)
+                p[STATES.gnss_v + a, STATES.gnss_v + a] += markov[3] * markov[3] * (1.0 - phi_v * phi_v)
                 p[STATES.psi + a, STATES.psi + a] += s_g * dt
                 p[STATES.v + a, STATES.v + a] += s_a * dt
                 p[STATES.accel_bias + a, STATES.accel_bias + a] += s_ba * dt
@@ -312,11 +344,11 @@ def _solve(L, b, x, size):
 @kernel
 def update_kernel(P, z, variances, valid, dx, nis, failed):
     """The fix update of every run whose ``valid`` is set (reference.update): δx̂ into ``dx``
-    (N, 15), the Joseph-form P in place, the NIS into ``nis``; what it found (:data:`SPD`,
+    (N, 27), the Joseph-form P in place, the NIS into ``nis``; what it found (:data:`SPD`,
     else :data:`S_NOT_SPD` or :data:`P_NOT_SPD`, the first such run in ``failed[0]``). A
     run not valid keeps its P, δx̂ = 0."""
     n_runs = P.shape[0]
-    h = MEASURED
+    h, g = MEASURED, MEASURED_GNSS
     S = np.zeros((6, 6))
     L = np.zeros((N_STATES, N_STATES))
     K = np.zeros((N_STATES, 6))
@@ -331,13 +363,14 @@ def update_kernel(P, z, variances, valid, dx, nis, failed):
         p = P[n]
         for a in range(6):
             for b in range(6):
-                S[a, b] = p[h[a], h[b]] + (variances[a] if a == b else 0.0)
+                S[a, b] = ((p[h[a], h[b]] + p[h[a], g[b]]) + (p[g[a], h[b]] + p[g[a], g[b]])
+                           + (variances[a] if a == b else 0.0))
         if not _cholesky(S, L, 6):
             failed[0] = n
             return S_NOT_SPD
         for i in range(N_STATES):                     # K = P Hᵀ S⁻¹, row by row
             for a in range(6):
-                column[a] = p[i, h[a]]
+                column[a] = p[i, h[a]] + p[i, g[a]]
             _solve(L, column, x, 6)
             for a in range(6):
                 K[i, a] = x[a]
@@ -353,17 +386,17 @@ def update_kernel(P, z, variances, valid, dx, nis, failed):
             for a in range(6):
                 total += K[i, a] * z[n, a]
             dx[n, i] = total
-        for i in range(N_STATES):                     # T = (I − K H) P = P − K P[h, :]
+        for i in range(N_STATES):                     # T = (I − K H) P = P − K (P[h, :] + P[g, :])
             for m in range(N_STATES):
                 total = p[i, m]
                 for a in range(6):
-                    total -= K[i, a] * p[h[a], m]
+                    total -= K[i, a] * (p[h[a], m] + p[g[a], m])
                 T[i, m] = total
         for i in range(N_STATES):                     # P = T (I − K H)ᵀ + K R Kᵀ, lower triangle
             for m in range(i + 1):
                 total = T[i, m]
                 for a in range(6):
-                    total += K[m, a] * (variances[a] * K[i, a] - T[i, h[a]])
+                    total += K[m, a] * (variances[a] * K[i, a] - (T[i, h[a]] + T[i, g[a]]))
                 p[i, m] = total
         for i in range(N_STATES):
             for m in range(i):
@@ -462,6 +495,11 @@ class ErrorStateFilter:
         self.t_covariance = float(t_start)
         self.psd = np.square([s["ekf_gyro_arw"], s["ekf_accel_vrw"], s["ekf_accel_bias_rw"], s["ekf_gyro_bias_rw"]])
         self.variances = np.repeat(np.square([s["ekf_position_sigma"], s["ekf_velocity_sigma"]]), 3)
+        self.markov = np.array([s["ekf_gnss_position_markov_tau"], s["ekf_gnss_position_markov_sigma"],
+                                s["ekf_gnss_velocity_markov_tau"], s["ekf_gnss_velocity_markov_sigma"]])
+        #: the GNSS error estimates b̂_r, b̂_v at the covariance's epoch (ECI)
+        self.gnss_r_error_i = np.zeros((n_runs, 3))
+        self.gnss_v_error_i = np.zeros((n_runs, 3))
         self.accel_bias_b = np.zeros((n_runs, 3))
         self.gyro_bias_b = np.zeros((n_runs, 3))
         self.accel_scale_factor_b = np.zeros((n_runs, 3))
@@ -515,7 +553,11 @@ class ErrorStateFilter:
                              f"parameter history_duration")
         end = int(np.flatnonzero(slots == target)[0])
         if end > start:
-            propagate_kernel(self.P, history.table, np.ascontiguousarray(slots[start:end + 1]), self.psd)
+            propagate_kernel(self.P, history.table, np.ascontiguousarray(slots[start:end + 1]), self.psd,
+                             self.markov)
+        elapsed = float(history.t[target]) - self.t_covariance   # the GNSS error estimates decay as their states
+        self.gnss_r_error_i *= math.exp(-elapsed / self.markov[0])
+        self.gnss_v_error_i *= math.exp(-elapsed / self.markov[2])
         self.t_covariance = float(history.t[target])
 
     def _apply(self, history: History, fix: Fix, now: float) -> None:
@@ -535,7 +577,8 @@ class ErrorStateFilter:
             r_at_fix = hermite_position(history, before, slot, fix.t)
             v_at_fix = history.v[before] + s * (history.v[slot] - history.v[before])
         self._propagate_to(history, slot)
-        z = np.ascontiguousarray(np.concatenate([r_at_fix - fix.r_i, v_at_fix - fix.v_i], axis=-1))
+        z = np.ascontiguousarray(np.concatenate([r_at_fix - (fix.r_i - self.gnss_r_error_i),
+                                                 v_at_fix - (fix.v_i - self.gnss_v_error_i)], axis=-1))
         valid = np.ascontiguousarray(fix.valid, dtype=np.bool_)
         status = update_kernel(self.P, z, self.variances, valid, self.dx, self.nis, self._failed)
         if status != SPD:
@@ -553,6 +596,8 @@ class ErrorStateFilter:
         self.gyro_bias_b += self.dx[:, STATES.span("gyro_bias")]
         self.accel_scale_factor_b += self.dx[:, STATES.span("accel_scale")]
         self.gyro_scale_factor_b += self.dx[:, STATES.span("gyro_scale")]
+        self.gnss_r_error_i -= self.dx[:, STATES.span("gnss_r")]   # δb = b̂ − b, as δr = r̂ − r
+        self.gnss_v_error_i -= self.dx[:, STATES.span("gnss_v")]
         self.fixes_used += valid
         self.last_correction_r = np.where(valid[:, None], -self.dx[:, STATES.span("r")], self.last_correction_r)
         self.last_correction_v = np.where(valid[:, None], -self.dx[:, STATES.span("v")], self.last_correction_v)
@@ -563,9 +608,11 @@ class ErrorStateFilter:
         variance = np.diagonal(self.P, axis1=1, axis2=2)
         for name, field in (("sigma_attitude_i", "psi"), ("sigma_v_i", "v"), ("sigma_r_i", "r"),
                             ("sigma_accel_bias_b", "accel_bias"), ("sigma_gyro_bias_b", "gyro_bias"),
-                            ("sigma_accel_scale_factor_b", "accel_scale"), ("sigma_gyro_scale_factor_b", "gyro_scale")):
+                            ("sigma_accel_scale_factor_b", "accel_scale"), ("sigma_gyro_scale_factor_b", "gyro_scale"),
+                            ("sigma_gnss_r_i", "gnss_r"), ("sigma_gnss_v_i", "gnss_v")):
             out[name][...] = np.sqrt(variance[:, STATES.span(field)])
-        for name in ("accel_bias_b", "gyro_bias_b", "accel_scale_factor_b", "gyro_scale_factor_b"):
+        for name in ("accel_bias_b", "gyro_bias_b", "accel_scale_factor_b", "gyro_scale_factor_b", "gnss_r_error_i",
+                     "gnss_v_error_i"):
             out[name][...] = getattr(self, name)
         out["nis"][...] = self.nis
         out["covariance_t"][...] = self.t_covariance

@@ -8,11 +8,13 @@ Systems*, 2nd ed.: ch. 14, §14.2.1 the ECI-frame system model, and the closed-l
 correction; ch. 3 the Kalman filter and the Joseph form), with the error state, all ECI
 but the sensor errors (body axes),
 
-    x = (ψ, δv, δr, b_a, b_g, s_a, s_g):
+    x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v):
         ψ the attitude error, Ĉ_ib = (I + [ψ×]) C_ib; δv = v̂ − v, δr = r̂ − r;
         b_a, b_g the residual accelerometer and gyro biases, s_a, s_g their residual
         scale factors, per axis (after the corrections the measured specific force and
-        rate are f̃ = f + b_a + s_a ⊙ f, ω̃ = ω + b_g + s_g ⊙ ω), 21 states.
+        rate are f̃ = f + b_a + s_a ⊙ f, ω̃ = ω + b_g + s_g ⊙ ω); δb_r = b̂_r − b_r,
+        δb_v = b̂_v − b_v the errors of the estimated GNSS position and velocity errors,
+        first-order Gauss-Markov (σ, τ) per ECI axis as the Gnss draws them, 27 states.
 
 One function per step:
 
@@ -24,22 +26,25 @@ One function per step:
 
        ψ̇  = Ĉ_ib (b_g + ω_b ⊙ s_g),
        δv̇ = −[f×] ψ + Γ δr + Ĉ_ib (b_a + f_b ⊙ s_a),
-       δṙ = δv,    ḃ_a = w_ba,  ḃ_g = w_bg,  ṡ_a = ṡ_g = 0;
+       δṙ = δv,    ḃ_a = w_ba,  ḃ_g = w_bg,  ṡ_a = ṡ_g = 0,  δḃ = −δb/τ + w_b;
 
-3. :func:`transition_matrix` Φ = I + F Δt (first order: Δt = 5 ms, |F Δt| < 1e-3) and
-   :func:`process_noise` Q = diag(S_g, S_a, 0, S_ba, S_bg, 0, 0) Δt from the white-noise PSDs
-   (isotropic, so that Ĉ_ib S Ĉ_ibᵀ = S);
+3. :func:`transition_matrix` Φ = I + F Δt (first order: Δt = 5 ms, |F Δt| < 1e-3) for the INS
+   states, exp(−Δt/τ) for the GNSS errors', and :func:`process_noise` Q = diag(S_g Δt, S_a Δt, 0,
+   S_ba Δt, S_bg Δt, 0, 0, σ_r² (1 − φ_r²), σ_v² (1 − φ_v²)) from the white-noise PSDs (isotropic,
+   so that Ĉ_ib S Ĉ_ibᵀ = S) and the Gauss-Markov processes' exact discretisation (Gelb 1974,
+   *Applied Optimal Estimation*, §3.8);
 4. :func:`propagate`: P ← Φ P Φᵀ + Q;
-5. :func:`update`: a GNSS position and velocity fix, z = (r̂ − r_fix, v̂ − v_fix),
-   H = [[0 0 I 0 0 0 0], [0 I 0 0 0 0 0]], S = H P Hᵀ + R, K = P Hᵀ S⁻¹, δx̂ = K z, and the
+5. :func:`update`: a GNSS position and velocity fix, r_fix = r + b_r + w_r, taken as
+   z = (r̂ − (r_fix − b̂_r), v̂ − (v_fix − b̂_v)) = (δr + δb_r − w_r, δv + δb_v − w_v),
+   H = [[0 0 I 0 0 0 0 I 0], [0 I 0 0 0 0 0 0 I]], S = H P Hᵀ + R, K = P Hᵀ S⁻¹, δx̂ = K z, and the
    Joseph form P ← (I − K H) P (I − K H)ᵀ + K R Kᵀ; the normalised innovation
    squared zᵀ S⁻¹ z;
 6. :func:`corrected_attitude`: the closed-loop reset Ĉ_ib ← (I − [ψ̂×]) Ĉ_ib, as
    q_bi ← q_bi ⊗ q(ψ̂) (the "to b from i" rule of :mod:`insfmu.physics.attitude`); the
    position and velocity take −δr̂, −δv̂, the bias and scale-factor estimates applied to the
-   increments accumulate δb̂, δŝ.
+   increments accumulate δb̂, δŝ, the GNSS error estimates take −δb̂_r, −δb̂_v.
 
-Public: the step functions, :data:`MEASURED`.
+Public: the step functions, :data:`MEASURED`, :data:`MEASURED_GNSS`.
 """
 from __future__ import annotations
 
@@ -48,9 +53,11 @@ import numpy as np
 from insfmu.physics.attitude import quat_from_rotvec, quat_multiply, quat_normalise
 from insfmu.physics.earth import MU_EARTH
 
-N_STATES = 21
-#: the states the fix measures, in the order of z: δr (6:9), then δv (3:6)
+N_STATES = 27
+#: the states the fix measures, in the order of z: δr (6:9), then δv (3:6); and the GNSS errors' δb_r (21:24),
+#: δb_v (24:27)
 MEASURED = np.array([6, 7, 8, 3, 4, 5])
+MEASURED_GNSS = np.array([21, 22, 23, 24, 25, 26])
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -69,7 +76,7 @@ def gravity_gradient(r_i: np.ndarray) -> np.ndarray:
 
 def system_matrix(f_i: np.ndarray, c_ib: np.ndarray, gamma: np.ndarray, f_b: np.ndarray,
                   omega_b: np.ndarray) -> np.ndarray:
-    """F (N, 21, 21) of the ECI error state (module docstring, step 2; Groves 2013 §14.2.1,
+    """F (N, 27, 27) of the ECI error state (module docstring, step 2; Groves 2013 §14.2.1,
     with the scale factors of its §14.2.4 as states)."""
     n = len(f_i)
     F = np.zeros((n, N_STATES, N_STATES))
@@ -83,30 +90,39 @@ def system_matrix(f_i: np.ndarray, c_ib: np.ndarray, gamma: np.ndarray, f_b: np.
     return F
 
 
-def transition_matrix(F: np.ndarray, dt: float) -> np.ndarray:
-    """Φ = I + F Δt (Groves 2013 ch. 3, to first order in Δt)."""
-    return np.eye(N_STATES) + F * dt
+def transition_matrix(F: np.ndarray, dt: float, tau_r: float, tau_v: float) -> np.ndarray:
+    """Φ = I + F Δt (Groves 2013 ch. 3, to first order in Δt) for the INS states, exp(−Δt/τ) on
+    the GNSS errors' diagonal (F has no entry there)."""
+    phi = np.eye(N_STATES) + F * dt
+    phi[..., 21:24, 21:24] = np.eye(3) * np.exp(-dt / tau_r)
+    phi[..., 24:27, 24:27] = np.eye(3) * np.exp(-dt / tau_v)
+    return phi
 
 
-def process_noise(psd: np.ndarray, dt: float) -> np.ndarray:
-    """Q = diag(S_g I, S_a I, 0, S_ba I, S_bg I, 0, 0) Δt from ``psd`` = (S_g, S_a, S_ba, S_bg)
-    (Groves 2013 ch. 14, from the white-noise PSDs: S_g = N_g², the angle random walk
-    squared; S_a the velocity random walk squared; S_ba, S_bg the bias random walks squared)."""
+def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
+    """Q = diag(S_g I Δt, S_a I Δt, 0, S_ba I Δt, S_bg I Δt, 0, 0, σ_r² (1 − φ_r²) I, σ_v² (1 − φ_v²) I)
+    from ``psd`` = (S_g, S_a, S_ba, S_bg) (Groves 2013 ch. 14, from the white-noise PSDs: S_g = N_g²,
+    the angle random walk squared; S_a the velocity random walk squared; S_ba, S_bg the bias
+    random walks squared) and ``markov`` = (τ_r, σ_r, τ_v, σ_v), φ = exp(−Δt/τ)."""
     s_g, s_a, s_ba, s_bg = psd
-    return np.diag(np.repeat([s_g, s_a, 0.0, s_ba, s_bg, 0.0, 0.0], 3)) * dt
+    tau_r, sigma_r, tau_v, sigma_v = markov
+    return np.diag(np.concatenate([np.repeat([s_g, s_a, 0.0, s_ba, s_bg, 0.0, 0.0], 3) * dt,
+                                   np.repeat([sigma_r ** 2 * (1.0 - np.exp(-2.0 * dt / tau_r)),
+                                              sigma_v ** 2 * (1.0 - np.exp(-2.0 * dt / tau_v))], 3)]))
 
 
 def propagate(P: np.ndarray, phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """P ← Φ P Φᵀ + Q, (N, 21, 21)."""
+    """P ← Φ P Φᵀ + Q, (N, 27, 27)."""
     return phi @ P @ np.swapaxes(phi, 1, 2) + Q
 
 
 def update(P: np.ndarray, z: np.ndarray, variances: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """δx̂ (N, 21), the Joseph-form P (N, 21, 21) and the NIS (N,) of the fix innovations
-    ``z`` (N, 6) = (r̂ − r_fix, v̂ − v_fix) with R = diag(``variances``) (module docstring,
+    """δx̂ (N, 27), the Joseph-form P (N, 27, 27) and the NIS (N,) of the fix innovations
+    ``z`` (N, 6) = (r̂ − r_fix + b̂_r, v̂ − v_fix + b̂_v) with R = diag(``variances``) (module docstring,
     step 5)."""
     H = np.zeros((6, N_STATES))
     H[np.arange(6), MEASURED] = 1.0
+    H[np.arange(6), MEASURED_GNSS] = 1.0
     R = np.diag(variances)
     S = H @ P @ H.T + R
     K = P @ H.T @ np.linalg.inv(S)

@@ -31,7 +31,7 @@ G_SITE = 9.80            # m/s²: gravity at the test site, near enough for the 
 
 def spd(rng, n_runs):
     """Random symmetric positive definite covariances with the scales of the filter's states."""
-    scales = np.repeat([1e-3, 0.1, 3.0, 1e-3, 1e-7, 1e-4, 1e-5], 3)
+    scales = np.repeat([1e-3, 0.1, 3.0, 1e-3, 1e-7, 1e-4, 1e-5, 2.0, 0.02], 3)
     a = rng.normal(size=(n_runs, ekf.N_STATES, ekf.N_STATES))
     return (a @ np.swapaxes(a, 1, 2) / ekf.N_STATES + np.eye(ekf.N_STATES)) * np.outer(scales, scales)
 
@@ -48,7 +48,7 @@ def random_history(rng, n_runs, entries):
     return history
 
 
-def reference_propagation(P, history, psd):
+def reference_propagation(P, history, psd, markov):
     """P over every interval of ``history`` by the reference functions, run by run."""
     slots = history.slots()
     for before, after in zip(slots[:-1], slots[1:]):
@@ -58,7 +58,8 @@ def reference_propagation(P, history, psd):
         f_b = np.einsum("nji,nj->ni", c_ib, f_i)
         omega_b = -quat_to_rotvec(quat_multiply(history.q[after], quat_conjugate(history.q[before]))) / dt
         F = reference.system_matrix(f_i, c_ib, reference.gravity_gradient(history.r[before]), f_b, omega_b)
-        P = reference.propagate(P, reference.transition_matrix(F, dt), reference.process_noise(psd, dt))
+        P = reference.propagate(P, reference.transition_matrix(F, dt, markov[0], markov[2]),
+                                reference.process_noise(psd, markov, dt))
     return P
 
 
@@ -67,8 +68,9 @@ def test_propagation_kernel_is_the_reference():
     history = random_history(rng, 3, 40)
     P = spd(rng, 3)
     psd = np.array([1e-12, 1e-8, 1e-12, 1e-16])
-    expected = reference_propagation(P.copy(), history, psd)
-    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd)
+    markov = np.array([0.5, 2.0, 0.05, 0.02])        # τ short enough for the GNSS states to matter over 0.2 s
+    expected = reference_propagation(P.copy(), history, psd, markov)
+    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd, markov)
     assert np.array_equal(P, np.swapaxes(P, 1, 2))      # symmetric by construction
     scale = np.sqrt(np.einsum("nii,njj->nij", expected, expected))
     assert np.max(np.abs(P - expected) / scale) < ROUNDING
@@ -141,8 +143,10 @@ def test_the_noise_defaults_are_the_quasar_3000s_converted():
 SITE = {"motion": "stationary", "site_latitude": 0.76}
 ACCEL_BIAS = np.array([[3e-4, -2e-4, 5e-4]])     # m/s², body: x north, y east, z down
 GYRO_BIAS = np.array([[2e-8, -1e-8, 1e-8]])      # rad/s
+#: the fixes error-free: white sigmas of 0.1 m, 0.01 m/s in the filter, its GNSS Gauss-Markov states negligible
 SIGMAS = {"ekf_initial_attitude_sigma": 0.01, "ekf_accel_bias_sigma": 1e-3, "ekf_accel_scale_factor_sigma": 1e-6,
-          "ekf_position_sigma": 0.1, "ekf_velocity_sigma": 0.01}
+          "ekf_position_sigma": 0.1, "ekf_velocity_sigma": 0.01, "ekf_gnss_position_markov_sigma": 1e-6,
+          "ekf_gnss_velocity_markov_sigma": 1e-7}
 STATIONARY = 300.0      # s
 
 

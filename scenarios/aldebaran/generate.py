@@ -19,6 +19,7 @@ Strapdown hybridised by the loosely coupled error-state filter (``nav_fmu/ekf.py
 """
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from pathlib import Path
 
@@ -34,6 +35,11 @@ GNSS_STEP = Fraction("0.1")
 #: bound values: the rate output carried to the window's end, for a launcher that spins about x
 #: and turns about inertial axes (nav_fmu/strapdown.py, "Attitude rate")
 PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
+#: the error-state filter's prior in aldebaran-ekf: the hand-over is exact (the Strapdown's initial_*_error are
+#: zero), so the INS errors start as the ISA's quantisation residues, uniform within one LSB (π·2⁻¹⁵ rad,
+#: 0.04572 m/s: σ = LSB/√12), and a centimetre of position
+EKF_PRIOR = {"ekf_initial_attitude_sigma": math.pi * 2 ** -15 / math.sqrt(12.0),
+             "ekf_initial_velocity_sigma": 0.04572 / math.sqrt(12.0), "ekf_initial_position_sigma": 0.01}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
             "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
@@ -78,8 +84,9 @@ def scenario(name: str = "aldebaran") -> Scenario:
         variables = {v.name: v for v in read_model_description(str(source)).modelVariables}
         used = dict.fromkeys([a for s, a, _, _ in wiring if s == name] + [b for _, _, e, b in wiring if e == name])
         connectors = tuple(Connector(v, variables[v].causality, variables[v].type) for v in used)
+        parameters = {**PARAMETERS.get(name, {}), **(EKF_PRIOR if source.stem == "StrapdownEkf" else {})}
         components.append(Component(name, source, step=GNSS_STEP if name == "Gnss" else INS_STEP,
-                                    parameters=PARAMETERS.get(name, {}), connectors=connectors))
+                                    parameters=parameters, connectors=connectors))
     return Scenario(scenario_name, tuple(components), tuple(Connection(*w) for w in wiring),
                     stop_time=Fraction(3390), output_interval=Fraction("0.5"), seed=20140601, recorded=RECORDED)
 
