@@ -1,0 +1,56 @@
+"""The error-state filter's mission study (issue 18, insfmu/study/ekf_study.py): its truth error
+state against the filter's definition of ψ, its NEES and χ² bounds against draws, and the filter
+over the whole mission on the batch engine with its covariance symmetric and positive definite
+at every covariance epoch."""
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from insfmu.cosim import ssp
+from insfmu.cosim.batch import run_seeds
+from insfmu.physics.attitude import dcm_to_quat, quat_normalise, quat_to_dcm
+from insfmu.study import ekf_study
+from nav_fmu import ekf_reference as reference
+
+
+def test_the_attitude_error_is_the_filters_psi():
+    """Ĉ_ib = exp([ψ×]) C_ib made from a known ψ gives ψ back, to O(|ψ|³); the filter's reset
+    q_bi ⊗ q(ψ) (nav_fmu/ekf_reference.py) takes that navigation attitude back to the truth."""
+    rng = np.random.default_rng(11)
+    q_bi = quat_normalise(rng.normal(size=(20, 4)))
+    psi = rng.normal(size=(20, 3)) * 1e-3
+    c_bi_nav = quat_to_dcm(q_bi) @ np.swapaxes(Rotation.from_rotvec(psi).as_matrix(), 1, 2)   # Ĉ_bi = C_bi exp(−[ψ×])
+    q_nav = dcm_to_quat(c_bi_nav)
+    angle = np.linalg.norm(psi, axis=1, keepdims=True)
+    assert np.all(np.abs(ekf_study.attitude_error_i(q_nav, q_bi) - psi) <= angle ** 3 / 6 + 1e-15)   # ψ (1 − sinθ/θ)
+    reset = reference.corrected_attitude(q_nav, psi)
+    assert np.max(np.abs(quat_to_dcm(reset) - quat_to_dcm(q_bi))) < 1e-12
+
+
+def test_the_nees_of_draws_from_the_covariance_keeps_its_chi_square_bounds():
+    """Errors drawn from N(0, P): the NEES is χ²(9), mean 9, and the 50-run average lies within
+    chi2_bounds(9, 50) in 95 % of 4000 batches (binomial σ 0.34 %: within 1.5 %)."""
+    rng = np.random.default_rng(12)
+    a = rng.normal(size=(9, 9)) * np.repeat([1e-3, 0.1, 3.0], 3)
+    P = a @ a.T + np.diag(np.repeat([1e-7, 1e-3, 1.0], 3))
+    runs, batches = 50, 4000
+    e = rng.multivariate_normal(np.zeros(9), P, size=runs * batches)
+    values = ekf_study.nees(e, np.broadcast_to(P, (len(e), 9, 9)))
+    assert abs(values.mean() - 9.0) < 4 * np.sqrt(2 * 9 / len(values))
+    low, high = ekf_study.chi2_bounds(9, runs)
+    average = values.reshape(batches, runs).mean(axis=1)
+    assert abs(np.mean((average >= low) & (average <= high)) - 0.95) < 0.015
+
+
+def test_over_the_mission_the_covariance_stays_symmetric_positive_definite():
+    """scenarios/aldebaran-ekf over 0–3390 s, one run on the batch engine: at every covariance
+    epoch (each fix, and the GNSS gap's carry-forwards) P is symmetric bit for bit and its
+    correlation matrix has a positive smallest eigenvalue (the filter also refuses a P whose
+    Cholesky factorisation fails, at every update); every NEES and NIS is finite."""
+    seeds = run_seeds(ssp.load(ekf_study.SCENARIOS["ekf"]).seed, 1)
+    figures = ekf_study.run_design("ekf", seeds)
+    assert figures["symmetric"]
+    assert figures["min_correlation_eigenvalue"] > 0
+    t = figures["epoch_t"]
+    assert t[0] < 35.0 and t[-1] > 3389.0      # the GNSS gap's carry-forwards, the fixes to the end
+    assert np.all(np.isfinite(figures["nees"])) and np.all(np.isfinite(figures["nis"]))
+    assert len(figures["fix_t"]) > 3300        # a fix a second from 35 s on, less the outages
