@@ -7,7 +7,11 @@ the covariance says is observable in each phase.
 (the StrapdownEkf) and ``scenarios/aldebaran`` (the Strapdown's uncoupled design: position update
 at every fix, velocity update every 4 fixes after 137 s) on the same run seeds S + k, the runs
 split over two processes (the lanes of a batch do not depend on how they are grouped,
-``tests/test_batch.py``), and writes ``ekf.md``, ``ekf.json`` and the figures into ``--out``.
+``tests/test_batch.py``), and the filter once more with the ISA's quantisers off (:data:`DESIGNS`: what
+its NEES owes to the quantisation residues, which it does not model); writes ``ekf.md``, ``ekf.json``
+and the figures into ``--out``, each design's figures into ``figures.pickle`` there (``--designs``
+runs some again, none rewrites the report). 50 runs of the mission: 800 s of the two processes for
+the filter, 270 s for the uncoupled design (2 cores, shared).
 
 **What is measured** (:class:`FilterObserver`, an observer of :func:`insfmu.cosim.batch.run_lanes`
 recording every 0.1 s, the GNSS arrival grid):
@@ -63,6 +67,13 @@ from insfmu.study.report import mission_phases
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"ekf": ROOT / "scenarios" / "aldebaran-ekf", "uncoupled": ROOT / "scenarios" / "aldebaran"}
+#: the designs run: (scenario, parameter overrides). "ekf, no quantisation" (for the NEES and NIS only): the
+#: ISA's quantisers off, so the filter's prior the exact hand-over's and its velocity sigma the Gnss's white one
+DESIGNS = {"ekf": ("ekf", {}), "uncoupled": ("uncoupled", {}),
+           "ekf, no quantisation": ("ekf", {"ImuSensor": {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0},
+                                            "Strapdown": {"ekf_initial_attitude_sigma": 1e-6,
+                                                          "ekf_initial_velocity_sigma": 1e-3,
+                                                          "ekf_velocity_sigma": 0.05}})}
 DEG = math.pi / 180.0
 DEG_H = DEG / 3600.0
 #: the comparison epochs [s] (DESIGN §4): end of the circularisation (velocity), payload released
@@ -158,13 +169,14 @@ class FilterObserver:
 
 
 def _scenario(design: str, stop_time: float | None):
-    sc = ssp.load(SCENARIOS[design])
+    scenario, overrides = DESIGNS[design]
+    sc = ssp.load(SCENARIOS[scenario]).with_parameters(overrides)
     return dataclasses.replace(sc, output_interval=RECORD, recorded=("Strapdown.t",),
                                stop_time=sc.stop_time if stop_time is None else Fraction(stop_time))
 
 
 def run_design(design: str, seeds: list[int], stop_time: float | None = None) -> dict:
-    """:class:`FilterObserver` figures of the ``design`` (``ekf``, ``uncoupled``) over the run seeds."""
+    """:class:`FilterObserver` figures of the ``design`` (:data:`DESIGNS`) over the run seeds."""
     observer = FilterObserver()
     timings = run_lanes(_scenario(design, stop_time), seeds, [observer])
     return {**observer.figures(), "wall_time": timings["wall_time"], "seeds": list(seeds)}
@@ -204,13 +216,20 @@ def _per_phase(t: np.ndarray, average: np.ndarray, bounds: tuple[float, float]) 
     return rows
 
 
-def sensitivity(gyro_bias: np.ndarray, attitude_b: np.ndarray) -> tuple[np.ndarray, float]:
-    """The least-squares ∂θ/∂b_g (3×3, rad per rad/s) of θ = A b_g + c over the runs, and its
-    spectral norm."""
-    X = np.column_stack([gyro_bias, np.ones(len(gyro_bias))])
-    coefficients, *_ = np.linalg.lstsq(X, attitude_b, rcond=None)
-    A = coefficients[:3].T
-    return A, float(np.linalg.norm(A, 2))
+def sensitivity(gyro_bias: np.ndarray, attitude_b: np.ndarray, resamples: int = 400) -> tuple[np.ndarray, float,
+                                                                                              tuple[float, float]]:
+    """The least-squares ∂θ/∂b_g (3×3, in the units of θ per unit of b_g) of θ = A b_g + c over the
+    runs, its spectral norm, and that norm's 5–95 % interval over ``resamples`` bootstrap
+    resamples of the runs (Efron & Tibshirani 1993, ch. 13; a fixed seed: deterministic)."""
+    def fit(rows):
+        X = np.column_stack([gyro_bias[rows], np.ones(len(rows))])
+        coefficients, *_ = np.linalg.lstsq(X, attitude_b[rows], rcond=None)
+        return coefficients[:3].T
+
+    A = fit(np.arange(len(gyro_bias)))
+    rng = np.random.default_rng(0)
+    norms = [np.linalg.norm(fit(rng.integers(0, len(gyro_bias), len(gyro_bias))), 2) for _ in range(resamples)]
+    return A, float(np.linalg.norm(A, 2)), (float(np.percentile(norms, 5)), float(np.percentile(norms, 95)))
 
 
 def consistency(figures: dict) -> dict:
@@ -222,8 +241,9 @@ def consistency(figures: dict) -> dict:
             "nis_per_phase": _per_phase(figures["fix_t"], np.nanmean(figures["nis"], axis=1), nis_bounds)}
 
 
-def summarise(ekf: dict, uncoupled: dict) -> dict:
-    """The tables of the report from the two designs' figures on the same seeds."""
+def summarise(ekf: dict, uncoupled: dict, unquantised: dict | None = None) -> dict:
+    """The tables of the report from the designs' figures on the same seeds (``unquantised``: the
+    filter with the ISA's quantisers off, for its NEES and NIS)."""
     runs = len(ekf["seeds"])
     comparison = {}
     for label, figures in (("error-state filter", ekf), ("uncoupled", uncoupled)):
@@ -241,8 +261,9 @@ def summarise(ekf: dict, uncoupled: dict) -> dict:
         row["max attitude-rate error after the first fix [deg/s]"] = (float(np.median(rate)),
                                                                       float(np.percentile(rate, 95)))
         if "payload release" in at:
-            A, norm = sensitivity(figures["gyro_bias"] / DEG_H, at["payload release"]["attitude_b"] / DEG)
+            A, norm, interval = sensitivity(figures["gyro_bias"] / DEG_H, at["payload release"]["attitude_b"] / DEG)
             row["gyro-bias sensitivity at payload release [deg per deg/h]"] = (norm, None)
+            row["sensitivity interval"] = interval
             row["sensitivity matrix"] = A.tolist()
         comparison[label] = row
     sigma, t = ekf["sigma"], ekf["epoch_t"]
@@ -257,13 +278,14 @@ def summarise(ekf: dict, uncoupled: dict) -> dict:
                               **{group: (float(ratio[k:k + 3].min()), float(ratio[k:k + 3].max()))
                                  for group, k in GROUPS}})
     return {"runs": runs, "seeds": [ekf["seeds"][0], ekf["seeds"][-1]], **consistency(ekf),
+            "no_quantisation": None if unquantised is None else consistency(unquantised),
             "covariance_symmetric": ekf["symmetric"],
             "min_correlation_eigenvalue": ekf["min_correlation_eigenvalue"],
             "comparison": comparison, "observability": observability,
             "wall_time_s": {"ekf": ekf["wall_time"], "uncoupled": uncoupled["wall_time"]}}
 
 
-def _figures(out: Path, ekf: dict, uncoupled: dict, summary: dict) -> None:
+def _figures(out: Path, ekf: dict, uncoupled: dict, summary: dict, unquantised: dict | None = None) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -274,6 +296,9 @@ def _figures(out: Path, ekf: dict, uncoupled: dict, summary: dict) -> None:
         for label, start, end in _phases():
             axes.axvline(end, color="0.8", lw=0.8)
         axes.semilogy(t, np.nanmean(values, axis=1), ".", ms=2, label=f"average over {runs} runs")
+        if unquantised is not None:
+            axes.semilogy(unquantised["epoch_t" if name == "nees" else "fix_t"], np.nanmean(unquantised[name], axis=1),
+                          ".", ms=2, label="the same, the ISA's quantisers off")
         for bound in bounds:
             axes.axhline(bound, color="C3", lw=1)
         axes.axhline(dof, color="k", lw=0.8, ls="--", label=f"{dof} (its expectation)")
@@ -286,14 +311,21 @@ def _figures(out: Path, ekf: dict, uncoupled: dict, summary: dict) -> None:
         plt.close(figure)
     if "payload release" not in ekf["at"]:
         return
-    figure, axes = plt.subplots(figsize=(6, 4.5))
+    # the pair (attitude axis, gyro axis) of the uncoupled design's largest sensitivity, both designs
+    row, column = np.unravel_index(np.argmax(np.abs(summary["comparison"]["uncoupled"]["sensitivity matrix"])), (3, 3))
+    axis_names = ("roll", "pitch", "yaw")
+    figure, axes = plt.subplots(figsize=(6.5, 4.5))
     for label, figures, colour in (("uncoupled", uncoupled, "C1"), ("error-state filter", ekf, "C0")):
-        bias = np.linalg.norm(figures["gyro_bias"], axis=-1) / DEG_H
-        error = np.linalg.norm(figures["at"]["payload release"]["attitude_b"], axis=-1) / DEG
+        bias = figures["gyro_bias"][:, column] / DEG_H
+        error = figures["at"]["payload release"]["attitude_b"][:, row] / DEG
+        entry = summary["comparison"][label]["sensitivity matrix"][row][column]
         norm = summary["comparison"][label]["gyro-bias sensitivity at payload release [deg per deg/h]"][0]
-        axes.plot(bias, error, "o", color=colour, ms=4, label=f"{label}: |∂θ/∂b_g| = {norm:.3f} ° per °/h")
-    axes.set_xlabel("|residual gyro bias| of the run [deg/h]")
-    axes.set_ylabel("|attitude error| at payload release [deg]")
+        axes.plot(bias, error, "o", color=colour, ms=4,
+                  label=f"{label}: ∂θ/∂b = {entry:.3f}, ‖∂θ/∂b_g‖ = {norm:.3f} ° per °/h")
+        line = np.linspace(bias.min(), bias.max(), 2)
+        axes.plot(line, np.mean(error) + entry * (line - np.mean(bias)), "-", color=colour, lw=1)
+    axes.set_xlabel(f"residual gyro bias of the run, sensor axis {'xyz'[column]} [deg/h]")
+    axes.set_ylabel(f"{axis_names[row]} error at payload release [deg]")
     axes.set_title(f"Gyro-bias sensitivity, {runs} runs, same seeds")
     axes.legend(fontsize=8)
     figure.tight_layout()
@@ -310,22 +342,33 @@ def _markdown(summary: dict) -> str:
              "| figure | error-state filter | uncoupled (position + velocity update) |", "|---|---|---|"]
     ekf, unc = summary["comparison"]["error-state filter"], summary["comparison"]["uncoupled"]
     for name in ekf:
-        if name == "sensitivity matrix":
+        if name in ("sensitivity matrix", "sensitivity interval"):
             continue
         cells = []
         for row in (ekf, unc):
             median, high = row[name]
-            cells.append(f"{median:.3g}" if high is None else f"{median:.3g} / {high:.3g}")
+            if name.startswith("gyro-bias sensitivity"):
+                low, up = row["sensitivity interval"]
+                cells.append(f"{median:.3g} (5–95 %: {low:.3g}–{up:.3g})")
+            else:
+                cells.append(f"{median:.3g} / {high:.3g}")
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
     lines += ["", "![gyro-bias sensitivity](gyro_bias_sensitivity.png)", ""]
     for name, dof in (("nees", 9), ("nis", 6)):
         low, high = summary[f"{name}_bounds"]
+        other = summary.get("no_quantisation")
         lines += [f"## {name.upper()} ({dof} degrees of freedom), {runs}-run average, 95 % bounds "
                   f"[{low:.2f}, {high:.2f}]", "",
-                  "| phase | epochs | mean of the average | within | epochs within the bounds |", "|---|---|---|---|---|"]
-        for row in summary[f"{name}_per_phase"]:
-            lines.append(f"| {row['phase']} ({row['start']:g}–{row['end']:g} s) | {row['epochs']} | {row['mean']:.2f} "
-                         f"| {'yes' if row['within'] else 'no'} | {100 * row['fraction_in_bounds']:.0f} % |")
+                  "| phase | epochs | mean of the average | within | epochs within the bounds |"
+                  + (" quantisers off: mean | within | epochs within |" if other else ""),
+                  "|---|---|---|---|---|" + ("---|---|---|" if other else "")]
+        for k, row in enumerate(summary[f"{name}_per_phase"]):
+            line = (f"| {row['phase']} ({row['start']:g}–{row['end']:g} s) | {row['epochs']} | {row['mean']:.2f} "
+                    f"| {'yes' if row['within'] else 'no'} | {100 * row['fraction_in_bounds']:.0f} % |")
+            if other:
+                w = other[f"{name}_per_phase"][k]
+                line += f" {w['mean']:.2f} | {'yes' if w['within'] else 'no'} | {100 * w['fraction_in_bounds']:.0f} % |"
+            lines.append(line)
         lines += ["", f"![{name}]({name}.png)", ""]
     lines += ["## Observability: σ at the end of each phase / σ at its start (smallest–largest of the three axes)",
               "", "| phase | " + " | ".join(g for g, _ in GROUPS) + " |", "|---|" + "---|" * len(GROUPS)]
@@ -338,12 +381,12 @@ def _markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def write(out: Path, ekf: dict, uncoupled: dict) -> dict:
+def write(out: Path, ekf: dict, uncoupled: dict, unquantised: dict | None = None) -> dict:
     """``ekf.json``, ``ekf.md`` and the figures into ``out``; the summary."""
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarise(ekf, uncoupled)
+    summary = summarise(ekf, uncoupled, unquantised)
     (out / "ekf.json").write_text(json.dumps(summary, indent=1))
-    _figures(out, ekf, uncoupled, summary)
+    _figures(out, ekf, uncoupled, summary, unquantised)
     (out / "ekf.md").write_text(_markdown(summary))
     return summary
 
@@ -354,24 +397,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--stop-time", type=float, default=None)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "ekf")
-    parser.add_argument("--from-figures", action="store_true",
-                        help="write the report again from the runs' figures kept in OUT/figures.pickle")
+    parser.add_argument("--designs", nargs="*", choices=list(DESIGNS), default=list(DESIGNS),
+                        help="the designs to run (default all; none: the report again); the others' figures are "
+                             "taken from OUT/figures.pickle, where each run's figures are kept")
     args = parser.parse_args(argv)
     if args.runs < 2 or args.workers < 1:
         parser.error(f"--runs {args.runs} --workers {args.workers}: give at least 2 runs and 1 worker")
     figures_file = args.out / "figures.pickle"
-    if args.from_figures:
-        figures = pickle.loads(figures_file.read_bytes())
-    else:
-        seeds = run_seeds(ssp.load(SCENARIOS["ekf"]).seed, args.runs)
-        chunks = [list(c) for c in np.array_split(seeds, args.workers) if len(c)]
-        with ProcessPoolExecutor(args.workers) as pool:
-            futures = {design: [pool.submit(run_design, design, [int(s) for s in c], args.stop_time) for c in chunks]
-                       for design in SCENARIOS}
-            figures = {design: _join([f.result() for f in parts]) for design, parts in futures.items()}
-        args.out.mkdir(parents=True, exist_ok=True)
-        figures_file.write_bytes(pickle.dumps(figures))
-    summary = write(args.out, figures["ekf"], figures["uncoupled"])
+    figures = pickle.loads(figures_file.read_bytes()) if figures_file.is_file() else {}
+    seeds = run_seeds(ssp.load(SCENARIOS["ekf"]).seed, args.runs)
+    chunks = [list(c) for c in np.array_split(seeds, args.workers) if len(c)]
+    with ProcessPoolExecutor(max(1, min(args.workers, len(args.designs) * len(chunks)))) as pool:
+        futures = {design: [pool.submit(run_design, design, [int(s) for s in c], args.stop_time) for c in chunks]
+                   for design in args.designs}
+        figures.update({design: _join([f.result() for f in parts]) for design, parts in futures.items()})
+    args.out.mkdir(parents=True, exist_ok=True)
+    figures_file.write_bytes(pickle.dumps(figures))
+    missing = [d for d in ("ekf", "uncoupled") if d not in figures]
+    if missing:
+        parser.error(f"no figures of {', '.join(missing)} in {figures_file}: run them (--designs)")
+    summary = write(args.out, figures["ekf"], figures["uncoupled"], figures.get("ekf, no quantisation"))
     print(_markdown(summary))
     return 0
 
