@@ -114,7 +114,7 @@ class FilterObserver:
     def __init__(self, truth: str = "Trajectory", nav: str = "Strapdown", sensor: str = "ImuSensor"):
         self.truth, self.nav, self.sensor = truth, nav, sensor
         self.epoch_t, self.nees, self.fix_t, self.nis = [], [], [], []
-        self.sigma_t, self.sigma = [], []
+        self.sigma = []
         self.min_correlation_eigenvalue = math.inf
         self.symmetric = True
         self.at: dict[str, dict[str, np.ndarray]] = {}
@@ -152,7 +152,6 @@ class FilterObserver:
                                    axis=-1)
             self.epoch_t.append(time)
             self.nees.append(nees(error, P[:, :9, :9]))
-            self.sigma_t.append(time)
             self.sigma.append(np.sqrt(np.diagonal(P[0])))
             new = used > self._fixes if self._fixes is not None else np.zeros(lanes.runs, bool)
             if new.any():   # the NIS of the runs whose fix this was (NaN: a run without)
@@ -171,7 +170,7 @@ class FilterObserver:
 def _scenario(design: str, stop_time: float | None):
     scenario, overrides = DESIGNS[design]
     sc = ssp.load(SCENARIOS[scenario]).with_parameters(overrides)
-    return dataclasses.replace(sc, output_interval=RECORD, recorded=("Strapdown.t",),
+    return dataclasses.replace(sc, output_interval=RECORD,
                                stop_time=sc.stop_time if stop_time is None else Fraction(stop_time))
 
 
