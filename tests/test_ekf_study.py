@@ -9,7 +9,7 @@ from insfmu.cosim import ssp
 from insfmu.cosim.batch import run_seeds
 from insfmu.physics.attitude import dcm_to_quat, quat_normalise, quat_to_dcm
 from insfmu.study import ekf_study
-from nav_fmu import ekf_reference as reference
+from nav_fmu import ekf, ekf_reference as reference
 
 
 def test_the_attitude_error_is_the_filters_psi():
@@ -54,3 +54,37 @@ def test_over_the_mission_the_covariance_stays_symmetric_positive_definite():
     assert t[0] < 35.0 and t[-1] > 3389.0      # the GNSS gap's carry-forwards, the fixes to the end
     assert np.all(np.isfinite(figures["nees"])) and np.all(np.isfinite(figures["nis"]))
     assert len(figures["fix_t"]) > 3300        # a fix a second from 35 s on, less the outages
+
+
+class _GnssErrors:
+    """At each covariance epoch: the filter's GNSS position-error estimate against the error the Gnss
+    drew (its Gauss-Markov part, gnss_fmu/gnss.py), both normalised by the filter's σ of that state."""
+
+    def __init__(self):
+        self.time, self.estimated, self.prior = [], [], []
+
+    def record(self, row, time, lanes):
+        f = lanes.blocks["Strapdown"].instance.block.hybridisation
+        b = lanes.blocks["Gnss"].instance.block.markov["position"]
+        if b is not None and row > 0 and abs(f.t_covariance - time) < 1e-9:
+            sigma = np.sqrt(np.diagonal(f.P, axis1=1, axis2=2))[:, ekf.STATES.gnss_r:ekf.STATES.gnss_r + 3]
+            self.time.append(time)
+            self.estimated.append(np.sqrt(np.mean(((f.gnss_r_error_i - b) / sigma) ** 2)))
+            self.prior.append(np.sqrt(np.mean((b / sigma) ** 2)))
+
+
+def test_the_filter_estimates_the_gnss_gauss_markov_error_the_gnss_drew():
+    """scenarios/aldebaran-ekf over 0–600 s, 8 runs: the error of the filter's estimate b̂_r of the
+    Gnss's Gauss-Markov position error, over the filter's σ of it, has an RMS over the runs and
+    axes near 1 at every covariance epoch from 40 s on (0.6–1.6: 24 samples, correlated in
+    time); the error b itself over that σ is well above 1 once the fixes have come (the
+    filter's σ is below the Gnss's 2 m because it has estimated b, not because b is small)."""
+    from insfmu.cosim.batch import run_lanes
+    sc = ekf_study._scenario("ekf", 600.0)
+    observer = _GnssErrors()
+    run_lanes(sc, run_seeds(sc.seed, 8), [observer])
+    t = np.array(observer.time)
+    estimated, prior = np.array(observer.estimated), np.array(observer.prior)
+    after = t > 40                     # the fixes from 35 s on
+    assert np.all((estimated[after] > 0.6) & (estimated[after] < 1.6)), estimated[after].round(2)
+    assert np.mean(prior[after]) > 1.3 * np.mean(estimated[after])
