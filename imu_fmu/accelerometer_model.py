@@ -61,7 +61,7 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
     return sum(1 << i for i, key in enumerate(KEYS) if terms is None or key in terms)
 
 
-@kernel(inline="always")
+@kernel
 def accel_axis_error(c, k, a, fp, fo, alpha_o, w, wp, terms):
     """e_k of the module docstring (without the random error) for one run.
 

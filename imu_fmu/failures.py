@@ -69,7 +69,7 @@ class FailureInjection:
         return FAILURE_MODES.index(self.mode)
 
 
-@kernel(inline="always")
+@kernel
 def failed(mode, onset, duration, t_end):
     """Whether the sample ending at ``t_end`` is failed (mode code 0: none)."""
     if mode == 0 or t_end <= onset:

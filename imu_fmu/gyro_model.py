@@ -71,7 +71,7 @@ def term_mask(terms: frozenset[str] | None = None) -> int:
     return sum(1 << i for i, key in enumerate(KEYS) if terms is None or key in terms)
 
 
-@kernel(inline="always")
+@kernel
 def gyro_axis_error(c, k, w, wj, wl, fx, fy, fz, optical, terms):
     """e_k of the module docstring (without the random drift) for one run.
 

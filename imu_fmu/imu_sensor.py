@@ -296,7 +296,7 @@ _LINEAR = BIAS_LAWS.index("linear")
 _STUCK, _BIAS_STEP, _NOISE_BURST, _DROPOUT = (FAILURE_MODES.index(m) for m in FAILURE_MODES[1:])
 
 
-@kernel(inline="always")
+@kernel
 def _in_run_increment(law, a, tau, t_start, t_end, e_start, e_end):
     """∫ b(t) dt over [t_start, t_end] (times since the start time) of the in-run law:
     constant A·Δt; linear A/T·½(t_e² − t_s²); asymptotic A·(Δt − T·(e^(−t_s/T) − e^(−t_e/T)))."""

@@ -13,7 +13,7 @@ sample interval:
 A zero dead band or threshold is off (the value passes unchanged, bit for bit).
 
 **Implementation**: scalar functions of one sensor's value, compiled into the ImuSensor's
-step kernel (:mod:`insfmu.numerics.jit`, inlined); NaN propagates as in numpy's ``maximum`` and
+step kernel (:mod:`insfmu.numerics.jit`); NaN propagates as in numpy's ``maximum`` and
 ``minimum`` (a NaN input passes, and is flagged by :func:`saturate`).
 
 Public: :func:`dead_band`, :func:`threshold`, :func:`saturate` (scalar kernels).
@@ -23,7 +23,7 @@ from __future__ import annotations
 from insfmu.numerics.jit import kernel
 
 
-@kernel(inline="always")
+@kernel
 def dead_band(x, width):
     """sgn(x)·max(|x| − d, 0)."""
     m = abs(x) - width
@@ -35,13 +35,13 @@ def dead_band(x, width):
     return 0.0 * m if x == 0.0 else x
 
 
-@kernel(inline="always")
+@kernel
 def threshold(x, level):
     """x where |x| ≥ h, else 0."""
     return 0.0 if abs(x) < level else x
 
 
-@kernel(inline="always")
+@kernel
 def saturate(x, limit):
     """(x clamped to ±R, whether it was clamped)."""
     c = x if (x >= -limit or x != x) else -limit

@@ -138,7 +138,7 @@ STEPPED, SAME_EPOCH, REFUSED, NEW_STEP = 0, 1, 2, 3
 DISCRETE_CACHE = 64
 
 
-@kernel(inline="always")
+@kernel
 def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, clock, mode):
     """One step of the mount for N runs to the epoch ``t`` (the start when ``mode`` has
     STARTING), input i in columns ``columns[i]`` … ``columns[i]`` + 2 of its array; outputs

@@ -16,7 +16,7 @@ A zero LSB turns quantisation off for that axis (the value passes unchanged); wi
 LSB zero there is no quantiser at all (no residual either).
 
 **Implementation**: :func:`quantise`, one axis of one run, compiled into the ImuSensor's
-step kernel (:mod:`insfmu.numerics.jit`, inlined); round half to even as numpy's ``rint``.
+step kernel (:mod:`insfmu.numerics.jit`); round half to even as numpy's ``rint``.
 
 Public: :func:`quantise` (scalar kernel), :func:`quantisation_noise`.
 """
@@ -34,7 +34,7 @@ def quantisation_noise(lsb: float | np.ndarray) -> float | np.ndarray:
     return lsb / math.sqrt(12.0)
 
 
-@kernel(inline="always")
+@kernel
 def quantise(increment, residual, lsb, on):
     """(out_k, r_k) of the module docstring for an increment Δ_k and the residual r_(k−1);
     ``lsb`` is q (any non-zero value where ``on`` is false: the total passes unchanged)."""

@@ -18,7 +18,7 @@ delay", a worst-case bound as for the dynamic random error) for every reading, f
 seeded ``temperature`` stream. The first reading is at the start time.
 
 **Implementation**: the ImuSensor's step kernel evaluates the profile and the readings
-per run (:func:`temperature_at`, :func:`reading`, inlined); the Gaussian factor
+per run (:func:`temperature_at`, :func:`reading`); the Gaussian factor
 exp(−½x²) is numpy's (:meth:`TemperatureProfile.bump_factor`, before the kernel: numba's
 ``exp`` is the C library's, which differs from numpy's by an ulp in a few per cent of
 cases).
@@ -76,13 +76,13 @@ class TemperatureProfile:
         return np.exp(-0.5 * x2) if x2 <= UNDERFLOW_X2 else 0.0
 
 
-@kernel(inline="always")
+@kernel
 def temperature_at(setpoint, bump, factor, flat):
     """T = T_set + ΔT_bump·factor (T_set for a flat profile)."""
     return setpoint if flat else setpoint + bump * factor
 
 
-@kernel(inline="always")
+@kernel
 def reading(true_temperature, max_error, u):
     """A reading of the thermometer: T + e_max·(2u − 1), u in [0, 1) from the ``temperature`` stream."""
     return true_temperature + max_error * (2.0 * u - 1.0)

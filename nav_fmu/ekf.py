@@ -200,7 +200,7 @@ def initial_covariance(settings: Mapping[str, float], n_runs: int) -> np.ndarray
 
 
 # --- the kernels
-@kernel(inline="always")
+@kernel
 def _dcm_ib(q0, q1, q2, q3, c):
     """C_ib = C_biᵀ of q_bi into ``c`` (3, 3) (v_b = q_bi ⊗ v_i ⊗ q_bi*)."""
     c[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
@@ -309,7 +309,7 @@ def propagate_kernel(P, table, slots, psd, markov):
                 p[STATES.gyro_bias + a, STATES.gyro_bias + a] += s_bg * dt
 
 
-@kernel(inline="always")
+@kernel
 def _cholesky(a, L, size):
     """L Lᵀ = a[:size, :size] (lower L); False when a is not positive definite."""
     for i in range(size):
@@ -326,7 +326,7 @@ def _cholesky(a, L, size):
     return True
 
 
-@kernel(inline="always")
+@kernel
 def _solve(L, b, x, size):
     """x = (L Lᵀ)⁻¹ b."""
     for i in range(size):
@@ -418,7 +418,7 @@ def positive_definite(P, failed):
     return True
 
 
-@kernel(inline="always")
+@kernel
 def _turn(s0, s1, s2, s3, v0, v1, v2):
     """The vector v turned by the unit quaternion s: s ⊗ v ⊗ s* = v + 2 s0 (w × v) + 2 w × (w × v)."""
     t0, t1, t2 = cross3(s1, s2, s3, v0, v1, v2)

@@ -240,7 +240,7 @@ def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations,
             dv_sf_i[n, 0], dv_sf_i[n, 1], dv_sf_i[n, 2], dt, order, tolerance, max_iterations)
 
 
-@kernel(inline="always")
+@kernel
 def rate_at_window_end(w0, w1, w2, s, previous, window_dt, full_windows):
     """The window's mean rate (w0, w1, w2), the rate at its midpoint, carried to its end
     (module docstring, "Attitude rate"): about the spin axis x extrapolated linearly by
@@ -255,7 +255,7 @@ def rate_at_window_end(w0, w1, w2, s, previous, window_dt, full_windows):
     return w0 + 0.5 * (w0 - before), gain * (w1 * c + w2 * si), gain * (w2 * c - w1 * si)
 
 
-@kernel(inline="always")
+@kernel
 def _interval(dt, shared, counters):
     """What the interval ``dt`` since the state's epoch is (module docstring, "Time"):
     BACKWARD, NOT_ADVANCED (a held input), GAP (samples missed), or STEPPED; a short first
@@ -274,7 +274,7 @@ def _interval(dt, shared, counters):
     return STEPPED
 
 
-@kernel(inline="always")
+@kernel
 def _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2):
     """Δv_sf,i = C_ib(t_{k−1}) Δv_b = q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, written as
     v + 2 q0 (q × v) + 2 q × (q × v) (reference.specific_force_increment_i)."""
@@ -285,7 +285,7 @@ def _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2):
     return b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
 
 
-@kernel(inline="always")
+@kernel
 def _attitude_update(q0, q1, q2, q3, p0, p1, p2):
     """q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}), normalised (reference.attitude_update)."""
     m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
@@ -298,7 +298,7 @@ def _attitude_update(q0, q1, q2, q3, p0, p1, p2):
     return a0 / norm, a1 / norm, a2 / norm, a3 / norm
 
 
-@kernel(inline="always")
+@kernel
 def _mean_rate(s, window, window_dt, out, o_omega):
     """ω̄ = Σ Δθ over the last M intervals (the ring ``s[STATE.window:]``) / Σ Δt into the
     output row (reference.mean_rate)."""
@@ -311,7 +311,7 @@ def _mean_rate(s, window, window_dt, out, o_omega):
 
 # --- the bookkeeping of an interval, apart from its physics: the state row, the history ring, the outputs, the
 # fixes (each run's scalars in; nothing computed but what the outputs define)
-@kernel(inline="always")
+@kernel
 def _store_state(s, r, v, g, q):
     """The run's state at t_k into its row ``s`` of ``state`` (STATE)."""
     s[STATE.r], s[STATE.r + 1], s[STATE.r + 2] = r
@@ -320,7 +320,7 @@ def _store_state(s, r, v, g, q):
     s[STATE.q], s[STATE.q + 1], s[STATE.q + 2], s[STATE.q + 3] = q
 
 
-@kernel(inline="always")
+@kernel
 def _push_entry(entry, n, r, v, g, dv_sf_i, q):
     """Run n's r_k, v_k, g_k, Δv_sf,k, q_bi(t_k) into the history row ``entry`` (ROW, ENTRY_COLUMNS)."""
     e = ROW.entries + ENTRY_COLUMNS.size * n
@@ -330,7 +330,7 @@ def _push_entry(entry, n, r, v, g, dv_sf_i, q):
     entry[o], entry[o + 1], entry[o + 2], entry[o + 3] = q
 
 
-@kernel(inline="always")
+@kernel
 def _state_outputs(out, r, v, v_before, q, dt, t_imu):
     """The outputs of the state at t_k into the output row ``out``: r_i, v_i, dv_i = v_k −
     v_{k−1}, a_i = dv_i/Δt, q_bi, the Euler angles (the previous roll as the hint), t."""
@@ -345,7 +345,7 @@ def _state_outputs(out, r, v, v_before, q, dt, t_imu):
     out[OUT_F.t] = t_imu
 
 
-@kernel(inline="always")
+@kernel
 def _fix_arrived(counters, n, count):
     """Whether run n's ``fix_count`` brings a new fix (it changed and is positive), kept in its
     RUN counters with the count."""

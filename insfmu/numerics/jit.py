@@ -86,23 +86,24 @@ def mark_compiled(marker: Path) -> None:
         pass
 
 
-def kernel(function=None, *, inline: str = "never"):
-    """``@kernel`` or ``@kernel(inline="always")``: compile ``function`` with numba (see
-    the module docstring). ``inline="always"`` compiles a small helper into each caller at
-    numba's IR level, saving the call.
+def kernel(function):
+    """``@kernel``: compile ``function`` with numba (see the module docstring), called from
+    Python or from another kernel. A helper is not inlined at numba's level: LLVM inlines
+    the small ones all the same, and each caller's compilation no longer re-types the
+    helper's body (BENCHMARKS.md, "Cold start": the same outputs bit for bit, less CPU).
 
-    At N = 1000 what costs in a per-run loop is numba's reference counting (atomic, 16-40
-    ns a time) of every array passed to a helper that calls further kernels, or sliced in
-    the loop, inlined or not: the blocks' kernels hand their inner helpers scalars and
-    tuples, or a base array and indices, instead of row views."""
+    At N = 1000 what costs in a per-run loop is numba's reference counting (an atomic
+    operation) of every array passed to a helper that calls further kernels, or sliced in
+    the loop: the blocks' kernels hand their inner helpers scalars and tuples, or a base
+    array and indices, instead of row views."""
     def compile(py_func):
         if numba.config.DISABLE_JIT:
             return py_func
         dispatcher = PlainArgumentDispatcher(py_func=py_func, locals={}, targetoptions={
-            "nopython": True, "error_model": "numpy", "inline": inline})
+            "nopython": True, "error_model": "numpy"})
         dispatcher.enable_caching()
         return dispatcher
-    return compile if function is None else compile(function)
+    return compile(function)
 
 
 class PlainArgumentDispatcher(CPUDispatcher):

@@ -14,7 +14,7 @@ import numpy as np
 from insfmu.numerics.jit import kernel
 
 
-@kernel(inline="always")
+@kernel
 def _block_sum(a, n, start, count):
     """a[n, start] + … + a[n, start + count − 1], count ≤ 128, in numpy's order (below 8 in
     turn, else 8 partial sums combined pairwise, then the remainder)."""
@@ -78,7 +78,7 @@ def _long_sum(a, n, start, count):
             return value
 
 
-@kernel(inline="always")
+@kernel
 def pairwise_sum(a, n, start, count):
     """Σ_j a[n, start + j], j < count, as numpy's ``sum`` adds them, to the bit."""
     if count <= 128:
