@@ -3,9 +3,11 @@
 
 Reads the tables of the campaigns in ``scenarios/campaigns`` — ``validation.toml`` and
 ``validation_replay.toml`` (the §7 set), ``source8.toml`` (§8, §6.4), ``vertical_channel.toml``
-(§6.3) and ``gravity_model.toml`` (§5.3) — from their output folders (``table.csv``: a row per
-case and draw) and the source's values (``scenarios/campaigns/source8_values.toml``, cited by
-table and figure), and writes one report, ``validation.md`` and ``validation.json``: for every
+(§6.3), ``gravity_model.toml`` (§5.3) and ``sensor_selection.toml`` (DESIGN §7 per ISA
+preset) — from their output folders (``table.csv``: a row per case and draw),
+``error_budget.toml``'s ``budget.csv`` (the allowable error budget), and the source's values
+(``scenarios/campaigns/source8_values.toml``, cited by table and figure), and writes one
+report, ``validation.md`` and ``validation.json``: for every
 table and figure, our value, the source's, their ratio, a trend verdict and an explanation,
 each generated from the numbers (no number is typed into a sentence), and the figure of each
 sweep against the swept value with the source's points beside ours and the spread of the draws
@@ -48,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imu_fmu.presets import DEFAULT_PRESET
 from insfmu.cosim.atomic import atomic_write
 
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -897,6 +900,97 @@ def accelerometer_floor_finding(table: Table, values: dict, isa: dict, trajector
                    "0.52 m before position corrections with no initial error", rows, None, within, explanation)
 
 
+# -- sensor selection and the allowable error budget (issue 16 item 4) ---------------------------
+#: the sweep of ``sensor_selection.toml``: one case per ISA preset (ImuSensor and SensorCorrection)
+PRESET_SWEEP = "ISA preset"
+
+
+@dataclass(frozen=True)
+class Tally:
+    """One requirement of DESIGN §7 over a case's draws."""
+
+    passed: int                  #: draws meeting it
+    draws: int                   #: draws in which it was measured
+    margin: float | None         #: limit − the largest value over the draws (negative: missed by), its unit
+
+
+def requirement_tally(draws: list[dict]) -> dict[str, Tally]:
+    """Each requirement of :data:`insfmu.study.analysis.REQUIREMENTS` over ``draws`` (rows of
+    a campaign table): how many draws pass it (their ``requirement.NAME.passed``) and its worst
+    margin (limit − max of ``requirement.NAME``)."""
+    from insfmu.study.analysis import REQUIREMENTS
+    tally = {}
+    for name, limit, _ in REQUIREMENTS:
+        values = [row[f"requirement.{name}"] for row in draws if row.get(f"requirement.{name}") is not None]
+        passed = sum(row.get(f"requirement.{name}.passed") is True for row in draws)
+        tally[name] = Tally(passed, len(values), limit - max(values) if values else None)
+    return tally
+
+
+def _tally_text(t: Tally) -> str:
+    return "—" if not t.draws else f"{t.passed}/{t.draws} ({t.margin:+.3g})"
+
+
+def sensor_selection(table: Table, values: dict, isa: dict) -> Finding:
+    """Issue 16 item 4, DESIGN §7: for each ISA preset, the draws meeting each requirement and
+    its worst margin; a preset is selected if it meets every requirement in every draw."""
+    from insfmu.study.analysis import REQUIREMENTS
+    units = {name: unit for name, _, unit in REQUIREMENTS}
+    rows, selected, missed = [], [], []
+    for preset, draws in table.family(PRESET_SWEEP).items():
+        tally = requirement_tally(draws)
+        every = sum(all(row.get(f"requirement.{n}.passed") is not False for n in tally) for row in draws)
+        rows.append({"ISA preset": preset, **{f"{n} [{units[n]}]": _tally_text(t) for n, t in tally.items()},
+                     "all": f"{every}/{len(draws)}"})
+        if every == len(draws):
+            selected.append(str(preset))
+        else:
+            worst = sorted((t.margin / limit, n) for (n, limit, _), t in zip(REQUIREMENTS, tally.values())
+                           if t.passed < t.draws)
+            missed.append(f"{preset} misses " + ", ".join(
+                f"{n} in {tally[n].draws - tally[n].passed} of {tally[n].draws} draws (worst by "
+                f"{-tally[n].margin:.3g} {units[n]})" for _, n in worst))
+    counts = {len(d) for d in table.family(PRESET_SWEEP).values()}
+    window = (min(r[f"{WHOLE}.start"] for r in table.rows), max(r[f"{WHOLE}.end"] for r in table.rows))
+    explanation = (f"Each cell: the draws meeting the requirement out of those measuring it, and (in brackets) the "
+                   f"worst margin over them, limit − largest value, in the column's unit (negative: missed by). Over "
+                   f"{'/'.join(map(str, sorted(counts)))} Monte Carlo draws of {window[0]:g}–{window[1]:g} s, each "
+                   f"preset both the true and the calibrated ISA, the presets meeting "
+                   f"every requirement in every draw: {', '.join(selected) or 'none'}. "
+                   + "; ".join(missed) + ("." if missed else ""))
+    return Finding("sensor selection: DESIGN §7 per ISA preset", "DESIGN §7; issue 16 item 4",
+                   "the source ran its Table 10 ISA (the Quasar 3000) alone and offers the model to set a mission's "
+                   "sensor requirements (§9)", rows, None, None, explanation)
+
+
+def error_budget(folder: Path, isa: dict, preset: str) -> Finding:
+    """Issue 16 item 4: the allowable error budget of ``folder/budget.csv``
+    (:func:`insfmu.study.campaign_cluster.write_budgets`): for each sensor term the largest
+    value meeting the requirements judged in every draw, beside its value in ``isa`` (the
+    campaign's ISA, the preset ``preset``)."""
+    with open(Path(folder) / "budget.csv", newline="") as stream:
+        entries = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(stream)]
+    rows, parts = [], []
+    for entry in entries:
+        term = str(entry["parameter"]).split(".", 1)[1]
+        default = isa.get(term)
+        ratio = entry["passes"] / default if entry["passes"] is not None and default else None
+        rows.append({"term": term, preset: default, "allowed (passes)": entry["passes"],
+                     "fails at": entry["fails"], "missed there": entry["missed"],
+                     f"allowed / {preset}": ratio, "evaluations": entry["evaluations"], "note": entry["note"]})
+        if entry["passes"] is None:
+            parts.append(f"{term}: already {entry['low']:g} misses {entry['missed']}")
+        elif entry["fails"] is None:
+            parts.append(f"{term}: still meets every requirement at {entry['high']:g}, the top of the search")
+        else:
+            parts.append(f"{term}: allowed up to {entry['passes']:.3g} (fails at {entry['fails']:.3g} on "
+                         f"{entry['missed']})" + ("" if ratio is None else f", {ratio:.3g}× {preset}'s"))
+    explanation = (f"Bisection on the batch engine, the other terms at {preset}'s values, each term given "
+                   "to the true sensor and to the correction alike: " + "; ".join(parts) + ".")
+    return Finding("allowable error budget", "DESIGN §7; issue 16 item 4",
+                   "no budget: the source judged its Table 10 ISA alone", rows, None, None, explanation)
+
+
 #: campaign file (scenarios/campaigns/NAME.toml, its output folder NAME) → its findings; those
 #: of the second group also need the truth trajectory
 FAMILIES = {"source8": ((table11, accelerometer_random_walk, gyro_random_walk, accelerometer_bias,
@@ -905,7 +999,10 @@ FAMILIES = {"source8": ((table11, accelerometer_random_walk, gyro_random_walk, a
             "source8_coast": ((), (tables12_13_coast,)),
             "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,)),
             "validation": ((ideal_rate, attitude_functions, calibration, temperature, random_error, hybridisation), ()),
-            "validation_replay": ((replay,), ()), "gnss_rate": ((gnss_rate,), ())}
+            "validation_replay": ((replay,), ()), "gnss_rate": ((gnss_rate,), ()),
+            "sensor_selection": ((sensor_selection,), ())}
+#: campaign files of ``[[budget]]`` entries alone (their output folder holds budget.csv, no table)
+BUDGETS = ("error_budget",)
 CAMPAIGNS = ROOT / "scenarios" / "campaigns"
 
 
@@ -927,6 +1024,13 @@ def build(campaigns: Path, values: dict) -> tuple[list[Finding], list[str]]:
         trajectory = dict(base.component("Trajectory").parameters)
         found += [function(table, values, isa) for function in plain]
         found += [function(table, values, isa, trajectory) for function in with_truth]
+    for name in BUDGETS:
+        folder = Path(campaigns) / name
+        if (folder / "budget.csv").is_file():
+            read.append(name)
+            base = campaign_file.load(CAMPAIGNS / f"{name}.toml").scenario
+            bound = base.component("ImuSensor").parameters
+            found.append(error_budget(folder, isa_parameters(bound), bound.get("preset", DEFAULT_PRESET)))
     return found, read
 
 
@@ -934,7 +1038,8 @@ def build(campaigns: Path, values: dict) -> tuple[list[Finding], list[str]]:
 def markdown(findings: list[Finding], values: dict, campaigns: list[str]) -> str:
     lines = ["# Validation against the source: its §7 set and §8 study beside ours", "",
              f"Campaigns {', '.join(f'`scenarios/campaigns/{n}.toml`' for n in campaigns)} (source-like GNSS over "
-             f"the whole mission where fixes are used); the source's values: "
+             f"the whole mission where the source's fixes are compared; the sensor selection and the error budget "
+             f"on the default mission, with our GNSS receiver); the source's values: "
              f"`scenarios/campaigns/source8_values.toml`. Ours: the median of a case's draws. Magnitudes agree "
              f"within ×{values['factor']:g}; a change is significant beyond ×{values['significant_ratio']:g}. "
              f"Every verdict and every number in the text below is computed (`insfmu/study/validation_report.py`).", "",

@@ -1,0 +1,110 @@
+"""Sensor selection (issue 16 item 4): one case per ISA preset, N draws each; the report's
+table (rows: presets, columns: DESIGN §7 requirements, cells: draws passing and the worst
+margin) against counts made here from the per-draw rows and DESIGN §7's limits."""
+import dataclasses
+import math
+import re
+
+import pytest
+
+from insfmu.study import campaign_cluster, campaign_file, validation_report as sr
+
+#: DESIGN §7's limits, in the units of the report's columns (deg, deg/s, m/s, rad, deg/h, ppm, mg, ppm)
+DESIGN_7 = {"attitude roll": 0.75, "attitude pitch": 0.5, "attitude yaw": 0.5, "attitude rate roll": 0.5,
+            "attitude rate pitch": 0.3, "attitude rate yaw": 0.3,
+            "speed increment (per interval, sensor axes)": 0.04572,
+            "attitude increment (gyro LSB)": math.pi * 2 ** -15, "gyro drift": 0.5, "gyro scale factor": 30.0,
+            "accelerometer bias": 1.61, "accelerometer scale factor": 300.0}
+PRESETS = ["quasar3000", "ariane5_class", "navigation_grade", "tactical_mems", "ideal"]
+CELL = re.compile(r"(\d+)/(\d+) \(([-+][0-9.e+-]+)\)")
+
+
+def _markdown_rows(finding: sr.Finding) -> dict[str, dict[str, str]]:
+    """The finding's table as the report renders it: preset → column → cell text."""
+    text = sr.markdown([finding], sr.load_values(), ["sensor_selection"])
+    lines = text.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("| ISA preset |"))
+    header = [c.strip() for c in lines[start].strip("|").split("|")]
+    body = [line for line in lines[start + 2:] if line.startswith("| ")]
+    rows = [dict(zip(header, (c.strip() for c in line.strip("|").split("|")))) for line in body]
+    return {row["ISA preset"]: row for row in rows}
+
+
+def test_the_campaign_file_has_one_case_per_preset_on_both_sides():
+    campaign = campaign_file.load(sr.CAMPAIGNS / "sensor_selection.toml")
+    assert [c.value for c in campaign.cases] == PRESETS
+    for case in campaign.cases:
+        scenario = case.scenario(campaign.scenario)
+        assert scenario.component("ImuSensor").parameters["preset"] == case.value
+        assert scenario.component("SensorCorrection").parameters["preset"] == case.value
+    for name in ("sensor_selection", "error_budget"):   # the report says: the default mission, our GNSS
+        assert "preset" not in campaign_file.load(sr.CAMPAIGNS / f"{name}.toml").scenario.component("Gnss").parameters
+
+
+def test_the_table_counts_what_each_draw_measured(tmp_path):
+    """The file's five presets, 3 draws over 0–3 s: each cell's count and worst margin are
+    those of the per-draw values of table.csv against DESIGN §7's limits."""
+    campaign = dataclasses.replace(campaign_file.load(sr.CAMPAIGNS / "sensor_selection.toml", stop_time=3.0),
+                                   draws=3)
+    summary = campaign_cluster.run(campaign, tmp_path, in_process=True)
+    assert summary["run"] == 5 and not summary["failed"]
+    table = sr.read_table(tmp_path)
+    rendered = _markdown_rows(sr.sensor_selection(table, sr.load_values(), {}))
+    assert list(rendered) == PRESETS
+    per_draw = {p: [row for row in table.rows if row["case"] == f"ISA preset={p}"] for p in PRESETS}
+    for preset, draws in per_draw.items():
+        assert len(draws) == 3
+        every = 0
+        for draw in draws:
+            every += all(draw[f"requirement.{n}"] <= limit for n, limit in DESIGN_7.items())
+        assert rendered[preset]["all"] == f"{every}/3"
+        for name, limit in DESIGN_7.items():
+            column, = (c for c in rendered[preset] if c.startswith(f"{name} ["))
+            passed, measured, margin = CELL.fullmatch(rendered[preset][column]).groups()
+            values = [draw[f"requirement.{name}"] for draw in draws]
+            assert (int(passed), int(measured)) == (sum(v <= limit for v in values), 3), (preset, name)
+            assert float(margin) == pytest.approx(limit - max(values), rel=5e-3, abs=1e-12), (preset, name)
+    # the tactical MEMS's datasheet gyro bias, 5 deg/h, is ten times the drift requirement; the ideal ISA has none
+    assert rendered["tactical_mems"]["gyro drift [deg/h]"].startswith("0/3")
+    assert rendered["ideal"]["all"] == "3/3"
+
+
+def _draw(roll_deg: float, drift_deg_h: float) -> dict:
+    """A per-draw row of a campaign table with two requirements measured."""
+    return {"case": "ISA preset=x", "whole run.start": 0.0, "whole run.end": 10.0,
+            "requirement.attitude roll": roll_deg,
+            "requirement.attitude roll.passed": roll_deg <= 0.75,
+            "requirement.gyro drift": drift_deg_h, "requirement.gyro drift.passed": drift_deg_h <= 0.5}
+
+
+def test_a_cell_counts_the_draws_that_pass_and_the_worst_margin():
+    tally = sr.requirement_tally([_draw(0.1, 0.2), _draw(0.9, 0.2), _draw(0.7, 0.2)])
+    assert (tally["attitude roll"].passed, tally["attitude roll"].draws) == (2, 3)
+    assert tally["attitude roll"].margin == pytest.approx(0.75 - 0.9)
+    assert (tally["gyro drift"].passed, tally["gyro drift"].margin) == (3, pytest.approx(0.3))
+    assert tally["attitude pitch"].draws == 0 and tally["attitude pitch"].margin is None
+
+
+def test_the_verdict_names_the_presets_meeting_everything_and_what_the_others_miss():
+    table = sr.Table([_draw(0.1, 0.2) | {"case": "ISA preset=good"}, _draw(0.2, 0.1) | {"case": "ISA preset=good"},
+                      _draw(0.1, 0.2) | {"case": "ISA preset=bad"}, _draw(0.1, 0.6) | {"case": "ISA preset=bad"}])
+    finding = sr.sensor_selection(table, sr.load_values(), {})
+    assert [row["all"] for row in finding.rows] == ["2/2", "1/2"]
+    assert "2 Monte Carlo draws of 0–10 s" in finding.explanation
+    assert "every requirement in every draw: good." in finding.explanation
+    assert "bad misses gyro drift in 1 of 2 draws (worst by 0.1 deg/h)" in finding.explanation
+
+
+def test_the_budget_table_gives_each_term_beside_the_quasar(tmp_path):
+    campaign_cluster.write_budgets(tmp_path, [
+        {"parameter": "ImuSensor.gyro_bias_deg_h_uncertainty", "low": 0.045, "high": 100.0, "passes": 0.9,
+         "fails": 1.1, "missed": "attitude yaw", "evaluations": 8, "note": ""},
+        {"parameter": "ImuSensor.gyro_arw_deg_rt_h", "low": 0.001, "high": 20.0, "passes": 20.0, "fails": None,
+         "missed": None, "evaluations": 2, "note": "high still meets every requirement"}])
+    finding = sr.error_budget(tmp_path, {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0},
+                              "quasar3000")
+    bias, arw = finding.rows
+    assert bias["allowed / quasar3000"] == pytest.approx(20.0) and arw["allowed / quasar3000"] is None
+    assert "gyro_bias_deg_h_uncertainty: allowed up to 0.9 (fails at 1.1 on attitude yaw), 20× quasar3000's" \
+        in finding.explanation
+    assert "gyro_arw_deg_rt_h: still meets every requirement at 20, the top of the search" in finding.explanation
