@@ -91,20 +91,50 @@ def test_the_verdict_names_the_presets_meeting_everything_and_what_the_others_mi
     finding = sr.sensor_selection(table, sr.load_values(), {})
     assert [row["all"] for row in finding.rows] == ["2/2", "1/2"]
     assert "2 Monte Carlo draws of 0–10 s" in finding.explanation
-    assert "every requirement in every draw: good." in finding.explanation
+    # good's largest values: roll 0.2 of 0.75 deg (27 %), gyro drift 0.2 of 0.5 deg/h (40 %)
+    assert "every requirement in every draw: good (its tightest row gyro drift, at 40 % of the limit)." \
+        in finding.explanation
     assert "bad misses gyro drift in 1 of 2 draws (worst by 0.1 deg/h)" in finding.explanation
 
 
-def test_the_budget_table_gives_each_term_beside_the_quasar(tmp_path):
+def _budget(tmp_path, entries: list[tuple[str, float | None, float | None, str | None]]) -> sr.Finding:
+    """The budget finding of ``budget.csv`` rows (term, passes, fails, missed), Quasar-like values."""
     campaign_cluster.write_budgets(tmp_path, [
-        {"parameter": "ImuSensor.gyro_bias_deg_h_uncertainty", "low": 0.045, "high": 100.0, "passes": 0.9,
-         "fails": 1.1, "missed": "attitude yaw", "evaluations": 8, "note": ""},
-        {"parameter": "ImuSensor.gyro_arw_deg_rt_h", "low": 0.001, "high": 20.0, "passes": 20.0, "fails": None,
-         "missed": None, "evaluations": 2, "note": "high still meets every requirement"}])
-    finding = sr.error_budget(tmp_path, {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0},
-                              "quasar3000")
+        {"parameter": f"ImuSensor.{term}", "low": 0.001, "high": 20.0, "passes": passes, "fails": fails,
+         "missed": missed, "evaluations": 8, "note": "" if fails else "high still meets every requirement"}
+        for term, passes, fails, missed in entries])
+    return sr.error_budget(tmp_path, sr.load_values(), {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0,
+                                                        "gyro_scale_factor_ppm_uncertainty": 13.187,
+                                                        "accel_bias_ug_uncertainty": 173.0},
+                           "quasar3000", {"ImuSensor.gyro_arw_deg_rt_h": ("attitude yaw",)})
+
+
+def test_the_budget_table_gives_each_term_beside_the_quasar_and_the_design_row(tmp_path):
+    finding = _budget(tmp_path, [("gyro_bias_deg_h_uncertainty", 0.9, 1.1, "attitude yaw"),
+                                 ("gyro_arw_deg_rt_h", 20.0, None, None)])
     bias, arw = finding.rows
     assert bias["allowed / quasar3000"] == pytest.approx(20.0) and arw["allowed / quasar3000"] is None
+    assert bias["DESIGN §7 row"] == "gyro drift < 0.5 deg/h" and bias["allowed / row"] == pytest.approx(1.8)
+    assert arw["DESIGN §7 row"] is None and arw["allowed / row"] is None
     assert "gyro_bias_deg_h_uncertainty: allowed up to 0.9 (fails at 1.1 on attitude yaw), 20× quasar3000's" \
         in finding.explanation
     assert "gyro_arw_deg_rt_h: still meets every requirement at 20, the top of the search" in finding.explanation
+    assert "judged on attitude yaw" in finding.explanation
+    # 0.9 deg/h against the row's 0.5: beyond the significant ratio 1.5, the row sets the budget
+    assert "allows a gyro drift up to 0.9 deg/h, 1.8× the row's 0.5 deg/h: the row, not the navigation, sets" \
+        in finding.explanation
+
+
+@pytest.mark.parametrize("allowed, reading", [
+    (40.0, "gyro scale factor up to 40 ppm, the row's 30 ppm within ×1.5: the row is what the navigation asks"),
+    (15.0, "gyro scale factor up to 15 ppm, 2× tighter than the row's 30 ppm: a sensor meeting the row can miss"),
+])
+def test_the_budget_reading_follows_the_allowed_value_against_the_row(tmp_path, allowed, reading):
+    finding = _budget(tmp_path, [("gyro_scale_factor_ppm_uncertainty", allowed, allowed * 1.1, "attitude pitch")])
+    assert reading in finding.explanation
+
+
+def test_an_accelerometer_bias_budget_is_read_in_the_rows_milli_g(tmp_path):
+    finding = _budget(tmp_path, [("accel_bias_ug_uncertainty", 4000.0, 4400.0, "speed increment")])
+    assert finding.rows[0]["allowed / row"] == pytest.approx(4.0 / 1.61)
+    assert "accelerometer bias up to 4 mg" in finding.explanation

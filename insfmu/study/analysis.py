@@ -34,7 +34,7 @@ refuses a table with NaN or ±inf in the columns it reads, and a :class:`Require
 a non-finite value cannot be made (:class:`NonFiniteError` in both cases).
 
 Public: :func:`navigation_errors`, :func:`errors`, :func:`first_non_finite`, :class:`NonFiniteError`, :func:`rsw_frame`, :func:`segments`,
-:func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`OUTPUTS`,
+:func:`segment_maxima`, :func:`requirements`, :func:`requirements_of_maxima`, :data:`REQUIREMENTS`, :data:`SENSOR_ROWS`, :data:`OUTPUTS`,
 :class:`NavigationErrors`, :class:`Errors`, :class:`Requirement`, :class:`UnpairedEpochs`.
 """
 from __future__ import annotations
@@ -258,6 +258,11 @@ REQUIREMENTS = [
     ("gyro drift", 0.5, "deg/h"), ("gyro scale factor", 30.0, "ppm"),
     ("accelerometer bias", 1.61, "mg"), ("accelerometer scale factor", 300.0, "ppm"),
 ]
+#: DESIGN §7's rows on the ISA's own coefficients: row → (coefficient of the ISA's parameters,
+#: what its unit is divided by to give the row's: µg → mg)
+SENSOR_ROWS = {"gyro drift": ("gyro_bias_deg_h", 1.0), "gyro scale factor": ("gyro_scale_factor_ppm", 1.0),
+               "accelerometer bias": ("accel_bias_ug", 1000.0),
+               "accelerometer scale factor": ("accel_scale_factor_ppm", 1.0)}
 
 
 def residual(isa: dict, name: str) -> float:
@@ -293,8 +298,6 @@ def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None,
     values["speed increment (per interval, sensor axes)"] = speed_increment
     if isa is not None:
         values["attitude increment (gyro LSB)"] = isa.get("gyro_lsb_rad")
-        values["gyro drift"] = residual(isa, "gyro_bias_deg_h")
-        values["gyro scale factor"] = residual(isa, "gyro_scale_factor_ppm")
-        values["accelerometer bias"] = residual(isa, "accel_bias_ug") / 1000.0
-        values["accelerometer scale factor"] = residual(isa, "accel_scale_factor_ppm")
+        for name, (coefficient, divisor) in SENSOR_ROWS.items():
+            values[name] = residual(isa, coefficient) / divisor
     return [Requirement(name, limit, unit, values.get(name)) for name, limit, unit in REQUIREMENTS]

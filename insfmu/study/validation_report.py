@@ -943,7 +943,9 @@ def sensor_selection(table: Table, values: dict, isa: dict) -> Finding:
         rows.append({"ISA preset": preset, **{f"{n} [{units[n]}]": _tally_text(t) for n, t in tally.items()},
                      "all": f"{every}/{len(draws)}"})
         if every == len(draws):
-            selected.append(str(preset))
+            used, tightest = max((1 - t.margin / limit, n) for (n, limit, _), t in zip(REQUIREMENTS, tally.values())
+                                 if t.draws)
+            selected.append(f"{preset} (its tightest row {tightest}, at {100 * used:.0f} % of the limit)")
         else:
             worst = sorted((t.margin / limit, n) for (n, limit, _), t in zip(REQUIREMENTS, tally.values())
                            if t.passed < t.draws)
@@ -963,30 +965,67 @@ def sensor_selection(table: Table, values: dict, isa: dict) -> Finding:
                    "sensor requirements (§9)", rows, None, None, explanation)
 
 
-def error_budget(folder: Path, isa: dict, preset: str) -> Finding:
+def _sensor_row(term: str) -> tuple[str, float, str, float] | None:
+    """The DESIGN §7 row on the ISA's own coefficient that ``term`` (a calibration
+    uncertainty, ``COEFFICIENT_uncertainty``) is judged by, if any: (row, limit, unit,
+    divisor from the term's unit to the row's)."""
+    from insfmu.study.analysis import REQUIREMENTS, SENSOR_ROWS
+    limits = {name: (limit, unit) for name, limit, unit in REQUIREMENTS}
+    for row, (coefficient, divisor) in SENSOR_ROWS.items():
+        if term == f"{coefficient}_uncertainty":
+            return row, *limits[row], divisor
+    return None
+
+
+def error_budget(folder: Path, values: dict, isa: dict, preset: str,
+                 judged: dict[str, tuple[str, ...] | None] | None = None) -> Finding:
     """Issue 16 item 4: the allowable error budget of ``folder/budget.csv``
     (:func:`insfmu.study.campaign_cluster.write_budgets`): for each sensor term the largest
-    value meeting the requirements judged in every draw, beside its value in ``isa`` (the
-    campaign's ISA, the preset ``preset``)."""
+    value meeting the requirements judged in every draw (``judged``: parameter → the rows,
+    None: every one), beside its value in ``isa`` (the campaign's ISA, the preset ``preset``)
+    and beside DESIGN §7's row on that coefficient, where there is one: the allowed value
+    over the row's limit says whether the row or the mission's navigation sets the budget
+    (alike within ``values['significant_ratio']``)."""
     with open(Path(folder) / "budget.csv", newline="") as stream:
         entries = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(stream)]
-    rows, parts = [], []
+    significant = values["significant_ratio"]
+    rows, parts, readings = [], [], []
     for entry in entries:
         term = str(entry["parameter"]).split(".", 1)[1]
         default = isa.get(term)
-        ratio = entry["passes"] / default if entry["passes"] is not None and default else None
-        rows.append({"term": term, preset: default, "allowed (passes)": entry["passes"],
-                     "fails at": entry["fails"], "missed there": entry["missed"],
-                     f"allowed / {preset}": ratio, "evaluations": entry["evaluations"], "note": entry["note"]})
-        if entry["passes"] is None:
+        allowed = entry["passes"]
+        ratio = allowed / default if allowed is not None and default else None
+        sensor = _sensor_row(term)
+        to_row = None if sensor is None or allowed is None else allowed / sensor[3] / sensor[1]
+        rows.append({"term": term, preset: default, "allowed (passes)": allowed, "fails at": entry["fails"],
+                     "missed there": entry["missed"], f"allowed / {preset}": ratio,
+                     "DESIGN §7 row": None if sensor is None else f"{sensor[0]} < {sensor[1]:g} {sensor[2]}",
+                     "allowed / row": to_row, "evaluations": entry["evaluations"], "note": entry["note"]})
+        if allowed is None:
             parts.append(f"{term}: already {entry['low']:g} misses {entry['missed']}")
         elif entry["fails"] is None:
             parts.append(f"{term}: still meets every requirement at {entry['high']:g}, the top of the search")
         else:
-            parts.append(f"{term}: allowed up to {entry['passes']:.3g} (fails at {entry['fails']:.3g} on "
+            parts.append(f"{term}: allowed up to {allowed:.3g} (fails at {entry['fails']:.3g} on "
                          f"{entry['missed']})" + ("" if ratio is None else f", {ratio:.3g}× {preset}'s"))
+        if to_row is not None and entry["fails"] is not None:
+            row, limit, unit, divisor = sensor
+            if to_row > significant:
+                verdict = (f"{to_row:.2g}× the row's {limit:g} {unit}: the row, not the navigation, sets this "
+                           f"budget")
+            elif to_row < 1 / significant:
+                verdict = (f"{1 / to_row:.2g}× tighter than the row's {limit:g} {unit}: a sensor meeting the row "
+                           f"can miss {entry['missed']}")
+            else:
+                verdict = f"the row's {limit:g} {unit} within ×{significant:g}: the row is what the navigation asks"
+            readings.append(f"{row} up to {allowed / divisor:.3g} {unit}, {verdict}")
+    rows_judged = {tuple(r) if r is not None else None for r in (judged or {}).values()}
+    on = (f", judged on {', '.join(next(iter(rows_judged)))}" if len(rows_judged) == 1 and None not in rows_judged
+          else "")
     explanation = (f"Bisection on the batch engine, the other terms at {preset}'s values, each term given "
-                   "to the true sensor and to the correction alike: " + "; ".join(parts) + ".")
+                   f"to the true sensor and to the correction alike{on}: " + "; ".join(parts) + ".")
+    if readings:
+        explanation += " Read for a sensor specification: the navigation allows a " + "; a ".join(readings) + "."
     return Finding("allowable error budget", "DESIGN §7; issue 16 item 4",
                    "no budget: the source judged its Table 10 ISA alone", rows, None, None, explanation)
 
@@ -1028,18 +1067,22 @@ def build(campaigns: Path, values: dict) -> tuple[list[Finding], list[str]]:
         folder = Path(campaigns) / name
         if (folder / "budget.csv").is_file():
             read.append(name)
-            base = campaign_file.load(CAMPAIGNS / f"{name}.toml").scenario
-            bound = base.component("ImuSensor").parameters
-            found.append(error_budget(folder, isa_parameters(bound), bound.get("preset", DEFAULT_PRESET)))
+            campaign = campaign_file.load(CAMPAIGNS / f"{name}.toml")
+            bound = campaign.scenario.component("ImuSensor").parameters
+            judged = {b.parameters[0]: b.requirements for b in campaign.budgets}
+            found.append(error_budget(folder, values, isa_parameters(bound), bound.get("preset", DEFAULT_PRESET),
+                                      judged))
     return found, read
 
 
 # -- output ---------------------------------------------------------------------------------
 def markdown(findings: list[Finding], values: dict, campaigns: list[str]) -> str:
+    ours = [n for n in ("sensor_selection", "error_budget") if n in campaigns]
+    default = (f"; {' and '.join(f'`{n}`' for n in ours)} on the default mission, with our GNSS receiver"
+               if ours else "")
     lines = ["# Validation against the source: its §7 set and §8 study beside ours", "",
              f"Campaigns {', '.join(f'`scenarios/campaigns/{n}.toml`' for n in campaigns)} (source-like GNSS over "
-             f"the whole mission where the source's fixes are compared; the sensor selection and the error budget "
-             f"on the default mission, with our GNSS receiver); the source's values: "
+             f"the whole mission where fixes are used{default}); the source's values: "
              f"`scenarios/campaigns/source8_values.toml`. Ours: the median of a case's draws. Magnitudes agree "
              f"within ×{values['factor']:g}; a change is significant beyond ×{values['significant_ratio']:g}. "
              f"Every verdict and every number in the text below is computed (`insfmu/study/validation_report.py`).", "",
