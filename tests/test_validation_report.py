@@ -158,3 +158,39 @@ def test_the_coast_window_is_judged_against_the_burn_on_the_profile():
     assert "holds the circularisation burn" in sr._coast_note(burn, 3345.0)
     assert "the coast alone" in sr._coast_note(burn, float(campaign_file.load(sr.CAMPAIGNS / "source8_coast.toml")
                                                .scenario.stop_time))
+
+
+def _finding(name: str, value: float, plot: str | None = None) -> sr.Finding:
+    plots = [] if plot is None else [{"file": plot, "x": "level [m]", "y": f"max ‖δr‖ [m] of {name}", "log_x": False,
+                                      "series": [sr.Series("ours", [1.0, 2.0], [value, 2 * value], [0.0, 0.0],
+                                                           [value, 3 * value])]}]
+    return sr.Finding(name, "§8.1", "the source's words", [{"level [m]": 1.0, "max [m]": value, "agree": True}],
+                      True, None, f"{name}: {value:g} m", plots)
+
+
+def test_the_kept_report_reads_back_as_it_was_written():
+    """docs/validation as written: its findings read back render the same validation.md."""
+    folder = ROOT / "docs" / "validation"
+    findings, campaigns = sr.read_report(folder)
+    assert sr.markdown(findings, VALUES, campaigns) == (folder / "validation.md").read_text()
+    assert all((folder / plot["file"]).is_file() for f in findings for plot in f.plots)
+
+
+def test_an_update_replaces_the_findings_found_and_keeps_the_others(tmp_path):
+    sr.write([_finding("a", 1.0, "a.png"), _finding("b", 2.0, "b.png")], VALUES, ["one"], tmp_path)
+    png_a = (tmp_path / "a.png").read_bytes()
+    (tmp_path / "a.png").write_bytes(b"kept")         # an update does not draw a kept finding's plot again
+    previous, campaigns = sr.read_report(tmp_path)
+    found = [_finding("b", 5.0, "b.png"), _finding("c", 3.0)]
+    sr.write(sr.updated(previous, found), VALUES, [*campaigns, "two"], tmp_path)
+    whole = tmp_path / "whole"
+    sr.write([_finding("a", 1.0, "a.png"), *found], VALUES, ["one", "two"], whole)
+    assert (tmp_path / "validation.md").read_text() == (whole / "validation.md").read_text()
+    assert (tmp_path / "validation.json").read_text() == (whole / "validation.json").read_text()
+    assert (tmp_path / "a.png").read_bytes() == b"kept" and (whole / "a.png").read_bytes() == png_a
+    assert (tmp_path / "b.png").read_bytes() == (whole / "b.png").read_bytes()
+
+
+def test_an_update_without_a_report_says_so(tmp_path, capsys):
+    assert sr.main(["--out", str(tmp_path / "out"), "--campaigns", str(tmp_path), "--update"]) == 2
+    assert "no validation.json and validation.md to update" in capsys.readouterr().err

@@ -13,10 +13,13 @@ each generated from the numbers (no number is typed into a sentence), and the fi
 sweep against the swept value with the source's points beside ours and the spread of the draws
 as a band (``*.png``)::
 
-    python -m insfmu.study.validation_report [--campaigns DIR] [--out DIR]
+    python -m insfmu.study.validation_report [--campaigns DIR] [--out DIR] [--update]
 
 (``--campaigns`` default ``results/campaigns``, ``--out`` default ``results/validation``; the
-reports kept are in ``docs/validation/``). A campaign whose folder is missing is left out.
+reports kept are in ``docs/validation/``). A campaign whose folder is missing is left out;
+with ``--update`` the report already in ``--out`` keeps the findings of the campaigns not
+found (:func:`read_report`), those found replacing theirs (:func:`updated`), so one campaign
+rerun renews its part of the report alone.
 
 "Ours" is the median of a case's draws, its band the smallest and largest draw. Two
 magnitudes agree within ``factor`` of the values file; a change from the default case is
@@ -35,7 +38,8 @@ Three explanations need a computation of their own, each independent of the navi
 
 Public: :func:`build`, :func:`markdown`, :func:`write`, :func:`load_values`, :func:`read_table`,
 :func:`agrees`, :func:`same_trend`, :func:`grows`, :func:`change`, :class:`Finding`,
-:func:`zonal_velocity_error`, :func:`altitude_error_growth`, :func:`accelerometer_floor`.
+:func:`zonal_velocity_error`, :func:`altitude_error_growth`, :func:`accelerometer_floor`,
+:func:`read_report`, :func:`updated`.
 """
 from __future__ import annotations
 
@@ -43,6 +47,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 import tomllib
 from dataclasses import dataclass, field
@@ -1127,10 +1132,11 @@ def _plot(plot: dict) -> bytes:
 
 
 def write(findings: list[Finding], values: dict, campaigns: list[str], out: Path) -> None:
-    """``validation.md``, ``validation.json`` and the plots in ``out``, each atomically."""
+    """``validation.md``, ``validation.json`` and the plots in ``out``, each atomically (the
+    plots that carry their series: those of a finding kept by :func:`read_report` are there)."""
     out = Path(out)
     for f in findings:
-        for plot in f.plots:
+        for plot in (plot for plot in f.plots if "series" in plot):
             png = _plot(plot)
             atomic_write(out / plot["file"], lambda stream, png=png: stream.write(png), binary=True)
     text = markdown(findings, values, campaigns)
@@ -1139,6 +1145,42 @@ def write(findings: list[Finding], values: dict, campaigns: list[str], out: Path
         {"name": f.name, "cite": f.cite, "source": f.source, "trend": f.trend, "magnitude": f.magnitude,
          "explanation": f.explanation, "rows": f.rows} for f in findings]}
     atomic_write(out / "validation.json", lambda stream: json.dump(data, stream, indent=1, default=_json))
+
+
+_IMAGE = re.compile(r"!\[(.*)\]\(([^()]*)\)")
+
+
+def read_report(folder: Path) -> tuple[list[Finding], list[str]]:
+    """The findings and campaigns of the report :func:`write` left in ``folder``: each
+    finding from ``validation.json``, its plots (file and label, the png beside) from the
+    image lines of its section of ``validation.md``; :func:`markdown` of them gives that
+    file back."""
+    folder = Path(folder)
+    if not all((folder / name).is_file() for name in ("validation.json", "validation.md")):
+        raise FileNotFoundError(f"{folder}: no validation.json and validation.md to update; write the report "
+                                "whole (without --update)")
+    data = json.loads((folder / "validation.json").read_text())
+    lines = (folder / "validation.md").read_text().splitlines()
+    headings = {f"## {f['name']} ({f['cite']})": f for f in data["findings"]}
+    starts = [k for k, line in enumerate(lines) if line in headings] + [len(lines)]
+    if len(starts) - 1 != len(headings):
+        raise ValueError(f"{folder / 'validation.md'}: its sections are not the findings of validation.json; "
+                         "write the report whole (without --update)")
+    findings = []
+    for start, end in zip(starts, starts[1:]):
+        f = headings[lines[start]]
+        plots = [{"file": m.group(2), "y": m.group(1)} for line in lines[start:end] if (m := _IMAGE.fullmatch(line))]
+        findings.append(Finding(f["name"], f["cite"], f["source"], f["rows"], f["trend"], f["magnitude"],
+                                f["explanation"], plots))
+    return findings, data["campaigns"]
+
+
+def updated(previous: list[Finding], found: list[Finding]) -> list[Finding]:
+    """``previous`` with each finding of ``found`` in place of the one of the same name, the
+    new ones after them."""
+    new = {f.name: f for f in found}
+    kept = [new.pop(f.name, f) for f in previous]
+    return kept + [f for f in found if f.name in new]
 
 
 def _json(value):
@@ -1150,21 +1192,28 @@ def _json(value):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from insfmu.cosim.outfolder import OUTCOME_FILES, OutputFolder
+    from insfmu.cosim.outfolder import OUTCOME_FILES, OutputFolder, check_outcome
     parser = argparse.ArgumentParser(prog="python -m insfmu.study.validation_report", description=__doc__.split("\n\n")[0])
     parser.add_argument("--campaigns", type=Path, default=Path("results") / "campaigns",
                         help="folder of the campaigns' output folders (default results/campaigns)")
     parser.add_argument("--out", type=Path, default=Path("results") / "validation",
                         help="where the report goes (default results/validation)")
+    parser.add_argument("--update", action="store_true",
+                        help="keep the report in --out: the findings of the campaigns found replace theirs, "
+                             "the others stay as they were (their text, tables and plots)")
     args = parser.parse_args(argv)
     try:
-        with OutputFolder(args.out, "validation report", clear=(*OUTCOME_FILES, "*.png")) as folder:
+        if args.update:
+            check_outcome(args.out, "validation")
+        clear = (".*.tmp",) if args.update else (*OUTCOME_FILES, "*.png")
+        with OutputFolder(args.out, "validation report", clear=clear) as folder:
+            previous, before = read_report(args.out) if args.update else ([], [])
             values = load_values()
             findings, read = build(args.campaigns, values)
             if not findings:
-                raise FileNotFoundError(f"no campaign table under {args.campaigns} (one of {', '.join(FAMILIES)}); "
-                                        "run insfmu campaign on their files first")
-            write(findings, values, read, args.out)
+                raise FileNotFoundError(f"no campaign table under {args.campaigns} (one of "
+                                        f"{', '.join((*FAMILIES, *BUDGETS))}); run insfmu campaign on their files first")
+            write(updated(previous, findings), values, list(dict.fromkeys([*before, *read])), args.out)
             folder.done()
     except (FileNotFoundError, ValueError, KeyError) as error:   # OutputError is a ValueError
         print(f"error: {error}", file=sys.stderr)
