@@ -49,7 +49,7 @@ def test_the_table_counts_what_each_draw_measured(tmp_path):
     summary = campaign_cluster.run(campaign, tmp_path, in_process=True)
     assert summary["run"] == 5 and not summary["failed"]
     table = sr.read_table(tmp_path)
-    rendered = _markdown_rows(sr.sensor_selection(table, sr.load_values(), {}))
+    rendered = _markdown_rows(sr.sensor_selection(table, sr.load_values(), {}, {}))
     assert list(rendered) == PRESETS
     per_draw = {p: [row for row in table.rows if row["case"] == f"ISA preset={p}"] for p in PRESETS}
     for preset, draws in per_draw.items():
@@ -88,13 +88,27 @@ def test_a_cell_counts_the_draws_that_pass_and_the_worst_margin():
 def test_the_verdict_names_the_presets_meeting_everything_and_what_the_others_miss():
     table = sr.Table([_draw(0.1, 0.2) | {"case": "ISA preset=good"}, _draw(0.2, 0.1) | {"case": "ISA preset=good"},
                       _draw(0.1, 0.2) | {"case": "ISA preset=bad"}, _draw(0.1, 0.6) | {"case": "ISA preset=bad"}])
-    finding = sr.sensor_selection(table, sr.load_values(), {})
+    finding = sr.sensor_selection(table, sr.load_values(), {}, {})
     assert [row["all"] for row in finding.rows] == ["2/2", "1/2"]
     assert "2 Monte Carlo draws of 0–10 s" in finding.explanation
     # good's largest values: roll 0.2 of 0.75 deg (27 %), gyro drift 0.2 of 0.5 deg/h (40 %)
     assert "every requirement in every draw: good (its tightest row gyro drift, at 40 % of the limit)." \
         in finding.explanation
     assert "bad misses gyro drift in 1 of 2 draws (worst by 0.1 deg/h)" in finding.explanation
+
+
+@pytest.mark.parametrize("end, trajectory, said", [(3390.0, {}, True), (3000.0, {}, False),
+                                                   (3390.0, {"spin_rate_peak": 0.5}, False)])
+def test_a_preset_whose_gyro_range_is_below_the_spin_is_said_to_saturate(end, trajectory, said):
+    """ariane5_class's 50 deg/s range against the default mission's spin, pi rad/s = 180 deg/s
+    from 3330 s (trajectory_fmu/aldebaran.ssv), if the window reaches it; not against 0.5 rad/s."""
+    rows = [_draw(9.0, 0.2) | {"case": f"ISA preset={p}", "whole run.end": end} for p in ("quasar3000", "ariane5_class")]
+    finding = sr.sensor_selection(sr.Table(rows), sr.load_values(), {}, trajectory)
+    clause = "ariane5_class misses attitude roll in 1 of 1 draws (worst by 8.25 deg) (its gyro range, 50 deg/s, " \
+             "is below the spin's 180 deg/s from 3330 s: its gyros saturate)"
+    assert (clause in finding.explanation) == said
+    assert "its gyros saturate" not in finding.explanation.split(";")[0]     # not the quasar's 1000 deg/s
+    assert "quasar3000 misses attitude roll in 1 of 1 draws (worst by 8.25 deg);" in finding.explanation
 
 
 def _budget(tmp_path, entries: list[tuple[str, float | None, float | None, str | None]]) -> sr.Finding:

@@ -936,11 +936,29 @@ def _tally_text(t: Tally) -> str:
     return "—" if not t.draws else f"{t.passed}/{t.draws} ({t.margin:+.3g})"
 
 
-def sensor_selection(table: Table, values: dict, isa: dict) -> Finding:
+def _saturates(preset: str, trajectory: dict, end: float) -> str:
+    """Why preset ``preset`` (one of imu_fmu/presets/) loses the attitude, if its gyro range
+    is below the truth's spin peak (the Trajectory parameters ``trajectory`` over the
+    defaults: ``spin_rate_peak``, from ``t_spin_start``, before ``end``): the clause saying
+    so, else ''."""
+    from imu_fmu.presets import preset_names, read_preset
+    from trajectory_fmu.trajectory import default_parameters
+    truth = {**default_parameters(), **trajectory}
+    spin = truth["spin_rate_peak"] * 180 / math.pi
+    if preset not in preset_names() or truth["t_spin_start"] >= end:
+        return ""
+    range_ = read_preset(preset)["gyro_range_deg_s"]
+    return (f" (its gyro range, {range_:g} deg/s, is below the spin's {spin:.3g} deg/s from "
+            f"{truth['t_spin_start']:g} s: its gyros saturate)" if range_ < spin else "")
+
+
+def sensor_selection(table: Table, values: dict, isa: dict, trajectory: dict) -> Finding:
     """Issue 16 item 4, DESIGN §7: for each ISA preset, the draws meeting each requirement and
-    its worst margin; a preset is selected if it meets every requirement in every draw."""
+    its worst margin; a preset is selected if it meets every requirement in every draw, a
+    preset whose gyros saturate in the final spin (``trajectory``'s) is said to."""
     from insfmu.study.analysis import REQUIREMENTS
     units = {name: unit for name, _, unit in REQUIREMENTS}
+    window = (min(r[f"{WHOLE}.start"] for r in table.rows), max(r[f"{WHOLE}.end"] for r in table.rows))
     rows, selected, missed = [], [], []
     for preset, draws in table.family(PRESET_SWEEP).items():
         tally = requirement_tally(draws)
@@ -956,9 +974,8 @@ def sensor_selection(table: Table, values: dict, isa: dict) -> Finding:
                            if t.passed < t.draws)
             missed.append(f"{preset} misses " + ", ".join(
                 f"{n} in {tally[n].draws - tally[n].passed} of {tally[n].draws} draws (worst by "
-                f"{-tally[n].margin:.3g} {units[n]})" for _, n in worst))
+                f"{-tally[n].margin:.3g} {units[n]})" for _, n in worst) + _saturates(str(preset), trajectory, window[1]))
     counts = {len(d) for d in table.family(PRESET_SWEEP).values()}
-    window = (min(r[f"{WHOLE}.start"] for r in table.rows), max(r[f"{WHOLE}.end"] for r in table.rows))
     explanation = (f"Each cell: the draws meeting the requirement out of those measuring it, and (in brackets) the "
                    f"worst margin over them, limit − largest value, in the column's unit (negative: missed by). Over "
                    f"{'/'.join(map(str, sorted(counts)))} Monte Carlo draws of {window[0]:g}–{window[1]:g} s, each "
@@ -1044,7 +1061,7 @@ FAMILIES = {"source8": ((table11, accelerometer_random_walk, gyro_random_walk, a
             "vertical_channel": ((), (vertical_channel,)), "gravity_model": ((), (gravity_model,)),
             "validation": ((ideal_rate, attitude_functions, calibration, temperature, random_error, hybridisation), ()),
             "validation_replay": ((replay,), ()), "gnss_rate": ((gnss_rate,), ()),
-            "sensor_selection": ((sensor_selection,), ())}
+            "sensor_selection": ((), (sensor_selection,))}
 #: campaign files of ``[[budget]]`` entries alone (their output folder holds budget.csv, no table)
 BUDGETS = ("error_budget",)
 CAMPAIGNS = ROOT / "scenarios" / "campaigns"
