@@ -4,10 +4,13 @@ margin) against counts made here from the per-draw rows and DESIGN §7's limits.
 import dataclasses
 import math
 import re
+from pathlib import Path
 
 import pytest
 
 from insfmu.study import campaign_cluster, campaign_file, validation_report as sr
+
+ROOT = Path(__file__).resolve().parent.parent
 
 #: DESIGN §7's limits, in the units of the report's columns (deg, deg/s, m/s, rad, deg/h, ppm, mg, ppm)
 DESIGN_7 = {"attitude roll": 0.75, "attitude pitch": 0.5, "attitude yaw": 0.5, "attitude rate roll": 0.5,
@@ -152,3 +155,26 @@ def test_an_accelerometer_bias_budget_is_read_in_the_rows_milli_g(tmp_path):
     finding = _budget(tmp_path, [("accel_bias_ug_uncertainty", 4000.0, 4400.0, "speed increment")])
     assert finding.rows[0]["allowed / row"] == pytest.approx(4.0 / 1.61)
     assert "accelerometer bias up to 4 mg" in finding.explanation
+
+
+def _report_section(text: str, heading: str) -> tuple[str, list[str]]:
+    """The explanation (the paragraph after "Source: ...") and the table lines of the
+    report's section ``heading``."""
+    lines = text.splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith(f"## {heading}"))
+    source = next(k for k in range(start, len(lines)) if lines[k].startswith("Source: "))
+    explanation = next(line for line in lines[source + 1:] if line)
+    first = next(k for k in range(start, len(lines)) if lines[k].startswith("| "))
+    end = next((k for k in range(first, len(lines)) if not lines[k].startswith("|")), len(lines))
+    return explanation, lines[first:end]
+
+
+@pytest.mark.parametrize("heading", ["sensor selection", "allowable error budget"])
+def test_the_readme_shows_the_tables_and_verdicts_the_report_wrote(heading):
+    """The README's copy of a table and of its generated verdict are those in docs/validation."""
+    explanation, table = _report_section((ROOT / "docs" / "validation" / "validation.md").read_text(), heading)
+    assert len(table) >= 3
+    readme = (ROOT / "README.md").read_text().splitlines()
+    at = readme.index(table[0])
+    assert readme[at:at + len(table)] == table
+    assert explanation in readme
