@@ -122,7 +122,8 @@ def _budget(tmp_path, entries: list[tuple[str, float | None, float | None, str |
         for term, passes, fails, missed in entries])
     return sr.error_budget(tmp_path, sr.load_values(), {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0,
                                                         "gyro_scale_factor_ppm_uncertainty": 13.187,
-                                                        "accel_bias_ug_uncertainty": 173.0},
+                                                        "accel_bias_ug_uncertainty": 173.0,
+                                                        "gyro_random_max_deg_h": 2.616, "sample_rate_hz": 200.0},
                            "quasar3000", {"ImuSensor.gyro_arw_deg_rt_h": ("attitude yaw",)})
 
 
@@ -149,6 +150,19 @@ def test_the_budget_table_gives_each_term_beside_the_quasar_and_the_design_row(t
 def test_the_budget_reading_follows_the_allowed_value_against_the_row(tmp_path, allowed, reading):
     finding = _budget(tmp_path, [("gyro_scale_factor_ppm_uncertainty", allowed, allowed * 1.1, "attitude pitch")])
     assert reading in finding.explanation
+
+
+@pytest.mark.parametrize("uniform, one", [((421.7, 487.0), True), ((100.0, 120.0), False)])
+def test_the_two_random_terms_budgets_are_compared_as_one_white_noise(tmp_path, uniform, one):
+    """±m uniform per sample at 200 Hz has σ = m/√3, an angle random walk σ·√τ0 (√h = 60 √s):
+    421.7 deg/h gives 421.7/√3 · √(0.005 s) = 17.22 deg/h·√s = 0.2869 deg/√h, inside the
+    angle random walk's 0.2626–0.3066; 100 deg/h gives 0.068, below it."""
+    finding = _budget(tmp_path, [("gyro_arw_deg_rt_h", 0.2626, 0.3066, "attitude pitch"),
+                                 ("gyro_random_max_deg_h", *uniform, "attitude yaw")])
+    low = uniform[0] / math.sqrt(3.0) * math.sqrt(1 / 200.0) / 60.0
+    assert f"an angle random walk of {low:.3g}–" in finding.explanation
+    assert ("the two random terms give one budget." in finding.explanation) == one
+    assert ("the two random terms do not give one budget." in finding.explanation) == (not one)
 
 
 def test_an_accelerometer_bias_budget_is_read_in_the_rows_milli_g(tmp_path):

@@ -999,6 +999,21 @@ def _sensor_row(term: str) -> tuple[str, float, str, float] | None:
     return None
 
 
+def _random_terms_agree(uniform: tuple[float, float], arw: tuple[float, float], rate_hz: float) -> str:
+    """The budget of the per-sample uniform gyro error ±m (``uniform``: passes, fails [deg/h])
+    as an angle random walk, N = m·√(τ0/3) at τ0 = 1/``rate_hz`` (IEEE 952 C.1.1,
+    :func:`imu_fmu.noise.uniform_max_to_random_walk`; deg/h·√s = 1/60 deg/√h), beside the
+    angle random walk's own budget (``arw``: passes, fails [deg/√h]): one white rate noise
+    both, the two brackets should overlap."""
+    from imu_fmu.noise import uniform_max_to_random_walk
+    low, high = (float(uniform_max_to_random_walk(m, 1.0 / rate_hz)) / 60.0 for m in uniform)
+    overlap = max(low, arw[0]) <= min(high, arw[1])
+    return (f"The uniform term's {uniform[0]:.3g}–{uniform[1]:.3g} deg/h at {rate_hz:g} Hz is an angle random "
+            f"walk of {low:.3g}–{high:.3g} deg/√h (N = m√(τ0/3)), beside the angle random walk's own "
+            f"{arw[0]:.3g}–{arw[1]:.3g}: " + ("the two random terms give one budget." if overlap else
+                                              "the two random terms do not give one budget."))
+
+
 def error_budget(folder: Path, values: dict, isa: dict, preset: str,
                  judged: dict[str, tuple[str, ...] | None] | None = None) -> Finding:
     """Issue 16 item 4: the allowable error budget of ``folder/budget.csv``
@@ -1048,6 +1063,11 @@ def error_budget(folder: Path, values: dict, isa: dict, preset: str,
                    f"to the true sensor and to the correction alike{on}: " + "; ".join(parts) + ".")
     if readings:
         explanation += " Read for a sensor specification: the navigation allows a " + "; a ".join(readings) + "."
+    bracket = {str(e["parameter"]).split(".", 1)[1]: (e["passes"], e["fails"]) for e in entries
+               if e["passes"] is not None and e["fails"] is not None}
+    if {"gyro_random_max_deg_h", "gyro_arw_deg_rt_h"} <= set(bracket) and isa.get("sample_rate_hz"):
+        explanation += " " + _random_terms_agree(bracket["gyro_random_max_deg_h"], bracket["gyro_arw_deg_rt_h"],
+                                                 isa["sample_rate_hz"])
     return Finding("allowable error budget", "DESIGN §7; issue 16 item 4",
                    "no budget: the source judged its Table 10 ISA alone", rows, None, None, explanation)
 
