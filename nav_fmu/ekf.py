@@ -64,7 +64,7 @@ from insfmu.fmi import units as fmi
 from insfmu.fmi.domains import positive, real
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import layout
-from insfmu.physics.attitude import cross3
+from insfmu.physics.attitude import cross3, normalised_product
 from insfmu.physics.earth import MU_EARTH
 from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, hermite_position
 from nav_fmu.strapdown import rotation_quaternion
@@ -445,14 +445,8 @@ def correct_kernel(table, slots, dx, valid):
         for j in range(slots.shape[0]):
             row = table[slots[j]]
             q = e + ENTRY_COLUMNS.q
-            q0, q1, q2, q3 = row[q], row[q + 1], row[q + 2], row[q + 3]
-            x1, x2, x3 = cross3(q1, q2, q3, m1, m2, m3)
-            a0 = q0 * m0 - ((q1 * m1 + q2 * m2) + q3 * m3)
-            a1 = q0 * m1 + m0 * q1 + x1
-            a2 = q0 * m2 + m0 * q2 + x2
-            a3 = q0 * m3 + m0 * q3 + x3
-            norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
-            row[q], row[q + 1], row[q + 2], row[q + 3] = a0 / norm, a1 / norm, a2 / norm, a3 / norm
+            row[q], row[q + 1], row[q + 2], row[q + 3] = normalised_product(
+                row[q], row[q + 1], row[q + 2], row[q + 3], m0, m1, m2, m3)
             if j > 0:
                 d = e + ENTRY_COLUMNS.dv
                 row[d], row[d + 1], row[d + 2] = _turn(m0, -m1, -m2, -m3, row[d], row[d + 1], row[d + 2])
@@ -561,15 +555,9 @@ class ErrorStateFilter:
         self.t_covariance = float(history.t[target])
 
     def _apply(self, history: History, fix: Fix, now: float) -> None:
-        slots = history.slots()
-        times = history.t[slots]
-        if fix.t < max(times[0], self.t_covariance) - EPOCH_TOLERANCE:
-            raise ValueError(f"GNSS fix of epoch t={fix.t:.9g} s arrives at t={now:.9g} s, older than the "
-                             f"navigation history or the filter's epoch ({max(times[0], self.t_covariance):.9g} s): "
-                             f"raise the strapdown parameter history_duration above the GNSS latency")
-        k = int(np.searchsorted(times, fix.t - EPOCH_TOLERANCE))   # first epoch ≥ t_m
+        slots, k = history.fix_slots(fix.t, now, self.t_covariance)   # slots[k]: the first epoch ≥ t_m
         slot = slots[k]
-        if abs(times[k] - fix.t) <= EPOCH_TOLERANCE:
+        if abs(history.t[slot] - fix.t) <= EPOCH_TOLERANCE:
             r_at_fix, v_at_fix = history.r[slot], history.v[slot]
         else:
             before = slots[k - 1]

@@ -146,6 +146,20 @@ class History:
     def newest(self) -> int:
         return self.head
 
+    def fix_slots(self, fix_t: float, now: float, earliest: float | None = None) -> tuple[np.ndarray, int]:
+        """The slots oldest first and the index in them of the first epoch at or after the
+        fix epoch ``fix_t`` (arrived at ``now``); a fix older than the history (or than
+        ``earliest``, a filter's own epoch) refused, naming the parameter to raise."""
+        slots = self.slots()
+        times = self.t[slots]
+        floor = times[0] if earliest is None else max(times[0], earliest)
+        if fix_t < floor - EPOCH_TOLERANCE:
+            beside = "" if earliest is None else f" or the filter's epoch ({earliest:.9g} s)"
+            raise ValueError(f"GNSS fix of epoch t={fix_t:.9g} s arrives at t={now:.9g} s, older than the "
+                             f"navigation history ({times[0]:.9g} s to {times[-1]:.9g} s){beside}: raise the "
+                             f"strapdown parameter history_duration above the GNSS latency")
+        return slots, int(np.searchsorted(times, fix_t - EPOCH_TOLERANCE))
+
 
 class Hybridisation:
     """Position (and velocity) resets of the INS with GNSS fixes, for N runs.
@@ -218,15 +232,9 @@ class Hybridisation:
         return changed
 
     def _apply(self, history: History, fix: Fix, now: float) -> None:
-        slots = history.slots()
-        times = history.t[slots]
-        if fix.t < times[0] - EPOCH_TOLERANCE:
-            raise ValueError(f"GNSS fix of epoch t={fix.t:.9g} s arrives at t={now:.9g} s, older than the "
-                             f"navigation history ({times[0]:.9g} s to {times[-1]:.9g} s): raise the "
-                             f"strapdown parameter history_duration above the GNSS latency")
-        k = int(np.searchsorted(times, fix.t - EPOCH_TOLERANCE))   # first epoch ≥ t_m
+        slots, k = history.fix_slots(fix.t, now)   # slots[k]: the first epoch ≥ t_m
         slot = slots[k]
-        if abs(times[k] - fix.t) <= EPOCH_TOLERANCE:
+        if abs(history.t[slot] - fix.t) <= EPOCH_TOLERANCE:
             r_at_fix = history.r[slot]
         else:
             r_at_fix = hermite_position(history, slots[k - 1], slot, fix.t)

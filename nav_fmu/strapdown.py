@@ -103,7 +103,7 @@ from insfmu.fmi.ssv import read_parameter_set
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import check_columns, layout, port_layouts
 from insfmu.numerics.pairwise import pairwise_sum
-from insfmu.physics.attitude import cross3, quat_multiply
+from insfmu.physics.attitude import cross3, normalised_product, quat_multiply
 from insfmu.physics.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
@@ -289,13 +289,7 @@ def _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2):
 def _attitude_update(q0, q1, q2, q3, p0, p1, p2):
     """q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_{k−1}), normalised (reference.attitude_update)."""
     m0, m1, m2, m3 = rotation_quaternion(-p0, -p1, -p2)
-    x1, x2, x3 = cross3(m1, m2, m3, q1, q2, q3)
-    a0 = m0 * q0 - ((m1 * q1 + m2 * q2) + m3 * q3)
-    a1 = m0 * q1 + q0 * m1 + x1
-    a2 = m0 * q2 + q0 * m2 + x2
-    a3 = m0 * q3 + q0 * m3 + x3
-    norm = math.sqrt(((a0 * a0 + a1 * a1) + a2 * a2) + a3 * a3)
-    return a0 / norm, a1 / norm, a2 / norm, a3 / norm
+    return normalised_product(m0, m1, m2, m3, q0, q1, q2, q3)
 
 
 @kernel

@@ -18,9 +18,12 @@ axis), the vector or quaternion components last.
 Public functions: :func:`cross`, :func:`quat_multiply`, :func:`quat_conjugate`, :func:`quat_normalise`,
 :func:`quat_to_dcm`, :func:`dcm_to_quat`, :func:`quat_from_rotvec`,
 :func:`quat_to_rotvec`, :func:`quat_about_axis`, :func:`rotate`, :func:`compose_rates`,
-:func:`velocity_frame`; for kernels, on components: :func:`cross3`, :func:`dot3`.
+:func:`velocity_frame`; for kernels, on components: :func:`cross3`, :func:`dot3`,
+:func:`normalised_product`.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -178,6 +181,20 @@ def velocity_frame(r_i: np.ndarray, v_i: np.ndarray, a_i: np.ndarray, j_i: np.nd
 def cross3(a0, a1, a2, b0, b1, b2):
     """a × b of 3-vectors given by components, for kernels (the products of :func:`cross`)."""
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@kernel
+def normalised_product(a0, a1, a2, a3, b0, b1, b2, b3):
+    """(a ⊗ b) / |a ⊗ b| of scalar-first quaternions given by components, for kernels: the
+    Hamilton product of :func:`quat_multiply`, (a0 b0 − a·b, a0 b + b0 a + a × b), then
+    normalised (the re-normalisation of an attitude update)."""
+    x1, x2, x3 = cross3(a1, a2, a3, b1, b2, b3)
+    c0 = a0 * b0 - ((a1 * b1 + a2 * b2) + a3 * b3)
+    c1 = a0 * b1 + b0 * a1 + x1
+    c2 = a0 * b2 + b0 * a2 + x2
+    c3 = a0 * b3 + b0 * a3 + x3
+    norm = math.sqrt(((c0 * c0 + c1 * c1) + c2 * c2) + c3 * c3)
+    return c0 / norm, c1 / norm, c2 / norm, c3 / norm
 
 
 @kernel
