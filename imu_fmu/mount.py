@@ -39,12 +39,12 @@ Parameters (``presets/mount_rigid.ssv`` holds the defaults): ``rigid``; ``linear
 broadcasting to (N, 3): per run and axis); the vibration parameters of
 :mod:`imu_fmu.vibration`.
 
-The step is one call of the kernel :func:`mount_kernel` (the FMU's flat input array) or
-:func:`mount_kernel_arrays` (one array per input): the epoch checks (a status back) and a
-loop over runs and axes; the vibration's value and integral, when there is vibration, are
+The step is one call of the kernel :func:`mount_kernel` on one input array in the layout of
+the outputs (the FMU's flat input array, or the block's own, the inputs copied into it):
+the epoch checks (a status back) and a loop over runs and axes; the vibration's value and integral, when there is vibration, are
 numpy's. The block writes its outputs into the array it is given (the ports' flat output array).
 
-Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`mount_kernel_arrays`, :func:`mount_tick`, :func:`augmented_state_space`,
+Public: :class:`MountBlock`, :func:`mount_kernel`, :func:`mount_tick`, :func:`augmented_state_space`,
 :func:`discretise`, :func:`step_response`, :data:`OUTPUTS`, :data:`DEFAULTS_FILE`.
 """
 from __future__ import annotations
@@ -139,9 +139,10 @@ DISCRETE_CACHE = 64
 
 
 @kernel
-def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, clock, mode):
-    """One step of the mount for N runs to the epoch ``t`` (the start when ``mode`` has
-    STARTING), input i in columns ``columns[i]`` … ``columns[i]`` + 2 of its array; outputs
+def mount_kernel(x, out, state, discrete, clock, mode):
+    """One step of the mount for N runs to the epoch ``t`` = ``x[0, T]`` (the start when
+    ``mode`` has STARTING), the inputs in ``x`` (N, :data:`OUTPUT_WIDTH`) in the layout of the
+    outputs (f_b_in … nu_b_in, t_in: the FMU's flat input array); outputs
     into ``out`` (N, :data:`OUTPUT_WIDTH`), the state row ``state`` (N, :data:`STATE_WIDTH`)
     and the ``clock`` updated; returns STEPPED, or SAME_EPOCH, REFUSED,
     NEW_STEP having changed nothing.
@@ -157,6 +158,7 @@ def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, cl
       (ν − ν_prev + ∫vib)/Δt and (θ − θ_prev)/Δt; at the start the steady state
       y = K u0, ẏ = 0, z = K·(input integral).
     """
+    t = x[0, T]
     starting = mode & STARTING != 0
     filtered, vibrating = mode & FILTERED != 0, mode & VIBRATING != 0
     dt = 0.0
@@ -170,8 +172,8 @@ def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, cl
             return NEW_STEP
     for n in range(out.shape[0]):
         for k in range(3):
-            f, w, dw = f_b[n, columns[0] + k], omega[n, columns[1] + k], domega[n, columns[2] + k]
-            th, v = theta[n, columns[3] + k], nu[n, columns[4] + k]
+            f, w, dw = x[n, F_B + k], x[n, OMEGA + k], x[n, DOMEGA + k]
+            th, v = x[n, THETA + k], x[n, NU + k]
             lin_gain, ang_gain = state[n, GAIN + k], state[n, GAIN + 3 + k]
             if filtered:
                 lin, ang = FILTERS + 3 * k, FILTERS + 9 + 3 * k
@@ -218,24 +220,11 @@ def _advance(t, f_b, omega, domega, theta, nu, columns, out, state, discrete, cl
 
 
 @kernel
-def mount_kernel(x, out, state, discrete, clock, mode):
-    """:func:`_advance` with the inputs in ``x`` (N, :data:`OUTPUT_WIDTH`) in the layout of the
-    outputs (the FMU's flat input array: f_b_in … nu_b_in, t_in)."""
-    return _advance(x[0, T], x, x, x, x, x, (F_B, OMEGA, DOMEGA, THETA, NU), out, state, discrete, clock, mode)
-
-
-@kernel
 def mount_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
     """:func:`mount_kernel` as a tick kernel (:mod:`insfmu.fmi.ticks`): ``state`` = (state,
     discrete, clock, mode) of a mount without vibration (the vibration is numpy's, before
     the kernel)."""
     return mount_kernel(x_f, y_f, state[0], state[1], state[2], state[3])
-
-
-@kernel
-def mount_kernel_arrays(t_in, f_b, omega, domega, theta, nu, out, state, discrete, clock, mode):
-    """:func:`_advance` with the epoch ``t_in[0]`` and one (N, 3) array per input."""
-    return _advance(t_in[0], f_b, omega, domega, theta, nu, (0, 0, 0, 0, 0), out, state, discrete, clock, mode)
 
 
 class MountBlock:
@@ -292,7 +281,7 @@ class MountBlock:
                      (VIBRATING if self.vibration.active else 0))
         self.state = np.zeros((n_runs, STATE_WIDTH))
         self.clock = np.array([math.nan, math.nan])
-        self._epoch = np.zeros(1)                        # the epoch of start() and advance() for the kernel
+        self._x = np.zeros((n_runs, OUTPUT_WIDTH))       # the inputs of start() and advance() for the kernel
         if out is None:
             out = np.zeros((n_runs, OUTPUT_WIDTH))
         if out.shape != (n_runs, OUTPUT_WIDTH):
@@ -326,20 +315,23 @@ class MountBlock:
         """The ``state`` of :func:`mount_tick` (a mount without vibration)."""
         return self.state, self.discrete, self.clock, self.mode
 
-    def _shape(self, x) -> np.ndarray:
-        """(N, 3) floats (the kernel reads the caller's arrays; it keeps what it needs)."""
-        return np.asarray(x, dtype=float).reshape(self.n_runs, 3)
+    def _inputs(self, t: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> np.ndarray:
+        """The inputs, each (N, 3) or what reshapes to it, and their epoch ``t`` in the
+        kernel's one input array (:func:`mount_kernel`)."""
+        for column, value in ((F_B, f_b), (OMEGA, omega_ib_b), (DOMEGA, domega_ib_b), (THETA, theta_b), (NU, nu_b)):
+            self._x[:, column:column + 3] = np.asarray(value, dtype=float).reshape(self.n_runs, 3)
+        self._x[:, T] = t
+        return self._x
 
     def start(self, t0: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
         """Take the inputs at the start time t0; the outputs there."""
-        self._epoch[0] = t0
         self.state[:, :GAIN] = 0.0
         self.state[:, GAIN:VIBRATION] = self.gain.reshape(self.n_runs, 6)
         self.state[:, VIBRATION:] = 0.0
         if self.vibration.active:
             self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(float(t0))
-        mount_kernel_arrays(self._epoch, *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)),
-                            self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
+        mount_kernel(self._inputs(t0, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b),
+                     self.out, self.state, self.discrete, self.clock, self.mode | STARTING)
         return self.outputs
 
     def step(self, t: float, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b) -> dict:
@@ -348,41 +340,26 @@ class MountBlock:
         An epoch equal to the previous one (the source has not moved) leaves the outputs
         unchanged; an earlier one is an error.
         """
-        return self.advance(float(t), *(self._shape(x) for x in (f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)))
-
-    def advance(self, t: float, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
-                theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
-        """:meth:`step` with the inputs already (N, 3) float arrays."""
-        self._epoch[0] = t
-        return self.advance_to(self._epoch, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)
-
-    def advance_to(self, t_in: np.ndarray, f_b: np.ndarray, omega_ib_b: np.ndarray, domega_ib_b: np.ndarray,
-                   theta_b: np.ndarray, nu_b: np.ndarray) -> dict:
-        """:meth:`advance` to the epoch ``t_in[0]`` (the ports' ``t_in`` input, whose run 0 is
-        the epoch)."""
-        return self._advance(t_in, 0, mount_kernel_arrays, t_in, f_b, omega_ib_b, domega_ib_b, theta_b, nu_b)
+        return self.advance_flat(self._inputs(float(t), f_b, omega_ib_b, domega_ib_b, theta_b, nu_b))
 
     def advance_flat(self, x: np.ndarray) -> dict:
-        """:meth:`advance` with the inputs in one (N, :data:`OUTPUT_WIDTH`) array in the layout
-        of the outputs (the FMU's flat input array)."""
-        return self._advance(x, T, mount_kernel, x)
-
-    def _advance(self, epochs: np.ndarray, at: int, step, *inputs) -> dict:
-        """One kernel call ``step(*inputs, ...)`` to the epoch ``epochs.flat[at]`` (the checks are
-        the kernel's): the vibration first, the discretisation when the kernel asks for it."""
+        """:meth:`step` with the inputs and their epoch in one (N, :data:`OUTPUT_WIDTH`) float
+        array in the layout of the outputs (the FMU's flat input array): one kernel call
+        (the checks are the kernel's), the vibration first, the discretisation when the
+        kernel asks for it."""
+        t = float(x[0, T])
         if self.mode & VIBRATING:
-            t = float(epochs.flat[at])
             if t > self.time:
                 self.state[:, VIBRATION + 3:] = self.vibration.integral(self.time, t)
                 if self.rigid:
                     self.state[:, VIBRATION:VIBRATION + 3] = self.vibration.value(t)
-        status = step(*inputs, self.out, self.state, self.discrete, self.clock, self.mode)
+        status = mount_kernel(x, self.out, self.state, self.discrete, self.clock, self.mode)
         if status == NEW_STEP:
-            self._matrices(float(epochs.flat[at]) - self.time)
-            status = step(*inputs, self.out, self.state, self.discrete, self.clock, self.mode)
+            self._matrices(t - self.time)
+            status = mount_kernel(x, self.out, self.state, self.discrete, self.clock, self.mode)
         if status == REFUSED:
             if math.isnan(self.time):
                 raise ValueError("Mount: call start() before step()")
-            raise ValueError(f"Mount: the input epoch t={float(epochs.flat[at])!r} is before the previous one "
+            raise ValueError(f"Mount: the input epoch t={t!r} is before the previous one "
                              f"{self.time!r}")
         return self.outputs

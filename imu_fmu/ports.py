@@ -90,7 +90,7 @@ class MountPorts(Ports):
         self.out = PortArrays(self.outputs, n_runs)
         self.block = MountBlock(values, n_runs=n_runs, seed=parameters["seed"], out=self.out.flat[float])
         self.views = self.out.views
-        self._arrays = itemgetter("t_in", *(name + "_in" for name in SIGNALS))   # advance_to's argument order
+        self._signals = itemgetter(*(name + "_in" for name in SIGNALS))   # step's argument order
         columns = PortArrays(self.inputs, 1).column
         assert all(columns[name + "_in"] == self.out.column[name] for name in SIGNALS), "flat layouts differ"
         self._inputs = self._flat = None
@@ -107,7 +107,7 @@ class MountPorts(Ports):
         if self._flat is not None:
             self.block.advance_flat(self._flat)
         else:
-            self.block.advance_to(*self._arrays(inputs))
+            self.block.step(epoch(inputs, "t_in"), *self._signals(inputs))
         return self.views
 
     def ticks(self, inputs):

@@ -194,7 +194,7 @@ def test_filter_kernel_matches_the_discretisation_and_the_step_cache():
     for k in range(1, 60):
         t_next = 0.1 + (k - 1) * 0.005 if k > 1 else 0.005
         flat[:, :15] = rng.normal(size=(1, 15))
-        out = block.advance(t_next, *views)
+        out = block.step(t_next, *views)
         dt = t_next - t
         for channel, (gain, fn, zeta), integral in (
                 ("linear", (1.0, 30.0, 0.7), flat[0, 12:15]), ("angular", (1.0, 100.0, 0.4), flat[0, 9:12])):
