@@ -46,8 +46,17 @@ noise, Gelb 1974, *Applied Optimal Estimation*, ch. 4; the discrete model of gns
 they decay as exp(−Δt/τ) between fixes) rather than fed back to the INS. Treating them as white
 instead (R of the summed variance) leaves the filter confident of a position the fixes' 2 m
 Markov error, correlated over 600 s, keeps off by that much: over 40–100 s of the mission its
-position errors were 3–5 σ (4 runs). The velocity measurement adds the velocity quantisation
-LSB²/12 (the quantiser's carry keeps the velocity error within one LSB, not a random walk).
+position errors were 3–5 σ (4 runs).
+
+**The ISA's quantisation** (``ekf_gyro_lsb``, ``ekf_speed_lsb``: the LSBs q_g, q_a of the angle
+and velocity increments, the Quasar 3000's π·2⁻¹⁵ rad and 0.04572 m/s; zero: no quantiser), as
+:mod:`nav_fmu.ekf_reference` derives it: the residue the quantiser carries is a floor
+diag(q_g²/12 I, q_a²/12 I) on ψ and δv that no fix estimates (IEEE 952 Q = q/√12): added to P
+in the σ outputs and :meth:`ErrorStateFilter.navigation_covariance` (the navigation's error
+covariance, which the NEES takes), and to the velocity fix's R (R_v = σ_v² + q_a²/12: the
+quantiser's carry keeps the velocity error within one LSB, not a random walk); and, turned by the
+body's rotation, a random walk (q²/12)(|Δθ|² I − Δθ_i Δθ_iᵀ) per INS interval on ψ and δv, in
+Q from the navigation's own increments (large in the spin: π rad/s, 164 LSB a sample).
 
 Public: :data:`SETTINGS`, :data:`OUTPUTS`, :data:`STATES`, :func:`isa_noise`,
 :func:`initial_covariance`, :class:`ErrorStateFilter`, the kernels.
@@ -90,6 +99,7 @@ DYNAMIC = 9
 SPD, S_NOT_SPD, P_NOT_SPD = 0, 1, 2
 
 SPEED_LSB = 0.04572  # m/s: the Quasar 3000's velocity-increment resolution (quasar3000.ssv accel_lsb_m_s)
+GYRO_LSB = math.pi * 2.0 ** -15   # rad: its angle-increment resolution (quasar3000.ssv gyro_lsb_rad; DESIGN §5)
 #: m/s²/√s: the gravity the J2 navigation leaves out (J3, J4: up to 3e-5 m/s² at 250-800 km) as a bias random
 #: walk, that much change over the ~1000 s it takes along the orbit: 3e-5 / √1000
 GRAVITY_RW = 3e-5 / math.sqrt(1000.0)
@@ -125,9 +135,17 @@ SETTINGS: tuple = (
      real(0.0, None, "a noise density, zero or positive")),
     ("ekf_position_sigma", 1.0, fmi.M, "EKF: GNSS position fix white-noise sigma per axis [m] (the Gnss's)",
      positive()),
-    ("ekf_velocity_sigma", math.sqrt(0.05 ** 2 + SPEED_LSB ** 2 / 12.0), fmi.M_S,
-     "EKF: GNSS velocity fix white-noise sigma per axis [m/s]: the Gnss's white sigma and the velocity quantisation "
-     "LSB/sqrt(12), summed in variance", positive()),
+    ("ekf_velocity_sigma", 0.05, fmi.M_S,
+     "EKF: GNSS velocity fix white-noise sigma per axis [m/s] (the Gnss's; the filter adds ekf_speed_lsb^2/12 to its "
+     "variance, the INS velocity's quantisation residue)", positive()),
+    ("ekf_gyro_lsb", GYRO_LSB, fmi.RAD,
+     "EKF: the ISA's angle-increment LSB q_g [rad] (quasar3000.ssv gyro_lsb_rad): its residue is a floor q_g^2/12 "
+     "on the attitude variance and, turned by the rotation, process noise (q_g^2/12)(|dtheta|^2 I - dtheta "
+     "dtheta^T) a step; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
+    ("ekf_speed_lsb", SPEED_LSB, fmi.M_S,
+     "EKF: the ISA's velocity-increment LSB q_a [m/s] (quasar3000.ssv accel_lsb_m_s): a floor q_a^2/12 on the "
+     "velocity variance and the velocity fix's, and (q_a^2/12)(|dtheta|^2 I - dtheta dtheta^T) a step; 0: no "
+     "quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
     ("ekf_gnss_position_markov_sigma", 2.0, fmi.M,
      "EKF: GNSS position error, first-order Gauss-Markov state: stationary sigma per axis [m] (the Gnss's)", positive()),
     ("ekf_gnss_position_markov_tau", 600.0, fmi.S,
@@ -141,8 +159,10 @@ SETTINGS: tuple = (
 DEFAULTS = {name: default for name, default, *_ in SETTINGS}
 #: output → (size, description, unit)
 OUTPUTS = {
-    "sigma_attitude_i": (3, "EKF: attitude error sigma about the ECI axes [rad]", fmi.RAD),
-    "sigma_v_i": (3, "EKF: velocity error sigma, ECI [m/s]", fmi.M_S),
+    "sigma_attitude_i": (3, "EKF: attitude error sigma about the ECI axes [rad], the quantisation floor "
+                            "ekf_gyro_lsb/sqrt(12) included", fmi.RAD),
+    "sigma_v_i": (3, "EKF: velocity error sigma, ECI [m/s], the quantisation floor ekf_speed_lsb/sqrt(12) included",
+                  fmi.M_S),
     "sigma_r_i": (3, "EKF: position error sigma, ECI [m]", fmi.M),
     "sigma_accel_bias_b": (3, "EKF: accelerometer bias sigma, body axes [m/s2]", fmi.M_S2),
     "sigma_gyro_bias_b": (3, "EKF: gyro bias sigma, body axes [rad/s]", fmi.RAD_S),
@@ -167,7 +187,7 @@ OUTPUTS = {
 def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
     """The ISA-derived settings (``ekf_accel_bias_sigma``, ``ekf_gyro_bias_sigma``, the scale
     factors', ``ekf_gyro_arw``, ``ekf_accel_vrw``, ``ekf_accel_bias_rw`` (with :data:`GRAVITY_RW`),
-    ``ekf_gyro_bias_rw``) from
+    ``ekf_gyro_bias_rw``, the LSBs ``ekf_gyro_lsb``, ``ekf_speed_lsb``) from
     an ImuSensor parameter set (``imu_fmu/presets/*.ssv`` names and units), by the
     conversions of the module docstring."""
     dt = 1.0 / isa["sample_rate_hz"]
@@ -186,6 +206,8 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
         * PPM / math.sqrt(3.0),
         "ekf_accel_bias_rw": math.hypot(isa["accel_rrw_ug_rt_h"] * UG_RT_H, GRAVITY_RW),
         "ekf_gyro_bias_rw": isa["gyro_rrw_deg_h_rt_h"] * DEG_H_RT_H,
+        "ekf_gyro_lsb": isa["gyro_lsb_rad"],
+        "ekf_speed_lsb": isa["accel_lsb_m_s"],
     }
 
 
@@ -215,19 +237,23 @@ def _dcm_ib(q0, q1, q2, q3, c):
 
 
 @kernel
-def propagate_kernel(P, table, slots, psd, markov):
+def propagate_kernel(P, table, slots, psd, markov, quantisation):
     """P ← Φ P Φᵀ + Q over the history intervals of the ordered ``slots`` (rows of a
     :attr:`History.table`: from the entry at P's epoch to the target), in place, every run
-    (reference.system_matrix … reference.propagate); ``psd`` = (S_g, S_a, S_ba, S_bg), ``markov``
-    = (τ_r, σ_r, τ_v, σ_v) of the GNSS error states. With A = F Δt for the INS states, M = A P, and
+    (reference.system_matrix … reference.propagate, reference.quantisation_noise); ``psd`` = (S_g,
+    S_a, S_ba, S_bg), ``markov`` = (τ_r, σ_r, τ_v, σ_v) of the GNSS error states, ``quantisation`` =
+    (q_g²/12, q_a²/12). With A = F Δt for the INS states, M = A P, and
     D = diag(1, …, φ_r, φ_v) the GNSS states' exp(−Δt/τ): Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3
-    block of A (:data:`F_BLOCKS`) applied on its own."""
+    block of A (:data:`F_BLOCKS`) applied on its own; then Q, the quantisation residue's
+    (q²/12)(|Δθ|² I − Δθ_i Δθ_iᵀ) on ψ and δv with Δθ_i = Ĉ_ib ω_b Δt."""
     n_runs = P.shape[0]
     phi = np.ones(N_STATES)
     A = np.zeros((len(F_BLOCKS), 3, 3))
     M = np.zeros((DYNAMIC, N_STATES))
     c = np.zeros((3, 3))
+    turn = np.zeros(3)
     s_g, s_a, s_ba, s_bg = psd[0], psd[1], psd[2], psd[3]
+    q_g, q_a = quantisation[0], quantisation[1]
     for n in range(n_runs):
         p = P[n]
         e = ROW.entries + ENTRY_COLUMNS.size * n
@@ -267,6 +293,8 @@ def propagate_kernel(P, table, slots, psd, markov):
             sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
             scale = -2.0 * math.atan2(sine, m0) / (sine * dt) if sine > 0.0 else -2.0 / dt
             w0, w1, w2 = scale * m1, scale * m2, scale * m3
+            for a in range(3):     # Δθ_i = Ĉ_ib ω_b Δt, the interval's rotation in ECI
+                turn[a] = ((c[a, 0] * w0 + c[a, 1] * w1) + c[a, 2] * w2) * dt
             for a in range(3):
                 A[5, a, 0], A[5, a, 1], A[5, a, 2] = c[a, 0] * fb0 * dt, c[a, 1] * fb1 * dt, c[a, 2] * fb2 * dt
                 A[6, a, 0], A[6, a, 1], A[6, a, 2] = c[a, 0] * w0 * dt, c[a, 1] * w1 * dt, c[a, 2] * w2 * dt
@@ -307,6 +335,13 @@ def propagate_kernel(P, table, slots, psd, markov):
                 p[STATES.v + a, STATES.v + a] += s_a * dt
                 p[STATES.accel_bias + a, STATES.accel_bias + a] += s_ba * dt
                 p[STATES.gyro_bias + a, STATES.gyro_bias + a] += s_bg * dt
+            if q_g > 0.0 or q_a > 0.0:   # the residues turned by the rotation: (q²/12)(|Δθ|² I − Δθ Δθᵀ)
+                square = (turn[0] * turn[0] + turn[1] * turn[1]) + turn[2] * turn[2]
+                for a in range(3):
+                    for b in range(3):
+                        w = (square if a == b else 0.0) - turn[a] * turn[b]
+                        p[STATES.psi + a, STATES.psi + b] += q_g * w
+                        p[STATES.v + a, STATES.v + b] += q_a * w
 
 
 @kernel
@@ -479,7 +514,7 @@ class ErrorStateFilter:
             raise ValueError(f"unknown EKF parameter(s) {', '.join(unknown)}; valid names: {', '.join(DEFAULTS)}")
         s = {**DEFAULTS, **settings}
         for name, value in s.items():
-            low = 0.0 if name.endswith(("_arw", "_vrw", "_rw")) else None
+            low = 0.0 if name.endswith(("_arw", "_vrw", "_rw", "_lsb")) else None
             if not math.isfinite(value) or (value < 0.0 if low == 0.0 else value <= 0.0):
                 raise ValueError(f"strapdown parameter {name}={value!r}: give a "
                                  f"{'zero or positive' if low == 0.0 else 'positive'} finite value")
@@ -488,7 +523,12 @@ class ErrorStateFilter:
         self.P = initial_covariance(s, n_runs)
         self.t_covariance = float(t_start)
         self.psd = np.square([s["ekf_gyro_arw"], s["ekf_accel_vrw"], s["ekf_accel_bias_rw"], s["ekf_gyro_bias_rw"]])
-        self.variances = np.repeat(np.square([s["ekf_position_sigma"], s["ekf_velocity_sigma"]]), 3)
+        #: (q_g²/12, q_a²/12): the quantisation residue's variance per axis (module docstring)
+        self.quantisation = np.square([s["ekf_gyro_lsb"], s["ekf_speed_lsb"]]) / 12.0
+        #: the floor it puts on ψ and δv (reference.quantisation_floor)
+        self.floor = np.repeat(self.quantisation, 3)
+        self.variances = np.repeat([s["ekf_position_sigma"] ** 2, s["ekf_velocity_sigma"] ** 2 + self.quantisation[1]],
+                                   3)
         self.markov = np.array([s["ekf_gnss_position_markov_tau"], s["ekf_gnss_position_markov_sigma"],
                                 s["ekf_gnss_velocity_markov_tau"], s["ekf_gnss_velocity_markov_sigma"]])
         #: the GNSS error estimates b̂_r, b̂_v at the covariance's epoch (ECI)
@@ -548,7 +588,7 @@ class ErrorStateFilter:
         end = int(np.flatnonzero(slots == target)[0])
         if end > start:
             propagate_kernel(self.P, history.table, np.ascontiguousarray(slots[start:end + 1]), self.psd,
-                             self.markov)
+                             self.markov, self.quantisation)
         elapsed = float(history.t[target]) - self.t_covariance   # the GNSS error estimates decay as their states
         self.gnss_r_error_i *= math.exp(-elapsed / self.markov[0])
         self.gnss_v_error_i *= math.exp(-elapsed / self.markov[2])
@@ -591,9 +631,19 @@ class ErrorStateFilter:
         self.last_correction_v = np.where(valid[:, None], -self.dx[:, STATES.span("v")], self.last_correction_v)
         self.last_latency = np.where(valid, now - fix.t, self.last_latency)
 
+    def navigation_covariance(self) -> np.ndarray:
+        """The navigation's error covariance (N, 27, 27) at :attr:`t_covariance`: P and the
+        quantisation floor diag(q_g²/12 I, q_a²/12 I) on ψ and δv (module docstring), the
+        residue the navigation holds that the filter cannot estimate."""
+        covariance = self.P.copy()
+        for k in range(6):
+            covariance[:, k, k] += self.floor[k]
+        return covariance
+
     def _write_outputs(self) -> None:
         out = self.outputs
-        variance = np.diagonal(self.P, axis1=1, axis2=2)
+        variance = np.diagonal(self.P, axis1=1, axis2=2).copy()
+        variance[:, :6] += self.floor
         for name, field in (("sigma_attitude_i", "psi"), ("sigma_v_i", "v"), ("sigma_r_i", "r"),
                             ("sigma_accel_bias_b", "accel_bias"), ("sigma_gyro_bias_b", "gyro_bias"),
                             ("sigma_accel_scale_factor_b", "accel_scale"), ("sigma_gyro_scale_factor_b", "gyro_scale"),

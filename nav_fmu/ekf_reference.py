@@ -33,6 +33,7 @@ One function per step:
    S_ba Δt, S_bg Δt, 0, 0, σ_r² (1 − φ_r²), σ_v² (1 − φ_v²)) from the white-noise PSDs (isotropic,
    so that Ĉ_ib S Ĉ_ibᵀ = S) and the Gauss-Markov processes' exact discretisation (Gelb 1974,
    *Applied Optimal Estimation*, §3.8);
+   :func:`quantisation_noise` adds to Q the ISA's quantisation residue turned by the rotation (below);
 4. :func:`propagate`: P ← Φ P Φᵀ + Q;
 5. :func:`update`: a GNSS position and velocity fix, r_fix = r + b_r + w_r, taken as
    z = (r̂ − (r_fix − b̂_r), v̂ − (v_fix − b̂_v)) = (δr + δb_r − w_r, δv + δb_v − w_v),
@@ -43,6 +44,27 @@ One function per step:
    q_bi ← q_bi ⊗ q(ψ̂) (the "to b from i" rule of :mod:`insfmu.physics.attitude`); the
    position and velocity take −δr̂, −δv̂, the bias and scale-factor estimates applied to the
    increments accumulate δb̂, δŝ, the GNSS error estimates take −δb̂_r, −δb̂_v.
+
+**The quantisation residue** (the ISA's integrating outputs with residual carry,
+:mod:`imu_fmu.quantisation`: LSB q_g of the angle increments, q_a of the velocity increments).
+The k-th output is Δ_k + r_(k−1) − r_k with the residue r_k within ±q/2 per body axis, so the
+navigation integrates Σ_k Ĉ_k (r_(k−1) − r_k) besides the true increments: summed by parts
+(r_0 = 0), −Ĉ_K r_K − Σ_k (Ĉ_(k+1) − Ĉ_k) r_k, with Ĉ_(k+1) − Ĉ_k = Ĉ_k [Δθ_k×] to first order:
+
+* **a floor**, −Ĉ r: the residue the navigation holds now, bounded, not integrated, which
+  no fix can estimate; uniform within one LSB it has the variance q²/12 per axis (the IEEE
+  952 quantisation noise Q = q/√12, :func:`imu_fmu.quantisation.quantisation_noise`),
+  isotropic so that Ĉ (q²/12 I) Ĉᵀ = q²/12 I in ECI: :func:`quantisation_floor`, added to
+  P's ψ and δv blocks for the navigation's error covariance (the σ outputs, the NEES), and
+  the velocity fix's innovation (R_v = σ_v² + q_a²/12: the velocity error the fix sees);
+* **a random walk under rotation**, Σ_k Ĉ_k [Δθ_k×] r_k: with the residues of successive
+  samples independent (the increment crosses many counts, as in the spin at π rad/s: 164
+  LSB a sample) each interval adds the covariance (q²/12) Ĉ [Δθ×][Δθ×]ᵀ Ĉᵀ =
+  (q²/12) (|Δθ|² I − Δθ_i Δθ_iᵀ), Δθ_i = Ĉ_ib Δθ_b the interval's rotation in ECI, to ψ (q_g)
+  and to δv (q_a): :func:`quantisation_noise`, from the navigation's own increments. A
+  pure rotation about one axis adds nothing about that axis and (q²/12)|Δθ|² about the other
+  two; where the body turns slowly (the orbit's 1.1e-3 rad/s: 5.5e-6 rad a sample) it is
+  negligible, as it should be (the residues there change slowly, and the sum is bounded).
 
 Public: the step functions, :data:`MEASURED`, :data:`MEASURED_GNSS`.
 """
@@ -111,6 +133,25 @@ def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
                                               sigma_v ** 2 * (1.0 - np.exp(-2.0 * dt / tau_v))], 3)]))
 
 
+def quantisation_noise(dtheta_i: np.ndarray, gyro_lsb: float, speed_lsb: float) -> np.ndarray:
+    """The process noise (N, 27, 27) of the quantisation residues turned by an interval's rotation
+    ``dtheta_i`` (N, 3) in ECI (module docstring, "a random walk under rotation"): (q²/12)
+    (|Δθ|² I − Δθ Δθᵀ) on ψ with q = ``gyro_lsb`` and on δv with q = ``speed_lsb``, zero elsewhere."""
+    turn = (np.einsum("ni,ni->n", dtheta_i, dtheta_i)[:, None, None] * np.eye(3)
+            - dtheta_i[:, :, None] * dtheta_i[:, None, :])
+    Q = np.zeros((len(dtheta_i), N_STATES, N_STATES))
+    Q[:, 0:3, 0:3] = gyro_lsb ** 2 / 12.0 * turn
+    Q[:, 3:6, 3:6] = speed_lsb ** 2 / 12.0 * turn
+    return Q
+
+
+def quantisation_floor(gyro_lsb: float, speed_lsb: float) -> np.ndarray:
+    """diag(q_g²/12 I, q_a²/12 I, 0, …) (27, 27): the residue the navigation holds, added to P for
+    its error covariance (module docstring, "a floor"; IEEE 952 Q = q/√12)."""
+    return np.diag(np.concatenate([np.repeat([gyro_lsb ** 2 / 12.0, speed_lsb ** 2 / 12.0], 3),
+                                   np.zeros(N_STATES - 6)]))
+
+
 def propagate(P: np.ndarray, phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """P ← Φ P Φᵀ + Q, (N, 27, 27)."""
     return phi @ P @ np.swapaxes(phi, 1, 2) + Q
@@ -119,7 +160,7 @@ def propagate(P: np.ndarray, phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
 def update(P: np.ndarray, z: np.ndarray, variances: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """δx̂ (N, 27), the Joseph-form P (N, 27, 27) and the NIS (N,) of the fix innovations
     ``z`` (N, 6) = (r̂ − r_fix + b̂_r, v̂ − v_fix + b̂_v) with R = diag(``variances``) (module docstring,
-    step 5)."""
+    step 5: the velocity's the fix's white σ_v² and the floor q_a²/12)."""
     H = np.zeros((6, N_STATES))
     H[np.arange(6), MEASURED] = 1.0
     H[np.arange(6), MEASURED_GNSS] = 1.0

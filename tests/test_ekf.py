@@ -48,8 +48,9 @@ def random_history(rng, n_runs, entries):
     return history
 
 
-def reference_propagation(P, history, psd, markov):
-    """P over every interval of ``history`` by the reference functions, run by run."""
+def reference_propagation(P, history, psd, markov, lsb=(0.0, 0.0)):
+    """P over every interval of ``history`` by the reference functions, run by run (``lsb``: the
+    quantisation's (q_g, q_a))."""
     slots = history.slots()
     for before, after in zip(slots[:-1], slots[1:]):
         dt = history.t[after] - history.t[before]
@@ -58,8 +59,10 @@ def reference_propagation(P, history, psd, markov):
         f_b = np.einsum("nji,nj->ni", c_ib, f_i)
         omega_b = -quat_to_rotvec(quat_multiply(history.q[after], quat_conjugate(history.q[before]))) / dt
         F = reference.system_matrix(f_i, c_ib, reference.gravity_gradient(history.r[before]), f_b, omega_b)
+        dtheta_i = np.einsum("nij,nj->ni", c_ib, omega_b) * dt
         P = reference.propagate(P, reference.transition_matrix(F, dt, markov[0], markov[2]),
-                                reference.process_noise(psd, markov, dt))
+                                reference.process_noise(psd, markov, dt)
+                                + reference.quantisation_noise(dtheta_i, *lsb))
     return P
 
 
@@ -69,11 +72,63 @@ def test_propagation_kernel_is_the_reference():
     P = spd(rng, 3)
     psd = np.array([1e-12, 1e-8, 1e-12, 1e-16])
     markov = np.array([0.5, 2.0, 0.05, 0.02])        # τ short enough for the GNSS states to matter over 0.2 s
-    expected = reference_propagation(P.copy(), history, psd, markov)
-    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd, markov)
+    lsb = (3e-4, 0.1)                                # LSBs large enough for the quantisation noise to matter
+    expected = reference_propagation(P.copy(), history, psd, markov, lsb)
+    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd, markov,
+                         np.square(lsb) / 12.0)
     assert np.array_equal(P, np.swapaxes(P, 1, 2))      # symmetric by construction
     scale = np.sqrt(np.einsum("nii,njj->nij", expected, expected))
     assert np.max(np.abs(P - expected) / scale) < ROUNDING
+
+
+def test_quantisation_noise_of_a_pure_spin_is_its_closed_form():
+    """A body spinning at ω about its x axis (the ECI x axis: q_bi = 1 at the start) with no specific
+    force, P = 0 and no other noise: after K intervals the attitude covariance is the quantisation
+    residue's random walk (q_g²/12) K (ω Δt)² about y and z, none about the spin axis and no
+    cross terms (the residue along the spin axis is not turned), the velocity's the same with q_a
+    (up to the gravity gradient's coupling through δr, 1e-7 of it); the kernel and the reference
+    alike. With the LSBs zero, nothing."""
+    spin, entries, lsb = math.pi, 101, (ekf.GYRO_LSB, ekf.SPEED_LSB)
+    history = History(entries, 1)
+    q = np.array([[1.0, 0.0, 0.0, 0.0]])
+    for k in range(entries):
+        history.push(k * H, np.array([[6.7e6, 0.0, 0.0]]), np.array([[0.0, 7.7e3, 0.0]]), np.zeros((1, 3)),
+                     np.zeros((1, 3)), q)
+        q = quat_normalise(quat_multiply(quat_from_rotvec(np.array([[-spin * H, 0.0, 0.0]])), q))
+    walk = (entries - 1) * (spin * H) ** 2 / 12.0
+    slots = np.ascontiguousarray(history.slots())
+    markov = np.array([600.0, 2.0, 60.0, 0.02])
+    P = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
+    ekf.propagate_kernel(P, history.table, slots, np.zeros(4), markov, np.square(lsb) / 12.0)
+    expected = reference_propagation(np.zeros((1, ekf.N_STATES, ekf.N_STATES)), history, np.zeros(4), markov, lsb)
+    for block, q_lsb, tolerance in ((slice(0, 3), lsb[0], 1e-12), (slice(3, 6), lsb[1], 1e-6)):
+        closed = np.diag([0.0, 1.0, 1.0]) * q_lsb ** 2 * walk
+        assert np.allclose(P[0, block, block], closed, rtol=tolerance, atol=1e-9 * closed.max())
+        assert np.allclose(expected[0, block, block], closed, rtol=tolerance, atol=1e-9 * closed.max())
+    assert P[0, 0, 0] == 0.0 and P[0, 1, 2] == pytest.approx(0.0, abs=1e-12 * P[0, 1, 1])
+    unquantised = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
+    ekf.propagate_kernel(unquantised, history.table, slots, np.zeros(4), markov, np.zeros(2))
+    assert not unquantised[0, :6, :6].any()
+
+
+def test_the_quantisation_floor_is_in_the_sigma_outputs_and_the_velocity_fix():
+    """The σ outputs and navigation_covariance are P and the floor q²/12 on ψ and δv (nothing
+    on the other states, nothing in P itself), and the velocity fix's variance σ_v² + q_a²/12."""
+    block = StrapdownEkfBlock({}, 2)
+    f = block.hybridisation
+    floor = np.diag(reference.quantisation_floor(ekf.GYRO_LSB, ekf.SPEED_LSB))
+    assert np.allclose(floor[:6], np.repeat([ekf.GYRO_LSB ** 2, ekf.SPEED_LSB ** 2], 3) / 12.0, rtol=1e-15)
+    assert np.array_equal(np.diagonal(f.navigation_covariance(), axis1=1, axis2=2), np.diagonal(f.P, axis1=1,
+                                                                                                  axis2=2) + floor)
+    sigma = np.sqrt(np.diagonal(f.P, axis1=1, axis2=2) + floor)
+    assert np.allclose(block.outputs["sigma_attitude_i"], sigma[:, 0:3], rtol=1e-15)
+    assert np.allclose(block.outputs["sigma_v_i"], sigma[:, 3:6], rtol=1e-15)
+    assert np.allclose(block.outputs["sigma_r_i"], np.sqrt(np.diagonal(f.P, axis1=1, axis2=2))[:, 6:9], rtol=1e-15)
+    assert np.allclose(f.variances[3:], ekf.DEFAULTS["ekf_velocity_sigma"] ** 2 + ekf.SPEED_LSB ** 2 / 12.0,
+                       rtol=1e-15)
+    with pytest.raises(ValueError, match="ekf_gyro_lsb=-1.0"):
+        StrapdownEkfBlock({"ekf_gyro_lsb": -1.0})
+    StrapdownEkfBlock({"ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0})     # no quantiser
 
 
 def test_update_kernel_is_the_reference_joseph_form():
@@ -146,7 +201,7 @@ GYRO_BIAS = np.array([[2e-8, -1e-8, 1e-8]])      # rad/s
 #: the fixes error-free: white sigmas of 0.1 m, 0.01 m/s in the filter, its GNSS Gauss-Markov states negligible
 SIGMAS = {"ekf_initial_attitude_sigma": 0.01, "ekf_accel_bias_sigma": 1e-3, "ekf_accel_scale_factor_sigma": 1e-6,
           "ekf_position_sigma": 0.1, "ekf_velocity_sigma": 0.01, "ekf_gnss_position_markov_sigma": 1e-6,
-          "ekf_gnss_velocity_markov_sigma": 1e-7}
+          "ekf_gnss_velocity_markov_sigma": 1e-7, "ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0}   # not quantised
 STATIONARY = 300.0      # s
 
 

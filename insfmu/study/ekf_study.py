@@ -7,8 +7,8 @@ the covariance says is observable in each phase.
 (the StrapdownEkf) and ``scenarios/aldebaran`` (the Strapdown's uncoupled design: position update
 at every fix, velocity update every 4 fixes after 137 s) on the same run seeds S + k, the runs
 split over two processes (the lanes of a batch do not depend on how they are grouped,
-``tests/test_batch.py``), and the filter once more with the ISA's quantisers off (:data:`DESIGNS`: what
-its NEES owes to the quantisation residues, which it does not model); writes ``ekf.md``, ``ekf.json``
+``tests/test_batch.py``), and the filter once more with the ISA's quantisers off and the filter told
+so (:data:`DESIGNS`: a check of what its NEES owes to its model of the quantisation residues); writes ``ekf.md``, ``ekf.json``
 and the figures into ``--out``, each design's figures into ``figures.pickle`` there (``--designs``
 runs some again, none rewrites the report). 50 runs of the mission: 800 s of the two processes for
 the filter, 270 s for the uncoupled design (2 cores, shared).
@@ -18,7 +18,8 @@ recording every 0.1 s, the GNSS arrival grid):
 
 * the **NEES** of the navigation states at every covariance epoch (each fix's arrival, and every
   half ``history_duration`` in the GNSS gap): ε = eᵀ P₉⁻¹ e with e = (ψ, δv, δr) the true
-  error state and P₉ its 9×9 block of the filter's covariance (Bar-Shalom, Li & Kirubarajan 2001,
+  error state and P₉ its 9×9 block of the navigation's error covariance, the filter's P and
+  the quantisation floor (:meth:`nav_fmu.ekf.ErrorStateFilter.navigation_covariance`) (Bar-Shalom, Li & Kirubarajan 2001,
   *Estimation with Applications to Tracking and Navigation*, §5.4.2). The truth is the
   Trajectory's: δv = v̂ − v, δr = r̂ − r (ECI) and ψ from Ĉ_ib C_bi = I + [ψ×]
   (:func:`attitude_error_i`, the filter's definition, :mod:`nav_fmu.ekf_reference`). The bias and
@@ -67,13 +68,13 @@ from insfmu.study.report import mission_phases
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"ekf": ROOT / "scenarios" / "aldebaran-ekf", "uncoupled": ROOT / "scenarios" / "aldebaran"}
-#: the designs run: (scenario, parameter overrides). "ekf, no quantisation" (for the NEES and NIS only): the
-#: ISA's quantisers off, so the filter's prior the exact hand-over's and its velocity sigma the Gnss's white one
+#: the designs run: (scenario, parameter overrides). "ekf, no quantisation" (a check, for the NEES and NIS only):
+#: the ISA's quantisers off and the filter told so (its LSBs zero: no floor, no rotation noise), its velocity
+#: prior the exact hand-over's too (no residue to hold in the free fall)
 DESIGNS = {"ekf": ("ekf", {}), "uncoupled": ("uncoupled", {}),
            "ekf, no quantisation": ("ekf", {"ImuSensor": {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0},
-                                            "Strapdown": {"ekf_initial_attitude_sigma": 1e-6,
-                                                          "ekf_initial_velocity_sigma": 1e-3,
-                                                          "ekf_velocity_sigma": 0.05}})}
+                                            "Strapdown": {"ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0,
+                                                          "ekf_initial_velocity_sigma": 1e-3}})}
 DEG = math.pi / 180.0
 DEG_H = DEG / 3600.0
 #: the comparison epochs [s] (DESIGN §4): end of the circularisation (velocity), payload released
@@ -151,7 +152,7 @@ class FilterObserver:
             error = np.concatenate([attitude_error_i(estimate["q_bi"], truth["q_bi"]), e.velocity_i, e.position_i],
                                    axis=-1)
             self.epoch_t.append(time)
-            self.nees.append(nees(error, P[:, :9, :9]))
+            self.nees.append(nees(error, f.navigation_covariance()[:, :9, :9]))
             self.sigma.append(np.sqrt(np.diagonal(P[0])))
             new = used > self._fixes if self._fixes is not None else np.zeros(lanes.runs, bool)
             if new.any():   # the NIS of the runs whose fix this was (NaN: a run without)
