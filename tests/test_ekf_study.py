@@ -88,3 +88,22 @@ def test_the_filter_estimates_the_gnss_gauss_markov_error_the_gnss_drew():
     after = t > 40                     # the fixes from 35 s on
     assert np.all((estimated[after] > 0.6) & (estimated[after] < 1.6)), estimated[after].round(2)
     assert np.mean(prior[after]) > 1.3 * np.mean(estimated[after])
+
+
+def test_the_nees_parts_start_from_the_prior():
+    """scenarios/aldebaran-ekf over 0–60 s, 4 runs: at the first covariance epoch (t = 0, before
+    any fix) the filter's gyro-bias estimate is zero, so its part is the drawn calibration
+    residual over the prior σ (the calibration uncertainty's, nav_fmu/ekf.py): χ²(3) per run,
+    the 4-run average within χ²(12)/4's 99.9 % bounds (the units and the truth's axes right);
+    the navigation's parts are zero there (the hand-over is exact) and finite and non-negative
+    at every epoch."""
+    from scipy.stats import chi2
+    seeds = run_seeds(ssp.load(ekf_study.SCENARIOS["ekf"]).seed, 4)
+    figures = ekf_study.run_design("ekf", seeds, stop_time=60.0)
+    parts = figures["nees_parts"]
+    assert figures["epoch_t"][0] == 0.0
+    assert parts.shape == (len(figures["epoch_t"]), len(ekf_study.PARTS), 4)
+    bias = parts[0, ekf_study.PARTS.index("gyro bias")].mean()
+    assert chi2.ppf(0.0005, 12) / 4 < bias < chi2.ppf(0.9995, 12) / 4, bias
+    assert np.all(parts[0, :3] == 0.0)
+    assert np.all(np.isfinite(parts)) and np.all(parts >= 0.0) and np.all(parts[1:, :3] > 0.0)

@@ -10,8 +10,7 @@ split over two processes (the lanes of a batch do not depend on how they are gro
 ``tests/test_batch.py``), and the filter once more with the ISA's quantisers off and the filter told
 so (:data:`DESIGNS`: a check of what its NEES owes to its model of the quantisation residues); writes ``ekf.md``, ``ekf.json``
 and the figures into ``--out``, each design's figures into ``figures.pickle`` there (``--designs``
-runs some again, none rewrites the report). 50 runs of the mission: 800 s of the two processes for
-the filter, 270 s for the uncoupled design (2 cores, shared).
+runs some again, none rewrites the report; its time: BENCHMARKS.md).
 
 **What is measured** (:class:`FilterObserver`, an observer of :func:`insfmu.cosim.batch.run_lanes`
 recording every 0.1 s, the GNSS arrival grid):
@@ -26,6 +25,11 @@ recording every 0.1 s, the GNSS arrival grid):
   scale-factor states are left out: their truth is only the drawn calibration coefficients, not the
   temperature-dependent residual the filter sees. With N runs, N ε̄ ~ χ²(9 N) for a consistent
   filter: ε̄ within [χ²₀.₀₂₅(9N), χ²₀.₉₇₅(9N)] / N at 95 % (§5.4.2, the "average NEES");
+* the NEES **by part** (:data:`PARTS`, 3 degrees of freedom each, bounds χ²(3N)/N): ψ, δv and δr
+  against their 3×3 blocks, which says which state a failing NEES owes; and, as a diagnostic,
+  the gyro bias b̂_g − b_g against the filter's block, b_g the drawn calibration residual (true
+  minus calibrated coefficient, the temperature terms left out: the quantisers-off run shows
+  them small, its gyro-bias part stays near 3);
 * the **NIS** of each fix, zᵀ S⁻¹ z (6 degrees of freedom), its N-run average against
   [χ²₀.₀₂₅(6N), χ²₀.₉₇₅(6N)] / N;
 * per phase (:data:`insfmu.study.report.PHASES`): the mean over the phase's epochs of the N-run
@@ -87,6 +91,9 @@ GROUPS = (("attitude ψ (ECI)", 0), ("velocity δv (ECI)", 3), ("position δr (E
           ("accelerometer bias", 9), ("gyro bias", 12), ("accelerometer scale factor", 15),
           ("gyro scale factor", 18), ("GNSS position error", 21), ("GNSS velocity error", 24))
 TOLERANCE = 1e-9
+#: the NEES by part, 3 degrees of freedom each: the navigation's three (their blocks of the navigation's error
+#: covariance) and the gyro bias, b̂_g − (b_g − b̂_g,calibrated) against P's block (which state the others owe)
+PARTS = ("attitude ψ", "velocity δv", "position δr", "gyro bias")
 
 
 def attitude_error_i(q_bi_nav: np.ndarray, q_bi: np.ndarray) -> np.ndarray:
@@ -123,6 +130,7 @@ class FilterObserver:
         self.gyro_bias = None
         self._fixes = None
         self._first_fix = math.inf
+        self.nees_parts = []
 
     def record(self, row: int, time: float, lanes: Lanes) -> None:
         nav = lanes.blocks[self.nav].instance.block
@@ -152,7 +160,11 @@ class FilterObserver:
             error = np.concatenate([attitude_error_i(estimate["q_bi"], truth["q_bi"]), e.velocity_i, e.position_i],
                                    axis=-1)
             self.epoch_t.append(time)
-            self.nees.append(nees(error, f.navigation_covariance()[:, :9, :9]))
+            C = f.navigation_covariance()
+            self.nees.append(nees(error, C[:, :9, :9]))
+            bias_error = f.gyro_bias_b - self.gyro_bias
+            self.nees_parts.append([nees(error[:, k:k + 3], C[:, k:k + 3, k:k + 3]) for k in (0, 3, 6)]
+                                   + [nees(bias_error, P[:, 12:15, 12:15])])
             self.sigma.append(np.sqrt(np.diagonal(P[0])))
             new = used > self._fixes if self._fixes is not None else np.zeros(lanes.runs, bool)
             if new.any():   # the NIS of the runs whose fix this was (NaN: a run without)
@@ -163,6 +175,8 @@ class FilterObserver:
     def figures(self) -> dict:
         """What :func:`summarise` needs, as arrays (picklable)."""
         return {"epoch_t": np.array(self.epoch_t), "nees": np.array(self.nees), "fix_t": np.array(self.fix_t),
+                "nees_parts": np.array(self.nees_parts).reshape(len(self.epoch_t), len(PARTS), -1)
+                if self.nees_parts else np.zeros((0, len(PARTS), 0)),
                 "nis": np.array(self.nis), "sigma": np.array(self.sigma), "gyro_bias": self.gyro_bias,
                 "rate_max": self.rate_max, "at": self.at, "symmetric": self.symmetric,
                 "min_correlation_eigenvalue": self.min_correlation_eigenvalue}
@@ -188,6 +202,7 @@ def _join(parts: list[dict]) -> dict:
     joined = dict(first)
     for key in ("nees", "nis"):
         joined[key] = np.concatenate([p[key] for p in parts], axis=1) if first[key].size else first[key]
+    joined["nees_parts"] = np.concatenate([p["nees_parts"] for p in parts], axis=2)
     for key in ("gyro_bias", "rate_max"):
         joined[key] = np.concatenate([p[key] for p in parts], axis=0)
     joined["at"] = {name: {k: np.concatenate([p["at"][name][k] for p in parts]) for k in first["at"][name]}
@@ -235,8 +250,11 @@ def sensitivity(gyro_bias: np.ndarray, attitude_b: np.ndarray, resamples: int = 
 def consistency(figures: dict) -> dict:
     """NEES and NIS per phase (:func:`_per_phase`) of a filter design's figures."""
     runs = len(figures["seeds"])
-    nees_bounds, nis_bounds = chi2_bounds(9, runs), chi2_bounds(6, runs)
-    return {"nees_bounds": nees_bounds, "nis_bounds": nis_bounds,
+    nees_bounds, nis_bounds, part_bounds = chi2_bounds(9, runs), chi2_bounds(6, runs), chi2_bounds(3, runs)
+    parts = figures["nees_parts"].mean(axis=2)
+    return {"nees_bounds": nees_bounds, "nis_bounds": nis_bounds, "part_bounds": part_bounds,
+            "nees_parts_per_phase": {part: _per_phase(figures["epoch_t"], parts[:, k], part_bounds)
+                                     for k, part in enumerate(PARTS)},
             "nees_per_phase": _per_phase(figures["epoch_t"], figures["nees"].mean(axis=1), nees_bounds),
             "nis_per_phase": _per_phase(figures["fix_t"], np.nanmean(figures["nis"], axis=1), nis_bounds)}
 
@@ -370,7 +388,22 @@ def _markdown(summary: dict) -> str:
                 line += f" {w['mean']:.2f} | {'yes' if w['within'] else 'no'} | {100 * w['fraction_in_bounds']:.0f} % |"
             lines.append(line)
         lines += ["", f"![{name}]({name}.png)", ""]
-    lines += ["## Observability: σ at the end of each phase / σ at its start (smallest–largest of the three axes)",
+    low, high = summary["part_bounds"]
+    other = summary.get("no_quantisation")
+    lines += [f"## NEES by part (3 degrees of freedom each), {runs}-run average, 95 % bounds [{low:.2f}, {high:.2f}]",
+              "", "The navigation's parts against their blocks of the navigation's error covariance, the gyro bias "
+              "b̂_g − b_g against the filter's (mean of the average per phase"
+              + ("; in brackets the quantisers off" if other else "") + ").", "",
+              "| phase | " + " | ".join(PARTS) + " |", "|---|" + "---|" * len(PARTS)]
+    for k, row in enumerate(summary["nees_per_phase"]):
+        cells = []
+        for part in PARTS:
+            cell = f"{summary['nees_parts_per_phase'][part][k]['mean']:.2f}"
+            if other:
+                cell += f" ({other['nees_parts_per_phase'][part][k]['mean']:.2f})"
+            cells.append(cell)
+        lines.append(f"| {row['phase']} ({row['start']:g}–{row['end']:g} s) | " + " | ".join(cells) + " |")
+    lines += ["", "## Observability: σ at the end of each phase / σ at its start (smallest–largest of the three axes)",
               "", "| phase | " + " | ".join(g for g, _ in GROUPS) + " |", "|---|" + "---|" * len(GROUPS)]
     for row in summary["observability"]:
         lines.append(f"| {row['phase']} ({row['from']:g}–{row['to']:g} s) | "
