@@ -114,17 +114,23 @@ def test_a_preset_whose_gyro_range_is_below_the_spin_is_said_to_saturate(end, tr
     assert "quasar3000 misses attitude roll in 1 of 1 draws (worst by 8.25 deg);" in finding.explanation
 
 
-def _budget(tmp_path, entries: list[tuple[str, float | None, float | None, str | None]]) -> sr.Finding:
-    """The budget finding of ``budget.csv`` rows (term, passes, fails, missed), Quasar-like values."""
+QUASAR_BUDGET_ISA = {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0,
+                     "gyro_scale_factor_ppm_uncertainty": 13.187, "accel_bias_ug_uncertainty": 173.0,
+                     "accel_scale_factor_ppm_uncertainty": 291.0, "accel_vrw_m_s_rt_h": 0.0,
+                     "gyro_random_max_deg_h": 2.616, "sample_rate_hz": 200.0}
+
+
+def _budget(tmp_path, entries: list[tuple[str, float | None, float | None, str | None]],
+            judged: dict[str, tuple[str, ...]] | None = None, isa: dict | None = None) -> sr.Finding:
+    """The budget finding of ``budget.csv`` rows (term, passes, fails, missed), Quasar-like values
+    (and ``isa`` over them), each term judged on ``judged[term]`` (default: attitude yaw)."""
     campaign_cluster.write_budgets(tmp_path, [
         {"parameter": f"ImuSensor.{term}", "low": 0.001, "high": 20.0, "passes": passes, "fails": fails,
          "missed": missed, "evaluations": 8, "note": "" if fails else "high still meets every requirement"}
         for term, passes, fails, missed in entries])
-    return sr.error_budget(tmp_path, sr.load_values(), {"gyro_bias_deg_h_uncertainty": 0.045, "gyro_arw_deg_rt_h": 0.0,
-                                                        "gyro_scale_factor_ppm_uncertainty": 13.187,
-                                                        "accel_bias_ug_uncertainty": 173.0,
-                                                        "gyro_random_max_deg_h": 2.616, "sample_rate_hz": 200.0},
-                           "quasar3000", {"ImuSensor.gyro_arw_deg_rt_h": ("attitude yaw",)})
+    judged = judged or {}
+    return sr.error_budget(tmp_path, sr.load_values(), QUASAR_BUDGET_ISA | (isa or {}), "quasar3000",
+                           {f"ImuSensor.{term}": judged.get(term, ("attitude yaw",)) for term, *_ in entries})
 
 
 def test_the_budget_table_gives_each_term_beside_the_quasar_and_the_design_row(tmp_path):
@@ -168,7 +174,49 @@ def test_the_two_random_terms_budgets_are_compared_as_one_white_noise(tmp_path, 
 def test_an_accelerometer_bias_budget_is_read_in_the_rows_milli_g(tmp_path):
     finding = _budget(tmp_path, [("accel_bias_ug_uncertainty", 4000.0, 4400.0, "speed increment")])
     assert finding.rows[0]["allowed / row"] == pytest.approx(4.0 / 1.61)
-    assert "accelerometer bias up to 4 mg" in finding.explanation
+    assert "the navigation allows an accelerometer bias up to 4 mg" in finding.explanation
+
+
+SPEED = ("speed increment (per interval, sensor axes)",)
+ACCEL_ON_SPEED = [("gyro_bias_deg_h_uncertainty", 0.5, 0.56, "attitude pitch"),
+                  ("gyro_arw_deg_rt_h", 0.26, 0.31, "attitude pitch"),
+                  ("accel_bias_ug_uncertainty", 180.0, 190.0, SPEED[0]),
+                  ("accel_scale_factor_ppm_uncertainty", 600.0, 640.0, SPEED[0]),
+                  ("accel_vrw_m_s_rt_h", 0.01, 0.012, SPEED[0])]
+
+
+def test_the_budget_says_which_rows_judged_each_sensors_terms(tmp_path):
+    finding = _budget(tmp_path, ACCEL_ON_SPEED, {t: SPEED for t, *_ in ACCEL_ON_SPEED if t.startswith("accel_")})
+    assert ("alike, judged on attitude yaw for the gyro terms; on speed increment (per interval, sensor axes) for "
+            "the accelerometer terms: ") in finding.explanation
+    # one accelerometer term judged elsewhere: the others are named, not "the accelerometer terms"
+    finding = _budget(tmp_path, ACCEL_ON_SPEED, {"accel_bias_ug_uncertainty": SPEED, "accel_vrw_m_s_rt_h": SPEED})
+    assert ("judged on attitude yaw for gyro_bias_deg_h_uncertainty, gyro_arw_deg_rt_h, "
+            "accel_scale_factor_ppm_uncertainty; on speed increment (per interval, sensor axes) for "
+            "accel_bias_ug_uncertainty, accel_vrw_m_s_rt_h: ") in finding.explanation
+
+
+@pytest.mark.parametrize("lsb, said", [
+    # DESIGN §5's resolution: the quasar's LSB is the row's limit (analysis.REQUIREMENTS)
+    (0.04572, "accelerometer LSB of 0.04572 m/s is 1× the row's 0.04572 m/s: its rounding alone errs by less than "
+              "one LSB on any interval, nearly the whole row, and the accelerometer terms share what it leaves"),
+    (0.004572, "accelerometer LSB of 0.004572 m/s is 0.1× the row's 0.04572 m/s: its rounding alone errs by less "
+               "than one LSB on any interval, and leaves most of the row to the accelerometer terms."),
+    (0.0, None)])
+def test_the_budget_says_what_the_rounding_leaves_of_the_speed_increment_row(tmp_path, lsb, said):
+    """The quantiser's error over any window is r_(j−1) − r_k, |r| ≤ q/2 (imu_fmu/quantisation.py):
+    below one LSB; a bias budget of 180 ug beside the quasar's 173 (×1.04, within the significant
+    ×1.5) is its own value, the scale factor's 600 ppm beside 291 (×2.06) is not."""
+    finding = _budget(tmp_path, ACCEL_ON_SPEED, {t: SPEED for t, *_ in ACCEL_ON_SPEED if t.startswith("accel_")},
+                      {"accel_lsb_m_s": lsb})
+    if said is None:
+        assert "On the speed-increment row" not in finding.explanation
+        return
+    assert said in finding.explanation
+    assert ("accel_bias_ug_uncertainty: its budget is quasar3000's own value within ×1.5: the rounding takes the "
+            "row, quasar3000 has no room left on it.") in finding.explanation
+    assert "accel_scale_factor_ppm_uncertainty: its budget" not in finding.explanation
+    assert "gyro_bias_deg_h_uncertainty: its budget" not in finding.explanation   # not judged on the row
 
 
 def _report_section(text: str, heading: str) -> tuple[str, list[str]]:

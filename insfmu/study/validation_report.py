@@ -999,6 +999,62 @@ def _sensor_row(term: str) -> tuple[str, float, str, float] | None:
     return None
 
 
+#: DESIGN §7's row on one interval's Δv error, which the accelerometer's rounding shares
+SPEED_INCREMENT = "speed increment (per interval, sensor axes)"
+
+
+def _terms(names: list[str], among: list[str] | None = None) -> str:
+    """``names`` (sensor terms) said as a group: the gyro's or the accelerometer's terms when
+    they are every term of one sensor among ``among`` (default: ``names``), else listed."""
+    among = names if among is None else among
+    for prefix, sensor in (("gyro_", "the gyro terms"), ("accel_", "the accelerometer terms")):
+        if all(n.startswith(prefix) for n in names) and set(names) == {n for n in among if n.startswith(prefix)}:
+            return sensor
+    return ", ".join(names)
+
+
+def _judged_on(terms: list[str], judged: dict[str, tuple[str, ...] | None]) -> str:
+    """The clause naming the rows each term was judged on (``judged``: term → rows, None or
+    missing: every measured row): one clause when every term was judged on the same rows,
+    else one per group of terms."""
+    groups: dict[tuple[str, ...] | None, list[str]] = {}
+    for term in terms:
+        groups.setdefault(judged.get(term), []).append(term)
+    said = {rows: "every measured row" if rows is None else ", ".join(rows) for rows in groups}
+    if len(groups) == 1:
+        return f", judged on {next(iter(said.values()))}"
+    return ", judged on " + "; on ".join(f"{said[rows]} for {_terms(names, terms)}" for rows, names in groups.items())
+
+
+def _rounding_shares_the_row(terms: list[str], among: list[str], isa: dict, preset: str,
+                             ratios: dict[str, float | None], significant: float) -> str:
+    """The sentence on how much of the speed-increment row the accelerometer's rounding takes,
+    for ``terms`` (those of ``among`` judged on that row): its quantisation with residual carry
+    errs by less than one LSB q on any interval (r_(j−1) − r_k, :mod:`imu_fmu.quantisation`),
+    so the terms share what q leaves of the row's limit; those whose budget is ``preset``'s own
+    value within ×``significant`` (``ratios``: allowed / preset's) are said to have no room
+    left. '' when no term is judged there or the ISA does not quantise the Δv."""
+    from insfmu.study.analysis import REQUIREMENTS
+    lsb = isa.get("accel_lsb_m_s") or 0.0
+    if not terms or lsb <= 0:
+        return ""
+    limit = next(limit for name, limit, _ in REQUIREMENTS if name == SPEED_INCREMENT)
+    share, who = lsb / limit, _terms(terms, among)
+    text = (f" On the speed-increment row, {preset}'s accelerometer LSB of {lsb:g} m/s is {share:.3g}× the row's "
+            f"{limit:g} m/s: its rounding alone errs by less than one LSB on any interval, ")
+    if share >= 1 / significant:
+        text += (f"nearly the whole row, and {who} share what it leaves: they cross the limit on the rare "
+                 f"intervals whose rounding nears a whole LSB.")
+    else:
+        text += f"and leaves most of the row to {who}."
+    tight = [t for t in terms if ratios.get(t) is not None and ratios[t] < significant]
+    if tight:
+        budget = "its budget is" if len(tight) == 1 else "their budgets are"
+        text += (f" {', '.join(tight)}: {budget} {preset}'s own value within ×{significant:g}: the rounding "
+                 f"takes the row, {preset} has no room left on it.")
+    return text
+
+
 def _random_terms_agree(uniform: tuple[float, float], arw: tuple[float, float], rate_hz: float) -> str:
     """The budget of the per-sample uniform gyro error ±m (``uniform``: passes, fails [deg/h])
     as an angle random walk, N = m·√(τ0/3) at τ0 = 1/``rate_hz`` (IEEE 952 C.1.1,
@@ -1026,12 +1082,12 @@ def error_budget(folder: Path, values: dict, isa: dict, preset: str,
     with open(Path(folder) / "budget.csv", newline="") as stream:
         entries = [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(stream)]
     significant = values["significant_ratio"]
-    rows, parts, readings = [], [], []
+    rows, parts, readings, ratios = [], [], [], {}
     for entry in entries:
         term = str(entry["parameter"]).split(".", 1)[1]
         default = isa.get(term)
         allowed = entry["passes"]
-        ratio = allowed / default if allowed is not None and default else None
+        ratio = ratios[term] = allowed / default if allowed is not None and default else None
         sensor = _sensor_row(term)
         to_row = None if sensor is None or allowed is None else allowed / sensor[3] / sensor[1]
         rows.append({"term": term, preset: default, "allowed (passes)": allowed, "fails at": entry["fails"],
@@ -1055,14 +1111,17 @@ def error_budget(folder: Path, values: dict, isa: dict, preset: str,
                            f"can miss {entry['missed']}")
             else:
                 verdict = f"the row's {limit:g} {unit} within ×{significant:g}: the row is what the navigation asks"
-            readings.append(f"{row} up to {allowed / divisor:.3g} {unit}, {verdict}")
-    rows_judged = {tuple(r) if r is not None else None for r in (judged or {}).values()}
-    on = (f", judged on {', '.join(next(iter(rows_judged)))}" if len(rows_judged) == 1 and None not in rows_judged
-          else "")
+            readings.append(f"{'an' if row[0] in 'aeiou' else 'a'} {row} up to {allowed / divisor:.3g} {unit}, "
+                            f"{verdict}")
+    terms = [str(e["parameter"]).split(".", 1)[1] for e in entries]
+    rows_of = {str(p).split(".", 1)[1]: None if r is None else tuple(r) for p, r in (judged or {}).items()}
     explanation = (f"Bisection on the batch engine, the other terms at {preset}'s values, each term given "
-                   f"to the true sensor and to the correction alike{on}: " + "; ".join(parts) + ".")
+                   f"to the true sensor and to the correction alike{_judged_on(terms, rows_of)}: "
+                   + "; ".join(parts) + ".")
     if readings:
-        explanation += " Read for a sensor specification: the navigation allows a " + "; a ".join(readings) + "."
+        explanation += " Read for a sensor specification: the navigation allows " + "; ".join(readings) + "."
+    explanation += _rounding_shares_the_row([t for t in terms if SPEED_INCREMENT in (rows_of.get(t) or ())], terms,
+                                            isa, preset, ratios, significant)
     bracket = {str(e["parameter"]).split(".", 1)[1]: (e["passes"], e["fails"]) for e in entries
                if e["passes"] is not None and e["fails"] is not None}
     if {"gyro_random_max_deg_h", "gyro_arw_deg_rt_h"} <= set(bracket) and isa.get("sample_rate_hz"):
