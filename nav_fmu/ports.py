@@ -125,6 +125,8 @@ class SensorCorrectionPorts(Ports):
 STRAPDOWN_DESCRIPTIONS = {
     "r_i": ("position, ECI [m]", M), "v_i": ("velocity, ECI [m/s]", M_S),
     "dv_i": ("velocity increment over the last INS interval, ECI [m/s] (GNSS resets excluded)", M_S),
+    "phi_b": ("attitude increment over the last INS interval: the attitude update's rotation vector, body axes "
+                 "[rad] (corrections excluded)", RAD),
     "a_i": ("acceleration, ECI, mean over the last interval [m/s2]", M_S2),
     "q_bi": ("attitude quaternion ECI to body, scalar first [1]", ONE),
     "euler": ("roll, pitch, yaw of the body w.r.t. the ECI axes, z-y-x sequence [rad]", RAD),

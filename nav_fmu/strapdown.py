@@ -52,11 +52,12 @@ navigation body frame is the true one turned by that rotation vector (body axes)
 q_b′i = q(−δφ) ⊗ q_bi.
 
 Outputs (ECI, Cartesian): r_i, v_i, dv_i (the propagated velocity change over the last
-interval, Δv_sf,i + gravity; GNSS resets excluded), a_i = dv_i/Δt (mean over the
-interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b (below), t,
+interval, Δv_sf,i + gravity; GNSS resets excluded), phi_b (the attitude update's rotation
+vector φ_k over the last interval, body axes: q_bi(t_k) = q(−φ_k) ⊗ q_bi(t_(k−1))), a_i = dv_i/Δt
+(mean over the interval), q_bi, euler (roll, pitch, yaw: :mod:`nav_fmu.euler`), omega_ib_b (below), t,
 and the hybridisation diagnostics fixes_used, velocity_updates, last_correction_r,
 last_correction_v, fix_latency; loop_iterations (passes of the last interval's loop).
-Before the first interval dv_i, a_i and omega_ib_b are zero.
+Before the first interval dv_i, phi_b, a_i and omega_ib_b are zero.
 
 **Attitude rate.** The mean ω̄ = ΣΔθ/ΣΔt over the last M = ``rate_window`` intervals
 (T = ΣΔt): with quantised increments one interval's Δθ/Δt is off by up to one LSB/Δt —
@@ -112,7 +113,7 @@ from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, Hist
 DEFAULTS_FILE = Path(__file__).resolve().parent / "strapdown.ssv"
 #: output name → (number of components or None for a scalar, Python kind)
 OUTPUTS = {
-    "r_i": (3, float), "v_i": (3, float), "dv_i": (3, float), "a_i": (3, float),
+    "r_i": (3, float), "v_i": (3, float), "dv_i": (3, float), "phi_b": (3, float), "a_i": (3, float),
     "q_bi": (4, float), "euler": (3, float), "omega_ib_b": (3, float), "t": (None, float),
     "fixes_used": (None, int), "velocity_updates": (None, int),
     "last_correction_r": (3, float), "last_correction_v": (3, float), "fix_latency": (None, float),
@@ -325,13 +326,14 @@ def _push_entry(entry, n, r, v, g, dv_sf_i, q):
 
 
 @kernel
-def _state_outputs(out, r, v, v_before, q, dt, t_imu):
+def _state_outputs(out, r, v, v_before, phi, q, dt, t_imu):
     """The outputs of the state at t_k into the output row ``out``: r_i, v_i, dv_i = v_k −
-    v_{k−1}, a_i = dv_i/Δt, q_bi, the Euler angles (the previous roll as the hint), t."""
+    v_{k−1}, phi_b = φ_k, a_i = dv_i/Δt, q_bi, the Euler angles (the previous roll as the hint), t."""
     out[OUT_F.r_i], out[OUT_F.r_i + 1], out[OUT_F.r_i + 2] = r
     out[OUT_F.v_i], out[OUT_F.v_i + 1], out[OUT_F.v_i + 2] = v
     d0, d1, d2 = v[0] - v_before[0], v[1] - v_before[1], v[2] - v_before[2]
     out[OUT_F.dv_i], out[OUT_F.dv_i + 1], out[OUT_F.dv_i + 2] = d0, d1, d2
+    out[OUT_F.phi_b], out[OUT_F.phi_b + 1], out[OUT_F.phi_b + 2] = phi
     out[OUT_F.a_i], out[OUT_F.a_i + 1], out[OUT_F.a_i + 2] = d0 / dt, d1 / dt, d2 / dt
     out[OUT_F.q_bi], out[OUT_F.q_bi + 1], out[OUT_F.q_bi + 2], out[OUT_F.q_bi + 3] = q
     e = OUT_F.euler
@@ -420,7 +422,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         if extrapolate:
             out[o], out[o + 1], out[o + 2] = rate_at_window_end(
                 out[o], out[o + 1], out[o + 2], s, STATE.window + 3 * window + slot, window_dt, full_windows)
-        _state_outputs(out, r, v, v_before, q, dt, t_imu)
+        _state_outputs(out, r, v, v_before, (p0, p1, p2), q, dt, t_imu)
         out_i[n, OUT_I.loop_iterations] = passes
         new_fixes += _fix_arrived(counters, n, fix_count[n])
     counters[COUNT.stored] = min(stored + 1, 2)

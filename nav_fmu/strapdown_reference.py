@@ -176,5 +176,5 @@ class StrapdownReference:
         if self.extrapolate:   # from the mean of the whole window before, once there is one
             before = self.means[self.window] if self.intervals >= 2 * self.window else omega
             omega = rate_at_window_end(omega, before, float(np.sum(self.rate_dts)))
-        return {"r_i": self.r_i, "v_i": self.v_i, "dv_i": dv_i, "a_i": dv_i / dt, "q_bi": self.q_bi,
+        return {"r_i": self.r_i, "v_i": self.v_i, "dv_i": dv_i, "phi_b": phi, "a_i": dv_i / dt, "q_bi": self.q_bi,
                 "euler": euler_angles(self.q_bi), "omega_ib_b": omega, "loop_iterations": passes}

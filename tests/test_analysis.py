@@ -16,6 +16,7 @@ ATTITUDE_OFFSET_B = np.array([0.004, -0.002, 0.001])  # rotation from true to na
 DV_OFFSET_I = np.array([0.003, 0.0, -0.004])   # injected velocity-increment error, |.| = 0.005 m/s
 DV_SPIKE_I = np.array([0.0, 0.012, 0.0])       # added at DV_SPIKE_T only, |offset + spike| = 0.013 m/s
 DV_SPIKE_T = 200.0
+PHI_OFFSET_B = np.array([2e-5, 0.0, -3e-5])    # injected attitude-increment error [rad], every row after the first
 
 
 def _truth(stop=400.0, h=2.0):
@@ -27,13 +28,17 @@ def _truth(stop=400.0, h=2.0):
     truth = {key: np.array([r[key] for r in rows]) for key in rows[0]}
     # the true velocity change over the last step, from its definition (not the block's own output)
     truth["dv_i"] = np.vstack([np.zeros((1, 3)), np.diff(truth["v_i"], axis=0)])
+    # and the body's turn over it, q_bi(t) = q(−φ) ⊗ q_bi(t − h), by scipy's rotations
+    turn = Rotation.from_quat(truth["q_bi"][1:], scalar_first=True) * Rotation.from_quat(
+        truth["q_bi"][:-1], scalar_first=True).inv()
+    truth["phi_b"] = np.vstack([np.zeros((1, 3)), -turn.as_rotvec()])
     return time, truth
 
 
 def _table(time, truth, nav, extra=None):
     columns, data = ["time"], [time]
     for component, values in (("Trajectory", truth), ("Strapdown", nav)):
-        for name in ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i"):
+        for name in ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i", "phi_b"):
             for k in range(values[name].shape[1]):
                 columns.append(f"{component}.{name}[{k + 1}]")
                 data.append(values[name][:, k])
@@ -56,6 +61,7 @@ def offset_run():
     nav["q_bi"] = (C_hat_b * Rotation.from_quat(truth["q_bi"], scalar_first=True)).as_quat(scalar_first=True)
     nav["omega_ib_b"] = truth["omega_ib_b"] + np.array([0.0, 0.0, 0.001])
     nav["dv_i"] = truth["dv_i"] + DV_OFFSET_I + np.where((time == DV_SPIKE_T)[:, None], DV_SPIKE_I, 0.0)
+    nav["phi_b"] = truth["phi_b"] + np.where((time > 0)[:, None], PHI_OFFSET_B, 0.0)
     fixes = (time >= 36).astype(float)
     return time, _table(time, truth, nav, {"Strapdown.fixes_used": fixes})
 
@@ -104,21 +110,23 @@ def test_navigation_errors_on_any_leading_shape(offset_run):
     nav = {"r_i": truth["r_i"] + 10.0 * rsw[:, 1], "v_i": truth["v_i"] + 0.2 * rsw[:, 0],
            "q_bi": (Rotation.from_rotvec(ATTITUDE_OFFSET_B) * Rotation.from_quat(truth["q_bi"], scalar_first=True)
                     ).as_quat(scalar_first=True),
-           "omega_ib_b": truth["omega_ib_b"] + [0.0, 0.0, 0.001], "dv_i": truth["dv_i"] + DV_OFFSET_I}
-    keys = ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i")
+           "omega_ib_b": truth["omega_ib_b"] + [0.0, 0.0, 0.001], "dv_i": truth["dv_i"] + DV_OFFSET_I,
+           "phi_b": truth["phi_b"] + PHI_OFFSET_B}
+    keys = ("r_i", "v_i", "q_bi", "omega_ib_b", "dv_i", "phi_b")
     n = 2 * (len(time) // 2)
     for lead, pick in (((7,), slice(0, 7)), ((2, n // 2), slice(0, n)), ((), 5)):
         t = {k: truth[k][pick].reshape(*lead, -1) for k in keys}
         m = {k: nav[k][pick].reshape(*lead, -1) for k in keys}
         e = analysis.navigation_errors(t, m)
         for name in ("position_i", "velocity_i", "position_rsw", "velocity_rsw", "attitude_b", "rate_b",
-                     "velocity_increment_i"):
+                     "velocity_increment_i", "attitude_increment_b"):
             assert getattr(e, name).shape == (*lead, 3), name
         assert np.allclose(e.position_rsw, [0.0, 10.0, 0.0], rtol=0, atol=1e-6)
         assert np.allclose(e.velocity_rsw, [0.2, 0.0, 0.0], rtol=0, atol=1e-9)
         assert np.allclose(e.attitude_b, ATTITUDE_OFFSET_B, rtol=0, atol=1e-12)
         assert np.allclose(e.rate_b, [0.0, 0.0, 0.001], rtol=0, atol=1e-15)
         assert np.allclose(e.velocity_increment_i, DV_OFFSET_I, rtol=0, atol=1e-9)
+        assert np.allclose(e.attitude_increment_b, PHI_OFFSET_B, rtol=0, atol=1e-15)
 
 
 def test_missing_velocity_increment_is_named(offset_run):
@@ -126,7 +134,8 @@ def test_missing_velocity_increment_is_named(offset_run):
     keep = [k for k, c in enumerate(columns) if not c.startswith("Trajectory.dv_i")]
     with pytest.raises(KeyError, match=r"no column Trajectory\.dv_i\[1\]"):
         analysis.errors([columns[k] for k in keep], table[:, keep])
-    arrays = {"r_i": np.ones(3), "v_i": np.ones(3), "q_bi": np.array([1.0, 0, 0, 0]), "omega_ib_b": np.zeros(3)}
+    arrays = {"r_i": np.ones(3), "v_i": np.ones(3), "q_bi": np.array([1.0, 0, 0, 0]), "omega_ib_b": np.zeros(3),
+              "phi_b": np.zeros(3)}
     with pytest.raises(KeyError, match="navigation has no 'dv_i'"):
         analysis.navigation_errors({**arrays, "dv_i": np.zeros(3)}, arrays)
     with pytest.raises(ValueError, match=r"truth 'q_bi' has shape \(3,\)"):
@@ -156,7 +165,9 @@ def test_segments_and_requirement_verdicts(offset_run):
     in_sensor_axes = Rotation.from_quat(q, scalar_first=True).apply(DV_OFFSET_I + DV_SPIKE_I)   # C_bi δΔv_i
     speed = rows["speed increment (per interval, sensor axes)"]
     assert speed.value == pytest.approx(np.abs(in_sensor_axes).max(), rel=1e-9) and speed.passed
-    assert rows["attitude increment (gyro LSB)"].passed and rows["attitude increment (gyro LSB)"].margin == 0.0
+    turn = rows["attitude increment (per interval, sensor axes)"]
+    assert turn.value == pytest.approx(3e-5, rel=1e-9) and turn.passed       # max |PHI_OFFSET_B|, below π·2⁻¹⁵ rad
+    assert np.allclose(e.attitude_increment_b[1:], PHI_OFFSET_B, rtol=0, atol=1e-15)
     assert rows["gyro scale factor"].value == 0.0
 
 

@@ -66,6 +66,9 @@ def test_constant_rotation_matches_closed_form():
     q_bi = np.concatenate([np.cos(angle / 2)[:, None], -np.sin(angle / 2)[:, None] * axis], -1)
     assert same_attitude(out["q_bi"][:, 0], q_bi) < ANALYTIC
     assert np.abs(out["theta_b"][:, 0] - t[:, None] * omega).max() < ANGLE_INCREMENT
+    # the turn over each step: about a fixed axis, ω h (zero at the start)
+    assert np.all(out["phi_b"][0, 0] == 0.0)
+    assert np.abs(out["phi_b"][1:, 0] - 0.5 * omega).max() < ANALYTIC
 
 
 def coning_truth(t, beta, rate):
@@ -88,6 +91,12 @@ def test_coning_attitude_rates_and_angle_increments(h):
     assert same_attitude(out["q_bi"][:, 0], q_bi) < ANALYTIC
     assert np.abs(out["omega_ib_b"][:, 0] - omega).max() < ANALYTIC * rate
     assert np.abs(out["theta_b"][:, 0] - theta).max() < ANGLE_INCREMENT
+    # the turn over each step, φ of q_bi(t) = q(−φ) ⊗ q_bi(t − h), from the closed-form attitudes:
+    # under coning it is not the step's ∫ω dt (their difference, the coning term, is what the
+    # strapdown's rotation-vector algorithm computes)
+    phi = -quat_to_rotvec(quat_multiply(q_bi[1:], quat_conjugate(q_bi[:-1])))
+    assert np.abs(out["phi_b"][1:, 0] - phi).max() < ANALYTIC
+    assert np.abs(phi - np.diff(theta, axis=0)).max() > 1e3 * ANALYTIC
 
 
 def test_coning_angular_acceleration_is_derivative_of_rate():

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DESIGN_7 = {"attitude roll": 0.75, "attitude pitch": 0.5, "attitude yaw": 0.5, "attitude rate roll": 0.5,
             "attitude rate pitch": 0.3, "attitude rate yaw": 0.3,
             "speed increment (per interval, sensor axes)": 0.04572,
-            "attitude increment (gyro LSB)": math.pi * 2 ** -15, "gyro drift": 0.5, "gyro scale factor": 30.0,
+            "attitude increment (per interval, sensor axes)": math.pi * 2 ** -15, "gyro drift": 0.5, "gyro scale factor": 30.0,
             "accelerometer bias": 1.61, "accelerometer scale factor": 300.0}
 PRESETS = ["quasar3000", "ariane5_class", "navigation_grade", "tactical_mems", "ideal"]
 CELL = re.compile(r"(\d+)/(\d+) \(([-+][0-9.e+-]+)\)")

@@ -185,6 +185,24 @@ def test_coning_drift_per_order_matches_the_analytic_formulas():
     assert abs(drifts["none"]) > 5 * abs(drifts["2-sample"]) > 25 * abs(drifts["3-sample"])
 
 
+def test_the_attitude_increment_error_per_interval_is_the_coning_drift():
+    """The Strapdown's phi_b (its attitude update's rotation vector) against the truth's turn over
+    each interval, φ of q_bi(t_k) = q(−φ) ⊗ q_bi(t_(k−1)) from the Trajectory's attitudes by
+    scipy's rotations: under pure coning the error about the cone axis, averaged over the
+    intervals from the third on (the algorithms' lagged increments then full), is the order's
+    analytic drift per interval, coning_drift_rate × h; across the axis it averages to zero."""
+    tracks = navigate_many(CONING, {order: ({**SAME_GRAVITY, "coning": order}, None) for order in CONING_ORDERS},
+                           0.0, 10.0, H_CONING, keys=("phi_b",))
+    for order, track in tracks.items():
+        q = track.truth["q_bi"][:, 0]
+        turn = -(Rotation.from_quat(q[1:], scalar_first=True)
+                 * Rotation.from_quat(q[:-1], scalar_first=True).inv()).as_rotvec()
+        error = (track.nav["phi_b"][1:, 0] - turn)[2:].mean(axis=0)
+        law = coning_drift_rate(order, CONING["coning_half_angle"], CONING["coning_angular_frequency"], H_CONING)
+        assert error[0] == pytest.approx(law * H_CONING, rel=ANALYTIC_LAW), order
+        assert np.abs(error[1:]).max() < 1e-3 * abs(law * H_CONING), order
+
+
 def test_sculling_drift_per_order_matches_the_analytic_formulas():
     """Velocity drift along the rectification axis (z) vs nav_fmu.coning.sculling_drift_rate
     (the coning coefficients serve the sculling term: Ignagni 1998)."""

@@ -19,5 +19,5 @@ def test_step_on_column_views_equals_step_on_contiguous_arrays():
         assert not views["dtheta_b"].flags.c_contiguous
         a = on_views.step(views["dtheta_b"], views["dv_b"], 0.005 * k, views)
         b = on_copies.step(views["dtheta_b"].copy(), views["dv_b"].copy(), 0.005 * k)
-        for name in ("r_i", "v_i", "q_bi", "euler", "omega_ib_b", "dv_i"):
+        for name in ("r_i", "v_i", "q_bi", "euler", "omega_ib_b", "dv_i", "phi_b"):
             assert np.array_equal(a[name], b[name]), name

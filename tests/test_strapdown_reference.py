@@ -63,7 +63,7 @@ def test_the_step_kernel_integrates_what_the_reference_says(order, gravity_order
         expected = reference.step(d_theta[k], d_nu[k], epoch - (epochs[k - 1] if k else 0.0))
     for name in ("r_i", "v_i"):
         assert np.allclose(out[name], expected[name], rtol=1e-14, atol=0), name
-    for name in ("q_bi", "euler", "dv_i", "a_i", "omega_ib_b"):
+    for name in ("q_bi", "euler", "dv_i", "phi_b", "a_i", "omega_ib_b"):
         assert np.allclose(out[name], expected[name], rtol=0, atol=1e-14), name
     assert np.array_equal(out["loop_iterations"], expected["loop_iterations"])
 

@@ -28,6 +28,7 @@ OUTPUT_PORTS = {
     "f_b": ("specific force C_bi (a_i - g), body [m/s2]", M_S2),
     "theta_b": ("running integral of omega_ib_b [rad]", RAD), "nu_b": ("running integral of f_b [m/s]", M_S),
     "dv_i": ("velocity change over the last step, ECI [m/s]", M_S),
+    "phi_b": ("the body's turn over the last step, a rotation vector in body axes [rad]", RAD),
 }
 #: the power laws' coefficients rdot = rdot0 + a tau^x + b tau^y: their unit depends on x, y
 _POWER_A, _POWER_B = Unit("m/s^(1+x)", None), Unit("m/s^(1+y)", None)

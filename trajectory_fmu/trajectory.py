@@ -17,7 +17,10 @@ Outputs (arrays with the run axis first, :data:`OUTPUTS`): r_i, v_i, a_i (ECI), 
 omega_ib_b, domega_ib_b, f_b = C_bi (a_i − g(r_i)) with the truth gravity of order
 ``gravity_order``, theta_b = ∫ω_ib_b dt and nu_b = ∫f_b dt from the start time
 (:mod:`trajectory_fmu.increments`), dv_i = v_i(t) − v_i(t − h), the velocity change over
-the last step (zero at the start; the reference of the navigation's velocity increment). The quaternion's sign is kept continuous from one
+the last step (zero at the start; the reference of the navigation's velocity increment), and
+phi_b, the body's turn over the last step as a rotation vector φ, q_bi(t) = q(−φ) ⊗
+q_bi(t − h) (:func:`insfmu.physics.attitude.turn_between`; zero at the start; the reference of
+the navigation's attitude increment). The quaternion's sign is kept continuous from one
 output to the next (q and −q are the same attitude).
 
 Parameters not given take their defaults from ``aldebaran.ssv`` beside this module
@@ -44,6 +47,7 @@ import numpy as np
 
 from insfmu.fmi.ssv import read_parameter_set
 from insfmu.numerics.jit import kernel
+from insfmu.physics.attitude import turn_between
 from insfmu.physics.earth import GRAVITY_ORDERS
 from trajectory_fmu.aldebaran import AldebaranProfile
 from trajectory_fmu.increments import RunningIntegrals
@@ -54,12 +58,12 @@ from trajectory_fmu.replay import Replay
 DEFAULTS_FILE = Path(__file__).resolve().parent / "aldebaran.ssv"
 #: output name → number of components
 OUTPUTS = {"r_i": 3, "v_i": 3, "a_i": 3, "q_bi": 4, "omega_ib_b": 3, "domega_ib_b": 3,
-           "f_b": 3, "theta_b": 3, "nu_b": 3, "dv_i": 3}
+           "f_b": 3, "theta_b": 3, "nu_b": 3, "dv_i": 3, "phi_b": 3}
 #: first column of each output in a row of outputs (:class:`TrajectoryBlock`)
 COLUMNS = {name: sum(list(OUTPUTS.values())[:k]) for k, name in enumerate(OUTPUTS)}
 #: a row: the outputs, then the epoch t
 ROW_WIDTH = sum(OUTPUTS.values()) + 1
-R_I, V_I, A_I, Q_BI, OMEGA, DOMEGA, F_B, THETA, NU, DV = COLUMNS.values()
+R_I, V_I, A_I, Q_BI, OMEGA, DOMEGA, F_B, THETA, NU, DV, PHI = COLUMNS.values()
 #: relative difference allowed between a step's start and the previous step's end
 STEP_TIME_TOLERANCE = 1e-9
 #: the block's clock (float array): the end of the last step (nan before the start), then
@@ -177,6 +181,7 @@ class TrajectoryBlock:
         self.outputs["theta_b"][...] = 0.0
         self.outputs["nu_b"][...] = 0.0
         self.outputs["dv_i"][...] = 0.0
+        self.outputs["phi_b"][...] = 0.0
         self.row[:, ROW_WIDTH - 1] = self.time
         self.clock[C_M] = 0  # integrate ahead at the first step
         return self.outputs
@@ -260,7 +265,8 @@ def tabulate_steps(table, row, d_theta, d_nu, r_i, v_i, a_i, q_bi, omega_ib_b, d
     """The output rows (N, m, :data:`ROW_WIDTH`) of m consecutive steps from the outputs
     ``row`` (N, ROW_WIDTH) before them, given each step's increments (Δθ_b, Δν_b) and
     end state (N, m, ...): θ_b and ν_b accumulate the increments one step after the
-    other (θ ← θ + Δθ); dv_i = v_i − v_i of the step before; the quaternion's sign is
+    other (θ ← θ + Δθ); dv_i = v_i − v_i of the step before, phi_b the turn from the step
+    before's attitude (:func:`~insfmu.physics.attitude.turn_between`); the quaternion's sign is
     flipped where it would turn against the step before (q·q_previous < 0), so that it
     stays continuous. The epoch column is left to the step (:func:`serve_step`)."""
     n_runs, m = table.shape[0], table.shape[1]
@@ -283,5 +289,8 @@ def tabulate_steps(table, row, d_theta, d_nu, r_i, v_i, a_i, q_bi, omega_ib_b, d
                    + q_bi[n, k, 2] * previous[Q_BI + 2]) + q_bi[n, k, 3] * previous[Q_BI + 3]
             for j in range(4):
                 table[n, k, Q_BI + j] = -q_bi[n, k, j] if dot < 0 else q_bi[n, k, j]
+            table[n, k, PHI], table[n, k, PHI + 1], table[n, k, PHI + 2] = turn_between(
+                previous[Q_BI], previous[Q_BI + 1], previous[Q_BI + 2], previous[Q_BI + 3],
+                q_bi[n, k, 0], q_bi[n, k, 1], q_bi[n, k, 2], q_bi[n, k, 3])
             for j in range(ROW_WIDTH):
                 previous[j] = table[n, k, j]

@@ -198,6 +198,22 @@ def normalised_product(a0, a1, a2, a3, b0, b1, b2, b3):
 
 
 @kernel
+def turn_between(p0, p1, p2, p3, q0, q1, q2, q3):
+    """The rotation vector φ (3 components, body axes) of the turn from the attitude p = q_bi(t_(k−1))
+    to q = q_bi(t_k), both "to b from i": q = q(−φ) ⊗ p (the strapdown's attitude update,
+    :func:`nav_fmu.strapdown_reference.attitude_update`), so φ = −rotvec(q ⊗ p*), |φ| ≤ π, for
+    kernels. q ⊗ p* = (q0 p0 + q·p, p0 q − q0 p − q × p)."""
+    x1, x2, x3 = cross3(q1, q2, q3, p1, p2, p3)
+    m0 = q0 * p0 + ((q1 * p1 + q2 * p2) + q3 * p3)
+    m1, m2, m3 = p0 * q1 - q0 * p1 - x1, p0 * q2 - q0 * p2 - x2, p0 * q3 - q0 * p3 - x3
+    if m0 < 0.0:   # q and −q are one attitude: the shorter turn
+        m0, m1, m2, m3 = -m0, -m1, -m2, -m3
+    sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
+    scale = -2.0 * math.atan2(sine, m0) / sine if sine > 0.0 else -2.0
+    return scale * m1, scale * m2, scale * m3
+
+
+@kernel
 def dot3(p0, p1, p2, q0, q1, q2):
     """a · b of 3-vectors given by components, for kernels (numpy's order for 3 terms)."""
     return p0 * q0 + p1 * q1 + p2 * q2

@@ -2,7 +2,7 @@
 requirement check of DESIGN §7.
 
 The truth component (default ``Trajectory``) and the navigation component (default
-``Strapdown``) both output ``r_i``, ``v_i``, ``q_bi``, ``omega_ib_b`` and ``dv_i`` with the
+``Strapdown``) both output ``r_i``, ``v_i``, ``q_bi``, ``omega_ib_b``, ``dv_i`` and ``phi_b`` with the
 same meaning, so the errors are differences of like outputs (hat: navigation):
 
 * position and velocity, ECI: δr_i = r̂_i − r_i, δv_i = v̂_i − v_i; and in the local
@@ -15,7 +15,11 @@ same meaning, so the errors are differences of like outputs (hat: navigation):
 * velocity increment, ECI: δΔv_i = Δv̂_i − Δv_i, the navigation's propagated velocity
   change over its last interval (GNSS resets excluded) minus the true change
   v_i(t) − v_i(t − h) over the truth's last step (issue 6; per interval when both step
-  at the INS rate, as in the default scenario).
+  at the INS rate, as in the default scenario);
+* attitude increment, body axes: δφ_b = φ̂_b − φ_b, the navigation's attitude update over its
+  last interval (the rotation vector φ of q_bi(t_k) = q(−φ) ⊗ q_bi(t_(k−1)), corrections
+  excluded) minus the truth's turn over its last step, the same definition
+  (:func:`insfmu.physics.attitude.turn_between`): the actual error of one interval's Δθ.
 
 :func:`navigation_errors` computes them from arrays of any leading shape (T rows of one
 run, N runs at one instant, ...); :func:`errors` from a run's recorded table
@@ -51,7 +55,7 @@ DEG = math.pi / 180.0
 
 
 #: the outputs both components provide, name → components (last axis)
-OUTPUTS = {"r_i": 3, "v_i": 3, "q_bi": 4, "omega_ib_b": 3, "dv_i": 3}
+OUTPUTS = {"r_i": 3, "v_i": 3, "q_bi": 4, "omega_ib_b": 3, "dv_i": 3, "phi_b": 3}
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,7 @@ class NavigationErrors:
     rate_b: np.ndarray  #: attitude-rate errors δω_ib_b [rad/s]
     velocity_increment_i: np.ndarray  #: δΔv_i, ECI [m/s]
     velocity_increment_b: np.ndarray  #: δΔv_b = C_bi δΔv_i, the true body (sensor) axes [m/s]
+    attitude_increment_b: np.ndarray  #: δφ_b = φ̂_b − φ_b, body (sensor) axes [rad]
 
 
 @dataclass(frozen=True)
@@ -120,12 +125,13 @@ def _outputs(values: Mapping[str, np.ndarray], role: str) -> dict[str, np.ndarra
 
 def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndarray]) -> NavigationErrors:
     """The errors of ``nav`` against ``truth``, both keyed by the output names of
-    :data:`OUTPUTS` (``r_i``, ``v_i``, ``dv_i`` (..., 3) [m, m/s], ``q_bi`` (..., 4),
+    :data:`OUTPUTS` (``r_i``, ``v_i``, ``dv_i``, ``phi_b`` (..., 3) [m, m/s, rad], ``q_bi`` (..., 4),
     ``omega_ib_b`` (..., 3) [rad/s]) with any leading shape (the two broadcast):
 
         δr_i = r̂_i − r_i,  δv_i = v̂_i − v_i,  δr_rsw = C_rsw,i(r_i, v_i) δr_i,
         δv_rsw = C_rsw,i δv_i,  δθ_b = rotvec(q̂_bi ⊗ q_bi*),  δω_ib_b = ω̂_ib_b − ω_ib_b,
         δΔv_i = Δv̂_i − Δv_i  (issue 6),  δΔv_b = C_bi δΔv_i (the sensor axes, true attitude),
+        δφ_b = φ̂_b − φ_b (the attitude increments, body axes),
 
     the RSW frame that of the truth (module docstring; C_rsw,i from :func:`rsw_frame`),
     δθ_b the rotation from the true to the navigation body axes (DESIGN §3 "to b from i"
@@ -140,7 +146,7 @@ def navigation_errors(truth: Mapping[str, np.ndarray], nav: Mapping[str, np.ndar
         position_rsw=np.einsum("...ij,...j->...i", rsw, d_r), velocity_rsw=np.einsum("...ij,...j->...i", rsw, d_v),
         attitude_b=quat_to_rotvec(quat_multiply(n["q_bi"], quat_conjugate(t["q_bi"]))),
         rate_b=n["omega_ib_b"] - t["omega_ib_b"], velocity_increment_i=d_dv,
-        velocity_increment_b=rotate(t["q_bi"], d_dv))
+        velocity_increment_b=rotate(t["q_bi"], d_dv), attitude_increment_b=n["phi_b"] - t["phi_b"])
 
 
 #: a navigation epoch this far from a row's time [s] is that row's epoch
@@ -254,7 +260,7 @@ REQUIREMENTS = [
     ("attitude roll", 0.75, "deg"), ("attitude pitch", 0.5, "deg"), ("attitude yaw", 0.5, "deg"),
     ("attitude rate roll", 0.5, "deg/s"), ("attitude rate pitch", 0.3, "deg/s"), ("attitude rate yaw", 0.3, "deg/s"),
     ("speed increment (per interval, sensor axes)", 0.04572, "m/s"),
-    ("attitude increment (gyro LSB)", math.pi * 2 ** -15, "rad"),
+    ("attitude increment (per interval, sensor axes)", math.pi * 2 ** -15, "rad"),
     ("gyro drift", 0.5, "deg/h"), ("gyro scale factor", 30.0, "ppm"),
     ("accelerometer bias", 1.61, "mg"), ("accelerometer scale factor", 300.0, "ppm"),
 ]
@@ -273,31 +279,32 @@ def residual(isa: dict, name: str) -> float:
 
 
 def requirements(e: Errors | None, isa: dict | None) -> list[Requirement]:
-    """The DESIGN §7 table: attitude, rate and speed-increment maxima over the run (the
-    last two after the start epoch, which has no interval yet; the speed increment per
-    sensor axis, the actual error of one interval's Δv), and the checks of the configured
-    ISA (``isa``: its effective parameters; None when the run has none)."""
+    """The DESIGN §7 table: attitude, rate, speed-increment and attitude-increment maxima over
+    the run (the last three after the start epoch, which has no interval yet; the increments
+    per sensor axis, the actual errors of one interval's Δv and Δθ), and the checks of the
+    configured ISA (``isa``: its effective parameters; None when the run has none)."""
     if e is None:
         return requirements_of_maxima(None, None, isa)
     after = e.time > e.time[0]
     speed = float(np.abs(e.velocity_increment_b[after]).max()) if after.any() else None
+    turn = float(np.abs(e.attitude_increment_b[after]).max()) if after.any() else None
     return requirements_of_maxima(np.abs(e.attitude_b).max(axis=0), np.abs(e.rate_b[after]).max(axis=0), isa,
-                                  speed)
+                                  speed, turn)
 
 
-def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None,
-                           isa: dict | None, speed_increment: float | None = None) -> list[Requirement]:
+def requirements_of_maxima(attitude: np.ndarray | None, rate: np.ndarray | None, isa: dict | None,
+                           speed_increment: float | None = None,
+                           attitude_increment: float | None = None) -> list[Requirement]:
     """The DESIGN §7 table from max |roll|, |pitch|, |yaw| [rad], max |δω| per axis
-    [rad/s], max |δΔv_b| over the sensor axes [m/s] (None: not measured) and the ISA's
-    parameters. The attitude increment is judged on the gyro's LSB: a run records no
-    per-interval Δθ error."""
+    [rad/s], max |δΔv_b| and max |δφ_b| over the sensor axes [m/s, rad] (None: not
+    measured) and the ISA's parameters (the rows on its own coefficients)."""
     values: dict[str, float | None] = {}
     for k, axis in enumerate(("roll", "pitch", "yaw")):
         values[f"attitude {axis}"] = None if attitude is None else float(attitude[k] / DEG)
         values[f"attitude rate {axis}"] = None if rate is None else float(rate[k] / DEG)
     values["speed increment (per interval, sensor axes)"] = speed_increment
+    values["attitude increment (per interval, sensor axes)"] = attitude_increment
     if isa is not None:
-        values["attitude increment (gyro LSB)"] = isa.get("gyro_lsb_rad")
         for name, (coefficient, divisor) in SENSOR_ROWS.items():
             values[name] = residual(isa, coefficient) / divisor
     return [Requirement(name, limit, unit, values.get(name)) for name, limit, unit in REQUIREMENTS]

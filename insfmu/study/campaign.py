@@ -91,6 +91,7 @@ class FigureReducer:
         self.ends = {name: np.full(n_lanes, np.nan) for name in EVENT_SEGMENTS}
         self.rate = np.full((n_lanes, 3), -np.inf)
         self.speed_increment = np.full(n_lanes, -np.inf)
+        self.attitude_increment = np.full(n_lanes, -np.inf)
         self.final = None
 
     def record(self, row: int, time: float, lanes: Lanes) -> None:
@@ -126,6 +127,8 @@ class FigureReducer:
         if row > 0:
             np.maximum(self.rate, np.abs(e.rate_b), out=self.rate)
             np.maximum(self.speed_increment, np.abs(e.velocity_increment_b).max(axis=-1), out=self.speed_increment)
+            np.maximum(self.attitude_increment, np.abs(e.attitude_increment_b).max(axis=-1),
+                       out=self.attitude_increment)
         self.final = np.column_stack([position, velocity, np.linalg.norm(e.attitude_b, axis=-1),
                                       e.position_rsw, e.velocity_rsw])
         if self.envelope is not None:
@@ -146,8 +149,9 @@ class FigureReducer:
             segments[name] = {"start": float(start), "end": float(end),
                               **{q: float(v) for q, v in zip(SEGMENT_QUANTITIES, self.maxima[name][lane])}}
         whole = self.maxima["whole run"][lane]
-        speed = float(self.speed_increment[lane]) if np.isfinite(self.speed_increment[lane]) else None
-        rows = analysis.requirements_of_maxima(whole[3:6], self.rate[lane], isa, speed)
+        speed, turn = (float(x[lane]) if np.isfinite(x[lane]) else None
+                       for x in (self.speed_increment, self.attitude_increment))
+        rows = analysis.requirements_of_maxima(whole[3:6], self.rate[lane], isa, speed, turn)
         return {"segments": dict(sorted(segments.items(), key=lambda s: _SEGMENT_ORDER.index(s[0]))),
                 "requirements": [{"name": r.name, "limit": r.limit, "unit": r.unit, "value": r.value,
                                   "margin": r.margin, "passed": r.passed} for r in rows],

@@ -46,8 +46,8 @@ PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
 EKF_PRIOR = {"ekf_initial_attitude_sigma": 1e-6,
              "ekf_initial_velocity_sigma": 0.04572 / math.sqrt(12.0), "ekf_initial_position_sigma": 1e-3}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
-RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.q_bi*", "Trajectory.omega_ib_b*",
-            "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
+RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.phi_b*", "Trajectory.q_bi*",
+            "Trajectory.omega_ib_b*", "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
             "ImuSensor.saturated", "ImuSensor.temperature_measured", "Gnss.fix_count", "Gnss.fix_valid")
 
 
