@@ -240,3 +240,28 @@ def test_the_readme_shows_the_tables_and_verdicts_the_report_wrote(heading):
     at = readme.index(table[0])
     assert readme[at:at + len(table)] == table
     assert explanation in readme
+
+
+def test_the_budget_says_what_the_gyro_rounding_leaves_of_the_attitude_increment_row(tmp_path):
+    """The same reading on the Δθ row for the gyro terms judged there: the quasar's gyro LSB,
+    π·2⁻¹⁵ rad, is that row's limit; the accelerometer terms, not judged there, are not named."""
+    turn = ("attitude pitch", "attitude increment (per interval, sensor axes)")
+    judged = {t: (turn if t.startswith("gyro_") else SPEED) for t, *_ in ACCEL_ON_SPEED}
+    finding = _budget(tmp_path, ACCEL_ON_SPEED, judged, {"gyro_lsb_rad": math.pi * 2 ** -15, "accel_lsb_m_s": 0.0})
+    assert ("On the attitude-increment row, quasar3000's gyro LSB of 9.587e-05 rad is 1× the row's 9.587e-05 rad: "
+            "its rounding alone errs by less than one LSB on any interval, nearly the whole row, and the gyro terms "
+            "share what it leaves") in finding.explanation
+    assert "On the speed-increment row" not in finding.explanation
+
+
+@pytest.mark.parametrize("preset, missed_by, said", [
+    ("quasar3000", 5.5e-10, True),      # under one LSB: the rounding fills the row
+    ("quasar3000", 0.0113, False),      # more than one LSB (ariane5_class's saturated spin): another cause
+    ("navigation_grade", 5.5e-10, False)])   # its LSB is not the row's limit
+def test_a_miss_of_an_increment_row_is_put_on_the_rounding_only_within_one_lsb(preset, missed_by, said):
+    from imu_fmu.presets import read_preset
+    clause = sr._rounding_fills_the_row(preset, sr.ATTITUDE_INCREMENT, missed_by, sr.load_values())
+    assert bool(clause) == said
+    if said:
+        assert read_preset(preset)["gyro_lsb_rad"] == pytest.approx(math.pi * 2 ** -15)
+        assert "its gyro LSB of 9.587e-05 rad is the row's 9.587e-05 rad (1×)" in clause

@@ -974,7 +974,8 @@ def sensor_selection(table: Table, values: dict, isa: dict, trajectory: dict) ->
                            if t.passed < t.draws)
             missed.append(f"{preset} misses " + ", ".join(
                 f"{n} in {tally[n].draws - tally[n].passed} of {tally[n].draws} draws (worst by "
-                f"{-tally[n].margin:.3g} {units[n]})" for _, n in worst) + _saturates(str(preset), trajectory, window[1]))
+                f"{-tally[n].margin:.3g} {units[n]}{_rounding_fills_the_row(str(preset), n, -tally[n].margin, values)})"
+                for _, n in worst) + _saturates(str(preset), trajectory, window[1]))
     counts = {len(d) for d in table.family(PRESET_SWEEP).values()}
     explanation = (f"Each cell: the draws meeting the requirement out of those measuring it, and (in brackets) the "
                    f"worst margin over them, limit − largest value, in the column's unit (negative: missed by). Over "
@@ -985,6 +986,27 @@ def sensor_selection(table: Table, values: dict, isa: dict, trajectory: dict) ->
     return Finding("sensor selection: DESIGN §7 per ISA preset", "DESIGN §7; issue 16 item 4",
                    "the source ran its Table 10 ISA (the Quasar 3000) alone and offers the model to set a mission's "
                    "sensor requirements (§9)", rows, None, None, explanation)
+
+
+def _rounding_fills_the_row(preset: str, row: str, missed_by: float, values: dict) -> str:
+    """The clause for a preset missing an increment row (:data:`INCREMENT_ROWS`) by ``missed_by``,
+    less than its own LSB q, q being the row's limit within ×``values['significant_ratio']``: its
+    rounding with residual carry errs by up to one LSB on an interval (r_(k−1) − r_k,
+    :mod:`imu_fmu.quantisation`), so any other error on the interval where it nears q crosses the
+    row. '' otherwise (a miss of more than one LSB has another cause: a saturation, a large term)."""
+    from imu_fmu.presets import preset_names, read_preset
+    from insfmu.study.analysis import REQUIREMENTS
+    if row not in INCREMENT_ROWS or preset not in preset_names():
+        return ""
+    parameter, sensor, _ = INCREMENT_ROWS[row]
+    lsb = read_preset(preset).get(parameter) or 0.0
+    limit, unit = next((limit, unit) for name, limit, unit in REQUIREMENTS if name == row)
+    significant = values["significant_ratio"]
+    if lsb <= 0 or missed_by >= lsb or not 1 / significant <= lsb / limit <= significant:
+        return ""
+    return (f": its {sensor} LSB of {lsb:.4g} {unit} is the row's {limit:.4g} {unit} ({lsb / limit:.3g}×), its "
+            f"rounding alone errs by up to one LSB on an interval, so the other errors cross the row where it "
+            f"nears one")
 
 
 def _sensor_row(term: str) -> tuple[str, float, str, float] | None:
@@ -999,8 +1021,12 @@ def _sensor_row(term: str) -> tuple[str, float, str, float] | None:
     return None
 
 
-#: DESIGN §7's row on one interval's Δv error, which the accelerometer's rounding shares
+#: DESIGN §7's rows on one interval's Δv and Δθ errors, which the sensor's rounding shares: row →
+#: (the ISA parameter of its LSB, the sensor, the row as said)
 SPEED_INCREMENT = "speed increment (per interval, sensor axes)"
+ATTITUDE_INCREMENT = "attitude increment (per interval, sensor axes)"
+INCREMENT_ROWS = {SPEED_INCREMENT: ("accel_lsb_m_s", "accelerometer", "speed-increment"),
+                  ATTITUDE_INCREMENT: ("gyro_lsb_rad", "gyro", "attitude-increment")}
 
 
 def _terms(names: list[str], among: list[str] | None = None) -> str:
@@ -1026,22 +1052,23 @@ def _judged_on(terms: list[str], judged: dict[str, tuple[str, ...] | None]) -> s
     return ", judged on " + "; on ".join(f"{said[rows]} for {_terms(names, terms)}" for rows, names in groups.items())
 
 
-def _rounding_shares_the_row(terms: list[str], among: list[str], isa: dict, preset: str,
+def _rounding_shares_the_row(row: str, terms: list[str], among: list[str], isa: dict, preset: str,
                              ratios: dict[str, float | None], significant: float) -> str:
-    """The sentence on how much of the speed-increment row the accelerometer's rounding takes,
-    for ``terms`` (those of ``among`` judged on that row): its quantisation with residual carry
-    errs by less than one LSB q on any interval (r_(j−1) − r_k, :mod:`imu_fmu.quantisation`),
-    so the terms share what q leaves of the row's limit; those whose budget is ``preset``'s own
-    value within ×``significant`` (``ratios``: allowed / preset's) are said to have no room
-    left. '' when no term is judged there or the ISA does not quantise the Δv."""
+    """The sentence on how much of the increment ``row`` (:data:`INCREMENT_ROWS`) its sensor's
+    rounding takes, for ``terms`` (those of ``among`` judged on that row): its quantisation with
+    residual carry errs by less than one LSB q on any interval (r_(j−1) − r_k,
+    :mod:`imu_fmu.quantisation`), so the terms share what q leaves of the row's limit; those whose
+    budget is ``preset``'s own value within ×``significant`` (``ratios``: allowed / preset's) are
+    said to have no room left. '' when no term is judged there or the ISA does not quantise."""
     from insfmu.study.analysis import REQUIREMENTS
-    lsb = isa.get("accel_lsb_m_s") or 0.0
+    parameter, sensor, said = INCREMENT_ROWS[row]
+    lsb = isa.get(parameter) or 0.0
     if not terms or lsb <= 0:
         return ""
-    limit = next(limit for name, limit, _ in REQUIREMENTS if name == SPEED_INCREMENT)
+    limit, unit = next((limit, unit) for name, limit, unit in REQUIREMENTS if name == row)
     share, who = lsb / limit, _terms(terms, among)
-    text = (f" On the speed-increment row, {preset}'s accelerometer LSB of {lsb:g} m/s is {share:.3g}× the row's "
-            f"{limit:g} m/s: its rounding alone errs by less than one LSB on any interval, ")
+    text = (f" On the {said} row, {preset}'s {sensor} LSB of {lsb:.4g} {unit} is {share:.3g}× the row's "
+            f"{limit:.4g} {unit}: its rounding alone errs by less than one LSB on any interval, ")
     if share >= 1 / significant:
         text += (f"nearly the whole row, and {who} share what it leaves: they cross the limit on the rare "
                  f"intervals whose rounding nears a whole LSB.")
@@ -1120,8 +1147,9 @@ def error_budget(folder: Path, values: dict, isa: dict, preset: str,
                    + "; ".join(parts) + ".")
     if readings:
         explanation += " Read for a sensor specification: the navigation allows " + "; ".join(readings) + "."
-    explanation += _rounding_shares_the_row([t for t in terms if SPEED_INCREMENT in (rows_of.get(t) or ())], terms,
-                                            isa, preset, ratios, significant)
+    for row in INCREMENT_ROWS:
+        explanation += _rounding_shares_the_row(row, [t for t in terms if row in (rows_of.get(t) or ())], terms,
+                                                isa, preset, ratios, significant)
     bracket = {str(e["parameter"]).split(".", 1)[1]: (e["passes"], e["fails"]) for e in entries
                if e["passes"] is not None and e["fails"] is not None}
     if {"gyro_random_max_deg_h", "gyro_arw_deg_rt_h"} <= set(bracket) and isa.get("sample_rate_hz"):
