@@ -298,7 +298,7 @@ FIXED = [1 / 64] * 8
 VARIABLE = [1 / 64, 1 / 128, 1 / 128, 1 / 32, 1 / 16]
 #: FMU → (parameters, inputs at an epoch, seconds run, the Real outputs of the last step by definition)
 VARIABLE_STEP = {
-    "Trajectory": ({}, lambda t: {}, 2.0, ("dv_i",)),
+    "Trajectory": ({}, lambda t: {}, 2.0, ("dv_i", "phi_b")),
     "Mount": ({"rigid": False, "linear_natural_frequency_hz": 5.0, "angular_natural_frequency_hz": 3.0},
               lambda t: _steps_after_start(t), 1.0, ()),
     "Gnss": ({"outages": "", "seed": 7}, _gnss_inputs, 3.0, ()),
@@ -340,7 +340,7 @@ def test_a_variable_step_size_gives_the_fixed_step_results(product_fmus, name):
     """At the epochs both runs reach, steps of 1/128 to 1/16 s give what steps of 1/64 s
     give: the truth and its running integrals, the mount's filter (its integrals advance by
     the source's epochs), the fixes (tagged with the truth epochs, released after their
-    latency); dv_i, the Trajectory's velocity change over the last step, differs."""
+    latency); dv_i and phi_b, the Trajectory's velocity change and turn over the last step, differ."""
     parameters, inputs, seconds, of_the_step = VARIABLE_STEP[name]
     runs = []
     for sizes in (FIXED, VARIABLE):

@@ -6,14 +6,20 @@ blocks' kernels one after another in the one process that steps them (BENCHMARKS
 "Cold start"). The compiled code is cached on disk under a
 key of the sources' content (:mod:`insfmu.numerics.jit`), so a process can compile kernels
 for another. :func:`compile_kernels` builds each component's block from the scenario's
-values in a pool of processes (one block a task, the slowest to compile first) and steps it
-twice on zero inputs, its epoch inputs set as an unconnected FMU sets them, with one run
+values in a pool of processes (one component a task, the slowest to compile first) and steps
+it twice on zero inputs, its epoch inputs set as an unconnected FMU sets them, with one run
 (an FMU, a batch worker of one lane) and with two (a batch worker of more: its inputs are
 strided views of the flat port arrays, another array type for numba). That calls every
 kernel the block's steps call with the argument types of the real run — a kernel is
 compiled for its argument types, not its values, and a step kernel is compiled whole,
 every branch — so the run that follows, in this process, in an FMU or in a batch worker,
 loads them from the cache.
+
+A component's lane counts are compiled one after the other in its task's process, not in
+two: numba adds each new signature of a kernel to that kernel's cache index by reading the
+index, adding its entry and writing it back, so two processes compiling one kernel for two
+argument types at once can each write an index without the other's entry, and the run then
+compiles that one again (``tests/test_warmup.py`` failed so about one time in three).
 
 Public: :func:`compile_kernels`.
 """
@@ -45,33 +51,34 @@ def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] =
     schedule = make_schedule(scenario)
     t0, stop = float(scenario.start_time), float(scenario.stop_time)
     counts = _lane_counts(scenario, lanes)
-    tasks = []
+    tasks = []   # a component's: (labels, ports, values, assigned, lane counts, t0, h, stop)
     for component in scenario.components:
         ports = interface(component)
         if ports is None:
             continue
         values, assigned = block_values(scenario, component, ports)
         h = float(schedule.base_step * schedule.periods[component.name])
-        for n in sorted(counts[component.name]):
-            label = component.name if lanes == (1,) else f"{component.name}[{n}]"
-            tasks.append((label, ports, values, assigned, n, t0, h, stop))
+        ns = sorted(counts[component.name])
+        labels = [component.name if lanes == (1,) else f"{component.name}[{n}]" for n in ns]
+        tasks.append((labels, ports, values, assigned, ns, t0, h, stop))
     if not tasks:   # no block of ours: nothing of this code to compile
         return
     tasks.sort(key=lambda task: (SLOWEST_FIRST + (task[1].model_name,)).index(task[1].model_name))
     workers = min(len(tasks), workers or len(os.sched_getaffinity(0)))
     started = time.perf_counter()
-    print(f"insfmu: {len(tasks)} blocks in {workers} process{'es' if workers > 1 else ''}:", end="", file=stream,
-          flush=True)
+    print(f"insfmu: {sum(len(task[0]) for task in tasks)} blocks in {workers} process{'es' if workers > 1 else ''}:",
+          end="", file=stream, flush=True)
+    said = 0
     if workers <= 1:
-        for k, task in enumerate(tasks):
-            _report(k, task[0], _compile_block(*task[1:]), stream)
+        for task in tasks:
+            said = _report(said, task[0], _compile_lanes(*task[1:]), stream)
     else:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
         try:
-            pending = {pool.submit(_compile_block, *task[1:]): task[0] for task in tasks}
-            for k, done in enumerate(as_completed(pending)):
-                _report(k, pending[done], done.result(), stream)
+            pending = {pool.submit(_compile_lanes, *task[1:]): task[0] for task in tasks}
+            for done in as_completed(pending):
+                said = _report(said, pending[done], done.result(), stream)
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
     print(f"; compiled in {time.perf_counter() - started:.1f} s", file=stream, flush=True)
@@ -89,10 +96,20 @@ def _lane_counts(scenario: Scenario, lanes: tuple[int, ...]) -> dict[str, set[in
     return counts
 
 
-def _report(k: int, name: str, outcome: tuple[float, str | None], stream: TextIO) -> None:
-    seconds, failure = outcome
-    print(("," if k else "") + (f" {name} {seconds:.1f} s" if failure is None else
-                                f" {name} not ahead ({failure}: its run compiles it)"), end="", file=stream, flush=True)
+def _report(said: int, labels: list[str], outcomes: list[tuple[float, str | None]], stream: TextIO) -> int:
+    """Say each of a component's lane counts done (``said``: how many were before); the count now."""
+    for name, (seconds, failure) in zip(labels, outcomes):
+        print(("," if said else "") + (f" {name} {seconds:.1f} s" if failure is None else
+                                       f" {name} not ahead ({failure}: its run compiles it)"),
+              end="", file=stream, flush=True)
+        said += 1
+    return said
+
+
+def _compile_lanes(ports: type[Ports], values: dict, assigned: set, ns: list[int], t0: float, h: float,
+                   stop: float) -> list[tuple[float, str | None]]:
+    """:func:`_compile_block` for each lane count of ``ns``, one after the other (module docstring)."""
+    return [_compile_block(ports, values, assigned, n, t0, h, stop) for n in ns]
 
 
 def _compile_block(ports: type[Ports], values: dict, assigned: set, n: int, t0: float, h: float,
