@@ -79,21 +79,26 @@ from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, Hist
 from nav_fmu.strapdown import rotation_quaternion
 
 #: the error state: attitude ψ (ECI), velocity δv, position δr (ECI), accelerometer and gyro biases and scale
-#: factors (body axes)
+#: factors (body axes), the GNSS errors' Gauss-Markov states (ECI), and the ISA's quantisation residues (body
+#: axes: consider states, never updated; reference module docstring)
 STATES = layout("ErrorState", ("psi", 3), ("v", 3), ("r", 3), ("accel_bias", 3), ("gyro_bias", 3),
-                ("accel_scale", 3), ("gyro_scale", 3), ("gnss_r", 3), ("gnss_v", 3))
+                ("accel_scale", 3), ("gyro_scale", 3), ("gnss_r", 3), ("gnss_v", 3), ("gyro_residue", 3),
+                ("speed_residue", 3))
 N_STATES = STATES.size
+#: the states the filter estimates; those from here on (the residues) are consider states: their gain is zero
+ESTIMATED = STATES.gyro_residue
 #: the states the fix measures, in the order of z = (r̂ − r_fix + b̂_r, v̂ − v_fix + b̂_v): z_a = δx[MEASURED[a]] +
 #: δx[MEASURED_GNSS[a]] + noise (H: two ones a row)
 MEASURED = np.array([STATES.r, STATES.r + 1, STATES.r + 2, STATES.v, STATES.v + 1, STATES.v + 2])
 MEASURED_GNSS = np.array([STATES.gnss_r, STATES.gnss_r + 1, STATES.gnss_r + 2,
                           STATES.gnss_v, STATES.gnss_v + 1, STATES.gnss_v + 2])
-#: the nonzero 3×3 blocks of F (row, column of their first element): ψ←b_g, δv←ψ, δv←δr, δv←b_a, δr←δv,
-#: δv←s_a, ψ←s_g
+#: the nonzero 3×3 off-diagonal blocks of Φ − D (row, column of their first element; D its diagonal): F Δt's
+#: ψ←b_g, δv←ψ, δv←δr, δv←b_a, δr←δv, δv←s_a, ψ←s_g, and the residues' ψ←x_g, δv←x_a, Ĉ_ib diag(1 − φ)
 F_BLOCKS = np.array([[STATES.psi, STATES.gyro_bias], [STATES.v, STATES.psi], [STATES.v, STATES.r],
                      [STATES.v, STATES.accel_bias], [STATES.r, STATES.v], [STATES.v, STATES.accel_scale],
-                     [STATES.psi, STATES.gyro_scale]])
-#: F's rows that are not zero (ψ, δv, δr): F P Fᵀ lives in these rows and columns
+                     [STATES.psi, STATES.gyro_scale], [STATES.psi, STATES.gyro_residue],
+                     [STATES.v, STATES.speed_residue]])
+#: the rows of those blocks (ψ, δv, δr): A P Aᵀ lives in these rows and columns
 DYNAMIC = 9
 #: what update_kernel found: every run's S and P positive definite, else which failed
 SPD, S_NOT_SPD, P_NOT_SPD = 0, 1, 2
@@ -135,17 +140,16 @@ SETTINGS: tuple = (
      real(0.0, None, "a noise density, zero or positive")),
     ("ekf_position_sigma", 1.0, fmi.M, "EKF: GNSS position fix white-noise sigma per axis [m] (the Gnss's)",
      positive()),
-    ("ekf_velocity_sigma", 0.05, fmi.M_S,
-     "EKF: GNSS velocity fix white-noise sigma per axis [m/s] (the Gnss's; the filter adds ekf_speed_lsb^2/12 to its "
-     "variance, the INS velocity's quantisation residue)", positive()),
+    ("ekf_velocity_sigma", 0.05, fmi.M_S, "EKF: GNSS velocity fix white-noise sigma per axis [m/s] (the Gnss's)",
+     positive()),
     ("ekf_gyro_lsb", GYRO_LSB, fmi.RAD,
-     "EKF: the ISA's angle-increment LSB q_g [rad] (quasar3000.ssv gyro_lsb_rad): its residue is a floor q_g^2/12 "
-     "on the attitude variance and, turned by the rotation, process noise (q_g^2/12)(|dtheta|^2 I - dtheta "
-     "dtheta^T) a step; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
+     "EKF: the ISA's angle-increment LSB q_g [rad] (quasar3000.ssv gyro_lsb_rad): its residue is a consider state "
+     "per body axis, Markov with phi = exp(-|dtheta_b|/q_g) a step and variance q_g^2/12, whose change is an "
+     "attitude error; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
     ("ekf_speed_lsb", SPEED_LSB, fmi.M_S,
-     "EKF: the ISA's velocity-increment LSB q_a [m/s] (quasar3000.ssv accel_lsb_m_s): a floor q_a^2/12 on the "
-     "velocity variance and the velocity fix's, and (q_a^2/12)(|dtheta|^2 I - dtheta dtheta^T) a step; 0: no "
-     "quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
+     "EKF: the ISA's velocity-increment LSB q_a [m/s] (quasar3000.ssv accel_lsb_m_s): its residue is a consider "
+     "state per body axis, Markov with phi = exp(-|dv_b|/q_a) a step and variance q_a^2/12, whose change is a "
+     "velocity error; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
     ("ekf_gnss_position_markov_sigma", 2.0, fmi.M,
      "EKF: GNSS position error, first-order Gauss-Markov state: stationary sigma per axis [m] (the Gnss's)", positive()),
     ("ekf_gnss_position_markov_tau", 600.0, fmi.S,
@@ -159,10 +163,9 @@ SETTINGS: tuple = (
 DEFAULTS = {name: default for name, default, *_ in SETTINGS}
 #: output → (size, description, unit)
 OUTPUTS = {
-    "sigma_attitude_i": (3, "EKF: attitude error sigma about the ECI axes [rad], the quantisation floor "
-                            "ekf_gyro_lsb/sqrt(12) included", fmi.RAD),
-    "sigma_v_i": (3, "EKF: velocity error sigma, ECI [m/s], the quantisation floor ekf_speed_lsb/sqrt(12) included",
-                  fmi.M_S),
+    "sigma_attitude_i": (3, "EKF: attitude error sigma about the ECI axes [rad], the quantisation residue's share "
+                            "included", fmi.RAD),
+    "sigma_v_i": (3, "EKF: velocity error sigma, ECI [m/s], the quantisation residue's share included", fmi.M_S),
     "sigma_r_i": (3, "EKF: position error sigma, ECI [m]", fmi.M),
     "sigma_accel_bias_b": (3, "EKF: accelerometer bias sigma, body axes [m/s2]", fmi.M_S2),
     "sigma_gyro_bias_b": (3, "EKF: gyro bias sigma, body axes [rad/s]", fmi.RAD_S),
@@ -212,13 +215,15 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
 
 
 def initial_covariance(settings: Mapping[str, float], n_runs: int) -> np.ndarray:
-    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg², σ_br², σ_bv²), (N, 27, 27): the GNSS
-    errors' stationary variances (the Gnss draws b_0 so)."""
+    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg², σ_br², σ_bv², 0, 0), (N, 33, 33): the GNSS
+    errors' stationary variances (the Gnss draws b_0 so), the quantisation residues zero (r_0 = 0 at the
+    hand-over, :mod:`imu_fmu.quantisation`)."""
     sigmas = [settings[f"ekf_{name}"] for name in ("initial_attitude_sigma", "initial_velocity_sigma",
                                                    "initial_position_sigma", "accel_bias_sigma", "gyro_bias_sigma",
                                                    "accel_scale_factor_sigma", "gyro_scale_factor_sigma",
                                                    "gnss_position_markov_sigma", "gnss_velocity_markov_sigma")]
-    return np.broadcast_to(np.diag(np.repeat(np.square(sigmas), 3)), (n_runs, N_STATES, N_STATES)).copy()
+    diagonal = np.concatenate([np.repeat(np.square(sigmas), 3), np.zeros(N_STATES - ESTIMATED)])
+    return np.broadcast_to(np.diag(diagonal), (n_runs, N_STATES, N_STATES)).copy()
 
 
 # --- the kernels
@@ -237,23 +242,26 @@ def _dcm_ib(q0, q1, q2, q3, c):
 
 
 @kernel
-def propagate_kernel(P, table, slots, psd, markov, quantisation):
+def propagate_kernel(P, table, slots, psd, markov, lsb):
     """P ← Φ P Φᵀ + Q over the history intervals of the ordered ``slots`` (rows of a
     :attr:`History.table`: from the entry at P's epoch to the target), in place, every run
-    (reference.system_matrix … reference.propagate, reference.quantisation_noise); ``psd`` = (S_g,
-    S_a, S_ba, S_bg), ``markov`` = (τ_r, σ_r, τ_v, σ_v) of the GNSS error states, ``quantisation`` =
-    (q_g²/12, q_a²/12). With A = F Δt for the INS states, M = A P, and
-    D = diag(1, …, φ_r, φ_v) the GNSS states' exp(−Δt/τ): Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3
-    block of A (:data:`F_BLOCKS`) applied on its own; then Q, the quantisation residue's
-    (q²/12)(|Δθ|² I − Δθ_i Δθ_iᵀ) on ψ and δv with Δθ_i = Ĉ_ib ω_b Δt."""
+    (reference.system_matrix … reference.propagate, reference.residue_transition,
+    reference.quantisation_noise); ``psd`` = (S_g, S_a, S_ba, S_bg), ``markov`` = (τ_r, σ_r, τ_v,
+    σ_v) of the GNSS error states, ``lsb`` = (q_g, q_a) the quantisers' LSBs. Φ = D (I + A): D =
+    diag(1, …, φ_r, φ_v, φ_g, φ_a) the GNSS states' exp(−Δt/τ) and the residues' exp(−|Δ_b|/q) per
+    body axis (Δθ_b = ω_b Δt, Δv_b = f_b Δt), A = F Δt for the INS states and Ĉ_ib diag(1 − φ) from
+    the residues into ψ and δv; with M = A P, Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3 block of A
+    (:data:`F_BLOCKS`) applied on its own; then Q, the residues' Q_x = diag((1 − φ²) q²/12) on x,
+    Ĉ_ib Q_x Ĉ_ibᵀ on ψ or δv and −Ĉ_ib Q_x between them."""
     n_runs = P.shape[0]
     phi = np.ones(N_STATES)
     A = np.zeros((len(F_BLOCKS), 3, 3))
     M = np.zeros((DYNAMIC, N_STATES))
     c = np.zeros((3, 3))
-    turn = np.zeros(3)
+    q_x = np.zeros(6)
+    increments = np.zeros(6)
     s_g, s_a, s_ba, s_bg = psd[0], psd[1], psd[2], psd[3]
-    q_g, q_a = quantisation[0], quantisation[1]
+    q_g, q_a = lsb[0], lsb[1]
     for n in range(n_runs):
         p = P[n]
         e = ROW.entries + ENTRY_COLUMNS.size * n
@@ -293,11 +301,20 @@ def propagate_kernel(P, table, slots, psd, markov, quantisation):
             sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
             scale = -2.0 * math.atan2(sine, m0) / (sine * dt) if sine > 0.0 else -2.0 / dt
             w0, w1, w2 = scale * m1, scale * m2, scale * m3
-            for a in range(3):     # Δθ_i = Ĉ_ib ω_b Δt, the interval's rotation in ECI
-                turn[a] = ((c[a, 0] * w0 + c[a, 1] * w1) + c[a, 2] * w2) * dt
+            # the residues' φ = exp(−|Δ_b|/q) per body axis (1: no quantiser) and their noise Q_x
+            increments[0], increments[1], increments[2] = w0 * dt, w1 * dt, w2 * dt
+            increments[3], increments[4], increments[5] = fb0 * dt, fb1 * dt, fb2 * dt
+            for a in range(6):
+                q_lsb = q_g if a < 3 else q_a
+                decay = math.exp(-abs(increments[a]) / q_lsb) if q_lsb > 0.0 else 1.0
+                phi[STATES.gyro_residue + a] = decay                  # x_g, then x_a (speed_residue = gyro_residue + 3)
+                q_x[a] = (1.0 - decay * decay) * (q_lsb * q_lsb / 12.0)
             for a in range(3):
                 A[5, a, 0], A[5, a, 1], A[5, a, 2] = c[a, 0] * fb0 * dt, c[a, 1] * fb1 * dt, c[a, 2] * fb2 * dt
                 A[6, a, 0], A[6, a, 1], A[6, a, 2] = c[a, 0] * w0 * dt, c[a, 1] * w1 * dt, c[a, 2] * w2 * dt
+                for b in range(3):                                                         # ψ ← x_g, δv ← x_a
+                    A[7, a, b] = c[a, b] * (1.0 - phi[STATES.gyro_residue + b])
+                    A[8, a, b] = c[a, b] * (1.0 - phi[STATES.speed_residue + b])
             A[1, 0, 0], A[1, 0, 1], A[1, 0, 2] = 0.0, f2 * dt, -f1 * dt                    # δv ← ψ: −[f×]
             A[1, 1, 0], A[1, 1, 1], A[1, 1, 2] = -f2 * dt, 0.0, f0 * dt
             A[1, 2, 0], A[1, 2, 1], A[1, 2, 2] = f1 * dt, -f0 * dt, 0.0
@@ -335,29 +352,53 @@ def propagate_kernel(P, table, slots, psd, markov, quantisation):
                 p[STATES.v + a, STATES.v + a] += s_a * dt
                 p[STATES.accel_bias + a, STATES.accel_bias + a] += s_ba * dt
                 p[STATES.gyro_bias + a, STATES.gyro_bias + a] += s_bg * dt
-            if q_g > 0.0 or q_a > 0.0:   # the residues turned by the rotation: (q²/12)(|Δθ|² I − Δθ Δθᵀ)
-                square = (turn[0] * turn[0] + turn[1] * turn[1]) + turn[2] * turn[2]
+            # the residues' noise w: Q_x on x, Ĉ Q_x Ĉᵀ on ψ (δv), −Ĉ Q_x between them (the same w)
+            for part in range(2):
+                nav, residue = (STATES.psi, STATES.gyro_residue) if part == 0 else (STATES.v, STATES.speed_residue)
                 for a in range(3):
+                    p[residue + a, residue + a] += q_x[3 * part + a]
+                    for b in range(a + 1):          # one triangle, mirrored: symmetric bit for bit
+                        total = (c[a, 0] * c[b, 0] * q_x[3 * part] + c[a, 1] * c[b, 1] * q_x[3 * part + 1]) \
+                            + c[a, 2] * c[b, 2] * q_x[3 * part + 2]
+                        p[nav + a, nav + b] += total
+                        if b < a:
+                            p[nav + b, nav + a] += total
                     for b in range(3):
-                        w = (square if a == b else 0.0) - turn[a] * turn[b]
-                        p[STATES.psi + a, STATES.psi + b] += q_g * w
-                        p[STATES.v + a, STATES.v + b] += q_a * w
+                        cross = -c[a, b] * q_x[3 * part + b]
+                        p[nav + a, residue + b] += cross
+                        p[residue + b, nav + a] += cross
 
 
 @kernel
 def _cholesky(a, L, size):
-    """L Lᵀ = a[:size, :size] (lower L); False when a is not positive definite."""
+    """L Lᵀ = a[:size, :size] (lower L); False when a is not positive definite, but for a state
+    known exactly: a zero row and column (the residue of a zero LSB, or one that has not moved),
+    whose column of L is zero."""
     for i in range(size):
         for j in range(i + 1):
             total = a[i, j]
             for k in range(j):
                 total -= L[i, k] * L[j, k]
             if i == j:
-                if not total > 0.0:
+                if total == 0.0 and _zero_row(a, i, size):
+                    L[i, i] = 0.0
+                elif not total > 0.0:
                     return False
-                L[i, i] = math.sqrt(total)
+                else:
+                    L[i, i] = math.sqrt(total)
+            elif L[j, j] == 0.0:
+                L[i, j] = 0.0
             else:
                 L[i, j] = total / L[j, j]
+    return True
+
+
+@kernel
+def _zero_row(a, i, size):
+    """Whether row i of a[:size, :size] is zero."""
+    for m in range(size):
+        if a[i, m] != 0.0:
+            return False
     return True
 
 
@@ -379,7 +420,7 @@ def _solve(L, b, x, size):
 @kernel
 def update_kernel(P, z, variances, valid, dx, nis, failed):
     """The fix update of every run whose ``valid`` is set (reference.update): δx̂ into ``dx``
-    (N, 27), the Joseph-form P in place, the NIS into ``nis``; what it found (:data:`SPD`,
+    (N, 33; the consider states' gain zero, their δx̂ too), the Joseph-form P in place, the NIS into ``nis``; what it found (:data:`SPD`,
     else :data:`S_NOT_SPD` or :data:`P_NOT_SPD`, the first such run in ``failed[0]``). A
     run not valid keeps its P, δx̂ = 0."""
     n_runs = P.shape[0]
@@ -403,7 +444,11 @@ def update_kernel(P, z, variances, valid, dx, nis, failed):
         if not _cholesky(S, L, 6):
             failed[0] = n
             return S_NOT_SPD
-        for i in range(N_STATES):                     # K = P Hᵀ S⁻¹, row by row
+        for i in range(N_STATES):                     # K = P Hᵀ S⁻¹, row by row; zero for the consider states
+            if i >= ESTIMATED:
+                for a in range(6):
+                    K[i, a] = 0.0
+                continue
             for a in range(6):
                 column[a] = p[i, h[a]] + p[i, g[a]]
             _solve(L, column, x, 6)
@@ -523,12 +568,9 @@ class ErrorStateFilter:
         self.P = initial_covariance(s, n_runs)
         self.t_covariance = float(t_start)
         self.psd = np.square([s["ekf_gyro_arw"], s["ekf_accel_vrw"], s["ekf_accel_bias_rw"], s["ekf_gyro_bias_rw"]])
-        #: (q_g²/12, q_a²/12): the quantisation residue's variance per axis (module docstring)
-        self.quantisation = np.square([s["ekf_gyro_lsb"], s["ekf_speed_lsb"]]) / 12.0
-        #: the floor it puts on ψ and δv (reference.quantisation_floor)
-        self.floor = np.repeat(self.quantisation, 3)
-        self.variances = np.repeat([s["ekf_position_sigma"] ** 2, s["ekf_velocity_sigma"] ** 2 + self.quantisation[1]],
-                                   3)
+        #: (q_g, q_a): the quantisers' LSBs, of the residue states (module docstring)
+        self.lsb = np.array([s["ekf_gyro_lsb"], s["ekf_speed_lsb"]])
+        self.variances = np.repeat([s["ekf_position_sigma"] ** 2, s["ekf_velocity_sigma"] ** 2], 3)
         self.markov = np.array([s["ekf_gnss_position_markov_tau"], s["ekf_gnss_position_markov_sigma"],
                                 s["ekf_gnss_velocity_markov_tau"], s["ekf_gnss_velocity_markov_sigma"]])
         #: the GNSS error estimates b̂_r, b̂_v at the covariance's epoch (ECI)
@@ -588,7 +630,7 @@ class ErrorStateFilter:
         end = int(np.flatnonzero(slots == target)[0])
         if end > start:
             propagate_kernel(self.P, history.table, np.ascontiguousarray(slots[start:end + 1]), self.psd,
-                             self.markov, self.quantisation)
+                             self.markov, self.lsb)
         elapsed = float(history.t[target]) - self.t_covariance   # the GNSS error estimates decay as their states
         self.gnss_r_error_i *= math.exp(-elapsed / self.markov[0])
         self.gnss_v_error_i *= math.exp(-elapsed / self.markov[2])
@@ -632,18 +674,13 @@ class ErrorStateFilter:
         self.last_latency = np.where(valid, now - fix.t, self.last_latency)
 
     def navigation_covariance(self) -> np.ndarray:
-        """The navigation's error covariance (N, 27, 27) at :attr:`t_covariance`: P and the
-        quantisation floor diag(q_g²/12 I, q_a²/12 I) on ψ and δv (module docstring), the
-        residue the navigation holds that the filter cannot estimate."""
-        covariance = self.P.copy()
-        for k in range(6):
-            covariance[:, k, k] += self.floor[k]
-        return covariance
+        """The navigation's error covariance (N, 33, 33) at :attr:`t_covariance`: P itself, whose ψ
+        and δv hold the quantisation residue's share (module docstring)."""
+        return self.P.copy()
 
     def _write_outputs(self) -> None:
         out = self.outputs
-        variance = np.diagonal(self.P, axis1=1, axis2=2).copy()
-        variance[:, :6] += self.floor
+        variance = np.diagonal(self.P, axis1=1, axis2=2)
         for name, field in (("sigma_attitude_i", "psi"), ("sigma_v_i", "v"), ("sigma_r_i", "r"),
                             ("sigma_accel_bias_b", "accel_bias"), ("sigma_gyro_bias_b", "gyro_bias"),
                             ("sigma_accel_scale_factor_b", "accel_scale"), ("sigma_gyro_scale_factor_b", "gyro_scale"),

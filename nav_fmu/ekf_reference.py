@@ -8,13 +8,14 @@ Systems*, 2nd ed.: ch. 14, §14.2.1 the ECI-frame system model, and the closed-l
 correction; ch. 3 the Kalman filter and the Joseph form), with the error state, all ECI
 but the sensor errors (body axes),
 
-    x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v):
+    x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v, x_g, x_a):
         ψ the attitude error, Ĉ_ib = (I + [ψ×]) C_ib; δv = v̂ − v, δr = r̂ − r;
         b_a, b_g the residual accelerometer and gyro biases, s_a, s_g their residual
         scale factors, per axis (after the corrections the measured specific force and
         rate are f̃ = f + b_a + s_a ⊙ f, ω̃ = ω + b_g + s_g ⊙ ω); δb_r = b̂_r − b_r,
         δb_v = b̂_v − b_v the errors of the estimated GNSS position and velocity errors,
-        first-order Gauss-Markov (σ, τ) per ECI axis as the Gnss draws them, 27 states.
+        first-order Gauss-Markov (σ, τ) per ECI axis as the Gnss draws them, 27 states;
+        and the ISA's quantisation residues x_g, x_a (body axes, consider states, below), 33.
 
 One function per step:
 
@@ -33,11 +34,13 @@ One function per step:
    S_ba Δt, S_bg Δt, 0, 0, σ_r² (1 − φ_r²), σ_v² (1 − φ_v²)) from the white-noise PSDs (isotropic,
    so that Ĉ_ib S Ĉ_ibᵀ = S) and the Gauss-Markov processes' exact discretisation (Gelb 1974,
    *Applied Optimal Estimation*, §3.8);
-   :func:`quantisation_noise` adds to Q the ISA's quantisation residue turned by the rotation (below);
+   :func:`residue_transition` and :func:`quantisation_noise` add the quantisation residues' part
+   of Φ and Q (below);
 4. :func:`propagate`: P ← Φ P Φᵀ + Q;
 5. :func:`update`: a GNSS position and velocity fix, r_fix = r + b_r + w_r, taken as
    z = (r̂ − (r_fix − b̂_r), v̂ − (v_fix − b̂_v)) = (δr + δb_r − w_r, δv + δb_v − w_v),
-   H = [[0 0 I 0 0 0 0 I 0], [0 I 0 0 0 0 0 0 I]], S = H P Hᵀ + R, K = P Hᵀ S⁻¹, δx̂ = K z, and the
+   H = [[0 0 I 0 0 0 0 I 0 0 0], [0 I 0 0 0 0 0 0 I 0 0]], S = H P Hᵀ + R, K = P Hᵀ S⁻¹ with the
+   consider states' rows zero (below), δx̂ = K z, and the
    Joseph form P ← (I − K H) P (I − K H)ᵀ + K R Kᵀ; the normalised innovation
    squared zᵀ S⁻¹ z;
 6. :func:`corrected_attitude`: the closed-loop reset Ĉ_ib ← (I − [ψ̂×]) Ĉ_ib, as
@@ -47,26 +50,32 @@ One function per step:
 
 **The quantisation residue** (the ISA's integrating outputs with residual carry,
 :mod:`imu_fmu.quantisation`: LSB q_g of the angle increments, q_a of the velocity increments).
-The k-th output is Δ_k + r_(k−1) − r_k with the residue r_k within ±q/2 per body axis, so the
-navigation integrates Σ_k Ĉ_k (r_(k−1) − r_k) besides the true increments: summed by parts
-(r_0 = 0), −Ĉ_K r_K − Σ_k (Ĉ_(k+1) − Ĉ_k) r_k, with Ĉ_(k+1) − Ĉ_k = Ĉ_k [Δθ_k×] to first order:
+The k-th output is Δ_k + r_(k−1) − r_k with the residue r_k within ±q/2 per body axis and
+r_0 = 0 at the hand-over, so the navigation's increment is in error by r_(k−1) − r_k (body
+axes): an error the fixes cannot estimate (it is bounded, one LSB over any window), kept as six
+**consider states** (Schmidt 1966; Simon 2006, *Optimal State Estimation*, §7.6: in P and
+propagated, never updated), x_g, x_a = the gyro and velocity-increment residues r (body axes),
+prior 0. Over an interval k with the body increments Δθ_b = ω_b Δt and Δv_b = f_b Δt per axis j,
+each residue is a first-order Markov sequence whose correlation an LSB crossing ends,
 
-* **a floor**, −Ĉ r: the residue the navigation holds now, bounded, not integrated, which
-  no fix can estimate; uniform within one LSB it has the variance q²/12 per axis (the IEEE
-  952 quantisation noise Q = q/√12, :func:`imu_fmu.quantisation.quantisation_noise`),
-  isotropic so that Ĉ (q²/12 I) Ĉᵀ = q²/12 I in ECI: :func:`quantisation_floor`, added to
-  P's ψ and δv blocks for the navigation's error covariance (the σ outputs, the NEES), and
-  the velocity fix's innovation (R_v = σ_v² + q_a²/12: the velocity error the fix sees);
-* **a random walk under rotation**, Σ_k Ĉ_k [Δθ_k×] r_k: with the residues of successive
-  samples independent (the increment crosses many counts, as in the spin at π rad/s: 164
-  LSB a sample) each interval adds the covariance (q²/12) Ĉ [Δθ×][Δθ×]ᵀ Ĉᵀ =
-  (q²/12) (|Δθ|² I − Δθ_i Δθ_iᵀ), Δθ_i = Ĉ_ib Δθ_b the interval's rotation in ECI, to ψ (q_g)
-  and to δv (q_a): :func:`quantisation_noise`, from the navigation's own increments. A
-  pure rotation about one axis adds nothing about that axis and (q²/12)|Δθ|² about the other
-  two; where the body turns slowly (the orbit's 1.1e-3 rad/s: 5.5e-6 rad a sample) it is
-  negligible, as it should be (the residues there change slowly, and the sum is bounded).
+    φ_j = exp(−|Δ_j| / q),    x_k = φ x_(k−1) + w_k,    Var w_j = (1 − φ_j²) q²/12
 
-Public: the step functions, :data:`MEASURED`, :data:`MEASURED_GNSS`.
+(stationary variance q²/12, the IEEE 952 quantisation noise Q = q/√12; an increment that
+crosses many counts decorrelates it, φ → 0, one that crosses none keeps it, φ = 1), and the
+navigation's errors take the interval's increment error Ĉ_ib (x_(k−1) − x_k), as a gyro or
+accelerometer bias of the same increment would (ψ̇ = Ĉ_ib b_g, δv̇ = Ĉ_ib b_a, step 2):
+
+    ψ_k  += Ĉ_ib ((1 − φ_g) ⊙ x_g,(k−1) − w_g,k),    δv_k += Ĉ_ib ((1 − φ_a) ⊙ x_a,(k−1) − w_a,k).
+
+So Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g), Φ[x_g, x_g] = diag(φ_g) (:func:`residue_transition`, the
+same for δv, x_a), and Q (:func:`quantisation_noise`) has Q_xx = diag((1 − φ²) q²/12),
+Q_ψψ += Ĉ_ib Q_xx Ĉ_ibᵀ and Q_ψx = −Ĉ_ib Q_xx (one w in both); :func:`residue_decay` the φ of an
+interval. The fix's gain has zero rows for them (:func:`update`): the Joseph form holds for any
+gain, and the consider block P_xx is left as it was. ψ and δv are then the navigation's whole
+attitude and velocity error, the residue included. A zero LSB (no quantiser): φ = 1, no noise,
+its states stay exactly zero.
+
+Public: the step functions, :data:`ESTIMATED`, :data:`MEASURED`, :data:`MEASURED_GNSS`.
 """
 from __future__ import annotations
 
@@ -75,7 +84,9 @@ import numpy as np
 from insfmu.physics.attitude import quat_from_rotvec, quat_multiply, quat_normalise
 from insfmu.physics.earth import MU_EARTH
 
-N_STATES = 27
+N_STATES = 33
+#: the states the filter estimates (0:27); the quantisation residues x_g (27:30), x_a (30:33) are consider states
+ESTIMATED = 27
 #: the states the fix measures, in the order of z: δr (6:9), then δv (3:6); and the GNSS errors' δb_r (21:24),
 #: δb_v (24:27)
 MEASURED = np.array([6, 7, 8, 3, 4, 5])
@@ -98,7 +109,7 @@ def gravity_gradient(r_i: np.ndarray) -> np.ndarray:
 
 def system_matrix(f_i: np.ndarray, c_ib: np.ndarray, gamma: np.ndarray, f_b: np.ndarray,
                   omega_b: np.ndarray) -> np.ndarray:
-    """F (N, 27, 27) of the ECI error state (module docstring, step 2; Groves 2013 §14.2.1,
+    """F (N, 33, 33) of the ECI error state (module docstring, step 2; Groves 2013 §14.2.1,
     with the scale factors of its §14.2.4 as states)."""
     n = len(f_i)
     F = np.zeros((n, N_STATES, N_STATES))
@@ -122,7 +133,7 @@ def transition_matrix(F: np.ndarray, dt: float, tau_r: float, tau_v: float) -> n
 
 
 def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
-    """Q = diag(S_g I Δt, S_a I Δt, 0, S_ba I Δt, S_bg I Δt, 0, 0, σ_r² (1 − φ_r²) I, σ_v² (1 − φ_v²) I)
+    """Q = diag(S_g I Δt, S_a I Δt, 0, S_ba I Δt, S_bg I Δt, 0, 0, σ_r² (1 − φ_r²) I, σ_v² (1 − φ_v²) I, 0, 0)
     from ``psd`` = (S_g, S_a, S_ba, S_bg) (Groves 2013 ch. 14, from the white-noise PSDs: S_g = N_g²,
     the angle random walk squared; S_a the velocity random walk squared; S_ba, S_bg the bias
     random walks squared) and ``markov`` = (τ_r, σ_r, τ_v, σ_v), φ = exp(−Δt/τ)."""
@@ -130,43 +141,61 @@ def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
     tau_r, sigma_r, tau_v, sigma_v = markov
     return np.diag(np.concatenate([np.repeat([s_g, s_a, 0.0, s_ba, s_bg, 0.0, 0.0], 3) * dt,
                                    np.repeat([sigma_r ** 2 * (1.0 - np.exp(-2.0 * dt / tau_r)),
-                                              sigma_v ** 2 * (1.0 - np.exp(-2.0 * dt / tau_v))], 3)]))
+                                              sigma_v ** 2 * (1.0 - np.exp(-2.0 * dt / tau_v)), 0.0, 0.0], 3)]))
 
 
-def quantisation_noise(dtheta_i: np.ndarray, gyro_lsb: float, speed_lsb: float) -> np.ndarray:
-    """The process noise (N, 27, 27) of the quantisation residues turned by an interval's rotation
-    ``dtheta_i`` (N, 3) in ECI (module docstring, "a random walk under rotation"): (q²/12)
-    (|Δθ|² I − Δθ Δθᵀ) on ψ with q = ``gyro_lsb`` and on δv with q = ``speed_lsb``, zero elsewhere."""
-    turn = (np.einsum("ni,ni->n", dtheta_i, dtheta_i)[:, None, None] * np.eye(3)
-            - dtheta_i[:, :, None] * dtheta_i[:, None, :])
-    Q = np.zeros((len(dtheta_i), N_STATES, N_STATES))
-    Q[:, 0:3, 0:3] = gyro_lsb ** 2 / 12.0 * turn
-    Q[:, 3:6, 3:6] = speed_lsb ** 2 / 12.0 * turn
+def residue_decay(increment_b: np.ndarray, lsb: float) -> np.ndarray:
+    """φ = exp(−|Δ|/q) per body axis (N, 3) of an interval's increments ``increment_b`` (N, 3)
+    (Δθ_b = ω_b Δt or Δv_b = f_b Δt) for the LSB q (module docstring); ones for q = 0."""
+    if lsb == 0.0:
+        return np.ones_like(increment_b)
+    return np.exp(-np.abs(increment_b) / lsb)
+
+
+def residue_transition(phi: np.ndarray, c_ib: np.ndarray, decay_g: np.ndarray, decay_a: np.ndarray) -> np.ndarray:
+    """Φ (N, 33, 33) with the residues' part (module docstring): Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g),
+    Φ[δv, x_a] = Ĉ_ib diag(1 − φ_a), Φ[x_g, x_g] = diag(φ_g), Φ[x_a, x_a] = diag(φ_a), from
+    :func:`transition_matrix`'s ``phi`` and the interval's decays (N, 3)."""
+    phi = phi.copy()
+    phi[:, 0:3, 27:30] = c_ib * (1.0 - decay_g)[:, None, :]
+    phi[:, 3:6, 30:33] = c_ib * (1.0 - decay_a)[:, None, :]
+    phi[:, 27:30, 27:30] = decay_g[:, :, None] * np.eye(3)
+    phi[:, 30:33, 30:33] = decay_a[:, :, None] * np.eye(3)
+    return phi
+
+
+def quantisation_noise(c_ib: np.ndarray, decay_g: np.ndarray, decay_a: np.ndarray, gyro_lsb: float,
+                       speed_lsb: float) -> np.ndarray:
+    """The residues' process noise (N, 33, 33) over an interval (module docstring): with
+    Q_x = diag((1 − φ²) q²/12) (q = ``gyro_lsb`` for x_g, ``speed_lsb`` for x_a), Q[x, x] = Q_x,
+    Q[ψ, ψ] = Ĉ_ib Q_xg Ĉ_ibᵀ, Q[ψ, x_g] = −Ĉ_ib Q_xg (and δv, x_a alike), zero elsewhere."""
+    Q = np.zeros((len(c_ib), N_STATES, N_STATES))
+    for nav, residue, decay, lsb in ((0, 27, decay_g, gyro_lsb), (3, 30, decay_a, speed_lsb)):
+        q_x = (1.0 - decay ** 2) * lsb ** 2 / 12.0               # (N, 3)
+        c_q = c_ib * q_x[:, None, :]                              # Ĉ Q_x
+        Q[:, residue:residue + 3, residue:residue + 3] = q_x[:, :, None] * np.eye(3)
+        Q[:, nav:nav + 3, nav:nav + 3] = c_q @ np.swapaxes(c_ib, 1, 2)
+        Q[:, nav:nav + 3, residue:residue + 3] = -c_q
+        Q[:, residue:residue + 3, nav:nav + 3] = -np.swapaxes(c_q, 1, 2)
     return Q
 
 
-def quantisation_floor(gyro_lsb: float, speed_lsb: float) -> np.ndarray:
-    """diag(q_g²/12 I, q_a²/12 I, 0, …) (27, 27): the residue the navigation holds, added to P for
-    its error covariance (module docstring, "a floor"; IEEE 952 Q = q/√12)."""
-    return np.diag(np.concatenate([np.repeat([gyro_lsb ** 2 / 12.0, speed_lsb ** 2 / 12.0], 3),
-                                   np.zeros(N_STATES - 6)]))
-
-
 def propagate(P: np.ndarray, phi: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """P ← Φ P Φᵀ + Q, (N, 27, 27)."""
+    """P ← Φ P Φᵀ + Q, (N, 33, 33)."""
     return phi @ P @ np.swapaxes(phi, 1, 2) + Q
 
 
 def update(P: np.ndarray, z: np.ndarray, variances: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """δx̂ (N, 27), the Joseph-form P (N, 27, 27) and the NIS (N,) of the fix innovations
+    """δx̂ (N, 33), the Joseph-form P (N, 33, 33) and the NIS (N,) of the fix innovations
     ``z`` (N, 6) = (r̂ − r_fix + b̂_r, v̂ − v_fix + b̂_v) with R = diag(``variances``) (module docstring,
-    step 5: the velocity's the fix's white σ_v² and the floor q_a²/12)."""
+    step 5: the fix's white σ_r², σ_v²), the gain's rows of the consider states (27:33) zero."""
     H = np.zeros((6, N_STATES))
     H[np.arange(6), MEASURED] = 1.0
     H[np.arange(6), MEASURED_GNSS] = 1.0
     R = np.diag(variances)
     S = H @ P @ H.T + R
     K = P @ H.T @ np.linalg.inv(S)
+    K[:, ESTIMATED:, :] = 0.0                  # Schmidt: the consider states are not updated
     dx = np.einsum("nij,nj->ni", K, z)
     I_KH = np.eye(N_STATES) - K @ H
     P_new = I_KH @ P @ np.swapaxes(I_KH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)

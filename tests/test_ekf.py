@@ -31,7 +31,7 @@ G_SITE = 9.80            # m/s²: gravity at the test site, near enough for the 
 
 def spd(rng, n_runs):
     """Random symmetric positive definite covariances with the scales of the filter's states."""
-    scales = np.repeat([1e-3, 0.1, 3.0, 1e-3, 1e-7, 1e-4, 1e-5, 2.0, 0.02], 3)
+    scales = np.repeat([1e-3, 0.1, 3.0, 1e-3, 1e-7, 1e-4, 1e-5, 2.0, 0.02, 3e-5, 0.01], 3)
     a = rng.normal(size=(n_runs, ekf.N_STATES, ekf.N_STATES))
     return (a @ np.swapaxes(a, 1, 2) / ekf.N_STATES + np.eye(ekf.N_STATES)) * np.outer(scales, scales)
 
@@ -59,10 +59,12 @@ def reference_propagation(P, history, psd, markov, lsb=(0.0, 0.0)):
         f_b = np.einsum("nji,nj->ni", c_ib, f_i)
         omega_b = -quat_to_rotvec(quat_multiply(history.q[after], quat_conjugate(history.q[before]))) / dt
         F = reference.system_matrix(f_i, c_ib, reference.gravity_gradient(history.r[before]), f_b, omega_b)
-        dtheta_i = np.einsum("nij,nj->ni", c_ib, omega_b) * dt
-        P = reference.propagate(P, reference.transition_matrix(F, dt, markov[0], markov[2]),
-                                reference.process_noise(psd, markov, dt)
-                                + reference.quantisation_noise(dtheta_i, *lsb))
+        decay_g = reference.residue_decay(omega_b * dt, lsb[0])
+        decay_a = reference.residue_decay(f_b * dt, lsb[1])
+        phi = reference.residue_transition(reference.transition_matrix(F, dt, markov[0], markov[2]), c_ib, decay_g,
+                                           decay_a)
+        P = reference.propagate(P, phi, reference.process_noise(psd, markov, dt)
+                                + reference.quantisation_noise(c_ib, decay_g, decay_a, *lsb))
     return P
 
 
@@ -72,60 +74,86 @@ def test_propagation_kernel_is_the_reference():
     P = spd(rng, 3)
     psd = np.array([1e-12, 1e-8, 1e-12, 1e-16])
     markov = np.array([0.5, 2.0, 0.05, 0.02])        # τ short enough for the GNSS states to matter over 0.2 s
-    lsb = (3e-4, 0.1)                                # LSBs large enough for the quantisation noise to matter
+    lsb = (0.02, 0.3)        # LSBs of the order of the increments (3 rad/s, 50 m/s² over 5 ms): 0 < φ < 1
     expected = reference_propagation(P.copy(), history, psd, markov, lsb)
-    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd, markov,
-                         np.square(lsb) / 12.0)
+    ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), psd, markov, np.array(lsb))
     assert np.array_equal(P, np.swapaxes(P, 1, 2))      # symmetric by construction
     scale = np.sqrt(np.einsum("nii,njj->nij", expected, expected))
     assert np.max(np.abs(P - expected) / scale) < ROUNDING
 
 
-def test_quantisation_noise_of_a_pure_spin_is_its_closed_form():
-    """A body spinning at ω about its x axis (the ECI x axis: q_bi = 1 at the start) with no specific
-    force, P = 0 and no other noise: after K intervals the attitude covariance is the quantisation
-    residue's random walk (q_g²/12) K (ω Δt)² about y and z, none about the spin axis and no
-    cross terms (the residue along the spin axis is not turned), the velocity's the same with q_a
-    (up to the gravity gradient's coupling through δr, 1e-7 of it); the kernel and the reference
-    alike. With the LSBs zero, nothing."""
-    spin, entries, lsb = math.pi, 101, (ekf.GYRO_LSB, ekf.SPEED_LSB)
+def spinning_history(spin, force, entries):
+    """One run spinning at ``spin`` [rad/s] about its x axis, the ECI x axis (q_bi = 1 at the start),
+    with the specific force ``force`` [m/s²] along it."""
     history = History(entries, 1)
     q = np.array([[1.0, 0.0, 0.0, 0.0]])
     for k in range(entries):
         history.push(k * H, np.array([[6.7e6, 0.0, 0.0]]), np.array([[0.0, 7.7e3, 0.0]]), np.zeros((1, 3)),
-                     np.zeros((1, 3)), q)
+                     np.array([[force * H, 0.0, 0.0]]), q)
         q = quat_normalise(quat_multiply(quat_from_rotvec(np.array([[-spin * H, 0.0, 0.0]])), q))
-    walk = (entries - 1) * (spin * H) ** 2 / 12.0
+    return history
+
+
+def test_the_residue_of_a_fast_spin_is_bounded_not_a_random_walk():
+    """A spin at π rad/s about x (164 LSB a sample: φ_x = e⁻¹⁶⁴) and a specific force along x of
+    10 LSB a sample (φ = e⁻¹⁰), P = 0, no other noise: the residue decorrelates every sample, but the
+    navigation's error is the telescoped sum Ĉ (x_0 − x_K) = −x_K along the spin axis (the rotation
+    keeps it): after K intervals Var ψ_x = q_g²/12, Var δv_x = q_a²/12 (up to the gravity
+    gradient's coupling through δr, 1e-6 of it), Cov(ψ_x, x_g,x) = −q_g²/12, Var x_g,x = q_g²/12,
+    nothing about y and z (their increments zero: φ = 1, the residue stays r_0 = 0); the kernel
+    and the reference alike. With the LSBs zero, nothing."""
+    lsb = np.array([ekf.GYRO_LSB, ekf.SPEED_LSB])
+    history = spinning_history(math.pi, 10 * ekf.SPEED_LSB / H, 101)
     slots = np.ascontiguousarray(history.slots())
     markov = np.array([600.0, 2.0, 60.0, 0.02])
     P = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
-    ekf.propagate_kernel(P, history.table, slots, np.zeros(4), markov, np.square(lsb) / 12.0)
+    ekf.propagate_kernel(P, history.table, slots, np.zeros(4), markov, lsb)
     expected = reference_propagation(np.zeros((1, ekf.N_STATES, ekf.N_STATES)), history, np.zeros(4), markov, lsb)
-    for block, q_lsb, tolerance in ((slice(0, 3), lsb[0], 1e-12), (slice(3, 6), lsb[1], 1e-6)):
-        closed = np.diag([0.0, 1.0, 1.0]) * q_lsb ** 2 * walk
-        assert np.allclose(P[0, block, block], closed, rtol=tolerance, atol=1e-9 * closed.max())
-        assert np.allclose(expected[0, block, block], closed, rtol=tolerance, atol=1e-9 * closed.max())
-    assert P[0, 0, 0] == 0.0 and P[0, 1, 2] == pytest.approx(0.0, abs=1e-12 * P[0, 1, 1])
+    s = ekf.STATES
+    for nav, residue, q_lsb, tolerance in ((s.psi, s.gyro_residue, lsb[0], 1e-9), (s.v, s.speed_residue, lsb[1],
+                                                                                   1e-5)):
+        closed = q_lsb ** 2 / 12.0 * np.array([[1.0, -1.0], [-1.0, 1.0]])
+        for covariance in (P[0], expected[0]):
+            block = covariance[np.ix_([nav, residue], [nav, residue])]
+            assert np.allclose(block, closed, rtol=tolerance, atol=0.0), (block, closed)
+            for k in (nav, residue):     # y and z: nothing
+                assert np.abs(covariance[k + 1:k + 3, :]).max() < 1e-12 * closed[0, 0]
     unquantised = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
     ekf.propagate_kernel(unquantised, history.table, slots, np.zeros(4), markov, np.zeros(2))
-    assert not unquantised[0, :6, :6].any()
+    assert not unquantised[0, :6, :6].any() and not unquantised[0, ekf.ESTIMATED:, :].any()
 
 
-def test_the_quantisation_floor_is_in_the_sigma_outputs_and_the_velocity_fix():
-    """The σ outputs and navigation_covariance are P and the floor q²/12 on ψ and δv (nothing
-    on the other states, nothing in P itself), and the velocity fix's variance σ_v² + q_a²/12."""
+def test_a_residue_that_crosses_no_count_is_kept():
+    """Without rotation or specific force φ = 1: a residue variance put into P stays, and
+    leaves ψ alone (its change, none, is the increment's error); with a slow rate of 0.01 LSB a
+    sample about x the x residue decays as exp(−0.01 K) and ψ_x takes what it loses."""
+    lsb = np.array([ekf.GYRO_LSB, ekf.SPEED_LSB])
+    markov = np.array([600.0, 2.0, 60.0, 0.02])
+    for spin, decay in ((0.0, 1.0), (0.01 * ekf.GYRO_LSB / H, math.exp(-0.01 * 100))):
+        history = spinning_history(spin, 0.0, 101)
+        P = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
+        P[0, ekf.ESTIMATED:, ekf.ESTIMATED:] = np.eye(6) * np.repeat(np.square(lsb) / 12.0, 3)
+        ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), np.zeros(4), markov, lsb)
+        x = ekf.STATES.gyro_residue
+        v_g = lsb[0] ** 2 / 12.0
+        # x_K = φ^K x_0 + Σ w: Var x_K = v_g (φ^2K + (1 − φ^2K)) = v_g; ψ_x = x_0 − x_K: Cov(ψ_x, x_K) = v_g (φ^K − 1)
+        assert P[0, x, x] == pytest.approx(v_g, rel=1e-9)
+        assert P[0, 0, x] == pytest.approx(v_g * (decay - 1.0), rel=1e-6, abs=1e-15 * v_g)
+        assert P[0, 0, 0] == pytest.approx(2.0 * v_g * (1.0 - decay), rel=1e-6, abs=1e-15 * v_g)
+
+
+def test_the_sigma_outputs_are_p_and_the_velocity_fix_its_white_noise():
+    """The σ outputs and navigation_covariance are P itself (the residue's share is in ψ, δv),
+    the residues' prior zero (r_0 = 0), and the velocity fix's variance σ_v² alone."""
     block = StrapdownEkfBlock({}, 2)
     f = block.hybridisation
-    floor = np.diag(reference.quantisation_floor(ekf.GYRO_LSB, ekf.SPEED_LSB))
-    assert np.allclose(floor[:6], np.repeat([ekf.GYRO_LSB ** 2, ekf.SPEED_LSB ** 2], 3) / 12.0, rtol=1e-15)
-    assert np.array_equal(np.diagonal(f.navigation_covariance(), axis1=1, axis2=2), np.diagonal(f.P, axis1=1,
-                                                                                                  axis2=2) + floor)
-    sigma = np.sqrt(np.diagonal(f.P, axis1=1, axis2=2) + floor)
-    assert np.allclose(block.outputs["sigma_attitude_i"], sigma[:, 0:3], rtol=1e-15)
-    assert np.allclose(block.outputs["sigma_v_i"], sigma[:, 3:6], rtol=1e-15)
-    assert np.allclose(block.outputs["sigma_r_i"], np.sqrt(np.diagonal(f.P, axis1=1, axis2=2))[:, 6:9], rtol=1e-15)
-    assert np.allclose(f.variances[3:], ekf.DEFAULTS["ekf_velocity_sigma"] ** 2 + ekf.SPEED_LSB ** 2 / 12.0,
-                       rtol=1e-15)
+    assert np.array_equal(f.navigation_covariance(), f.P)
+    assert not f.P[:, ekf.ESTIMATED:, :].any()
+    sigma = np.sqrt(np.diagonal(f.P, axis1=1, axis2=2))
+    assert np.array_equal(block.outputs["sigma_attitude_i"], sigma[:, 0:3])
+    assert np.array_equal(block.outputs["sigma_v_i"], sigma[:, 3:6])
+    assert np.array_equal(block.outputs["sigma_r_i"], sigma[:, 6:9])
+    assert np.array_equal(f.variances[3:], np.full(3, ekf.DEFAULTS["ekf_velocity_sigma"] ** 2))
     with pytest.raises(ValueError, match="ekf_gyro_lsb=-1.0"):
         StrapdownEkfBlock({"ekf_gyro_lsb": -1.0})
     StrapdownEkfBlock({"ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0})     # no quantiser
@@ -146,6 +174,11 @@ def test_update_kernel_is_the_reference_joseph_form():
     assert np.array_equal(P_kernel[~valid], P[~valid]) and not dx[~valid].any()     # a run without a fix
     assert np.max(np.abs(dx - dx_ref)[valid] / np.sqrt(np.diagonal(P, axis1=1, axis2=2))[valid]) < ROUNDING
     assert np.allclose(nis[valid], nis_ref[valid], rtol=ROUNDING)
+    # Schmidt: the consider states take no correction, their block of P is left as it was
+    assert not dx[:, ekf.ESTIMATED:].any()
+    consider = slice(ekf.ESTIMATED, None)
+    assert np.allclose(P_kernel[:, consider, consider], P[:, consider, consider], rtol=ROUNDING, atol=0.0)
+    assert not np.allclose(P_kernel[valid, :ekf.ESTIMATED, consider], P[valid, :ekf.ESTIMATED, consider])
 
 
 def test_a_covariance_that_is_not_positive_definite_is_refused():
@@ -156,6 +189,13 @@ def test_a_covariance_that_is_not_positive_definite_is_refused():
     status = ekf.update_kernel(P, np.zeros((2, 6)), np.full(6, 1e6), np.ones(2, bool), dx, nis, failed)
     assert status in (ekf.S_NOT_SPD, ekf.P_NOT_SPD) and failed[0] == 1
     assert not ekf.positive_definite(P, failed)
+    # a state known exactly (a zero LSB's residue: zero row and column) is allowed, a zero variance with
+    # covariances is not
+    exact = spd(rng, 1)
+    exact[0, ekf.ESTIMATED:, :] = exact[0, :, ekf.ESTIMATED:] = 0.0
+    assert ekf.positive_definite(exact, failed)
+    exact[0, ekf.ESTIMATED, 0] = exact[0, 0, ekf.ESTIMATED] = 1e-9
+    assert not ekf.positive_definite(exact, failed)
 
 
 def test_correction_kernel_is_the_reference_reset():
@@ -231,7 +271,9 @@ def stationary():
 def test_stationary_covariance_stays_symmetric_positive_definite(stationary):
     _, covariances, _, _ = stationary
     assert all(np.array_equal(P, P.T) for P in covariances)
-    assert min(np.linalg.eigvalsh(P).min() for P in covariances) > 0
+    estimated = slice(0, ekf.ESTIMATED)
+    assert min(np.linalg.eigvalsh(P[estimated, estimated]).min() for P in covariances) > 0
+    assert not any(P[ekf.ESTIMATED:].any() for P in covariances)     # not quantised: the residues stay zero
 
 
 def test_stationary_level_attitude_converges_to_the_closed_form_tilt_bias_coupling(stationary):

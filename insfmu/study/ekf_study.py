@@ -69,6 +69,7 @@ from insfmu.cosim.batch import Lanes, run_lanes, run_seeds
 from insfmu.physics.attitude import quat_to_dcm
 from insfmu.study import analysis
 from insfmu.study.report import mission_phases
+from nav_fmu.ekf import ESTIMATED    # the estimated states; the quantisation residues after them: consider states
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"ekf": ROOT / "scenarios" / "aldebaran-ekf", "uncoupled": ROOT / "scenarios" / "aldebaran"}
@@ -154,9 +155,11 @@ class FilterObserver:
         if hasattr(f, "P") and abs(f.t_covariance - time) < TOLERANCE:
             P = f.P
             self.symmetric &= bool(np.array_equal(P, np.swapaxes(P, 1, 2)))
-            d = 1.0 / np.sqrt(np.diagonal(P, axis1=1, axis2=2))
+            known = np.all(np.diagonal(P, axis1=1, axis2=2) > 0.0, axis=0)   # a residue still 0 (r_0, or no LSB)
+            Pk = P[:, known][:, :, known]
+            d = 1.0 / np.sqrt(np.diagonal(Pk, axis1=1, axis2=2))
             self.min_correlation_eigenvalue = min(self.min_correlation_eigenvalue, float(
-                np.linalg.eigvalsh(P * d[:, :, None] * d[:, None, :]).min()))
+                np.linalg.eigvalsh(Pk * d[:, :, None] * d[:, None, :]).min()))
             error = np.concatenate([attitude_error_i(estimate["q_bi"], truth["q_bi"]), e.velocity_i, e.position_i],
                                    axis=-1)
             self.epoch_t.append(time)
@@ -291,7 +294,7 @@ def summarise(ekf: dict, uncoupled: dict, unquantised: dict | None = None) -> di
         last = int(np.searchsorted(t, end + TOLERANCE)) - 1
         if first >= len(t) or last <= first:
             continue
-        ratio = sigma[last] / sigma[first]
+        ratio = sigma[last, :ESTIMATED] / sigma[first, :ESTIMATED]
         observability.append({"phase": label, "from": float(t[first]), "to": float(t[last]),
                               **{group: (float(ratio[k:k + 3].min()), float(ratio[k:k + 3].max()))
                                  for group, k in GROUPS}})
