@@ -1,7 +1,8 @@
 """A loosely coupled error-state Kalman filter of the Strapdown, in ECI, for N runs (issue 18).
 
 The equations read as numpy in :mod:`nav_fmu.ekf_reference` (open it first): the error
-state x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v) of 27 states, its propagation P ← Φ P Φᵀ + Q over each INS
+state x = (ψ, δv, δr, b_a, b_g, s_a, s_g, δb_r, δb_v) of 27 states and the ISA's quantisation
+residues x_g, x_a (6 consider states, below), its propagation P ← Φ P Φᵀ + Q over each INS
 interval, the GNSS position and velocity update in the Joseph form, the closed-loop
 correction. Here they run run by run in the kernels :func:`propagate_kernel`,
 :func:`update_kernel` and :func:`correct_kernel`, and :class:`ErrorStateFilter` applies
@@ -50,13 +51,17 @@ position errors were 3–5 σ (4 runs).
 
 **The ISA's quantisation** (``ekf_gyro_lsb``, ``ekf_speed_lsb``: the LSBs q_g, q_a of the angle
 and velocity increments, the Quasar 3000's π·2⁻¹⁵ rad and 0.04572 m/s; zero: no quantiser), as
-:mod:`nav_fmu.ekf_reference` derives it: the residue the quantiser carries is a floor
-diag(q_g²/12 I, q_a²/12 I) on ψ and δv that no fix estimates (IEEE 952 Q = q/√12): added to P
-in the σ outputs and :meth:`ErrorStateFilter.navigation_covariance` (the navigation's error
-covariance, which the NEES takes), and to the velocity fix's R (R_v = σ_v² + q_a²/12: the
-quantiser's carry keeps the velocity error within one LSB, not a random walk); and, turned by the
-body's rotation, a random walk (q²/12)(|Δθ|² I − Δθ_i Δθ_iᵀ) per INS interval on ψ and δv, in
-Q from the navigation's own increments (large in the spin: π rad/s, 164 LSB a sample).
+:mod:`nav_fmu.ekf_reference` derives it: the residue r the quantiser carries (the k-th increment's
+error r_(k−1) − r_k, body axes) is six consider states x_g, x_a (Schmidt-Kalman: in P and propagated,
+their rows of the gain zero; prior 0, r_0 = 0 at the hand-over), each axis a Markov sequence with
+φ = exp(−|Δ_b|/q) over an INS interval of body increment Δ_b (an LSB crossing decorrelates it) and
+the stationary variance q²/12 (IEEE 952 Q = q/√12); the navigation's ψ, δv take the increment's
+error Ĉ_ib (x_(k−1) − x_k), and of the sensor errors the filter estimates (biases, scale factors,
+in the quantiser's input too) the share 1 − φ, the residue keeping the rest. ψ and δv are the
+navigation's whole error: :meth:`ErrorStateFilter.navigation_covariance` and the σ outputs are P's,
+the velocity fix's R is the Gnss's σ_v² alone. A zero LSB leaves its residues exactly zero (φ = 0,
+the limit q → 0, no noise): the positive-definiteness checks accept a state known exactly (a zero
+row and column).
 
 Public: :data:`SETTINGS`, :data:`OUTPUTS`, :data:`STATES`, :func:`isa_noise`,
 :func:`initial_covariance`, :class:`ErrorStateFilter`, the kernels.
@@ -92,14 +97,19 @@ ESTIMATED = STATES.gyro_residue
 MEASURED = np.array([STATES.r, STATES.r + 1, STATES.r + 2, STATES.v, STATES.v + 1, STATES.v + 2])
 MEASURED_GNSS = np.array([STATES.gnss_r, STATES.gnss_r + 1, STATES.gnss_r + 2,
                           STATES.gnss_v, STATES.gnss_v + 1, STATES.gnss_v + 2])
-#: the nonzero 3×3 off-diagonal blocks of Φ − D (row, column of their first element; D its diagonal): F Δt's
-#: ψ←b_g, δv←ψ, δv←δr, δv←b_a, δr←δv, δv←s_a, ψ←s_g, and the residues' ψ←x_g, δv←x_a, Ĉ_ib diag(1 − φ)
+#: the nonzero 3×3 blocks A of Φ = D (I + A) (row, column of their first element; D diagonal): F Δt's
+#: ψ←b_g, δv←ψ, δv←δr, δv←b_a, δr←δv, δv←s_a, ψ←s_g (the sensor errors' columns times diag(1 − φ) of the
+#: quantiser's residue), and the residues' ψ←x_g, δv←x_a (Ĉ_ib diag(1 − φ)), x_g←b_g, x_g←s_g, x_a←b_a,
+#: x_a←s_a (Δt, diag(ω_b or f_b) Δt; D's φ makes them φ ⊙ ...)
 F_BLOCKS = np.array([[STATES.psi, STATES.gyro_bias], [STATES.v, STATES.psi], [STATES.v, STATES.r],
                      [STATES.v, STATES.accel_bias], [STATES.r, STATES.v], [STATES.v, STATES.accel_scale],
                      [STATES.psi, STATES.gyro_scale], [STATES.psi, STATES.gyro_residue],
-                     [STATES.v, STATES.speed_residue]])
-#: the rows of those blocks (ψ, δv, δr): A P Aᵀ lives in these rows and columns
-DYNAMIC = 9
+                     [STATES.v, STATES.speed_residue], [STATES.gyro_residue, STATES.gyro_bias],
+                     [STATES.gyro_residue, STATES.gyro_scale], [STATES.speed_residue, STATES.accel_bias],
+                     [STATES.speed_residue, STATES.accel_scale]])
+#: the rows of those blocks (ψ, δv, δr, x_g, x_a): A P Aᵀ lives in these rows and columns
+DYNAMIC = np.zeros(N_STATES, dtype=np.bool_)
+DYNAMIC[F_BLOCKS[:, 0, None] + np.arange(3)] = True
 #: what update_kernel found: every run's S and P positive definite, else which failed
 SPD, S_NOT_SPD, P_NOT_SPD = 0, 1, 2
 
@@ -249,14 +259,17 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
     reference.quantisation_noise); ``psd`` = (S_g, S_a, S_ba, S_bg), ``markov`` = (τ_r, σ_r, τ_v,
     σ_v) of the GNSS error states, ``lsb`` = (q_g, q_a) the quantisers' LSBs. Φ = D (I + A): D =
     diag(1, …, φ_r, φ_v, φ_g, φ_a) the GNSS states' exp(−Δt/τ) and the residues' exp(−|Δ_b|/q) per
-    body axis (Δθ_b = ω_b Δt, Δv_b = f_b Δt), A = F Δt for the INS states and Ĉ_ib diag(1 − φ) from
-    the residues into ψ and δv; with M = A P, Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3 block of A
+    body axis (Δθ_b = ω_b Δt, Δv_b = f_b Δt), A = F Δt for the INS states, the sensor errors' columns
+    of ψ and δv times diag(1 − φ), Ĉ_ib diag(1 − φ) from the residues into ψ and δv, and the residues'
+    rows Δt, diag(ω_b or f_b) Δt on the biases and scale factors (reference.residue_transition);
+    with M = A P, Φ P Φᵀ = D (P + M + Mᵀ + M Aᵀ) D, each 3×3 block of A
     (:data:`F_BLOCKS`) applied on its own; then Q, the residues' Q_x = diag((1 − φ²) q²/12) on x,
     Ĉ_ib Q_x Ĉ_ibᵀ on ψ or δv and −Ĉ_ib Q_x between them."""
     n_runs = P.shape[0]
     phi = np.ones(N_STATES)
     A = np.zeros((len(F_BLOCKS), 3, 3))
-    M = np.zeros((DYNAMIC, N_STATES))
+    M = np.zeros((N_STATES, N_STATES))
+    dynamic = DYNAMIC
     c = np.zeros((3, 3))
     q_x = np.zeros(6)
     increments = np.zeros(6)
@@ -301,12 +314,12 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
             sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
             scale = -2.0 * math.atan2(sine, m0) / (sine * dt) if sine > 0.0 else -2.0 / dt
             w0, w1, w2 = scale * m1, scale * m2, scale * m3
-            # the residues' φ = exp(−|Δ_b|/q) per body axis (1: no quantiser) and their noise Q_x
+            # the residues' φ = exp(−|Δ_b|/q) per body axis (0, the limit q → 0: no quantiser) and their noise Q_x
             increments[0], increments[1], increments[2] = w0 * dt, w1 * dt, w2 * dt
             increments[3], increments[4], increments[5] = fb0 * dt, fb1 * dt, fb2 * dt
             for a in range(6):
                 q_lsb = q_g if a < 3 else q_a
-                decay = math.exp(-abs(increments[a]) / q_lsb) if q_lsb > 0.0 else 1.0
+                decay = math.exp(-abs(increments[a]) / q_lsb) if q_lsb > 0.0 else 0.0
                 phi[STATES.gyro_residue + a] = decay                  # x_g, then x_a (speed_residue = gyro_residue + 3)
                 q_x[a] = (1.0 - decay * decay) * (q_lsb * q_lsb / 12.0)
             for a in range(3):
@@ -315,6 +328,19 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
                 for b in range(3):                                                         # ψ ← x_g, δv ← x_a
                     A[7, a, b] = c[a, b] * (1.0 - phi[STATES.gyro_residue + b])
                     A[8, a, b] = c[a, b] * (1.0 - phi[STATES.speed_residue + b])
+                    # the sensor errors pass the quantiser: its residue keeps the share φ of them
+                    A[0, a, b] *= 1.0 - phi[STATES.gyro_residue + b]
+                    A[6, a, b] *= 1.0 - phi[STATES.gyro_residue + b]
+                    A[3, a, b] *= 1.0 - phi[STATES.speed_residue + b]
+                    A[5, a, b] *= 1.0 - phi[STATES.speed_residue + b]
+            for a in range(3):     # x ← b, s: Δt, diag(ω_b or f_b) Δt (times D's φ)
+                for b in range(3):
+                    A[9, a, b] = dt if a == b else 0.0
+                    A[11, a, b] = dt if a == b else 0.0
+                    A[10, a, b] = 0.0
+                    A[12, a, b] = 0.0
+            A[10, 0, 0], A[10, 1, 1], A[10, 2, 2] = w0 * dt, w1 * dt, w2 * dt
+            A[12, 0, 0], A[12, 1, 1], A[12, 2, 2] = fb0 * dt, fb1 * dt, fb2 * dt
             A[1, 0, 0], A[1, 0, 1], A[1, 0, 2] = 0.0, f2 * dt, -f1 * dt                    # δv ← ψ: −[f×]
             A[1, 1, 0], A[1, 1, 1], A[1, 1, 2] = -f2 * dt, 0.0, f0 * dt
             A[1, 2, 0], A[1, 2, 1], A[1, 2, 2] = f1 * dt, -f0 * dt, 0.0
@@ -331,11 +357,11 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
             for i in range(N_STATES):
                 for m in range(i + 1):
                     total = p[i, m]
-                    if i < DYNAMIC:
+                    if dynamic[i]:
                         total += M[i, m]
-                    if m < DYNAMIC:
+                    if dynamic[m]:
                         total += M[m, i]
-                    if i < DYNAMIC and m < DYNAMIC:
+                    if dynamic[i] and dynamic[m]:
                         for k in range(len(F_BLOCKS)):
                             row, col = F_BLOCKS[k, 0], F_BLOCKS[k, 1]
                             if row <= m < row + 3:
@@ -420,9 +446,9 @@ def _solve(L, b, x, size):
 @kernel
 def update_kernel(P, z, variances, valid, dx, nis, failed):
     """The fix update of every run whose ``valid`` is set (reference.update): δx̂ into ``dx``
-    (N, 33; the consider states' gain zero, their δx̂ too), the Joseph-form P in place, the NIS into ``nis``; what it found (:data:`SPD`,
-    else :data:`S_NOT_SPD` or :data:`P_NOT_SPD`, the first such run in ``failed[0]``). A
-    run not valid keeps its P, δx̂ = 0."""
+    (N, 33; the consider states' gain zero, their δx̂ too), the Joseph-form P in place, the NIS
+    into ``nis``; what it found (:data:`SPD`, else :data:`S_NOT_SPD` or :data:`P_NOT_SPD`, the
+    first such run in ``failed[0]``). A run not valid keeps its P, δx̂ = 0."""
     n_runs = P.shape[0]
     h, g = MEASURED, MEASURED_GNSS
     S = np.zeros((6, 6))

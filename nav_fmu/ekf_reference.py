@@ -67,13 +67,26 @@ accelerometer bias of the same increment would (ψ̇ = Ĉ_ib b_g, δv̇ = Ĉ_ib 
 
     ψ_k  += Ĉ_ib ((1 − φ_g) ⊙ x_g,(k−1) − w_g,k),    δv_k += Ĉ_ib ((1 − φ_a) ⊙ x_a,(k−1) − w_a,k).
 
-So Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g), Φ[x_g, x_g] = diag(φ_g) (:func:`residue_transition`, the
-same for δv, x_a), and Q (:func:`quantisation_noise`) has Q_xx = diag((1 − φ²) q²/12),
-Q_ψψ += Ĉ_ib Q_xx Ĉ_ibᵀ and Q_ψx = −Ĉ_ib Q_xx (one w in both); :func:`residue_decay` the φ of an
-interval. The fix's gain has zero rows for them (:func:`update`): the Joseph form holds for any
-gain, and the consider block P_xx is left as it was. ψ and δv are then the navigation's whole
-attitude and velocity error, the residue included. A zero LSB (no quantiser): φ = 1, no noise,
-its states stay exactly zero.
+The sensor errors the filter estimates are in the quantiser's input too: the gyro's
+e_g = (b_g + s_g ⊙ ω_b) Δt (body axes) enters as Δ_k + e_g, and what crosses no count stays in the
+residue (a bias of 1e-9 rad a sample waits 1e5 samples for its LSB where the body does not turn).
+With the residue keeping the share φ of it, x_k = φ ⊙ (x_(k−1) + e_k) + w_k, the increment's error
+e_k + x_(k−1) − x_k = (1 − φ) ⊙ (x_(k−1) + e_k) − w_k: the bias and scale-factor columns of ψ's
+(δv's) rows take the factor diag(1 − φ), and the residue rows take diag(φ) Δt, diag(φ ⊙ ω_b) Δt
+(x_a: diag(φ_a) Δt, diag(φ_a ⊙ f_b) Δt). Without it (the sensor error always seen whole) the
+filter took the turns' residue ramps for gyro bias: its gyro-bias NEES was 4.4–5.7 for 3 degrees
+of freedom from the coast on, the orbit's attitude part 4.8 (20 runs); with it 2.4–3.3 in
+every phase, the orbit's attitude part 3.5 (50 runs, docs/ekf/ekf.md).
+
+So Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g), Φ[x_g, x_g] = diag(φ_g), Φ[ψ, b_g] = Ĉ_ib diag(1 − φ_g) Δt,
+Φ[ψ, s_g] = Ĉ_ib diag((1 − φ_g) ⊙ ω_b) Δt, Φ[x_g, b_g] = diag(φ_g) Δt, Φ[x_g, s_g] = diag(φ_g ⊙ ω_b) Δt
+(:func:`residue_transition`, the same for δv, x_a, b_a, s_a with f_b), and Q
+(:func:`quantisation_noise`) has Q_xx = diag((1 − φ²) q²/12), Q_ψψ += Ĉ_ib Q_xx Ĉ_ibᵀ and
+Q_ψx = −Ĉ_ib Q_xx (one w in both); :func:`residue_decay` the φ of an interval. The fix's gain has
+zero rows for them (:func:`update`): the Joseph form holds for any gain, and the consider block
+P_xx is left as it was. ψ and δv are then the navigation's whole attitude and velocity error, the
+residue included. A zero LSB (no quantiser) is the limit q → 0: φ = 0, no noise, the sensor
+errors seen whole; its states stay exactly zero.
 
 Public: the step functions, :data:`ESTIMATED`, :data:`MEASURED`, :data:`MEASURED_GNSS`.
 """
@@ -146,17 +159,29 @@ def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
 
 def residue_decay(increment_b: np.ndarray, lsb: float) -> np.ndarray:
     """φ = exp(−|Δ|/q) per body axis (N, 3) of an interval's increments ``increment_b`` (N, 3)
-    (Δθ_b = ω_b Δt or Δv_b = f_b Δt) for the LSB q (module docstring); ones for q = 0."""
+    (Δθ_b = ω_b Δt or Δv_b = f_b Δt) for the LSB q (module docstring); zeros for q = 0 (the limit)."""
     if lsb == 0.0:
-        return np.ones_like(increment_b)
+        return np.zeros_like(increment_b)
     return np.exp(-np.abs(increment_b) / lsb)
 
 
-def residue_transition(phi: np.ndarray, c_ib: np.ndarray, decay_g: np.ndarray, decay_a: np.ndarray) -> np.ndarray:
-    """Φ (N, 33, 33) with the residues' part (module docstring): Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g),
-    Φ[δv, x_a] = Ĉ_ib diag(1 − φ_a), Φ[x_g, x_g] = diag(φ_g), Φ[x_a, x_a] = diag(φ_a), from
-    :func:`transition_matrix`'s ``phi`` and the interval's decays (N, 3)."""
+def residue_transition(phi: np.ndarray, c_ib: np.ndarray, decay_g: np.ndarray, decay_a: np.ndarray, dt: float,
+                       omega_b: np.ndarray, f_b: np.ndarray) -> np.ndarray:
+    """Φ (N, 33, 33) with the residues' part (module docstring), from :func:`transition_matrix`'s
+    ``phi``, the interval's decays φ_g, φ_a (N, 3), its ``dt`` and body rate and specific force
+    ``omega_b``, ``f_b`` (N, 3): Φ[ψ, x_g] = Ĉ_ib diag(1 − φ_g), Φ[δv, x_a] = Ĉ_ib diag(1 − φ_a),
+    Φ[x_g, x_g] = diag(φ_g), Φ[x_a, x_a] = diag(φ_a); the sensor errors through the quantiser:
+    ψ's columns b_g, s_g and δv's b_a, s_a times diag(1 − φ), Φ[x_g, b_g] = diag(φ_g) Δt,
+    Φ[x_g, s_g] = diag(φ_g ⊙ ω_b) Δt, Φ[x_a, b_a] = diag(φ_a) Δt, Φ[x_a, s_a] = diag(φ_a ⊙ f_b) Δt."""
     phi = phi.copy()
+    for nav, columns, decay in ((0, (12, 18), decay_g), (3, (9, 15), decay_a)):
+        for k in columns:
+            phi[:, nav:nav + 3, k:k + 3] *= (1.0 - decay)[:, None, :]
+    eye = np.eye(3)
+    phi[:, 27:30, 12:15] = decay_g[:, :, None] * eye * dt
+    phi[:, 27:30, 18:21] = (decay_g * omega_b)[:, :, None] * eye * dt
+    phi[:, 30:33, 9:12] = decay_a[:, :, None] * eye * dt
+    phi[:, 30:33, 15:18] = (decay_a * f_b)[:, :, None] * eye * dt
     phi[:, 0:3, 27:30] = c_ib * (1.0 - decay_g)[:, None, :]
     phi[:, 3:6, 30:33] = c_ib * (1.0 - decay_a)[:, None, :]
     phi[:, 27:30, 27:30] = decay_g[:, :, None] * np.eye(3)

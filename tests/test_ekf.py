@@ -62,7 +62,7 @@ def reference_propagation(P, history, psd, markov, lsb=(0.0, 0.0)):
         decay_g = reference.residue_decay(omega_b * dt, lsb[0])
         decay_a = reference.residue_decay(f_b * dt, lsb[1])
         phi = reference.residue_transition(reference.transition_matrix(F, dt, markov[0], markov[2]), c_ib, decay_g,
-                                           decay_a)
+                                           decay_a, dt, omega_b, f_b)
         P = reference.propagate(P, phi, reference.process_noise(psd, markov, dt)
                                 + reference.quantisation_noise(c_ib, decay_g, decay_a, *lsb))
     return P
@@ -123,23 +123,29 @@ def test_the_residue_of_a_fast_spin_is_bounded_not_a_random_walk():
     assert not unquantised[0, :6, :6].any() and not unquantised[0, ekf.ESTIMATED:, :].any()
 
 
-def test_a_residue_that_crosses_no_count_is_kept():
-    """Without rotation or specific force φ = 1: a residue variance put into P stays, and
-    leaves ψ alone (its change, none, is the increment's error); with a slow rate of 0.01 LSB a
-    sample about x the x residue decays as exp(−0.01 K) and ψ_x takes what it loses."""
+def test_a_residue_that_crosses_no_count_is_kept_and_hides_the_bias():
+    """Without rotation or specific force φ = 1: a residue variance put into P stays and leaves ψ
+    alone (its change, none, is the increment's error), and a gyro bias of variance σ_b² goes
+    into the residue, not into ψ (the quantiser outputs nothing: the sub-LSB increment b_g Δt
+    stays in r): after K intervals Var x_g = q_g²/12 + σ_b² (K Δt)², Cov(x_g, b_g) = σ_b² K Δt,
+    ψ untouched. With a slow rate of 0.01 LSB a sample about x (no bias) the x residue decays as
+    exp(−0.01 K) and ψ_x takes what it loses."""
     lsb = np.array([ekf.GYRO_LSB, ekf.SPEED_LSB])
     markov = np.array([600.0, 2.0, 60.0, 0.02])
-    for spin, decay in ((0.0, 1.0), (0.01 * ekf.GYRO_LSB / H, math.exp(-0.01 * 100))):
-        history = spinning_history(spin, 0.0, 101)
+    x, b = ekf.STATES.gyro_residue, ekf.STATES.gyro_bias
+    v_g, s_b, intervals = lsb[0] ** 2 / 12.0, 1e-6, 100
+    for spin, decay, bias in ((0.0, 1.0, s_b), (0.01 * ekf.GYRO_LSB / H, math.exp(-0.01 * intervals), 0.0)):
+        history = spinning_history(spin, 0.0, intervals + 1)
         P = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
         P[0, ekf.ESTIMATED:, ekf.ESTIMATED:] = np.eye(6) * np.repeat(np.square(lsb) / 12.0, 3)
+        P[0, b:b + 3, b:b + 3] = np.eye(3) * bias ** 2
         ekf.propagate_kernel(P, history.table, np.ascontiguousarray(history.slots()), np.zeros(4), markov, lsb)
-        x = ekf.STATES.gyro_residue
-        v_g = lsb[0] ** 2 / 12.0
-        # x_K = φ^K x_0 + Σ w: Var x_K = v_g (φ^2K + (1 − φ^2K)) = v_g; ψ_x = x_0 − x_K: Cov(ψ_x, x_K) = v_g (φ^K − 1)
-        assert P[0, x, x] == pytest.approx(v_g, rel=1e-9)
+        # x_K = φ^K x_0 + Σ w (+ the bias it keeps): Var x_K = v_g + σ_b² (K Δt)²; ψ_x = x_0 − x_K
+        assert P[0, x, x] == pytest.approx(v_g + (bias * intervals * H) ** 2, rel=1e-9)
+        assert P[0, x, b] == pytest.approx(bias ** 2 * intervals * H, rel=1e-9, abs=1e-30)
         assert P[0, 0, x] == pytest.approx(v_g * (decay - 1.0), rel=1e-6, abs=1e-15 * v_g)
         assert P[0, 0, 0] == pytest.approx(2.0 * v_g * (1.0 - decay), rel=1e-6, abs=1e-15 * v_g)
+        assert P[0, 0, b] == 0.0
 
 
 def test_the_sigma_outputs_are_p_and_the_velocity_fix_its_white_noise():

@@ -17,8 +17,9 @@ recording every 0.1 s, the GNSS arrival grid):
 
 * the **NEES** of the navigation states at every covariance epoch (each fix's arrival, and every
   half ``history_duration`` in the GNSS gap): ε = eᵀ P₉⁻¹ e with e = (ψ, δv, δr) the true
-  error state and P₉ its 9×9 block of the navigation's error covariance, the filter's P and
-  the quantisation floor (:meth:`nav_fmu.ekf.ErrorStateFilter.navigation_covariance`) (Bar-Shalom, Li & Kirubarajan 2001,
+  error state and P₉ its 9×9 block of the navigation's error covariance, the filter's P, whose ψ and
+  δv hold the quantisation residues' share (:meth:`nav_fmu.ekf.ErrorStateFilter.navigation_covariance`;
+  the residues x_g, x_a are consider states after the 27) (Bar-Shalom, Li & Kirubarajan 2001,
   *Estimation with Applications to Tracking and Navigation*, §5.4.2). The truth is the
   Trajectory's: δv = v̂ − v, δr = r̂ − r (ECI) and ψ from Ĉ_ib C_bi = I + [ψ×]
   (:func:`attitude_error_i`, the filter's definition, :mod:`nav_fmu.ekf_reference`). The bias and
@@ -35,7 +36,8 @@ recording every 0.1 s, the GNSS arrival grid):
 * per phase (:data:`insfmu.study.report.PHASES`): the mean over the phase's epochs of the N-run
   average, and the fraction of its epochs inside the bounds (95 % expected);
 * the covariance at every epoch: symmetric (bit for bit) and positive definite (the smallest
-  eigenvalue of its correlation matrix D^-½ P D^-½, D = diag P, above zero);
+  eigenvalue of its correlation matrix D^-½ P D^-½, D = diag P, above zero; over the states of
+  nonzero variance: a residue is exactly zero before it moves, and without a quantiser);
 * at the comparison epochs (:data:`EPOCHS`): the attitude error (roll, pitch, yaw: the rotation from
   the true to the navigation body axes, :func:`insfmu.study.analysis.navigation_errors`), the velocity
   error, and the largest attitude-rate error after the first fix;
@@ -74,7 +76,7 @@ from nav_fmu.ekf import ESTIMATED    # the estimated states; the quantisation re
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"ekf": ROOT / "scenarios" / "aldebaran-ekf", "uncoupled": ROOT / "scenarios" / "aldebaran"}
 #: the designs run: (scenario, parameter overrides). "ekf, no quantisation" (a check, for the NEES and NIS only):
-#: the ISA's quantisers off and the filter told so (its LSBs zero: no floor, no rotation noise), its velocity
+#: the ISA's quantisers off and the filter told so (its LSBs zero: its residue states stay zero), its velocity
 #: prior the exact hand-over's too (no residue to hold in the free fall)
 DESIGNS = {"ekf": ("ekf", {}), "uncoupled": ("uncoupled", {}),
            "ekf, no quantisation": ("ekf", {"ImuSensor": {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0},

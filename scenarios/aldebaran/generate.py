@@ -37,12 +37,14 @@ GNSS_STEP = Fraction("0.1")
 PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
 #: the error-state filter's prior in aldebaran-ekf: the hand-over is exact (the Strapdown's initial_*_error are
 #: zero, nav_fmu/handover.py), so the attitude and position priors are that zero error (1e-6 rad, 1 mm: small
-#: against all else, P positive definite); the quantisation residue the navigation then holds is the filter's
-#: floor (ekf_gyro_lsb, ekf_speed_lsb, nav_fmu/ekf_reference.py), not integrated. The velocity's is the
+#: against all else, P positive definite); the quantisation residues the navigation then holds are the filter's
+#: consider states (ekf_gyro_lsb, ekf_speed_lsb, nav_fmu/ekf_reference.py), from r_0 = 0. The velocity's is the
 #: residue's integral into the position over the free fall: the velocity residue is held there (no specific
 #: force: the bias alone takes 13 s to sweep an LSB of 0.04572 m/s), as an initial velocity error of σ LSB/√12
 #: would be (without it the free fall's position errors, −b t²/2 with the calibrated 350 µg hidden by the
-#: quantiser, gave the position part of the NEES 17 for its 3 degrees of freedom, 4 runs)
+#: quantiser, gave the position part of the NEES 17 for its 3 degrees of freedom, 4 runs; with the residue
+#: states, whose φ comes from the navigation's increments, zero until the first count, and a 1 mm/s prior, the
+#: free fall's velocity part was 4.1, 20 runs: 1.7 with this prior)
 EKF_PRIOR = {"ekf_initial_attitude_sigma": 1e-6,
              "ekf_initial_velocity_sigma": 0.04572 / math.sqrt(12.0), "ekf_initial_position_sigma": 1e-3}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
