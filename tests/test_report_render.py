@@ -48,12 +48,14 @@ def _write_run(folder: Path, stop: float = 400.0, h: float = 1.0) -> None:
              "q_bi": quat_about_axis(2, angle),
              "omega_ib_b": np.tile([0.0, 0.0, rate], (len(time), 1))}
     truth["dv_i"] = np.vstack([np.zeros((1, 3)), np.diff(truth["v_i"], axis=0)])
+    truth["phi_b"] = np.vstack([np.zeros((1, 3)), np.tile([0.0, 0.0, rate * h], (len(time) - 1, 1))])   # ω h about z
     grow = (1.0 + time / 10.0)[:, None]
     nav = {"r_i": truth["r_i"] + grow * [3.0, -1.0, 0.5],
            "v_i": truth["v_i"] + grow * [0.02, 0.01, -0.005],
            "q_bi": quat_multiply(quat_from_rotvec(grow * [1e-4, -2e-4, 5e-5]), truth["q_bi"]),
            "omega_ib_b": truth["omega_ib_b"] + grow * [1e-5, 2e-5, -1e-5],
-           "dv_i": truth["dv_i"] + (1e-3 * (1.5 + np.sin(time / 7.0)))[:, None] * [1.0, -0.5, 0.25]}
+           "dv_i": truth["dv_i"] + (1e-3 * (1.5 + np.sin(time / 7.0)))[:, None] * [1.0, -0.5, 0.25],
+           "phi_b": truth["phi_b"] + 1e-6 * np.sign(time)[:, None] * [1.0, 0.0, -1.0]}
     columns, data = ["time"], [time]
     for component, values in (("Trajectory", truth), ("Strapdown", nav)):
         for name, array in values.items():
