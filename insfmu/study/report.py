@@ -220,12 +220,13 @@ def text_tables(figures: dict) -> str:
     for name, m in figures["segments"].items():
         lines.append(f"{name:34} {m['start']:7.0f} {m['end']:7.0f} {m['position']:11.4g} {m['velocity']:13.4g} "
                      f"{m['velocity_increment']:14.4g} {m['roll'] * deg:8.3g} {m['pitch'] * deg:8.3g} {m['yaw'] * deg:8.3g}")
-    lines += ["", f"{'requirement (DESIGN §7)':38} {'limit':>10} {'value':>11} {'margin':>11}  result"]
+    width = max([len("requirement (DESIGN §7)")] + [len(r["name"]) for r in figures["requirements"]])
+    lines += ["", f"{'requirement (DESIGN §7)':{width}} {'limit':>10} {'value':>11} {'margin':>11}  result"]
     for r in figures["requirements"]:
         value = "—" if r["value"] is None else f"{r['value']:.4g}"
         margin = "—" if r["margin"] is None else f"{r['margin']:.4g}"
         verdict = {True: "pass", False: "FAIL", None: "not measured"}[r["passed"]]
-        lines.append(f"{r['name']:38} {r['limit']:10.4g} {value:>11} {margin:>11}  {verdict} [{r['unit']}]")
+        lines.append(f"{r['name']:{width}} {r['limit']:10.4g} {value:>11} {margin:>11}  {verdict} [{r['unit']}]")
     return "\n".join(lines)
 
 
