@@ -113,7 +113,7 @@ OUTPUT_KINDS = {"saturated": bool, "valid": bool}
 #: random sources, in spawn order (append only: the order fixes every stream)
 STREAMS = ("calibration", "in_run", "temperature", "gyro_uniform", "accel_uniform", "gyro_white",
            "accel_white", "gyro_bias_instability", "accel_bias_instability", "gyro_rate_random_walk",
-           "accel_rate_random_walk", "failure")
+           "accel_rate_random_walk", "failure", "quantiser_residue")
 #: relative tolerance on the sample interval
 INTERVAL_TOLERANCE = 1e-6
 
@@ -179,6 +179,9 @@ def check_parameters(parameters: Mapping) -> None:
             raise ValueError(f"sensor parameter {sensor}_bias_in_run_law={law!r}: valid laws are {', '.join(BIAS_LAWS)}")
     if not isinstance(parameters.get("gyro_optical"), (bool, np.bool_)):
         raise ValueError(f"sensor parameter gyro_optical={parameters.get('gyro_optical')!r} must be a Boolean")
+    if not isinstance(parameters.get("quantiser_residue_drawn"), (bool, np.bool_)):
+        raise ValueError(f"sensor parameter quantiser_residue_drawn={parameters.get('quantiser_residue_drawn')!r} "
+                         "must be a Boolean")
     if not isinstance(parameters.get("failure_axis"), (int, np.integer)) or isinstance(parameters.get("failure_axis"), bool):
         raise ValueError(f"sensor parameter failure_axis={parameters.get('failure_axis')!r} must be an Integer")
 
@@ -227,6 +230,9 @@ class _Triad:
         self.input_limits = bool(np.any(self.dead_band) or np.any(self.threshold))
         self.range = si("range")
         self.lsb = si("lsb")
+        #: r_0 of the quantiser (imu_fmu.quantisation): zero, or drawn uniform in ±q/2 (quantiser_residue_drawn)
+        self.initial_residual = 0.5 * self.lsb * streams.uniform("quantiser_residue", (3,)) \
+            if parameters["quantiser_residue_drawn"] else np.zeros(shape)
 
 
 # --- the step kernel ---------------------------------------------------------------
@@ -631,6 +637,8 @@ class ImuSensorBlock:
                                   (PARAM.range, triad.range), (PARAM.lsb, np.where(on, triad.lsb, 1.0)), (PARAM.on, on),
                                   (PARAM.amplitude, triad.in_run.amplitude), (PARAM.time, triad.in_run.time)):
                 values[:, x + column:x + column + 3] = value
+            residual = VALUES.triad_states + STATE.size * s + STATE.residual
+            values[:, residual:residual + 3] = triad.initial_residual
         if self.failure.mode == "noise_burst":
             draws[DRAW.failure] = 3
         config[CONFIG.span("draws")] = draws

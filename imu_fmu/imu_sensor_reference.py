@@ -203,7 +203,7 @@ class _Noise:
             self.state = self.sigma * streams.normal(f"{triad.sensor}_bias_instability", (3, self.times.shape[0]))
         self.rrw_value = np.zeros_like(triad.range)
         self.quantiser = bool(np.any(triad.lsb > 0))
-        self.residual = np.zeros_like(triad.range)
+        self.residual = triad.initial_residual.copy()
 
 
 class ImuSensorReference:

@@ -122,6 +122,9 @@ _DECLARATIONS: dict[str, tuple[fmi.Unit | None, str, Domain]] = {
                      non_negative(1.0, "an increment's resolution, below a radian")),
     "accel_lsb_m_s": (fmi.M_S, "velocity increment resolution (LSB) [m/s], >= 0 (0: not quantised)",
                       non_negative(100.0, "an increment's resolution, below 100 m/s")),
+    "quantiser_residue_drawn": (None, "the quantisers' residues at the start: false 0 (the ISA starts with the run), "
+                                      "true drawn uniform in +-LSB/2 per axis and run (an ISA running before the "
+                                      "hand-over)", boolean()),
     "gyro_range_deg_s": (fmi.DEG_S, "gyro measurement range (saturation) [deg/s], > 0", positive()),
     "accel_range_g": (fmi.G, "accelerometer measurement range (saturation) [g], > 0", positive()),
     "failure_mode": (None, "failure injected: none | stuck | bias_step | noise_burst | dropout",

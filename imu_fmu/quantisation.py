@@ -2,7 +2,9 @@
 
 A digital integrating sensor (pulse-rebalanced accelerometer, ring-laser gyro fringe
 counter) outputs whole counts of its resolution q (LSB) per sample and keeps what did not
-make a whole count for the next sample. With the running residual r (r_0 = 0):
+make a whole count for the next sample. With the running residual r (r_0 = 0 for an ISA that
+starts with the run; drawn uniform in ±q/2 per axis, ``quantiser_residue_drawn``, for one that
+was running before the hand-over: its residue there is any value):
 
     n_k = round((Δ_k + r_(k−1)) / q),   out_k = n_k·q,   r_k = Δ_k + r_(k−1) − out_k,
 

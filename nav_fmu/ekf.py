@@ -53,9 +53,11 @@ position errors were 3–5 σ (4 runs).
 and velocity increments, the Quasar 3000's π·2⁻¹⁵ rad and 0.04572 m/s; zero: no quantiser), as
 :mod:`nav_fmu.ekf_reference` derives it: the residue r the quantiser carries (the k-th increment's
 error r_(k−1) − r_k, body axes) is six consider states x_g, x_a (Schmidt-Kalman: in P and propagated,
-their rows of the gain zero; prior 0, r_0 = 0 at the hand-over), each axis a Markov sequence with
-φ = exp(−|Δ_b|/q) over an INS interval of body increment Δ_b (an LSB crossing decorrelates it) and
-the stationary variance q²/12 (IEEE 952 Q = q/√12); the navigation's ψ, δv take the increment's
+their rows of the gain zero; prior σ ``ekf_initial_gyro_residue_sigma``, ``ekf_initial_speed_residue_sigma``:
+0 for an ISA whose r_0 = 0, q/√12 for one whose r_0 is drawn, ImuSensor ``quantiser_residue_drawn``),
+each axis a Markov sequence with φ = exp(−6 |Δ_b|/q) over an INS interval of body increment Δ_b (the
+slope at zero lag of a sawtooth residue's autocorrelation: an LSB crossing decorrelates it) and the
+stationary variance q²/12 (IEEE 952 Q = q/√12); the navigation's ψ, δv take the increment's
 error Ĉ_ib (x_(k−1) − x_k), and of the sensor errors the filter estimates (biases, scale factors,
 in the quantiser's input too) the share 1 − φ, the residue keeping the rest. ψ and δv are the
 navigation's whole error: :meth:`ErrorStateFilter.navigation_covariance` and the σ outputs are P's,
@@ -79,6 +81,7 @@ from insfmu.fmi.domains import positive, real
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import layout
 from insfmu.physics.attitude import cross3, normalised_product
+from nav_fmu.ekf_reference import SAWTOOTH_SLOPE
 from insfmu.physics.earth import MU_EARTH
 from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, hermite_position
 from nav_fmu.strapdown import rotation_quaternion
@@ -154,12 +157,20 @@ SETTINGS: tuple = (
      positive()),
     ("ekf_gyro_lsb", GYRO_LSB, fmi.RAD,
      "EKF: the ISA's angle-increment LSB q_g [rad] (quasar3000.ssv gyro_lsb_rad): its residue is a consider state "
-     "per body axis, Markov with phi = exp(-|dtheta_b|/q_g) a step and variance q_g^2/12, whose change is an "
+     "per body axis, Markov with phi = exp(-6|dtheta_b|/q_g) a step and variance q_g^2/12, whose change is an "
      "attitude error; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
     ("ekf_speed_lsb", SPEED_LSB, fmi.M_S,
      "EKF: the ISA's velocity-increment LSB q_a [m/s] (quasar3000.ssv accel_lsb_m_s): its residue is a consider "
-     "state per body axis, Markov with phi = exp(-|dv_b|/q_a) a step and variance q_a^2/12, whose change is a "
+     "state per body axis, Markov with phi = exp(-6|dv_b|/q_a) a step and variance q_a^2/12, whose change is a "
      "velocity error; 0: no quantiser", real(0.0, None, "an LSB, zero (no quantiser) or positive")),
+    ("ekf_initial_gyro_residue_sigma", 0.0, fmi.RAD,
+     "EKF: prior sigma of the angle-increment residue per body axis [rad]: 0 for an ISA whose quantisers start at "
+     "0 with the run, q_g/sqrt(12) for one whose residue is drawn (ImuSensor quantiser_residue_drawn)",
+     real(0.0, None, "a standard deviation, zero or positive")),
+    ("ekf_initial_speed_residue_sigma", 0.0, fmi.M_S,
+     "EKF: prior sigma of the velocity-increment residue per body axis [m/s]: 0 for an ISA whose quantisers start "
+     "at 0 with the run, q_a/sqrt(12) for one whose residue is drawn (ImuSensor quantiser_residue_drawn)",
+     real(0.0, None, "a standard deviation, zero or positive")),
     ("ekf_gnss_position_markov_sigma", 2.0, fmi.M,
      "EKF: GNSS position error, first-order Gauss-Markov state: stationary sigma per axis [m] (the Gnss's)", positive()),
     ("ekf_gnss_position_markov_tau", 600.0, fmi.S,
@@ -200,7 +211,7 @@ OUTPUTS = {
 def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
     """The ISA-derived settings (``ekf_accel_bias_sigma``, ``ekf_gyro_bias_sigma``, the scale
     factors', ``ekf_gyro_arw``, ``ekf_accel_vrw``, ``ekf_accel_bias_rw`` (with :data:`GRAVITY_RW`),
-    ``ekf_gyro_bias_rw``, the LSBs ``ekf_gyro_lsb``, ``ekf_speed_lsb``) from
+    ``ekf_gyro_bias_rw``, the LSBs ``ekf_gyro_lsb``, ``ekf_speed_lsb`` and their residues' priors) from
     an ImuSensor parameter set (``imu_fmu/presets/*.ssv`` names and units), by the
     conversions of the module docstring."""
     dt = 1.0 / isa["sample_rate_hz"]
@@ -221,18 +232,22 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
         "ekf_gyro_bias_rw": isa["gyro_rrw_deg_h_rt_h"] * DEG_H_RT_H,
         "ekf_gyro_lsb": isa["gyro_lsb_rad"],
         "ekf_speed_lsb": isa["accel_lsb_m_s"],
+        "ekf_initial_gyro_residue_sigma": isa["gyro_lsb_rad"] / math.sqrt(12.0) if isa["quantiser_residue_drawn"] else 0.0,
+        "ekf_initial_speed_residue_sigma": isa["accel_lsb_m_s"] / math.sqrt(12.0) if isa["quantiser_residue_drawn"]
+        else 0.0,
     }
 
 
 def initial_covariance(settings: Mapping[str, float], n_runs: int) -> np.ndarray:
-    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg², σ_br², σ_bv², 0, 0), (N, 33, 33): the GNSS
-    errors' stationary variances (the Gnss draws b_0 so), the quantisation residues zero (r_0 = 0 at the
-    hand-over, :mod:`imu_fmu.quantisation`)."""
+    """P(t_0) = diag(σ_ψ², σ_v², σ_r², σ_ba², σ_bg², σ_sa², σ_sg², σ_br², σ_bv², σ_xg², σ_xa²), (N, 33, 33):
+    the GNSS errors' stationary variances (the Gnss draws b_0 so), the quantisation residues' r_0
+    (:mod:`imu_fmu.quantisation`: zero, or drawn with σ q/√12)."""
     sigmas = [settings[f"ekf_{name}"] for name in ("initial_attitude_sigma", "initial_velocity_sigma",
                                                    "initial_position_sigma", "accel_bias_sigma", "gyro_bias_sigma",
                                                    "accel_scale_factor_sigma", "gyro_scale_factor_sigma",
-                                                   "gnss_position_markov_sigma", "gnss_velocity_markov_sigma")]
-    diagonal = np.concatenate([np.repeat(np.square(sigmas), 3), np.zeros(N_STATES - ESTIMATED)])
+                                                   "gnss_position_markov_sigma", "gnss_velocity_markov_sigma",
+                                                   "initial_gyro_residue_sigma", "initial_speed_residue_sigma")]
+    diagonal = np.repeat(np.square(sigmas), 3)
     return np.broadcast_to(np.diag(diagonal), (n_runs, N_STATES, N_STATES)).copy()
 
 
@@ -258,7 +273,7 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
     (reference.system_matrix … reference.propagate, reference.residue_transition,
     reference.quantisation_noise); ``psd`` = (S_g, S_a, S_ba, S_bg), ``markov`` = (τ_r, σ_r, τ_v,
     σ_v) of the GNSS error states, ``lsb`` = (q_g, q_a) the quantisers' LSBs. Φ = D (I + A): D =
-    diag(1, …, φ_r, φ_v, φ_g, φ_a) the GNSS states' exp(−Δt/τ) and the residues' exp(−|Δ_b|/q) per
+    diag(1, …, φ_r, φ_v, φ_g, φ_a) the GNSS states' exp(−Δt/τ) and the residues' exp(−6 |Δ_b|/q) per
     body axis (Δθ_b = ω_b Δt, Δv_b = f_b Δt), A = F Δt for the INS states, the sensor errors' columns
     of ψ and δv times diag(1 − φ), Ĉ_ib diag(1 − φ) from the residues into ψ and δv, and the residues'
     rows Δt, diag(ω_b or f_b) Δt on the biases and scale factors (reference.residue_transition);
@@ -314,12 +329,12 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
             sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
             scale = -2.0 * math.atan2(sine, m0) / (sine * dt) if sine > 0.0 else -2.0 / dt
             w0, w1, w2 = scale * m1, scale * m2, scale * m3
-            # the residues' φ = exp(−|Δ_b|/q) per body axis (0, the limit q → 0: no quantiser) and their noise Q_x
+            # the residues' φ = exp(−6 |Δ_b|/q) per body axis (0, the limit q → 0: no quantiser) and their noise Q_x
             increments[0], increments[1], increments[2] = w0 * dt, w1 * dt, w2 * dt
             increments[3], increments[4], increments[5] = fb0 * dt, fb1 * dt, fb2 * dt
             for a in range(6):
                 q_lsb = q_g if a < 3 else q_a
-                decay = math.exp(-abs(increments[a]) / q_lsb) if q_lsb > 0.0 else 0.0
+                decay = math.exp(-SAWTOOTH_SLOPE * abs(increments[a]) / q_lsb) if q_lsb > 0.0 else 0.0
                 phi[STATES.gyro_residue + a] = decay                  # x_g, then x_a (speed_residue = gyro_residue + 3)
                 q_x[a] = (1.0 - decay * decay) * (q_lsb * q_lsb / 12.0)
             for a in range(3):
@@ -585,10 +600,15 @@ class ErrorStateFilter:
             raise ValueError(f"unknown EKF parameter(s) {', '.join(unknown)}; valid names: {', '.join(DEFAULTS)}")
         s = {**DEFAULTS, **settings}
         for name, value in s.items():
-            low = 0.0 if name.endswith(("_arw", "_vrw", "_rw", "_lsb")) else None
+            low = 0.0 if name.endswith(("_arw", "_vrw", "_rw", "_lsb", "_residue_sigma")) else None
             if not math.isfinite(value) or (value < 0.0 if low == 0.0 else value <= 0.0):
                 raise ValueError(f"strapdown parameter {name}={value!r}: give a "
                                  f"{'zero or positive' if low == 0.0 else 'positive'} finite value")
+        for residue, lsb in (("ekf_initial_gyro_residue_sigma", "ekf_gyro_lsb"),
+                             ("ekf_initial_speed_residue_sigma", "ekf_speed_lsb")):
+            if s[residue] > 0.0 and s[lsb] == 0.0:
+                raise ValueError(f"strapdown parameter {residue}={s[residue]!r}: a residue's prior needs a quantiser, "
+                                 f"and {lsb} is 0 (none); give 0, or the ISA's LSB in {lsb}")
         self.settings = s
         self.propagate, self.gravity, self.horizon = propagate, gravity, float(horizon)
         self.P = initial_covariance(s, n_runs)

@@ -51,17 +51,24 @@ One function per step:
 **The quantisation residue** (the ISA's integrating outputs with residual carry,
 :mod:`imu_fmu.quantisation`: LSB q_g of the angle increments, q_a of the velocity increments).
 The k-th output is Δ_k + r_(k−1) − r_k with the residue r_k within ±q/2 per body axis and
-r_0 = 0 at the hand-over, so the navigation's increment is in error by r_(k−1) − r_k (body
-axes): an error the fixes cannot estimate (it is bounded, one LSB over any window), kept as six
-**consider states** (Schmidt 1966; Simon 2006, *Optimal State Estimation*, §7.6: in P and
-propagated, never updated), x_g, x_a = the gyro and velocity-increment residues r (body axes),
-prior 0. Over an interval k with the body increments Δθ_b = ω_b Δt and Δv_b = f_b Δt per axis j,
-each residue is a first-order Markov sequence whose correlation an LSB crossing ends,
+r_0 at the hand-over zero or drawn uniform in ±q/2, so the navigation's increment is in error by
+r_(k−1) − r_k (body axes): an error the fixes cannot estimate (it is bounded, one LSB over any
+window), kept as six **consider states** (Schmidt 1966; Simon 2006, *Optimal State Estimation*,
+§7.6: in P and propagated, never updated), x_g, x_a = the gyro and velocity-increment residues r
+(body axes), prior variance 0 or q²/12. Over an interval k with the body increments Δθ_b = ω_b Δt
+and Δv_b = f_b Δt per axis j, each residue is a first-order Markov sequence whose correlation an
+LSB crossing ends,
 
-    φ_j = exp(−|Δ_j| / q),    x_k = φ x_(k−1) + w_k,    Var w_j = (1 − φ_j²) q²/12
+    φ_j = exp(−6 |Δ_j| / q),    x_k = φ x_(k−1) + w_k,    Var w_j = (1 − φ_j²) q²/12
 
 (stationary variance q²/12, the IEEE 952 quantisation noise Q = q/√12; an increment that
-crosses many counts decorrelates it, φ → 0, one that crosses none keeps it, φ = 1), and the
+crosses many counts decorrelates it, φ → 0, one that crosses none keeps it, φ = 1). The 6 is the
+sawtooth's: a residue uniform in ±q/2 that a steady input advances by δ < q/2 an interval has, m
+intervals apart, the correlation E[r_k r_(k+m)] = (q²/12)(1 − 6u + 6u²), u = m δ/q mod 1 (the
+periodic Bernoulli polynomial, q² B₂(u)/2), whose slope at u = 0 the Markov sequence's
+exp(−6 m δ/q) matches: it grows Var(x_k − x_0) as 2 (1 − φ^m) q²/12 ≈ q m δ, the sawtooth's
+(the chance m δ/q of a count, of size q). With exp(−|Δ|/q) the residue stayed correlated six
+times too long, and the NEES of the powered phases fell to 5.5–7.3 for 9 (50 runs); and the
 navigation's errors take the interval's increment error Ĉ_ib (x_(k−1) − x_k), as a gyro or
 accelerometer bias of the same increment would (ψ̇ = Ĉ_ib b_g, δv̇ = Ĉ_ib b_a, step 2):
 
@@ -88,7 +95,7 @@ P_xx is left as it was. ψ and δv are then the navigation's whole attitude and 
 residue included. A zero LSB (no quantiser) is the limit q → 0: φ = 0, no noise, the sensor
 errors seen whole; its states stay exactly zero.
 
-Public: the step functions, :data:`ESTIMATED`, :data:`MEASURED`, :data:`MEASURED_GNSS`.
+Public: the step functions, :data:`SAWTOOTH_SLOPE`, :data:`ESTIMATED`, :data:`MEASURED`, :data:`MEASURED_GNSS`.
 """
 from __future__ import annotations
 
@@ -98,6 +105,8 @@ from insfmu.physics.attitude import quat_from_rotvec, quat_multiply, quat_normal
 from insfmu.physics.earth import MU_EARTH
 
 N_STATES = 33
+#: the slope at zero lag of a uniform sawtooth residue's correlation per LSB swept (module docstring)
+SAWTOOTH_SLOPE = 6.0
 #: the states the filter estimates (0:27); the quantisation residues x_g (27:30), x_a (30:33) are consider states
 ESTIMATED = 27
 #: the states the fix measures, in the order of z: δr (6:9), then δv (3:6); and the GNSS errors' δb_r (21:24),
@@ -158,11 +167,12 @@ def process_noise(psd: np.ndarray, markov: np.ndarray, dt: float) -> np.ndarray:
 
 
 def residue_decay(increment_b: np.ndarray, lsb: float) -> np.ndarray:
-    """φ = exp(−|Δ|/q) per body axis (N, 3) of an interval's increments ``increment_b`` (N, 3)
-    (Δθ_b = ω_b Δt or Δv_b = f_b Δt) for the LSB q (module docstring); zeros for q = 0 (the limit)."""
+    """φ = exp(−6 |Δ|/q) per body axis (N, 3) of an interval's increments ``increment_b`` (N, 3)
+    (Δθ_b = ω_b Δt or Δv_b = f_b Δt) for the LSB q (module docstring: 6 = :data:`SAWTOOTH_SLOPE`);
+    zeros for q = 0 (the limit)."""
     if lsb == 0.0:
         return np.zeros_like(increment_b)
-    return np.exp(-np.abs(increment_b) / lsb)
+    return np.exp(-SAWTOOTH_SLOPE * np.abs(increment_b) / lsb)
 
 
 def residue_transition(phi: np.ndarray, c_ib: np.ndarray, decay_g: np.ndarray, decay_a: np.ndarray, dt: float,

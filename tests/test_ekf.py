@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from imu_fmu.imu_sensor_reference import quantise
 from imu_fmu.presets import read_preset
 from insfmu.cli import main
 from insfmu.cosim import ssp
@@ -123,18 +124,40 @@ def test_the_residue_of_a_fast_spin_is_bounded_not_a_random_walk():
     assert not unquantised[0, :6, :6].any() and not unquantised[0, ekf.ESTIMATED:, :].any()
 
 
+def test_the_residue_model_grows_as_the_quantiser_does_under_a_slow_steady_input():
+    """The quantiser itself (imu_fmu's reference ``quantise``), 10⁶ runs with r_0 uniform in ±q/2 and a
+    steady input of u = 0.5 % of an LSB a sample: Var(r_m − r_0), the navigation's increment error summed
+    over m samples, is q² (m u − (m u)²) (a count of q with chance m u); the filter's Markov residue
+    gives 2 (1 − φ^m) q²/12 with φ = exp(−6 u) (reference.residue_decay): within 6 % for m u ≤ 0.02 (its
+    second-order term, 4 % there, and the sampling's 1 %), where the old φ = exp(−u) gave a sixth of it."""
+    q, u, runs = ekf.GYRO_LSB, 0.005, 1_000_000
+    rng = np.random.default_rng(2)
+    r0 = q * rng.uniform(-0.5, 0.5, runs)
+    residual, lsb = r0.copy(), np.full(runs, q)
+    decay = float(reference.residue_decay(np.array([[u * q, 0.0, 0.0]]), q)[0, 0])
+    for m in range(1, 5):
+        _, residual = quantise(np.full(runs, u * q), residual, lsb)
+        if m == 1:
+            continue                       # a count in 0.5 % of the runs: too few for 1 %
+        sawtooth = np.var(residual - r0) / q ** 2
+        assert sawtooth == pytest.approx(m * u - (m * u) ** 2, rel=0.04)      # the quantiser: the closed form
+        markov = 2.0 * (1.0 - decay ** m) / 12.0
+        assert markov == pytest.approx(sawtooth, rel=0.06)
+        assert 2.0 * (1.0 - math.exp(-u * m)) / 12.0 < 0.2 * sawtooth
+
+
 def test_a_residue_that_crosses_no_count_is_kept_and_hides_the_bias():
     """Without rotation or specific force φ = 1: a residue variance put into P stays and leaves ψ
     alone (its change, none, is the increment's error), and a gyro bias of variance σ_b² goes
     into the residue, not into ψ (the quantiser outputs nothing: the sub-LSB increment b_g Δt
     stays in r): after K intervals Var x_g = q_g²/12 + σ_b² (K Δt)², Cov(x_g, b_g) = σ_b² K Δt,
     ψ untouched. With a slow rate of 0.01 LSB a sample about x (no bias) the x residue decays as
-    exp(−0.01 K) and ψ_x takes what it loses."""
+    exp(−6 · 0.01 K) (reference.SAWTOOTH_SLOPE) and ψ_x takes what it loses."""
     lsb = np.array([ekf.GYRO_LSB, ekf.SPEED_LSB])
     markov = np.array([600.0, 2.0, 60.0, 0.02])
     x, b = ekf.STATES.gyro_residue, ekf.STATES.gyro_bias
     v_g, s_b, intervals = lsb[0] ** 2 / 12.0, 1e-6, 100
-    for spin, decay, bias in ((0.0, 1.0, s_b), (0.01 * ekf.GYRO_LSB / H, math.exp(-0.01 * intervals), 0.0)):
+    for spin, decay, bias in ((0.0, 1.0, s_b), (0.01 * ekf.GYRO_LSB / H, math.exp(-6.0 * 0.01 * intervals), 0.0)):
         history = spinning_history(spin, 0.0, intervals + 1)
         P = np.zeros((1, ekf.N_STATES, ekf.N_STATES))
         P[0, ekf.ESTIMATED:, ekf.ESTIMATED:] = np.eye(6) * np.repeat(np.square(lsb) / 12.0, 3)
@@ -163,6 +186,8 @@ def test_the_sigma_outputs_are_p_and_the_velocity_fix_its_white_noise():
     with pytest.raises(ValueError, match="ekf_gyro_lsb=-1.0"):
         StrapdownEkfBlock({"ekf_gyro_lsb": -1.0})
     StrapdownEkfBlock({"ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0})     # no quantiser
+    with pytest.raises(ValueError, match="ekf_initial_speed_residue_sigma=0.01: a residue's prior needs a quantiser"):
+        StrapdownEkfBlock({"ekf_speed_lsb": 0.0, "ekf_initial_speed_residue_sigma": 0.01})
 
 
 def test_update_kernel_is_the_reference_joseph_form():

@@ -377,7 +377,7 @@ def test_presets_are_complete_name_their_source_and_are_never_shared():
     one = read_preset("quasar3000")
     one["gyro_bias_deg_h"] = 99.0
     assert read_preset("quasar3000")["gyro_bias_deg_h"] == 0.0112
-    assert len(names) == 6 * len(COEFFICIENTS) + 39
+    assert len(names) == 6 * len(COEFFICIENTS) + 40
 
 
 def test_quasar3000_is_the_design_table():
@@ -499,3 +499,21 @@ def test_the_ports_step_is_the_block_step():
     inputs.views["t_in"][0] = epochs[-1] + 2 * DT
     with pytest.raises(ValueError, match=r"sample interval 0\.0099.* differs from the sample period"):
         adapter.step(epochs[-1], DT, inputs.views)
+
+
+def test_a_drawn_quantiser_residue_is_uniform_in_half_an_lsb_and_the_seeds():
+    """quantiser_residue_drawn: r_0 of each axis and run uniform in ±q/2 (Kolmogorov-Smirnov against
+    U(−q/2, q/2) over 2000 runs), the same for a run's seed in any batch; false: zero."""
+    from scipy.stats import kstest
+    q_g, q_a = 1e-4, 0.04572
+    parameters = {"preset": "quasar3000", "gyro_lsb_rad": q_g, "accel_lsb_m_s": q_a, "quantiser_residue_drawn": True}
+    block = ImuSensorBlock(parameters, n_runs=2000, seed=list(range(2000)))
+    for residual, q in ((block.gyro.initial_residual, q_g), (block.accel.initial_residual, q_a)):
+        assert np.abs(residual).max() <= q / 2
+        assert kstest(residual.ravel(), "uniform", args=(-q / 2, q)).pvalue > 1e-3
+    alone = ImuSensorBlock(parameters, n_runs=1, seed=[7])
+    np.testing.assert_array_equal(alone.gyro.initial_residual[0], block.gyro.initial_residual[7])
+    zero = ImuSensorBlock({**parameters, "quantiser_residue_drawn": False}, n_runs=3, seed=[0, 1, 2])
+    assert not zero.gyro.initial_residual.any() and not zero.accel.initial_residual.any()
+    with pytest.raises(ValueError, match="quantiser_residue_drawn='yes'"):
+        ImuSensorBlock({**parameters, "quantiser_residue_drawn": "yes"})

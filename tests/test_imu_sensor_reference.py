@@ -111,11 +111,13 @@ def test_failures_after_a_start_time_that_is_not_zero_agree(mode):
                           "failure_magnitude": 0.05}, t0=0.3)
 
 
+@pytest.mark.parametrize("drawn", [False, True])
 @pytest.mark.parametrize("lsb", ["on", "off", "some axes"])
-def test_the_quantiser_on_off_and_on_some_axes_agrees(lsb):
+def test_the_quantiser_on_off_and_on_some_axes_agrees(lsb, drawn):
     gyro_lsb = {"on": 1e-4, "off": 0.0, "some axes": np.array([1e-4, 0.0, 3e-4])}[lsb]
     accel_lsb = {"on": 0.04572, "off": 0.0, "some axes": np.array([0.0, 0.01, 0.04572])}[lsb]
-    assert_bit_identical({"preset": "quasar3000", "gyro_lsb_rad": gyro_lsb, "accel_lsb_m_s": accel_lsb, **NOISY})
+    assert_bit_identical({"preset": "quasar3000", "gyro_lsb_rad": gyro_lsb, "accel_lsb_m_s": accel_lsb,
+                          "quantiser_residue_drawn": drawn, **NOISY})
 
 
 def test_input_limits_agree():

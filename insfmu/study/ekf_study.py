@@ -76,12 +76,13 @@ from nav_fmu.ekf import ESTIMATED    # the estimated states; the quantisation re
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"ekf": ROOT / "scenarios" / "aldebaran-ekf", "uncoupled": ROOT / "scenarios" / "aldebaran"}
 #: the designs run: (scenario, parameter overrides). "ekf, no quantisation" (a check, for the NEES and NIS only):
-#: the ISA's quantisers off and the filter told so (its LSBs zero: its residue states stay zero), its velocity
-#: prior the exact hand-over's too (no residue to hold in the free fall)
+#: the ISA's quantisers off and the filter told so (its LSBs zero: its residue states stay zero), its
+#: residues' priors zero (no residue to draw)
 DESIGNS = {"ekf": ("ekf", {}), "uncoupled": ("uncoupled", {}),
            "ekf, no quantisation": ("ekf", {"ImuSensor": {"gyro_lsb_rad": 0.0, "accel_lsb_m_s": 0.0},
                                             "Strapdown": {"ekf_gyro_lsb": 0.0, "ekf_speed_lsb": 0.0,
-                                                          "ekf_initial_velocity_sigma": 1e-3}})}
+                                                          "ekf_initial_gyro_residue_sigma": 0.0,
+                                                          "ekf_initial_speed_residue_sigma": 0.0}})}
 DEG = math.pi / 180.0
 DEG_H = DEG / 3600.0
 #: the comparison epochs [s] (DESIGN §4): end of the circularisation (velocity), payload released

@@ -35,18 +35,16 @@ GNSS_STEP = Fraction("0.1")
 #: bound values: the rate output carried to the window's end, for a launcher that spins about x
 #: and turns about inertial axes (nav_fmu/strapdown.py, "Attitude rate")
 PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
-#: the error-state filter's prior in aldebaran-ekf: the hand-over is exact (the Strapdown's initial_*_error are
-#: zero, nav_fmu/handover.py), so the attitude and position priors are that zero error (1e-6 rad, 1 mm: small
-#: against all else, P positive definite); the quantisation residues the navigation then holds are the filter's
-#: consider states (ekf_gyro_lsb, ekf_speed_lsb, nav_fmu/ekf_reference.py), from r_0 = 0. The velocity's is the
-#: residue's integral into the position over the free fall: the velocity residue is held there (no specific
-#: force: the bias alone takes 13 s to sweep an LSB of 0.04572 m/s), as an initial velocity error of σ LSB/√12
-#: would be (without it the free fall's position errors, −b t²/2 with the calibrated 350 µg hidden by the
-#: quantiser, gave the position part of the NEES 17 for its 3 degrees of freedom, 4 runs; with the residue
-#: states, whose φ comes from the navigation's increments, zero until the first count, and a 1 mm/s prior, the
-#: free fall's velocity part was 4.1, 20 runs: 1.7 with this prior)
-EKF_PRIOR = {"ekf_initial_attitude_sigma": 1e-6,
-             "ekf_initial_velocity_sigma": 0.04572 / math.sqrt(12.0), "ekf_initial_position_sigma": 1e-3}
+#: aldebaran-ekf: the ISA was running before the hand-over, so its quantisers' residues there are any value
+#: (ImuSensor quantiser_residue_drawn: r_0 uniform in ±LSB/2, per run), and the filter's prior is the hand-over's:
+#: exact (the Strapdown's initial_*_error are zero, nav_fmu/handover.py), so the attitude, velocity and position
+#: priors are that zero error (1e-6 rad, 1 mm/s, 1 mm: small against all else, P positive definite) and the
+#: residues' the drawn r_0's, LSB/√12 (nav_fmu/ekf_reference.py). With r_0 = 0 in every run and one trajectory, the
+#: runs shared one residue and the NEES of the powered phases, one sample of it, was 5.5 and 7.3 for 9 (50 runs).
+EKF_IMU = {"quantiser_residue_drawn": True}
+EKF_PRIOR = {"ekf_initial_attitude_sigma": 1e-6, "ekf_initial_velocity_sigma": 1e-3, "ekf_initial_position_sigma": 1e-3,
+             "ekf_initial_gyro_residue_sigma": math.pi * 2.0 ** -15 / math.sqrt(12.0),
+             "ekf_initial_speed_residue_sigma": 0.04572 / math.sqrt(12.0)}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.phi_b*", "Trajectory.q_bi*",
             "Trajectory.omega_ib_b*", "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
@@ -91,7 +89,9 @@ def scenario(name: str = "aldebaran") -> Scenario:
         variables = {v.name: v for v in read_model_description(str(source)).modelVariables}
         used = dict.fromkeys([a for s, a, _, _ in wiring if s == name] + [b for _, _, e, b in wiring if e == name])
         connectors = tuple(Connector(v, variables[v].causality, variables[v].type) for v in used)
-        parameters = {**PARAMETERS.get(name, {}), **(EKF_PRIOR if source.stem == "StrapdownEkf" else {})}
+        ekf = navigation == "StrapdownEkf"
+        parameters = {**PARAMETERS.get(name, {}), **(EKF_PRIOR if ekf and name == "Strapdown" else {}),
+                      **(EKF_IMU if ekf and name == "ImuSensor" else {})}
         components.append(Component(name, source, step=GNSS_STEP if name == "Gnss" else INS_STEP,
                                     parameters=parameters, connectors=connectors))
     return Scenario(scenario_name, tuple(components), tuple(Connection(*w) for w in wiring),
