@@ -67,9 +67,8 @@ sawtooth's: a residue uniform in ±q/2 that a steady input advances by δ < q/2 
 intervals apart, the correlation E[r_k r_(k+m)] = (q²/12)(1 − 6u + 6u²), u = m δ/q mod 1 (the
 periodic Bernoulli polynomial, q² B₂(u)/2), whose slope at u = 0 the Markov sequence's
 exp(−6 m δ/q) matches: it grows Var(x_k − x_0) as 2 (1 − φ^m) q²/12 ≈ q m δ, the sawtooth's
-(the chance m δ/q of a count, of size q). With exp(−|Δ|/q) the residue stayed correlated six
-times too long, and the NEES of the powered phases fell to 5.5–7.3 for 9 (50 runs); and the
-navigation's errors take the interval's increment error Ĉ_ib (x_(k−1) − x_k), as a gyro or
+(the chance m δ/q of a count, of size q); exp(−|Δ|/q) kept it correlated six times too long.
+The navigation's errors take the interval's increment error Ĉ_ib (x_(k−1) − x_k), as a gyro or
 accelerometer bias of the same increment would (ψ̇ = Ĉ_ib b_g, δv̇ = Ĉ_ib b_a, step 2):
 
     ψ_k  += Ĉ_ib ((1 − φ_g) ⊙ x_g,(k−1) − w_g,k),    δv_k += Ĉ_ib ((1 − φ_a) ⊙ x_a,(k−1) − w_a,k).
