@@ -80,7 +80,7 @@ from insfmu.fmi import units as fmi
 from insfmu.fmi.domains import positive, real
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import layout
-from insfmu.physics.attitude import cross3, normalised_product
+from insfmu.physics.attitude import cross3, normalised_product, turn_between
 from nav_fmu.ekf_reference import SAWTOOTH_SLOPE
 from insfmu.physics.earth import MU_EARTH
 from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, hermite_position
@@ -315,22 +315,15 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
                     A[2, a, b] = mu * (3.0 * u[a] * u[b] - (1.0 if a == b else 0.0)) * dt  # δv ← δr
                     A[3, a, b] = c[a, b] * dt                                              # δv ← b_a
                     A[4, a, b] = dt if a == b else 0.0                                     # δr ← δv
-            # f_b = Ĉ_bi f, ω_b = φ/Δt from the interval's attitudes, q(−φ) = q_bi(t_k) ⊗ q_bi(t_{k−1})*
+            # f_b = Ĉ_bi f
             fb0 = (c[0, 0] * f0 + c[1, 0] * f1) + c[2, 0] * f2
             fb1 = (c[0, 1] * f0 + c[1, 1] * f1) + c[2, 1] * f2
             fb2 = (c[0, 2] * f0 + c[1, 2] * f1) + c[2, 2] * f2
-            p0, p1, p2, p3 = before[q], before[q + 1], before[q + 2], before[q + 3]
-            a0, a1, a2, a3 = after[q], after[q + 1], after[q + 2], after[q + 3]
-            x0, x1, x2 = cross3(a1, a2, a3, p1, p2, p3)
-            m0, m1, m2, m3 = (a0 * p0 + a1 * p1) + (a2 * p2 + a3 * p3), p0 * a1 - a0 * p1 - x0, \
-                p0 * a2 - a0 * p2 - x1, p0 * a3 - a0 * p3 - x2
-            if m0 < 0.0:
-                m0, m1, m2, m3 = -m0, -m1, -m2, -m3
-            sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
-            scale = -2.0 * math.atan2(sine, m0) / (sine * dt) if sine > 0.0 else -2.0 / dt
-            w0, w1, w2 = scale * m1, scale * m2, scale * m3
+            # Δθ_b = ω_b Δt, the turn between the interval's attitudes
+            d0, d1, d2 = turn_between(before[q], before[q + 1], before[q + 2], before[q + 3],
+                                      after[q], after[q + 1], after[q + 2], after[q + 3])
             # the residues' φ = exp(−6 |Δ_b|/q) per body axis (0, the limit q → 0: no quantiser) and their noise Q_x
-            increments[0], increments[1], increments[2] = w0 * dt, w1 * dt, w2 * dt
+            increments[0], increments[1], increments[2] = d0, d1, d2
             increments[3], increments[4], increments[5] = fb0 * dt, fb1 * dt, fb2 * dt
             for a in range(6):
                 q_lsb = q_g if a < 3 else q_a
@@ -339,7 +332,7 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
                 q_x[a] = (1.0 - decay * decay) * (q_lsb * q_lsb / 12.0)
             for a in range(3):
                 A[5, a, 0], A[5, a, 1], A[5, a, 2] = c[a, 0] * fb0 * dt, c[a, 1] * fb1 * dt, c[a, 2] * fb2 * dt
-                A[6, a, 0], A[6, a, 1], A[6, a, 2] = c[a, 0] * w0 * dt, c[a, 1] * w1 * dt, c[a, 2] * w2 * dt
+                A[6, a, 0], A[6, a, 1], A[6, a, 2] = c[a, 0] * d0, c[a, 1] * d1, c[a, 2] * d2
                 for b in range(3):                                                         # ψ ← x_g, δv ← x_a
                     A[7, a, b] = c[a, b] * (1.0 - phi[STATES.gyro_residue + b])
                     A[8, a, b] = c[a, b] * (1.0 - phi[STATES.speed_residue + b])
@@ -354,7 +347,7 @@ def propagate_kernel(P, table, slots, psd, markov, lsb):
                     A[11, a, b] = dt if a == b else 0.0
                     A[10, a, b] = 0.0
                     A[12, a, b] = 0.0
-            A[10, 0, 0], A[10, 1, 1], A[10, 2, 2] = w0 * dt, w1 * dt, w2 * dt
+            A[10, 0, 0], A[10, 1, 1], A[10, 2, 2] = d0, d1, d2
             A[12, 0, 0], A[12, 1, 1], A[12, 2, 2] = fb0 * dt, fb1 * dt, fb2 * dt
             A[1, 0, 0], A[1, 0, 1], A[1, 0, 2] = 0.0, f2 * dt, -f1 * dt                    # δv ← ψ: −[f×]
             A[1, 1, 0], A[1, 1, 1], A[1, 1, 2] = -f2 * dt, 0.0, f0 * dt
