@@ -81,8 +81,8 @@ from insfmu.fmi.domains import positive, real
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import layout
 from insfmu.physics.attitude import cross3, normalised_product, turn_between
-from nav_fmu.ekf_reference import SAWTOOTH_SLOPE
 from insfmu.physics.earth import MU_EARTH
+from nav_fmu.ekf_reference import SAWTOOTH_SLOPE
 from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, hermite_position
 from nav_fmu.strapdown import rotation_quaternion
 
@@ -215,6 +215,7 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
     an ImuSensor parameter set (``imu_fmu/presets/*.ssv`` names and units), by the
     conversions of the module docstring."""
     dt = 1.0 / isa["sample_rate_hz"]
+    drawn = 1.0 if isa["quantiser_residue_drawn"] else 0.0   # r_0 uniform in ±q/2, else 0
     return {
         "ekf_accel_bias_sigma": isa["accel_bias_ug_uncertainty"] * UG / math.sqrt(3.0),
         "ekf_gyro_bias_sigma": math.hypot(isa["gyro_bias_deg_h_uncertainty"],
@@ -232,9 +233,8 @@ def isa_noise(isa: Mapping[str, float]) -> dict[str, float]:
         "ekf_gyro_bias_rw": isa["gyro_rrw_deg_h_rt_h"] * DEG_H_RT_H,
         "ekf_gyro_lsb": isa["gyro_lsb_rad"],
         "ekf_speed_lsb": isa["accel_lsb_m_s"],
-        "ekf_initial_gyro_residue_sigma": isa["gyro_lsb_rad"] / math.sqrt(12.0) if isa["quantiser_residue_drawn"] else 0.0,
-        "ekf_initial_speed_residue_sigma": isa["accel_lsb_m_s"] / math.sqrt(12.0) if isa["quantiser_residue_drawn"]
-        else 0.0,
+        "ekf_initial_gyro_residue_sigma": isa["gyro_lsb_rad"] / math.sqrt(12.0) * drawn,
+        "ekf_initial_speed_residue_sigma": isa["accel_lsb_m_s"] / math.sqrt(12.0) * drawn,
     }
 
 
@@ -247,8 +247,7 @@ def initial_covariance(settings: Mapping[str, float], n_runs: int) -> np.ndarray
                                                    "accel_scale_factor_sigma", "gyro_scale_factor_sigma",
                                                    "gnss_position_markov_sigma", "gnss_velocity_markov_sigma",
                                                    "initial_gyro_residue_sigma", "initial_speed_residue_sigma")]
-    diagonal = np.repeat(np.square(sigmas), 3)
-    return np.broadcast_to(np.diag(diagonal), (n_runs, N_STATES, N_STATES)).copy()
+    return np.broadcast_to(np.diag(np.repeat(np.square(sigmas), 3)), (n_runs, N_STATES, N_STATES)).copy()
 
 
 # --- the kernels

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.stats import kstest
 
 from imu_fmu import units
 from imu_fmu.calibration import ACCEL_LAYOUT, COEFFICIENTS, GYRO_LAYOUT, calibrated_banks
@@ -504,7 +505,6 @@ def test_the_ports_step_is_the_block_step():
 def test_a_drawn_quantiser_residue_is_uniform_in_half_an_lsb_and_the_seeds():
     """quantiser_residue_drawn: r_0 of each axis and run uniform in ±q/2 (Kolmogorov-Smirnov against
     U(−q/2, q/2) over 2000 runs), the same for a run's seed in any batch; false: zero."""
-    from scipy.stats import kstest
     q_g, q_a = 1e-4, 0.04572
     parameters = {"preset": "quasar3000", "gyro_lsb_rad": q_g, "accel_lsb_m_s": q_a, "quantiser_residue_drawn": True}
     block = ImuSensorBlock(parameters, n_runs=2000, seed=list(range(2000)))

@@ -19,12 +19,13 @@ Strapdown hybridised by the loosely coupled error-state filter (``nav_fmu/ekf.py
 """
 from __future__ import annotations
 
-import math
 from fractions import Fraction
 from pathlib import Path
 
+from imu_fmu.presets import read_preset
 from insfmu.cosim import ssp
 from insfmu.cosim.scenario import Component, Connection, Connector, Scenario
+from nav_fmu.ekf import isa_noise
 
 HERE = Path(__file__).resolve().parent
 FMUS = HERE.parent.parent / "fmus"
@@ -42,9 +43,9 @@ PARAMETERS = {"Strapdown": {"rate_extrapolation": True}}
 #: residues' the drawn r_0's, LSB/√12 (nav_fmu/ekf_reference.py). With r_0 = 0 in every run and one trajectory, the
 #: runs shared one residue and the NEES of the powered phases, one sample of it, was 5.5 and 7.3 for 9 (50 runs).
 EKF_IMU = {"quantiser_residue_drawn": True}
+_RESIDUES = isa_noise({**read_preset("quasar3000"), **EKF_IMU})
 EKF_PRIOR = {"ekf_initial_attitude_sigma": 1e-6, "ekf_initial_velocity_sigma": 1e-3, "ekf_initial_position_sigma": 1e-3,
-             "ekf_initial_gyro_residue_sigma": math.pi * 2.0 ** -15 / math.sqrt(12.0),
-             "ekf_initial_speed_residue_sigma": 0.04572 / math.sqrt(12.0)}
+             **{name: _RESIDUES[name] for name in ("ekf_initial_gyro_residue_sigma", "ekf_initial_speed_residue_sigma")}}
 TRUTH = ("f_b", "omega_ib_b", "domega_ib_b", "theta_b", "nu_b")
 RECORDED = ("Trajectory.r_i*", "Trajectory.v_i*", "Trajectory.dv_i*", "Trajectory.phi_b*", "Trajectory.q_bi*",
             "Trajectory.omega_ib_b*", "Strapdown.*", "SensorCorrection.converged", "SensorCorrection.units_used",
