@@ -41,6 +41,26 @@ def test_the_nees_of_draws_from_the_covariance_keeps_its_chi_square_bounds():
     assert abs(np.mean((average >= low) & (average <= high)) - 0.95) < 0.015
 
 
+def test_the_body_axis_nees_turns_the_error_and_its_covariance_into_the_body_axes():
+    """An error drawn in the body axes of a random navigation attitude (scipy's rotations), ψ_b ~
+    N(0, diag σ_b²), and turned into ECI with its covariance, ψ = C_ib ψ_b, P = C_ib diag(σ_b²) C_bi:
+    body_axis_nees gives back ψ_b,j²/σ_b,j² per axis to 1e-12, and over 20000 draws its mean is 1
+    and its median χ²(1)'s, 0.455, on each axis."""
+    from scipy.stats import chi2
+    rng = np.random.default_rng(13)
+    n = 20000
+    c_ib = Rotation.random(n, random_state=14).as_matrix()
+    sigma_b = np.array([1e-6, 3e-5, 2e-4]) * rng.uniform(0.5, 2.0, size=(n, 3))
+    psi_b = rng.normal(size=(n, 3)) * sigma_b
+    psi_i = np.einsum("nij,nj->ni", c_ib, psi_b)
+    P_i = c_ib @ (sigma_b[:, :, None] ** 2 * np.eye(3)) @ np.swapaxes(c_ib, 1, 2)
+    q_nav = dcm_to_quat(np.swapaxes(c_ib, 1, 2))
+    values = ekf_study.body_axis_nees(psi_i, P_i, q_nav)
+    assert np.allclose(values, (psi_b / sigma_b) ** 2, rtol=1e-9, atol=1e-12)
+    assert np.all(np.abs(values.mean(axis=0) - 1.0) < 4 * np.sqrt(2 / n))
+    assert np.all(np.abs(np.median(values, axis=0) - chi2.median(1)) < 0.02)
+
+
 def test_over_the_mission_the_covariance_stays_symmetric_positive_definite():
     """scenarios/aldebaran-ekf over 0–3390 s, one run on the batch engine: at every covariance
     epoch (each fix, and the GNSS gap's carry-forwards) P is symmetric bit for bit and its

@@ -31,6 +31,11 @@ recording every 0.1 s, the GNSS arrival grid):
   the gyro bias b̂_g − b_g against the filter's block, b_g the drawn calibration residual (true
   minus calibrated coefficient, the temperature terms left out: the quantisers-off run shows
   them small, its gyro-bias part stays near 3);
+* the attitude NEES **per body axis** (:func:`body_axis_nees`, 1 degree of freedom each, bounds
+  χ²(N)/N): ψ and its block turned into the navigation's body axes, with the median over the runs
+  beside the mean (χ²(1)'s median is 0.455): where an axis's errors are not Gaussian over the runs
+  (a quantiser that counts in a few runs only, its LSB a jump of the error there) the mean is a
+  few runs' and the median the typical run's;
 * the **NIS** of each fix, zᵀ S⁻¹ z (6 degrees of freedom), its N-run average against
   [χ²₀.₀₂₅(6N), χ²₀.₉₇₅(6N)] / N;
 * per phase (:data:`insfmu.study.report.PHASES`): the mean over the phase's epochs of the N-run
@@ -98,6 +103,9 @@ TOLERANCE = 1e-9
 #: the NEES by part, 3 degrees of freedom each: the navigation's three (their blocks of the navigation's error
 #: covariance) and the gyro bias, b̂_g − (b_g − b̂_g,calibrated) against P's block (which state the others owe)
 PARTS = ("attitude ψ", "velocity δv", "position δr", "gyro bias")
+#: the attitude NEES per navigation body axis, one degree of freedom each (:func:`body_axis_nees`): x along
+#: the velocity, z along the orbit's normal (trajectory_fmu/aldebaran.py), the axis the ascent turns about
+BODY_AXES = ("body x", "body y", "body z")
 
 
 def attitude_error_i(q_bi_nav: np.ndarray, q_bi: np.ndarray) -> np.ndarray:
@@ -111,6 +119,16 @@ def attitude_error_i(q_bi_nav: np.ndarray, q_bi: np.ndarray) -> np.ndarray:
 def nees(error: np.ndarray, covariance: np.ndarray) -> np.ndarray:
     """eᵀ P⁻¹ e of each run, ``error`` (N, k), ``covariance`` (N, k, k)."""
     return np.einsum("ni,ni->n", error, np.linalg.solve(covariance, error[..., None])[..., 0])
+
+
+def body_axis_nees(psi_i: np.ndarray, covariance_i: np.ndarray, q_bi_nav: np.ndarray) -> np.ndarray:
+    """ψ_b,j² / P_b,jj per run and navigation body axis j (N, 3), one degree of freedom each: the
+    attitude error ψ_b = Ĉ_bi ψ and its covariance Ĉ_bi P_ψψ Ĉ_ib turned into the navigation's body
+    axes (``psi_i`` (N, 3), ``covariance_i`` (N, 3, 3) ECI, ``q_bi_nav`` the navigation's attitude)."""
+    c_bi = quat_to_dcm(q_bi_nav)
+    psi_b = np.einsum("nij,nj->ni", c_bi, psi_i)
+    variance_b = np.einsum("nij,njk,nik->ni", c_bi, covariance_i, c_bi)
+    return psi_b ** 2 / variance_b
 
 
 def chi2_bounds(dof: int, runs: int, level: float = 0.95) -> tuple[float, float]:
@@ -135,6 +153,7 @@ class FilterObserver:
         self._fixes = None
         self._first_fix = math.inf
         self.nees_parts = []
+        self.attitude_axes = []
 
     def record(self, row: int, time: float, lanes: Lanes) -> None:
         nav = lanes.blocks[self.nav].instance.block
@@ -171,6 +190,7 @@ class FilterObserver:
             bias_error = f.gyro_bias_b - self.gyro_bias
             self.nees_parts.append([nees(error[:, k:k + 3], C[:, k:k + 3, k:k + 3]) for k in (0, 3, 6)]
                                    + [nees(bias_error, P[:, 12:15, 12:15])])
+            self.attitude_axes.append(body_axis_nees(error[:, :3], C[:, :3, :3], estimate["q_bi"]))
             self.sigma.append(np.sqrt(np.diagonal(P[0])))
             new = used > self._fixes if self._fixes is not None else np.zeros(lanes.runs, bool)
             if new.any():   # the NIS of the runs whose fix this was (NaN: a run without)
@@ -183,6 +203,7 @@ class FilterObserver:
         return {"epoch_t": np.array(self.epoch_t), "nees": np.array(self.nees), "fix_t": np.array(self.fix_t),
                 "nees_parts": np.array(self.nees_parts).reshape(len(self.epoch_t), len(PARTS), -1)
                 if self.nees_parts else np.zeros((0, len(PARTS), 0)),
+                "attitude_axes": np.array(self.attitude_axes) if self.attitude_axes else np.zeros((0, 0, 3)),
                 "nis": np.array(self.nis), "sigma": np.array(self.sigma), "gyro_bias": self.gyro_bias,
                 "rate_max": self.rate_max, "at": self.at, "symmetric": self.symmetric,
                 "min_correlation_eigenvalue": self.min_correlation_eigenvalue}
@@ -209,6 +230,7 @@ def _join(parts: list[dict]) -> dict:
     for key in ("nees", "nis"):
         joined[key] = np.concatenate([p[key] for p in parts], axis=1) if first[key].size else first[key]
     joined["nees_parts"] = np.concatenate([p["nees_parts"] for p in parts], axis=2)
+    joined["attitude_axes"] = np.concatenate([p["attitude_axes"] for p in parts], axis=1)
     for key in ("gyro_bias", "rate_max"):
         joined[key] = np.concatenate([p[key] for p in parts], axis=0)
     joined["at"] = {name: {k: np.concatenate([p["at"][name][k] for p in parts]) for k in first["at"][name]}
@@ -258,7 +280,17 @@ def consistency(figures: dict) -> dict:
     runs = len(figures["seeds"])
     nees_bounds, nis_bounds, part_bounds = chi2_bounds(9, runs), chi2_bounds(6, runs), chi2_bounds(3, runs)
     parts = figures["nees_parts"].mean(axis=2)
+    t, axes = figures["epoch_t"], figures["attitude_axes"]
+    axis_bounds = chi2_bounds(1, runs)
+    per_axis = {}
+    for j, name in enumerate(BODY_AXES):
+        rows = _per_phase(t, axes[:, :, j].mean(axis=1), axis_bounds)
+        for row in rows:          # the typical run: the median over the runs, averaged over the phase's epochs
+            inside = (t > row["start"] + TOLERANCE) & (t <= row["end"] + TOLERANCE)
+            row["median"] = float(np.median(axes[inside, :, j], axis=1).mean())
+        per_axis[name] = rows
     return {"nees_bounds": nees_bounds, "nis_bounds": nis_bounds, "part_bounds": part_bounds,
+            "axis_bounds": axis_bounds, "attitude_axes_per_phase": per_axis,
             "nees_parts_per_phase": {part: _per_phase(figures["epoch_t"], parts[:, k], part_bounds)
                                      for k, part in enumerate(PARTS)},
             "nees_per_phase": _per_phase(figures["epoch_t"], figures["nees"].mean(axis=1), nees_bounds),
@@ -408,6 +440,19 @@ def _markdown(summary: dict) -> str:
             if other:
                 cell += f" ({other['nees_parts_per_phase'][part][k]['mean']:.2f})"
             cells.append(cell)
+        lines.append(f"| {row['phase']} ({row['start']:g}–{row['end']:g} s) | " + " | ".join(cells) + " |")
+    low, high = summary["axis_bounds"]
+    lines += ["", f"## Attitude NEES per body axis (1 degree of freedom each), {runs}-run average, 95 % bounds "
+              f"[{low:.2f}, {high:.2f}]", "",
+              "ψ in the navigation's body axes against its variance there (x along the velocity, z along the orbit's "
+              "normal, the axis the ascent turns about): the mean of the average per phase, in brackets the median "
+              f"over the runs (the typical run: χ²(1)'s median is {chi2.median(1):.3f})"
+              + ("; after \"off\" the quantisers off" if other else "") + ".", "",
+              "| phase | " + " | ".join(BODY_AXES) + " |", "|---|" + "---|" * len(BODY_AXES)]
+    for k, row in enumerate(summary["nees_per_phase"]):
+        cells = [" / off ".join(f"{source['attitude_axes_per_phase'][axis][k]['mean']:.2f} "
+                                f"({source['attitude_axes_per_phase'][axis][k]['median']:.3f})"
+                                for source in (summary, other) if source) for axis in BODY_AXES]
         lines.append(f"| {row['phase']} ({row['start']:g}–{row['end']:g} s) | " + " | ".join(cells) + " |")
     lines += ["", "## Observability: σ at the end of each phase / σ at its start (smallest–largest of the three axes)",
               "", "| phase | " + " | ".join(g for g, _ in GROUPS) + " |", "|---|" + "---|" * len(GROUPS)]
