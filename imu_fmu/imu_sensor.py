@@ -20,7 +20,8 @@ draws of every stream (copied from :meth:`insfmu.numerics.random_streams.RandomS
 exponentials (temperature bump, asymptotic in-run law, bias-instability decay) are numpy's,
 computed before the call (the decay once per sample interval, kept), so that the numbers
 are those of numpy to the bit. No helper it calls with arrays sits in the per-run loop but
-the temperature laws (an array passed to a compiled function costs atomic reference counts).
+the temperature laws (written when an array passed to a compiled function cost atomic reference
+counts; kernels count none now, :func:`insfmu.numerics.jit.kernel`), and it allocates no array.
 One block instance is one ISA; redundancy is two instances
 with different seeds (independent calibration draws and noise), each with its own
 failure injection (:mod:`imu_fmu.failures`).
@@ -341,7 +342,7 @@ def _start(t, theta, nu, omega, config, shared, values, draws, out_f, out_b):
 
 
 @kernel
-def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, draws, out_f, out_b):
+def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, draws, out_f, out_b, coefficients):
     """The sample ending at the source epoch t of every run (module docstring, steps 1-7): the
     outputs into the flat output arrays ``out_f`` (float) and ``out_b`` (bool), the state in
     ``values``, ``shared`` and ``config``; the draws read in place from ``draws`` at the
@@ -353,7 +354,8 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     is no sample: zero increments, not valid.
 
     ``gyro_bank``, ``accel_bank``: the true coefficients (:meth:`imu_fmu.calibration.CoefficientBank.packed`);
-    ``shared`` holds numpy's exp factors
+    ``coefficients``: (2, 3, ≥ the banks' widths), where a run's coefficients at its temperature
+    are written (the block's, not allocated per sample); ``shared`` holds numpy's exp factors
     (temperature bump, asymptotic in-run law, bias-instability decay), computed before the call.
     Reference: ``ImuSensorReference.step`` (the steps' functions are named where they are done).
     """
@@ -401,7 +403,6 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
     sqrt_dt = math.sqrt(dt)
     n_runs = values.shape[0]
     processes = VALUES.sigma + 6 * count
-    coefficients = np.empty((2, 3, _BANK_WIDTH))
     cg, ca = coefficients[0], coefficients[1]
     for n in range(n_runs):
         d_theta = (theta[n, 0] - values[n, VALUES.theta], theta[n, 1] - values[n, VALUES.theta + 1],
@@ -439,7 +440,7 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
             accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
             accel_in = own * dt if accel_in_limits else d_nu[k]
             # each triad's axis k: rate noise, in-run bias, white noise, failure rate, range, quantiser
-            # (the draws read here, not in a helper: an array passed to one costs atomic reference counts)
+            # (the draws read here, not in a helper: an array passed to one cost atomic reference counts)
             for s in range(2):
                 increment, e = (gyro_in, gyro_error) if s == 0 else (accel_in, accel_error)
                 base, p = CONFIG.triads + SWITCH.size * s, VALUES.triads + PARAM.size * s
@@ -523,7 +524,7 @@ def imu_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
     """:func:`_step` as a tick kernel (:mod:`insfmu.fmi.ticks`) on the flat inputs ``x_f``,
     ``state`` = (the input columns of θ_b, ν_b, ω_ib_b, t_in; the gyro bank, the accelerometer
     bank, config, shared, values, draws; the epochs foreseen, their bump factors, the tick
-    of the first: :meth:`ImuSensorBlock.tick_state`). The bump factor (numpy's exp, as
+    of the first; the coefficients' work array: :meth:`ImuSensorBlock.tick_state`). The bump factor (numpy's exp, as
     :meth:`ImuSensorBlock.sample` computes it) is that of the input epoch among the ones
     foreseen at ticks n − :data:`FORESEEN_LAG` … n; another epoch: :data:`UNFORESEEN`."""
     columns, config, shared = state[0], state[3], state[4]
@@ -538,7 +539,7 @@ def imu_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
         shared[SHARED.factor] = state[8][j]
     theta, nu, omega = columns[0], columns[1], columns[2]
     return _step(epoch, x_f[:, theta:theta + 3], x_f[:, nu:nu + 3], x_f[:, omega:omega + 3], state[1], state[2],
-                 config, shared, state[5], state[6], y_f, y_b)
+                 config, shared, state[5], state[6], y_f, y_b, state[10])
 
 
 class ImuSensorBlock:
@@ -645,6 +646,7 @@ class ImuSensorBlock:
         config[CONFIG.span("gyro_thermal")] = self.true_gyro.packed()[1]
         config[CONFIG.span("accel_thermal")] = self.true_accel.packed()[1]
         self._config, self._shared, self._values = config, shared, values
+        self._coefficients = np.empty((2, 3, _BANK_WIDTH))   # a run's coefficients at its temperature (_step)
         self._gyro_bank, self._accel_bank = self.true_gyro.packed()[0], self.true_accel.packed()[0]
         # numpy's exp factors, written into shared (contiguous views): the temperature bump; the asymptotic in-run
         # laws' e^(−t_end/T) (per sample); the bias-instability decay (per new sample interval)
@@ -729,7 +731,7 @@ class ImuSensorBlock:
             for tau, e_end in self._asymptotic:
                 np.exp(np.divide(-t_end, tau, out=e_end), out=e_end)
         while status := _step(t, theta_b, nu_b, omega_ib_b, self._gyro_bank, self._accel_bank, self._config, self._shared, self._values,
-                              self._draws, self._out_f, self._out_b):
+                              self._draws, self._out_f, self._out_b, self._coefficients):
             self._resolve(status, t)
         return self.outputs
 
@@ -751,7 +753,7 @@ class ImuSensorBlock:
             epochs = times[low:stop] + h_source if not self.profile.flat else times[:0]
             foreseen = self._foreseen = (epochs, self.profile.bump_factors(epochs), low, stop, h_source)
         return (columns, self._gyro_bank, self._accel_bank, self._config, self._shared, self._values, self._draws,
-                *foreseen[:3])
+                *foreseen[:3], self._coefficients)
 
     def _resolve(self, status: int, t: float) -> None:
         """What :func:`_step` returned for the sample ending at ``t`` when it did nothing."""

@@ -265,7 +265,7 @@ def _dcm_ib(q0, q1, q2, q3, c):
     c[1, 2] = 2.0 * (q2 * q3 + q0 * q1)   # C_bi[2, 1]
 
 
-@kernel
+@kernel(allocates=True)
 def propagate_kernel(P, table, slots, psd, markov, lsb):
     """P ← Φ P Φᵀ + Q over the history intervals of the ordered ``slots`` (rows of a
     :attr:`History.table`: from the entry at P's epoch to the target), in place, every run
@@ -450,7 +450,7 @@ def _solve(L, b, x, size):
         x[i] = total / L[i, i]
 
 
-@kernel
+@kernel(allocates=True)
 def update_kernel(P, z, variances, valid, dx, nis, failed):
     """The fix update of every run whose ``valid`` is set (reference.update): δx̂ into ``dx``
     (N, 33; the consider states' gain zero, their δx̂ too), the Joseph-form P in place, the NIS
@@ -520,7 +520,7 @@ def update_kernel(P, z, variances, valid, dx, nis, failed):
     return SPD
 
 
-@kernel
+@kernel(allocates=True)
 def positive_definite(P, failed):
     """Whether every run's P is positive definite (Cholesky); the first that is not in ``failed[0]``."""
     L = np.zeros((N_STATES, N_STATES))

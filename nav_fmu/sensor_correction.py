@@ -10,9 +10,9 @@ two flat arrays (float, bool: a :class:`insfmu.fmi.ports.PortArrays`, as an FMU 
 engine hold them), that checks the epoch (a status back) and loops over the runs with scalar
 arithmetic: the same machine code for one run (the FMU) and a thousand (the batch engine); it
 writes the outputs in place into the block's :class:`insfmu.fmi.ports.PortArrays`. Per run its
-vectors are tuples and its only arrays two work arrays (GYRO_WORK, ACCEL_WORK: a unit's
-coefficients at its temperature, with the Newton step's [J | r]): numba reference-counts an array on each call it is passed to (atomic operations that
-dominated a per-run loop at a thousand runs). Source: DESIGN §2 and §5, the source's "sensor
+vectors are tuples and its only arrays the block's work arrays (GYRO_WORK, ACCEL_WORK: a unit's
+coefficients at its temperature, with the Newton step's [J | r]; the units' corrected increments),
+allocated once by the block, not per sample. Source: DESIGN §2 and §5, the source's "sensor
 corrections" block (§4.5, Fig. 34): the navigation side inverts the output models of the
 ImuSensor with the *calibrated* coefficients at the *measured* temperature.
 
@@ -226,8 +226,8 @@ def _row(a, n, first):
 
 
 # The kernels below run once per run and unit: their vectors are tuples and their only
-# arrays are work arrays of the step kernel (an array argument costs two atomic
-# reference-count operations per call where numba cannot prove them redundant).
+# arrays are work arrays of the step kernel (an array argument cost two atomic
+# reference-count operations per call before kernels counted none, insfmu.numerics.jit.kernel).
 @kernel
 def _solve3(w, first):
     """x = A⁻¹ b for the augmented 3×4 [A | b] in columns ``first`` … ``first`` + 3 of
@@ -441,12 +441,13 @@ def _epoch(t, limits, out_f, out_i, out_b):
 
 
 @kernel
-def _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
+def _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b, cg, ca, corrected):
     """One sample of every run (module docstring) but the epoch: the inputs from ``x`` (float)
     and ``b`` (bool) in the columns IN_F, IN_B (the unit-2 inputs read when config[CONFIG.units]
     = 2 only), the outputs into the flat output arrays ``out_f`` (float), ``out_i`` (int),
     ``out_b`` (bool), the state in ``config``, ``runs``, ``flags``. Per run and unit everything is
-    scalars and tuples but the work arrays made here (see above)."""
+    scalars and tuples but the work arrays ``cg`` (3, GYRO_WORK.size), ``ca`` (3, ACCEL_WORK.size)
+    and ``corrected`` (2, 6), the block's (see above)."""
     units = config[CONFIG.units]
     n_history, held, n_corrected = config[CONFIG.history], config[CONFIG.raw], config[CONFIG.corrected]
     tolerance, max_iterations = limits[LIMITS.tolerance], config[CONFIG.max_iterations]
@@ -454,8 +455,6 @@ def _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, ou
     gyro_terms, accel_terms = config[CONFIG.gyro_terms], config[CONFIG.accel_terms]
     thresholds = (limits[LIMITS.thresholds], limits[LIMITS.thresholds + 1], limits[LIMITS.thresholds + 2],
                   limits[LIMITS.thresholds + 3], limits[LIMITS.thresholds + 4], limits[LIMITS.thresholds + 5])
-    cg, ca = np.empty((3, GYRO_WORK.size)), np.empty((3, ACCEL_WORK.size))
-    corrected = np.empty((2, 6))
     for n in range(out_f.shape[0]):
         dtheta_1, dv_1 = _row(x, n, IN_F.dtheta_1), _row(x, n, IN_F.dv_1)
         temperature_1, saturated_1, valid_1 = x[n, IN_F.temperature_1], b[n, IN_B.saturated_1], b[n, IN_B.valid_1]
@@ -527,23 +526,26 @@ def _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, ou
 
 
 @kernel
-def correction_kernel(x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b):
+def correction_kernel(x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b, cg, ca,
+                      corrected):
     """One step of every run to the input epoch x[0, IN_F.t_in], the inputs in the flat arrays
-    ``x`` (float) and ``b`` (bool), columns IN_F, IN_B (:func:`_correct`): the status, STEPPED,
-    NO_SAMPLE, NOT_STARTED or WENT_BACK."""
+    ``x`` (float) and ``b`` (bool), columns IN_F, IN_B (:func:`_correct`, its work arrays ``cg``,
+    ``ca``, ``corrected``): the status, STEPPED, NO_SAMPLE, NOT_STARTED or WENT_BACK."""
     t = x[0, IN_F.t_in]
     status, dt = _epoch(t, limits, out_f, out_i, out_b)
     if status == STEPPED:
-        _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b)
+        _correct(t, dt, x, b, gyro_bank, accel_bank, config, limits, runs, flags, out_f, out_i, out_b, cg, ca,
+                 corrected)
     return status
 
 
 @kernel
 def correction_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
     """:func:`correction_kernel` as a tick kernel (:mod:`insfmu.fmi.ticks`): ``state`` = (gyro
-    bank, accelerometer bank, config, limits, runs, flags); STEPPED for a sample or none (a
+    bank, accelerometer bank, config, limits, runs, flags, the work arrays); STEPPED for a sample or none (a
     held input), the error statuses else."""
-    status = correction_kernel(x_f, x_b, state[0], state[1], state[2], state[3], state[4], state[5], y_f, y_i, y_b)
+    status = correction_kernel(x_f, x_b, state[0], state[1], state[2], state[3], state[4], state[5], y_f, y_i, y_b,
+                               state[6], state[7], state[8])
     return STEPPED if status == NO_SAMPLE else status
 
 
@@ -592,6 +594,8 @@ class SensorCorrectionBlock:
         self._runs = np.zeros((2, n_runs, RUN.size))
         self._runs[..., RUN.reference] = real_parameter(p, "temperature_reference_c", (n_runs,))
         self._flags = np.zeros((2, n_runs, FLAG.size), np.int64)
+        #: the kernel's work arrays (_correct): a unit's coefficients and Newton step, the units' corrected increments
+        self._work = (np.empty((3, GYRO_WORK.size)), np.empty((3, ACCEL_WORK.size)), np.empty((2, 6)))
         self.out = _outputs(n_runs) if out is None else out
         check_columns("SensorCorrection outputs", self.out.column, _OUT)
         self.outputs = self.out.views
@@ -621,14 +625,14 @@ class SensorCorrectionBlock:
         (:data:`INPUTS`) in the columns IN_F, IN_B: the flat arrays of a
         :class:`insfmu.fmi.ports.PortArrays` of the inputs, as an FMU holds them."""
         status = correction_kernel(x, b, self._gyro, self._accel, self._config, self._limits, self._runs,
-                                   self._flags, self._f, self._i, self._b)
+                                   self._flags, self._f, self._i, self._b, *self._work)
         if status >= NOT_STARTED:
             self._refuse(status, float(x[0, IN_F.t_in]))
         return self.outputs
 
     def tick_state(self) -> tuple:
         """The ``state`` of :func:`correction_tick`."""
-        return self._gyro, self._accel, self._config, self._limits, self._runs, self._flags
+        return (self._gyro, self._accel, self._config, self._limits, self._runs, self._flags, *self._work)
 
     def _refuse(self, status: int, t: float) -> None:
         if status == NOT_STARTED:

@@ -260,7 +260,7 @@ def trajectory_tick(n, t, h, x_f, x_i, x_b, y_f, y_i, y_b, state):
     return serve_step(state[0], state[1], y_f, t, h)
 
 
-@kernel
+@kernel(allocates=True)
 def tabulate_steps(table, row, d_theta, d_nu, r_i, v_i, a_i, q_bi, omega_ib_b, domega_ib_b, f_b):
     """The output rows (N, m, :data:`ROW_WIDTH`) of m consecutive steps from the outputs
     ``row`` (N, ROW_WIDTH) before them, given each step's increments (Δθ_b, Δν_b) and

@@ -39,12 +39,14 @@ class ContentCacheLocator(caching.InTreeCacheLocator):
     """numba cache locator: ``CACHE/<module>-<sha256>``, whatever folder the source file
     is in. The digest covers the function's source file and the files of every kernel it
     calls (found in its globals, recursively) and of the layouts they read: numba compiles a
-    callee into its caller, and its own cache check looks at the caller's file only."""
+    callee into its caller, and its own cache check looks at the caller's file only; and this
+    file's, whose :func:`kernel` sets the options a kernel is compiled with (numba's own key
+    holds none of them)."""
 
     def __init__(self, py_func, py_file):
         super().__init__(py_func, py_file)
         digest = hashlib.sha256()
-        for source in sorted(_kernel_sources(py_func, {py_file})):
+        for source in sorted(_kernel_sources(py_func, {py_file, __file__})):
             digest.update(Path(source).read_bytes())
         self._cache_path = str(CACHE / f"{Path(py_file).stem}-{digest.hexdigest()[:20]}")
 
@@ -86,24 +88,29 @@ def mark_compiled(marker: Path) -> None:
         pass
 
 
-def kernel(function):
+def kernel(function=None, *, allocates: bool = False):
     """``@kernel``: compile ``function`` with numba (see the module docstring), called from
     Python or from another kernel. A helper is not inlined at numba's level: LLVM inlines
     the small ones all the same, and each caller's compilation no longer re-types the
     helper's body (BENCHMARKS.md, "Cold start": the same outputs bit for bit, less CPU).
 
-    At N = 1000 what costs in a per-run loop is numba's reference counting (an atomic
-    operation) of every array passed to a helper that calls further kernels, or sliced in
-    the loop: the blocks' kernels hand their inner helpers scalars and tuples, or a base
-    array and indices, instead of row views."""
+    Without numba's reference counting (its runtime, NRT, off: ``_nrt=False``) unless
+    ``@kernel(allocates=True)``: numba counts references to every array a function is
+    handed (an atomic add and subtract each, some 20 cycles apiece), so a kernel handed a
+    block's dozen arrays, handing them on to its helpers, spent more on counting than on
+    its arithmetic at one run (BENCHMARKS.md, "Kernels without reference counts"). The
+    arrays a kernel is handed are held by its caller for the call, so a kernel that
+    allocates no array (no ``np.empty``, no new array returned) needs no counting; one that
+    does must say so: without NRT numba refuses to compile it (a TypingError: "No
+    implementation of function ... empty"). The arithmetic is the same, bit for bit."""
     def compile(py_func):
         if numba.config.DISABLE_JIT:
             return py_func
         dispatcher = PlainArgumentDispatcher(py_func=py_func, locals={}, targetoptions={
-            "nopython": True, "error_model": "numpy"})
+            "nopython": True, "error_model": "numpy", "_nrt": allocates})
         dispatcher.enable_caching()
         return dispatcher
-    return compile(function)
+    return compile if function is None else compile(function)
 
 
 class PlainArgumentDispatcher(CPUDispatcher):

@@ -44,7 +44,7 @@ def _block_sum(a, n, start, count):
     return total
 
 
-@kernel
+@kernel(allocates=True)
 def _long_sum(a, n, start, count):
     """:func:`pairwise_sum` above 128 elements: numpy's pairwise recursion (halves split at a
     multiple of 8) unrolled into a stack (numba's cache cannot load a recursive function)."""

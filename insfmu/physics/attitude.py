@@ -219,7 +219,7 @@ def dot3(p0, p1, p2, q0, q1, q2):
     return p0 * q0 + p1 * q1 + p2 * q2
 
 
-@kernel
+@kernel(allocates=True)
 def _velocity_frame(r, v, a, j):
     """:func:`velocity_frame` for (M, 3) arrays, point by point in numpy's operation order."""
     m = r.shape[0]
