@@ -169,12 +169,20 @@ class Lanes:
 
     runs: int
     blocks: dict[str, _Block]
+    #: (component, name) → (the block's output array, its broadcast view): made again only
+    #: when the block hands another array (numpy's broadcast_to costs some 6 µs a call)
+    _views: dict = field(default_factory=dict, repr=False, compare=False)
 
     def output(self, component: str, name: str) -> np.ndarray:
-        """The output ``name`` of ``component`` for every lane, (N, ...) (a broadcast view
-        for a block stepped once)."""
+        """The output ``name`` of ``component`` for every lane, (N, ...) (a read-only broadcast
+        view of the block's array, for a block stepped once too)."""
         value = self.blocks[component].out[name]
-        return np.broadcast_to(value, (self.runs,) + value.shape[1:])
+        kept = self._views.get((component, name))
+        if kept is not None and kept[0] is value:
+            return kept[1]
+        view = np.broadcast_to(value, (self.runs,) + value.shape[1:])
+        self._views[(component, name)] = (value, view)
+        return view
 
 
 class Observer(Protocol):

@@ -101,14 +101,15 @@ class FigureReducer:
                                  f"{self.nav!r} (navigation); the scenario has {', '.join(lanes.blocks)}")
         truth = {n: lanes.output(self.truth, n) for n in analysis.OUTPUTS}
         nav = {n: lanes.output(self.nav, n) for n in analysis.OUTPUTS}
-        for component, outputs in ((self.truth, truth), (self.nav, nav)):
-            for name, values in outputs.items():
-                lane = analysis.first_non_finite(values)
-                if lane is not None:
-                    shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
-                    run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
-                    raise BatchFailure(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first value "
-                                     f"that is not; no figure or pass_fraction is computed from it)")
+        if not np.isfinite(np.concatenate([*truth.values(), *nav.values()], axis=-1)).all():  # one check, then which
+            for component, outputs in ((self.truth, truth), (self.nav, nav)):
+                for name, values in outputs.items():
+                    lane = analysis.first_non_finite(values)
+                    if lane is not None:
+                        shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
+                        run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
+                        raise BatchFailure(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first "
+                                           f"value that is not; no figure or pass_fraction is computed from it)")
         e = analysis.navigation_errors(truth, nav)
         position = np.linalg.norm(e.position_i, axis=-1)
         velocity = np.linalg.norm(e.velocity_i, axis=-1)
@@ -120,21 +121,25 @@ class FigureReducer:
                 np.maximum(self.maxima[name], q, out=self.maxima[name])
         for name, counter in EVENT_SEGMENTS.items():
             inside = self.open[name]
-            self.maxima[name][inside] = np.maximum(self.maxima[name][inside], q[inside])
+            if inside.all():   # every lane, or none: no indexing (the same maxima)
+                np.maximum(self.maxima[name], q, out=self.maxima[name])
+            elif inside.any():
+                self.maxima[name][inside] = np.maximum(self.maxima[name][inside], q[inside])
             reached = inside & (lanes.output(self.nav, counter) > 0)
-            self.ends[name][reached] = time
-            self.open[name] &= ~reached
+            if reached.any():
+                self.ends[name][reached] = time
+                self.open[name] &= ~reached
         if row > 0:
             np.maximum(self.rate, np.abs(e.rate_b), out=self.rate)
             np.maximum(self.speed_increment, np.abs(e.velocity_increment_b).max(axis=-1), out=self.speed_increment)
             np.maximum(self.attitude_increment, np.abs(e.attitude_increment_b).max(axis=-1),
                        out=self.attitude_increment)
-        self.final = np.column_stack([position, velocity, np.linalg.norm(e.attitude_b, axis=-1),
-                                      e.position_rsw, e.velocity_rsw])
+        turn = np.linalg.norm(e.attitude_b, axis=-1)
+        self.final = np.column_stack([position, velocity, turn, e.position_rsw, e.velocity_rsw])
         if self.envelope is not None:
             self.envelope[row] = np.column_stack([
-                position, velocity, increment, np.linalg.norm(e.attitude_b, axis=-1),
-                np.linalg.norm(e.rate_b, axis=-1), e.position_rsw, e.velocity_rsw, e.attitude_b])
+                position, velocity, increment, turn, np.linalg.norm(e.rate_b, axis=-1), e.position_rsw,
+                e.velocity_rsw, e.attitude_b])
 
     def figures(self, lane: int, isa: dict | None) -> dict:
         """Lane ``lane``'s figures, in the layout of ``report.json`` (segments, requirements, final)."""
