@@ -35,6 +35,11 @@ CACHE = Path(os.environ.get("INSFMU_CACHE") or
              Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "insfmu") / "numba"
 
 
+#: this file's content, read as it is imported (an FMU host may delete the folder it was
+#: extracted to while the process runs on: fmpy does after a run)
+_OWN_SOURCE = Path(__file__).read_bytes()
+
+
 class ContentCacheLocator(caching.InTreeCacheLocator):
     """numba cache locator: ``CACHE/<module>-<sha256>``, whatever folder the source file
     is in. The digest covers the function's source file and the files of every kernel it
@@ -45,8 +50,8 @@ class ContentCacheLocator(caching.InTreeCacheLocator):
 
     def __init__(self, py_func, py_file):
         super().__init__(py_func, py_file)
-        digest = hashlib.sha256()
-        for source in sorted(_kernel_sources(py_func, {py_file, __file__})):
+        digest = hashlib.sha256(_OWN_SOURCE)
+        for source in sorted(_kernel_sources(py_func, {py_file})):
             digest.update(Path(source).read_bytes())
         self._cache_path = str(CACHE / f"{Path(py_file).stem}-{digest.hexdigest()[:20]}")
 
