@@ -123,6 +123,7 @@ def _compile_ahead(scenario, lanes=(1,)):
     (:func:`insfmu.numerics.jit.compiled_marker`); if it is missing, the kernels of
     ``scenario``'s blocks compiled now, in parallel, saying so on stderr
     (:mod:`insfmu.cosim.warmup`)."""
+    from insfmu.cosim.interrupts import caught
     from insfmu.cosim.warmup import compile_kernels
     from insfmu.numerics.jit import CACHE, compiled_marker
     from insfmu.study.campaign_file import code_digest
@@ -130,7 +131,8 @@ def _compile_ahead(scenario, lanes=(1,)):
     if not marker.exists():
         print(f"insfmu: first run of this code on this machine: numba compiles the kernels now, once "
               f"(kept in {CACHE})", file=sys.stderr, flush=True)
-        compile_kernels(scenario, sys.stderr, lanes)
+        with caught() as stop:
+            compile_kernels(scenario, sys.stderr, lanes, stop=stop)
     return marker
 
 
@@ -462,6 +464,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from insfmu.cosim.batch import BatchError
+    from insfmu.cosim.interrupts import EXIT_CODES, CompilationInterrupted
     from insfmu.cosim.outfolder import OutputError
     from insfmu.cosim.schedule import ScheduleError
     from insfmu.cosim.ssp import SspError
@@ -473,6 +476,9 @@ def main(argv: list[str] | None = None) -> int:
     except (SspError, ScheduleError, BuildError, BatchError, BundleError, OutputError) as error:
         print(f"insfmu {args.command}: {error}", file=sys.stderr)
         return 2
+    except CompilationInterrupted as error:
+        print(f"insfmu {args.command}: {error}", file=sys.stderr)
+        return EXIT_CODES[error.signal]
     except KeyboardInterrupt:  # outside a run's ticks (a run stops between them: insfmu.cosim.interrupts)
         print(f"insfmu {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -106,7 +106,8 @@ def test_a_batch_that_lost_a_worker_says_which_runs_and_a_rerun_does_only_those(
     seed = int(previous.splitlines()[1].split(",")[1])
 
     job = insfmu(*argv)
-    wait_for(lambda: len(_children(job.pid)) == 2, what="two campaign workers")
+    wait_for(lambda: (out / "incomplete.txt").is_file() and len(_children(job.pid)) == 2,
+             what="two campaign workers")   # not the kernels' warm-up pool, on a cold kernel cache
     os.kill(_children(job.pid)[1], signal.SIGKILL)  # the second group: runs 2–3
     _, err = job.communicate(timeout=600)
     assert job.returncode == 1, err
@@ -128,7 +129,8 @@ def test_a_signal_stops_a_batch_and_names_the_runs_lost(tmp_path):
     out = tmp_path / "batch"
     job = insfmu("batch", "scenarios/aldebaran", "--runs", "2", "--workers", "2", "--stop-time", "600",
                  "--out", str(out))
-    wait_for(lambda: len(_children(job.pid)) == 2, what="two campaign workers")
+    wait_for(lambda: (out / "incomplete.txt").is_file() and len(_children(job.pid)) == 2,
+             what="two campaign workers")   # not the kernels' warm-up pool, on a cold kernel cache
     job.send_signal(signal.SIGTERM)
     _, err = job.communicate(timeout=300)
     assert job.returncode == 143, err
@@ -137,6 +139,34 @@ def test_a_signal_stops_a_batch_and_names_the_runs_lost(tmp_path):
                               "lost: run 0 (seed ")
     assert "run 1 (seed " in failure and "Traceback" not in err
     assert sorted(p.name for p in out.iterdir()) == ["failure.txt", "parts"]
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie (an orphan a container's init may never reap)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_signal_while_the_kernels_compile_ends_their_processes_and_writes_nothing(tmp_path):
+    """A SIGTERM during a cold start's compilation killed the command and left its two
+    compiling processes running on as orphans: now the command ends them, says so and
+    exits 143, no folder made."""
+    out = tmp_path / "batch"
+    job = subprocess.Popen([sys.executable, "-m", "insfmu.cli", "batch", "scenarios/aldebaran", "--runs", "2",
+                            "--workers", "2", "--stop-time", "1", "--out", str(out)], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                           env={**os.environ, "INSFMU_CACHE": str(tmp_path / "cold")})
+    wait_for(lambda: len(_children(job.pid)) == 2, what="the two processes of the kernels' warm-up")
+    compiling = _children(job.pid)
+    job.send_signal(signal.SIGTERM)
+    _, err = job.communicate(timeout=120)
+    assert job.returncode == 143, err
+    assert ("insfmu batch: interrupted by SIGTERM while numba compiled the kernels, before any run: nothing was "
+            "written") in err and "Traceback" not in err, err
+    assert not out.exists()
+    wait_for(lambda: not any(_alive(pid) for pid in compiling), seconds=10, what="the compiling processes to end")
 
 
 def test_a_signal_stops_a_batch_in_this_process_at_a_recorded_tick(tmp_path):

@@ -10,7 +10,8 @@ signal (:class:`StopRequest`); the master looks at it between ticks and stops wi
 
 A command ends by :func:`leave`, which skips the interpreter's finalisation.
 
-Public: :func:`caught`, :class:`StopRequest`, :data:`EXIT_CODES`, :func:`leave`.
+Public: :func:`caught`, :class:`StopRequest`, :class:`CompilationInterrupted`, :data:`EXIT_CODES`,
+:func:`leave`.
 """
 from __future__ import annotations
 
@@ -40,6 +41,16 @@ class StopRequest:
     @property
     def name(self) -> str:
         return signal.Signals(self.signal).name
+
+
+class CompilationInterrupted(Exception):
+    """A signal came while numba compiled the kernels ahead of a command's first run
+    (:func:`insfmu.cosim.warmup.compile_kernels`); ``signal`` is its number."""
+
+    def __init__(self, number: int):
+        self.signal = number
+        super().__init__(f"interrupted by {signal.Signals(number).name} while numba compiled the kernels, before any "
+                         f"run: nothing was written (the same command compiles them again)")
 
 
 @contextmanager

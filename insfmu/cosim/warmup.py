@@ -15,6 +15,10 @@ compiled for its argument types, not its values, and a step kernel is compiled w
 every branch — so the run that follows, in this process, in an FMU or in a batch worker,
 loads them from the cache.
 
+A signal while the kernels compile (SIGINT, SIGTERM: :func:`insfmu.cosim.interrupts.caught`
+records it in ``stop``) ends the pool's processes, whose own handlers are the defaults, and
+raises :class:`insfmu.cosim.interrupts.CompilationInterrupted` before any run has started or written anything.
+
 A component's lane counts are compiled one after the other in its task's process, not in
 two: numba adds each new signature of a kernel to that kernel's cache index by reading the
 index, adding its entry and writing it back, so two processes compiling one kernel for two
@@ -27,11 +31,13 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import TextIO
 
 from insfmu.cosim.batch import plan
+from insfmu.cosim.interrupts import CompilationInterrupted, StopRequest
 from insfmu.cosim.preflight import block_values, interface
 from insfmu.cosim.scenario import Scenario
 from insfmu.cosim.schedule import make_schedule
@@ -39,19 +45,24 @@ from insfmu.fmi.ports import PortArrays, Ports
 
 #: the blocks whose kernels take longest to compile (BENCHMARKS.md), started first
 SLOWEST_FIRST = ("ImuSensor", "SensorCorrection", "Strapdown")
+#: how often the pool's progress and the stop request are looked at [s]
+POLL = 0.05
 
 
 def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] = (1,),
-                    workers: int | None = None) -> None:
+                    workers: int | None = None, stop: StopRequest | None = None) -> None:
     """Compile the kernels of ``scenario``'s blocks for each lane count of ``lanes`` (1: an
     FMU or a batch of one run; 2: any batch of more, whose inputs are strided views and so
     other argument types) in ``workers`` processes (default: the cores this process may use),
     saying on ``stream`` which block's are done and how long they took. A block that fails on
-    zero inputs is named and left to its run, which compiles what is missing itself."""
+    zero inputs is named and left to its run, which compiles what is missing itself. If
+    ``stop`` records a signal, the compilation ends:
+    :class:`insfmu.cosim.interrupts.CompilationInterrupted`."""
+    stop = stop or StopRequest()
     schedule = make_schedule(scenario)
-    t0, stop = float(scenario.start_time), float(scenario.stop_time)
+    t0, t_stop = float(scenario.start_time), float(scenario.stop_time)
     counts = _lane_counts(scenario, lanes)
-    tasks = []   # a component's: (labels, ports, values, assigned, lane counts, t0, h, stop)
+    tasks = []   # a component's: (labels, ports, values, assigned, lane counts, t0, h, t_stop)
     for component in scenario.components:
         ports = interface(component)
         if ports is None:
@@ -60,7 +71,7 @@ def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] =
         h = float(schedule.base_step * schedule.periods[component.name])
         ns = sorted(counts[component.name])
         labels = [component.name if lanes == (1,) else f"{component.name}[{n}]" for n in ns]
-        tasks.append((labels, ports, values, assigned, ns, t0, h, stop))
+        tasks.append((labels, ports, values, assigned, ns, t0, h, t_stop))
     if not tasks:   # no block of ours: nothing of this code to compile
         return
     tasks.sort(key=lambda task: (SLOWEST_FIRST + (task[1].model_name,)).index(task[1].model_name))
@@ -71,17 +82,36 @@ def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] =
     said = 0
     if workers <= 1:
         for task in tasks:
+            if stop.signal:
+                break
             said = _report(said, task[0], _compile_lanes(*task[1:]), stream)
     else:
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method))
+        pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
+                                   initializer=_default_signals)
+        pending = {}
         try:
             pending = {pool.submit(_compile_lanes, *task[1:]): task[0] for task in tasks}
-            for done in as_completed(pending):
-                said = _report(said, pending[done], done.result(), stream)
+            while pending and not stop.signal:
+                finished, _ = wait(pending, timeout=POLL, return_when=FIRST_COMPLETED)
+                for done in finished:
+                    said = _report(said, pending.pop(done), done.result(), stream)
         finally:
+            if pending:   # a signal came (or a task failed): end the processes still compiling
+                for process in multiprocessing.active_children():
+                    process.terminate()
             pool.shutdown(wait=True, cancel_futures=True)
+    if stop.signal:
+        print(file=stream, flush=True)
+        raise CompilationInterrupted(stop.signal)
     print(f"; compiled in {time.perf_counter() - started:.1f} s", file=stream, flush=True)
+
+
+def _default_signals() -> None:
+    """A pool process's handlers: SIGTERM's default (the pool ends it so), SIGINT ignored (a
+    terminal's ^C reaches the whole process group; the command that owns the pool decides)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _lane_counts(scenario: Scenario, lanes: tuple[int, ...]) -> dict[str, set[int]]:
