@@ -178,7 +178,7 @@ def test_the_first_run_of_a_code_compiles_its_kernels_ahead_and_says_so(tmp_path
     from insfmu.study import campaign_file
     compiled = []
     monkeypatch.setattr(jit, "CACHE", tmp_path / "numba")
-    monkeypatch.setattr(warmup, "compile_kernels", lambda scenario, stream, lanes: compiled.append(scenario))
+    monkeypatch.setattr(warmup, "compile_kernels", lambda scenario, stream, lanes, stop: compiled.append(scenario))
     monkeypatch.setattr(campaign_file, "code_digest", lambda: "a" * 64)
     marker = cli._compile_ahead("the scenario")
     assert "numba compiles the kernels now" in capsys.readouterr().err and compiled == ["the scenario"]
