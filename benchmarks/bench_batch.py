@@ -13,8 +13,10 @@ timed row compiles kernels (a batch too short to win back a cold compilation of 
 compiled ticks walks tick by tick: :func:`insfmu.cosim.compiled_ticks.worth_compiling`); the
 CPU that batch took beyond one walked tick by tick is printed: the compiled ticks' start-up,
 a cold compilation with an empty ``INSFMU_CACHE`` (the block kernels compiled before it), a
-load from the kernel cache else. ``--walk`` also steps each N of ``--runs`` on one process
-walked tick by tick and on compiled ticks, in turn (``run_lanes``, no campaign around it).
+load from the kernel cache else; then issue 17's ratio, N = 1's µs per tick over the largest
+N's µs per run-tick, in wall time and per CPU (that N's workers' time). ``--walk`` also steps
+each N of ``--runs`` on one process walked tick by tick and on compiled ticks, in turn
+(``run_lanes``, no campaign around it).
 Asserts nothing: figures, not tests.
 
     make bench             # or: python benchmarks/bench_batch.py [--seconds S] [--runs 1 10 ...] [--full] [--walk]
@@ -45,7 +47,8 @@ def scenario(seconds: Fraction):
     return dataclasses.replace(sc, stop_time=seconds)
 
 
-def row(label: str, runs: int, workers: int, seconds: Fraction) -> None:
+def row(label: str, runs: int, workers: int, seconds: Fraction) -> float:
+    """One campaign's row; its µs per tick of the mission (all runs)."""
     campaign = run_campaign(scenario(seconds), runs, workers=workers)
     ticks = int(seconds * 200)
     stepping = max(t["wall_time"] - t["startup_time"] for t in campaign.worker_timings)
@@ -54,6 +57,12 @@ def row(label: str, runs: int, workers: int, seconds: Fraction) -> None:
     mission = float(MISSION * 200) * runs / rate
     print(f"{label:>6} {workers:>7} {campaign.wall_time:9.2f} {stepping:11.2f} {rate:12,.0f} "
           f"{1e6 * stepping / ticks:9.0f} {memory:9.0f} {mission / 60:12.1f}", flush=True)
+    return 1e6 * stepping / ticks
+
+
+def workers(runs: int) -> int:
+    """The campaign's processes for ``runs`` runs: one below 100, both cores from 100 on."""
+    return 1 if runs < 100 else 2
 
 
 def cpu(function) -> float:
@@ -92,10 +101,16 @@ def main() -> None:
     one_second = scenario(Fraction(1))
     walked = cpu(lambda: run_lanes(one_second, run_seeds(0, 1), compiled=False))
     start_up = cpu(lambda: run_lanes(one_second, run_seeds(0, 1), compiled=True)) - walked   # and the compiled ticks
-    for runs in args.runs:
-        row(str(runs), runs, 1 if runs < 100 else 2, args.seconds)
+    per_tick = {runs: row(str(runs), runs, workers(runs), args.seconds) for runs in args.runs}
     print("samples/s: IMU samples of all runs per second of the slowest worker's stepping; µs/tick: per "
           "tick of the mission (all runs); mission: 0–3390 s extrapolated from that rate")
+    most = max(args.runs)
+    if 1 in per_tick and most > 1:
+        per_run = per_tick[most] / most
+        cpu_per_run = workers(most) * per_run   # at most: each worker busy over the slowest one's stepping
+        print(f"issue 17's ratio, N = 1's µs/tick over N = {most}'s µs per run-tick: {per_tick[1] / per_run:.1f} "
+              f"({per_tick[1]:.1f} / {per_run:.3f}); per CPU, N = {most}'s time its {workers(most)} workers' "
+              f"({cpu_per_run:.3f} µs of CPU per run-tick at most): {per_tick[1] / cpu_per_run:.1f}")
     print(f"compiled ticks' start-up: {start_up:.2f} s of CPU (compiled now, or loaded from {CACHE.parent})")
     if args.walk:
         print(f"\n{'N':>6} {'ticks':>9} {'stepping [s]':>11} {'µs/tick':>9} {'µs/run-tick':>12} {'CPU [s]':>8}")
@@ -104,7 +119,7 @@ def main() -> None:
         print("one process; CPU: of the whole batch, its start-up too")
     if args.full:
         print("\nthe whole mission, N = 1000, two workers:")
-        row("1000", 1000, 2, MISSION)
+        row("1000", 1000, workers(1000), MISSION)
 
 
 if __name__ == "__main__":
