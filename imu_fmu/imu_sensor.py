@@ -19,9 +19,8 @@ noise draws from one array holding the next few hundred samples'
 draws of every stream (copied from :meth:`insfmu.numerics.random_streams.RandomStreams.ahead`); the few
 exponentials (temperature bump, asymptotic in-run law, bias-instability decay) are numpy's,
 computed before the call (the decay once per sample interval, kept), so that the numbers
-are those of numpy to the bit. No helper it calls with arrays sits in the per-run loop but
-the temperature laws (written when an array passed to a compiled function cost atomic reference
-counts; kernels count none now, :func:`insfmu.numerics.jit.kernel`), and it allocates no array.
+are those of numpy to the bit. It allocates no array (its work array is the block's:
+:func:`insfmu.numerics.jit.kernel` compiles it without numba's runtime).
 One block instance is one ISA; redundancy is two instances
 with different seeds (independent calibration draws and noise), each with its own
 failure injection (:mod:`imu_fmu.failures`).
@@ -440,7 +439,6 @@ def _step(t, theta, nu, omega, gyro_bank, accel_bank, config, shared, values, dr
             accel_error = accel_axis_error(ca, k, own, a[j], a[m], d_omega[m] / dt, w[k], w[j], accel_terms)
             accel_in = own * dt if accel_in_limits else d_nu[k]
             # each triad's axis k: rate noise, in-run bias, white noise, failure rate, range, quantiser
-            # (the draws read here, not in a helper: an array passed to one cost atomic reference counts)
             for s in range(2):
                 increment, e = (gyro_in, gyro_error) if s == 0 else (accel_in, accel_error)
                 base, p = CONFIG.triads + SWITCH.size * s, VALUES.triads + PARAM.size * s

@@ -226,8 +226,7 @@ def _row(a, n, first):
 
 
 # The kernels below run once per run and unit: their vectors are tuples and their only
-# arrays are work arrays of the step kernel (an array argument cost two atomic
-# reference-count operations per call before kernels counted none, insfmu.numerics.jit.kernel).
+# arrays are the block's work arrays, handed on by the step kernel.
 @kernel
 def _solve3(w, first):
     """x = A⁻¹ b for the augmented 3×4 [A | b] in columns ``first`` … ``first`` + 3 of

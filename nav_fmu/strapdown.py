@@ -413,8 +413,7 @@ def step_kernel(d_theta, d_nu, epoch, fix_count, state, counters, history, out_f
         # the bookkeeping
         _store_state(s, r, v, g, q)
         _push_entry(entry, n, r, v, g, dv_sf_i, q)
-        # the rate window's ring, its mean, carried to its end (here, not in a helper: one that hands s and out on
-        # to kernels cost a reference count per run before kernels counted none, insfmu.numerics.jit.kernel)
+        # the rate window's ring, its mean, carried to its end
         base = STATE.window + 3 * slot
         s[base], s[base + 1], s[base + 2] = d_theta[n, 0], d_theta[n, 1], d_theta[n, 2]
         o = OUT_F.omega_ib_b

@@ -89,7 +89,7 @@ def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] =
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
                                    initializer=_default_signals)
-        pending = {}
+        pending, others = {}, set(multiprocessing.active_children())   # the processes not the pool's
         try:
             pending = {pool.submit(_compile_lanes, *task[1:]): task[0] for task in tasks}
             while pending and not stop.signal:
@@ -97,8 +97,8 @@ def compile_kernels(scenario: Scenario, stream: TextIO, lanes: tuple[int, ...] =
                 for done in finished:
                     said = _report(said, pending.pop(done), done.result(), stream)
         finally:
-            if pending:   # a signal came (or a task failed): end the processes still compiling
-                for process in multiprocessing.active_children():
+            if pending:   # a signal came (or a task failed): end the pool's processes still compiling
+                for process in set(multiprocessing.active_children()) - others:
                     process.terminate()
             pool.shutdown(wait=True, cancel_futures=True)
     if stop.signal:

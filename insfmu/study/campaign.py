@@ -134,11 +134,11 @@ class FigureReducer:
             np.maximum(self.speed_increment, np.abs(e.velocity_increment_b).max(axis=-1), out=self.speed_increment)
             np.maximum(self.attitude_increment, np.abs(e.attitude_increment_b).max(axis=-1),
                        out=self.attitude_increment)
-        turn = np.linalg.norm(e.attitude_b, axis=-1)
-        self.final = np.column_stack([position, velocity, turn, e.position_rsw, e.velocity_rsw])
+        attitude_norm = np.linalg.norm(e.attitude_b, axis=-1)
+        self.final = np.column_stack([position, velocity, attitude_norm, e.position_rsw, e.velocity_rsw])
         if self.envelope is not None:
             self.envelope[row] = np.column_stack([
-                position, velocity, increment, turn, np.linalg.norm(e.rate_b, axis=-1), e.position_rsw,
+                position, velocity, increment, attitude_norm, np.linalg.norm(e.rate_b, axis=-1), e.position_rsw,
                 e.velocity_rsw, e.attitude_b])
 
     def figures(self, lane: int, isa: dict | None) -> dict:
