@@ -577,7 +577,7 @@ class ErrorStateFilter:
     n_runs : int
     t_start : float
         Epoch of the initial covariance (the navigation's start).
-    propagate, gravity : callable
+    repropagate, gravity : callable
         As for :class:`~nav_fmu.hybridisation.Hybridisation`.
     horizon : float
         P is carried forward when it is this old [s] (half the history kept).
@@ -585,7 +585,7 @@ class ErrorStateFilter:
         The block's output views, where the filter writes :data:`OUTPUTS`.
     """
 
-    def __init__(self, settings: Mapping[str, float], n_runs: int, t_start: float, propagate: Callable,
+    def __init__(self, settings: Mapping[str, float], n_runs: int, t_start: float, repropagate: Callable,
                  gravity: Callable, horizon: float, outputs: Mapping[str, np.ndarray]):
         unknown = sorted(set(settings) - set(DEFAULTS))
         if unknown:
@@ -602,7 +602,7 @@ class ErrorStateFilter:
                 raise ValueError(f"strapdown parameter {residue}={s[residue]!r}: a residue's prior needs a quantiser, "
                                  f"and {lsb} is 0 (none); give 0, or the ISA's LSB in {lsb}")
         self.settings = s
-        self.propagate, self.gravity, self.horizon = propagate, gravity, float(horizon)
+        self.repropagate, self.gravity, self.horizon = repropagate, gravity, float(horizon)
         self.P = initial_covariance(s, n_runs)
         self.t_covariance = float(t_start)
         self.psd = np.square([s["ekf_gyro_arw"], s["ekf_accel_vrw"], s["ekf_accel_bias_rw"], s["ekf_gyro_bias_rw"]])
@@ -696,10 +696,7 @@ class ErrorStateFilter:
         later = np.ascontiguousarray(slots[k:])
         correct_kernel(history.table, later, self.dx, valid)
         history.g[slot] = np.where(valid[:, None], self.gravity(history.r[slot]), history.g[slot])
-        for previous, current in zip(later[:-1], later[1:]):
-            history.r[current], history.v[current], history.g[current] = self.propagate(
-                history.r[previous], history.v[previous], history.g[previous], history.dv[current],
-                history.t[current] - history.t[previous])
+        self.repropagate(history, later)
         self.accel_bias_b += self.dx[:, STATES.span("accel_bias")]
         self.gyro_bias_b += self.dx[:, STATES.span("gyro_bias")]
         self.accel_scale_factor_b += self.dx[:, STATES.span("accel_scale")]

@@ -177,16 +177,17 @@ class Hybridisation:
     n_runs : int
     t_start : float
         Start of the navigation (the "previous update" of the first fix).
-    propagate : callable
-        ``propagate(r, v, g, dv_sf_i, dt) -> (r, v, g)``: one interval of the
-        position-velocity-gravity loop (:meth:`nav_fmu.strapdown.StrapdownBlock.translate`).
+    repropagate : callable
+        ``repropagate(history, slots)``: the position-velocity-gravity loop run again over
+        the history, from the entry ``slots[0]`` that a fix reset through ``slots[-1]``, in
+        place (:meth:`nav_fmu.strapdown.StrapdownBlock.repropagate`).
     gravity : callable
         ``gravity(r) -> g``: the navigation gravity model.
     """
 
     def __init__(self, mode: str, velocity_update: bool, t_velocity_update: float,
                  velocity_update_fixes: int, n_runs: int, t_start: float,
-                 propagate: Callable, gravity: Callable):
+                 repropagate: Callable, gravity: Callable):
         if mode not in HYBRIDISATION_MODES:
             raise ValueError(f"strapdown parameter hybridisation={mode!r}: valid modes are "
                              f"{', '.join(repr(m) for m in HYBRIDISATION_MODES)}")
@@ -197,7 +198,7 @@ class Hybridisation:
         self.velocity_update = bool(velocity_update) and mode != "free"
         self.t_velocity_update = float(t_velocity_update)
         self.velocity_update_fixes = int(velocity_update_fixes)
-        self.propagate = propagate
+        self.repropagate = repropagate
         self.gravity = gravity
         self.pending: list[Fix] = []
         n = n_runs
@@ -266,10 +267,7 @@ class Hybridisation:
         history.v[slot] += correction_v
         if np.any(correction_r):
             history.g[slot] = self.gravity(history.r[slot])
-        for previous, current in zip(slots[k:-1], slots[k + 1:]):
-            history.r[current], history.v[current], history.g[current] = self.propagate(
-                history.r[previous], history.v[previous], history.g[previous], history.dv[current],
-                history.t[current] - history.t[previous])
+        self.repropagate(history, slots[k:])
         # bookkeeping, for the runs whose fix was valid
         used = fix.valid
         self.previous_fix_t = np.where(used, fix.t, self.previous_fix_t)

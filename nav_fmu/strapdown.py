@@ -234,11 +234,22 @@ def translate_run(r0, r1, r2, v0, v1, v2, g0, g1, g2, f0, f1, f2, dt, order, tol
 
 
 @kernel
-def _translate_kernel(r0, v0, g0, dv_sf_i, dt, order, tolerance, max_iterations, r, v, g):
-    for n in range(r0.shape[0]):
-        (r[n, 0], r[n, 1], r[n, 2], v[n, 0], v[n, 1], v[n, 2], g[n, 0], g[n, 1], g[n, 2], _) = translate_run(
-            r0[n, 0], r0[n, 1], r0[n, 2], v0[n, 0], v0[n, 1], v0[n, 2], g0[n, 0], g0[n, 1], g0[n, 2],
-            dv_sf_i[n, 0], dv_sf_i[n, 1], dv_sf_i[n, 2], dt, order, tolerance, max_iterations)
+def repropagate_kernel(history, slots, order, tolerance, max_iterations):
+    """The position-velocity-gravity loop (:func:`translate_run`) run again over the history
+    (:attr:`History.table`, a row per entry: ROW, ENTRY_COLUMNS) from the entry ``slots[0]``,
+    whose state a fix reset, through ``slots[-1]``: each entry's r, v, g from the one before
+    and its own Δv_sf,i over the interval between their epochs, run by run."""
+    for j in range(1, slots.shape[0]):
+        before, entry = history[slots[j - 1]], history[slots[j]]
+        dt = entry[ROW.time] - before[ROW.time]
+        for n in range((history.shape[1] - ROW.entries) // ENTRY_COLUMNS.size):
+            e = ROW.entries + ENTRY_COLUMNS.size * n
+            r, v, g, f = e + ENTRY_COLUMNS.r, e + ENTRY_COLUMNS.v, e + ENTRY_COLUMNS.g, e + ENTRY_COLUMNS.dv
+            (entry[r], entry[r + 1], entry[r + 2], entry[v], entry[v + 1], entry[v + 2],
+             entry[g], entry[g + 1], entry[g + 2], _) = translate_run(
+                before[r], before[r + 1], before[r + 2], before[v], before[v + 1], before[v + 2],
+                before[g], before[g + 1], before[g + 2], entry[f], entry[f + 1], entry[f + 2],
+                dt, order, tolerance, max_iterations)
 
 
 @kernel
@@ -546,21 +557,18 @@ class StrapdownBlock:
             raise ValueError(f"strapdown parameter t_velocity_update={t_v!r} s: give a finite time (the velocity "
                              f"updates start at the first fix past it)")
         return Hybridisation(str(p["hybridisation"]), bool(p["velocity_update"]), t_v,
-                             int(p["velocity_update_fixes"]), n_runs, t_start, self.translate, self.gravity)
+                             int(p["velocity_update_fixes"]), n_runs, t_start, self.repropagate, self.gravity)
 
     # -- mechanisation -----------------------------------------------------------------
     def gravity(self, r_i: np.ndarray) -> np.ndarray:
         """Navigation gravity, zonal to ``gravity_order`` (:func:`insfmu.physics.earth.gravity_i`)."""
         return gravity_i(r_i, self.gravity_order)
 
-    def translate(self, r0: np.ndarray, v0: np.ndarray, g0: np.ndarray, dv_sf_i: np.ndarray,
-                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """One interval of the position-velocity-gravity loop (module docstring, step 3), each
-        run until its own r_k settles (:func:`translate_run`)."""
-        r, v, g = np.empty((self.n_runs, 3)), np.empty((self.n_runs, 3)), np.empty((self.n_runs, 3))
-        _translate_kernel(r0, v0, g0, dv_sf_i, float(dt), self.gravity_order, self.tolerance, self.max_iterations,
-                          r, v, g)
-        return r, v, g
+    def repropagate(self, history: History, slots: np.ndarray) -> None:
+        """The history's entries after ``slots[0]`` through ``slots[-1]`` propagated again from
+        it (module docstring, step 3; :func:`repropagate_kernel`), each run until its own r_k settles."""
+        repropagate_kernel(history.table, np.ascontiguousarray(slots, dtype=np.int64), self.gravity_order,
+                           self.tolerance, self.max_iterations)
 
     # -- the block -----------------------------------------------------------------------
     def outputs_at_start(self) -> dict[str, np.ndarray]:

@@ -62,7 +62,7 @@ class StrapdownEkfBlock(StrapdownBlock):
         super().__init__(navigation, n_runs, t_start, t_stop, outputs)
 
     def _hybridisation(self, p: Mapping, n_runs: int, t_start: float) -> ekf.ErrorStateFilter:
-        return ekf.ErrorStateFilter(self.filter_settings, n_runs, t_start, self.translate, self.gravity,
+        return ekf.ErrorStateFilter(self.filter_settings, n_runs, t_start, self.repropagate, self.gravity,
                                     0.5 * self.history_duration, self.outputs)
 
     def advance(self, d_theta_b: np.ndarray, d_nu_b: np.ndarray, t_imu: np.ndarray, fix_count: np.ndarray,

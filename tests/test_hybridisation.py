@@ -127,13 +127,15 @@ V = np.array([[100.0, -20.0, 5.0]])
 
 def _straight_line(epochs, offset):
     """History of an INS moving at V from the origin, with a constant position error."""
-    def propagate(r, v, g, dv, dt):
-        return r + v * dt, v, g
+    def repropagate(history, slots):
+        for before, entry in zip(slots[:-1], slots[1:]):
+            history.r[entry] = history.r[before] + history.v[before] * (history.t[entry] - history.t[before])
+            history.v[entry], history.g[entry] = history.v[before], history.g[before]
 
     history = History(len(epochs) + 1, 1)
     for t in epochs:
         history.push(t, V * t + offset, V.copy(), np.zeros((1, 3)), np.zeros((1, 3)), IDENTITY)
-    hybridisation = Hybridisation("position", False, 0.0, 4, 1, epochs[0], propagate, lambda r: np.zeros_like(r))
+    hybridisation = Hybridisation("position", False, 0.0, 4, 1, epochs[0], repropagate, lambda r: np.zeros_like(r))
     return history, hybridisation
 
 
