@@ -163,6 +163,40 @@ def test_batch_cli_writes_one_row_per_run_and_prints_the_spread(tmp_path, capsys
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
 
 
+def test_segments_that_end_at_other_rows_in_each_lane_fold_as_row_by_row(monkeypatch):
+    """Rows folded four at a time: lane k's position error at row i is (i + 1)(k + 1) m, its
+    first fix at row 2 (lane 0), 6 (lane 1) or never (lane 2), so that "release to first fix"
+    is a segment that ends inside a block, at a block's first row, or not at all, and its
+    maximum is the error at its last row (its rows included, the later ones not)."""
+    from types import SimpleNamespace
+
+    from insfmu.cosim.batch import Lanes
+    from insfmu.study.analysis import OUTPUTS
+
+    monkeypatch.setattr(FigureReducer, "ROWS_FOLDED_AT_ONCE", 4 * 3)
+    values = {name: np.zeros((1, size)) for name, size in OUTPUTS.items()}
+    values["q_bi"][:, 0] = 1.0
+    values["r_i"][:, 0], values["v_i"][:, 1] = 7e6, 7e3   # an orbit: the RSW frame is defined
+    nav = {**{name: np.repeat(v, 3, axis=0) for name, v in values.items()},
+           "fixes_used": np.zeros(3), "velocity_updates": np.zeros(3)}
+    lanes = Lanes(3, {"Trajectory": SimpleNamespace(out=values), "Strapdown": SimpleNamespace(out=nav)})
+    reducer = FigureReducer(3, 0.0, 4.5)
+    first_fix = {0: 2, 1: 6}
+    for row in range(10):
+        nav["r_i"][:, 1] = (row + 1) * np.arange(1, 4)
+        nav["fixes_used"][:] = [row >= first_fix.get(k, 99) for k in range(3)]
+        reducer.record(row, 0.5 * row, lanes)
+    for k in range(3):
+        figures = reducer.figures(k, None)["segments"]
+        assert figures["whole run"]["position"] == 10 * (k + 1)
+        if k in first_fix:
+            segment = figures["release to first fix"]
+            assert (segment["end"], segment["position"]) == (0.5 * first_fix[k], (first_fix[k] + 1) * (k + 1))
+        else:
+            assert "release to first fix" not in figures
+        assert reducer.figures(k, None)["final"]["position"] == 10 * (k + 1)
+
+
 def test_a_run_whose_outputs_go_non_finite_gives_no_figure():
     """The figure reducer refuses a lane whose navigation is NaN, naming its seed, the
     variable and the time; a shared truth that is not finite is every run's."""

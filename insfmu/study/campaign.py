@@ -74,8 +74,18 @@ WINDOW = ("390–3345 s", 390.0, 3345.0)
 
 
 class FigureReducer:
-    """The figures of every lane, folded row by row; envelope rows to ``envelope``
-    (an array (rows, lanes, len(ENVELOPE)), e.g. a memmap), if given."""
+    """The figures of every lane, folded from its recorded rows; envelope rows to ``envelope``
+    (an array (rows, lanes, len(ENVELOPE)), e.g. a memmap), if given.
+
+    :meth:`record` keeps a row's truth and navigation outputs (and checks them); the rows
+    are folded :data:`ROWS_FOLDED_AT_ONCE` lanes·rows at a time (:meth:`fold`, also called by
+    :meth:`figures`), so that one run pays numpy's cost per call once per block of rows,
+    not per row. Folding a block gives the figures that folding its rows one by one would:
+    the errors are computed element by element, and the figures are maxima and the last row.
+    """
+
+    #: lanes × rows kept before they are folded (at most 64 rows: at one run 32 s of the mission)
+    ROWS_FOLDED_AT_ONCE = 32768
 
     def __init__(self, n_lanes: int, t_start: float, t_end: float, truth: str = "Trajectory",
                  nav: str = "Strapdown", envelope: np.ndarray | None = None, seeds: Sequence[int] | None = None):
@@ -93,56 +103,106 @@ class FigureReducer:
         self.speed_increment = np.full(n_lanes, -np.inf)
         self.attitude_increment = np.full(n_lanes, -np.inf)
         self.final = None
+        self.n_lanes = n_lanes
+        self._capacity = max(1, min(64, self.ROWS_FOLDED_AT_ONCE // n_lanes))
+        self._rows, self._times = np.zeros(self._capacity, np.int64), np.zeros(self._capacity)
+        self._kept = 0
+        self._outputs = None   # role → name → (rows, lanes, size): the rows kept (:meth:`_buffers`)
+        self._kept_rows = None
 
     def record(self, row: int, time: float, lanes: Lanes) -> None:
+        if self._outputs is None:
+            self._buffers(lanes)
+        k = self._kept
+        for component, role in ((self.truth, "truth"), (self.nav, "nav")):
+            out = lanes.blocks[component].out
+            for name, kept in self._outputs[role].items():
+                kept[k] = out[name]
+        if not (np.isfinite(self._kept_rows["truth"][k]).all() and np.isfinite(self._kept_rows["nav"][k]).all()):
+            self._refuse_non_finite(time, lanes)
+        self._rows[k], self._times[k] = row, time
+        self._kept = k + 1
+        if self._kept == self._capacity:
+            self.fold()
+
+    def _buffers(self, lanes: Lanes) -> None:
+        """The arrays that keep the rows: per role, one float array (rows, lanes, outputs' columns)
+        that :data:`insfmu.study.analysis.OUTPUTS` name by views (the truth at its own lanes:
+        1 for a block stepped once), and the navigation's event counters (rows, lanes)."""
         for component in (self.truth, self.nav):
             if component not in lanes.blocks:
                 raise BatchError(f"the campaign figures need the components {self.truth!r} (truth) and "
                                  f"{self.nav!r} (navigation); the scenario has {', '.join(lanes.blocks)}")
-        truth = {n: lanes.output(self.truth, n) for n in analysis.OUTPUTS}
-        nav = {n: lanes.output(self.nav, n) for n in analysis.OUTPUTS}
-        if not np.isfinite(np.concatenate([*truth.values(), *nav.values()], axis=-1)).all():  # one check, then which
-            for component, outputs in ((self.truth, truth), (self.nav, nav)):
-                for name, values in outputs.items():
-                    lane = analysis.first_non_finite(values)
-                    if lane is not None:
-                        shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
-                        run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
-                        raise BatchFailure(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first "
-                                           f"value that is not; no figure or pass_fraction is computed from it)")
-        e = analysis.navigation_errors(truth, nav)
+        columns = np.cumsum([0, *analysis.OUTPUTS.values()])
+        self._kept_rows, self._outputs = {}, {}
+        for component, role in ((self.truth, "truth"), (self.nav, "nav")):
+            lanes_kept = len(lanes.blocks[component].out["r_i"]) if role == "truth" else self.n_lanes
+            rows = np.empty((self._capacity, lanes_kept, columns[-1]))
+            self._kept_rows[role] = rows
+            self._outputs[role] = {name: rows[..., columns[j]:columns[j + 1]] for j, name in enumerate(analysis.OUTPUTS)}
+        for counter in EVENT_SEGMENTS.values():
+            self._outputs["nav"][counter] = np.empty((self._capacity, self.n_lanes))
+
+    def _refuse_non_finite(self, time: float, lanes: Lanes) -> None:
+        for component in (self.truth, self.nav):
+            for name in analysis.OUTPUTS:
+                values = lanes.output(component, name)
+                lane = analysis.first_non_finite(values)
+                if lane is not None:
+                    shared = len(values) > 1 and values.strides[0] == 0   # a block stepped once for all
+                    run = "every run" if shared else f"the run of seed {self.seeds[lane]}"
+                    raise BatchFailure(f"{run}: {component}.{name} is not finite at t = {time:.9g} s (the first "
+                                       f"value that is not; no figure or pass_fraction is computed from it)")
+
+    def fold(self) -> None:
+        """Fold the rows kept since the last fold into the figures and the envelope."""
+        m = self._kept
+        if m == 0:
+            return
+        self._kept = 0
+        rows, times = self._rows[:m], self._times[:m]
+        truth = {name: kept[:m] for name, kept in self._outputs["truth"].items()}
+        nav = {name: kept[:m] for name, kept in self._outputs["nav"].items()}
+        e = analysis.navigation_errors(truth, nav)                    # (m, lanes, …)
         position = np.linalg.norm(e.position_i, axis=-1)
         velocity = np.linalg.norm(e.velocity_i, axis=-1)
         increment = np.linalg.norm(e.velocity_increment_i, axis=-1)
-        attitude = np.abs(e.attitude_b)
-        q = np.column_stack([position, velocity, increment, attitude])
+        q = np.concatenate([position[..., None], velocity[..., None], increment[..., None], np.abs(e.attitude_b)],
+                           axis=-1)
         for name, (start, end) in self.spans.items():
-            if start <= time <= end:
-                np.maximum(self.maxima[name], q, out=self.maxima[name])
+            inside = (start <= times) & (times <= end)
+            if inside.any():
+                np.maximum(self.maxima[name], q[inside].max(axis=0), out=self.maxima[name])
         for name, counter in EVENT_SEGMENTS.items():
-            inside = self.open[name]
-            if inside.all():   # every lane, or none: no indexing (the same maxima)
-                np.maximum(self.maxima[name], q, out=self.maxima[name])
-            elif inside.any():
-                self.maxima[name][inside] = np.maximum(self.maxima[name][inside], q[inside])
-            reached = inside & (lanes.output(self.nav, counter) > 0)
-            if reached.any():
-                self.ends[name][reached] = time
-                self.open[name] &= ~reached
-        if row > 0:
-            np.maximum(self.rate, np.abs(e.rate_b), out=self.rate)
-            np.maximum(self.speed_increment, np.abs(e.velocity_increment_b).max(axis=-1), out=self.speed_increment)
-            np.maximum(self.attitude_increment, np.abs(e.attitude_increment_b).max(axis=-1),
+            counted = nav[counter].reshape(m, -1) > 0
+            before = np.zeros_like(counted)
+            before[1:] = np.logical_or.accumulate(counted, axis=0)[:-1]
+            inside = self.open[name] & ~before   # a segment takes the rows up to its event's, that one too
+            if inside.any():
+                np.maximum(self.maxima[name], np.where(inside[..., None], q, -np.inf).max(axis=0),
+                           out=self.maxima[name])
+            reached = inside & counted
+            ended = reached.any(axis=0)
+            self.ends[name][ended] = times[reached.argmax(axis=0)][ended]
+            self.open[name] &= ~ended
+        after_start = rows > 0
+        if after_start.any():
+            np.maximum(self.rate, np.abs(e.rate_b[after_start]).max(axis=0), out=self.rate)
+            np.maximum(self.speed_increment, np.abs(e.velocity_increment_b[after_start]).max(axis=(0, -1)),
+                       out=self.speed_increment)
+            np.maximum(self.attitude_increment, np.abs(e.attitude_increment_b[after_start]).max(axis=(0, -1)),
                        out=self.attitude_increment)
         attitude_norm = np.linalg.norm(e.attitude_b, axis=-1)
-        self.final = np.column_stack([position, velocity, attitude_norm, e.position_rsw, e.velocity_rsw])
+        self.final = np.column_stack([position[-1], velocity[-1], attitude_norm[-1], e.position_rsw[-1],
+                                      e.velocity_rsw[-1]])
         if self.envelope is not None:
-            self.envelope[row] = np.column_stack([
-                position, velocity, increment, attitude_norm, np.linalg.norm(e.rate_b, axis=-1), e.position_rsw,
-                e.velocity_rsw, e.attitude_b])
+            self.envelope[rows] = np.concatenate([
+                position[..., None], velocity[..., None], increment[..., None], attitude_norm[..., None],
+                np.linalg.norm(e.rate_b, axis=-1)[..., None], e.position_rsw, e.velocity_rsw, e.attitude_b], axis=-1)
 
     def figures(self, lane: int, isa: dict | None) -> dict:
         """Lane ``lane``'s figures, in the layout of ``report.json`` (segments, requirements, final)."""
+        self.fold()
         segments = {}
         for name in self.maxima:
             if name in EVENT_SEGMENTS:
@@ -187,6 +247,7 @@ def _run_group(scenario: Scenario, seeds: Sequence[int], envelope_path: str, sho
         progress = Progress()
     observers = [reducer] if stop is None else [reducer, _Stopper(stop)]
     timings = run_lanes(scenario, seeds, observers, progress=progress)
+    reducer.fold()
     envelope.flush()
     isa = _isa(scenario)
     timings["peak_memory_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
