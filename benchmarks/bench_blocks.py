@@ -62,7 +62,7 @@ def capture_chain(seconds: Fraction) -> dict[str, Capture]:
     def recording_initialise(slave):
         initialise(slave)
         c = captures[slave.instance_name] = Capture(
-            slave.ports.model_name, (dict(slave.parameters), set(slave.assigned), 1, slave.start_time, slave.stop_time))
+            slave.ports.model_name, (slave.block_parameters(), set(slave.assigned), 1, slave.start_time, slave.stop_time))
         c.add(c.inputs, slave.port_inputs)
         c.add(c.outputs, slave.port_outputs)
         step, inputs = slave.stepping
