@@ -14,7 +14,10 @@ compiled ticks walks tick by tick: :func:`insfmu.cosim.compiled_ticks.worth_comp
 CPU that batch took beyond one walked tick by tick is printed: the compiled ticks' start-up,
 a cold compilation with an empty ``INSFMU_CACHE`` (the block kernels compiled before it), a
 load from the kernel cache else; then issue 17's ratio, N = 1's µs per tick over the largest
-N's µs per run-tick, in wall time and per CPU (that N's workers' time). ``--walk`` also steps
+N's µs per run-tick, in wall time and per CPU (that N's workers' time); then where N = 1's
+tick goes: one more N = 1 campaign with a timer around each call of the compiled ticks, each
+block's step in Python (refills, the Trajectory's table integrated ahead, fixes) and each
+recorded row's figures. ``--walk`` also steps
 each N of ``--runs`` on one process walked tick by tick and on compiled ticks, in turn
 (``run_lanes``, no campaign around it).
 Asserts nothing: figures, not tests.
@@ -24,17 +27,19 @@ Asserts nothing: figures, not tests.
 from __future__ import annotations
 
 import argparse
+import collections
 import dataclasses
 import platform
 import subprocess
+import sys
 import time
 from fractions import Fraction
 from pathlib import Path
 
-from insfmu.cosim import ssp
+from insfmu.cosim import batch, compiled_ticks, ssp
 from insfmu.cosim.batch import run_lanes, run_seeds
 from insfmu.numerics.jit import CACHE
-from insfmu.study.campaign import run_campaign
+from insfmu.study.campaign import FigureReducer, run_campaign
 
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = Fraction(3390)
@@ -70,6 +75,55 @@ def cpu(function) -> float:
     started = time.process_time()
     function()
     return time.process_time() - started
+
+
+class _Timed:
+    """``function`` with the seconds of its calls added to ``spent[key]``, its attributes kept
+    (a kernel's ``signatures``, ``py_func``)."""
+
+    def __init__(self, function, spent: dict, key):
+        self.function, self.spent, self.key = function, spent, key
+
+    def __getattr__(self, name):
+        return getattr(self.function, name)
+
+    def __call__(self, *args):
+        started = time.perf_counter()
+        try:
+            return self.function(*args)
+        finally:
+            self.spent[self.key(*args) if callable(self.key) else self.key] += time.perf_counter() - started
+
+
+def split_one_run(seconds: Fraction) -> dict[str, float]:
+    """One N = 1 campaign with timers (see the module docstring): µs per tick of each part,
+    "the rest" what the timers do not cover (the walk, the compiled ticks' start of each
+    stretch, the timers themselves)."""
+    spent = collections.defaultdict(float)
+    call, record, chain_module = batch._Block.call, FigureReducer.record, compiled_ticks.chain_module
+    timed_call = _Timed(call, spent, lambda block, what, *_: f"{block.name} in Python ({what})")
+
+    def timed_module(kernels):
+        module = chain_module(kernels)
+        if not isinstance(module.run_ticks, _Timed):
+            module.run_ticks = _Timed(module.run_ticks, spent, "compiled ticks (kernels, READs, their calls)")
+        return module
+
+    batch._Block.call = lambda block, *args: timed_call(block, *args)
+    FigureReducer.record = lambda reducer, *args: _Timed(record, spent, "figures of the recorded rows")(reducer, *args)
+    compiled_ticks.chain_module = timed_module
+    try:
+        campaign = run_campaign(scenario(seconds), 1, workers=1)
+    finally:
+        batch._Block.call, FigureReducer.record, compiled_ticks.chain_module = call, record, chain_module
+        for module in list(sys.modules.values()):
+            if isinstance(getattr(module, "run_ticks", None), _Timed):
+                module.run_ticks = module.run_ticks.function
+    stepping = campaign.worker_timings[0]["wall_time"] - campaign.worker_timings[0]["startup_time"]
+    parts = {k: v for k, v in spent.items() if "initialisation" not in k}
+    parts["the rest"] = stepping - sum(parts.values())
+    ticks = int(seconds * 200)
+    return {k: 1e6 * v / ticks for k, v in sorted(parts.items(), key=lambda kv: -kv[1])}
 
 
 def walk_against_compiled(runs: int, seconds: Fraction) -> None:
@@ -112,6 +166,16 @@ def main() -> None:
               f"({per_tick[1]:.1f} / {per_run:.3f}); per CPU, N = {most}'s time its {workers(most)} workers' "
               f"({cpu_per_run:.3f} µs of CPU per run-tick at most): {per_tick[1] / cpu_per_run:.1f}")
     print(f"compiled ticks' start-up: {start_up:.2f} s of CPU (compiled now, or loaded from {CACHE.parent})")
+    if 1 in per_tick:
+        parts = split_one_run(args.seconds)
+        print(f"\nwhere N = 1's tick goes (one more campaign, timed: {sum(parts.values()):.1f} µs/tick)")
+        for part, micros in parts.items():
+            print(f"  {part:<52} {micros:6.2f} µs/tick")
+        if most > 1:
+            work = parts.get("compiled ticks (kernels, READs, their calls)", 0.0) + \
+                parts.get("Trajectory in Python (step)", 0.0)
+            print(f"compiled ticks and the Trajectory's table alone: {work:.2f} µs/tick, "
+                  f"{work / cpu_per_run:.1f} × N = {most}'s µs of CPU per run-tick")
     if args.walk:
         print(f"\n{'N':>6} {'ticks':>9} {'stepping [s]':>11} {'µs/tick':>9} {'µs/run-tick':>12} {'CPU [s]':>8}")
         for runs in args.runs:
