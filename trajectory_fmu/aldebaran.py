@@ -84,7 +84,7 @@ Where this departs from DESIGN §4's table, and why:
   stage-3 ignitions (r̈ ~ τ^(x−1) with x = 0.5, y = 0.9): these knots are ``singular``.
 
 Public: :class:`AldebaranProfile`, :class:`Polar`, :class:`KeplerOrbit`,
-:func:`fit_power_law`, :func:`polar_to_eci`, :func:`raised_cosine_step`,
+:func:`fit_power_law`, :func:`polar_to_eci` (kernel :func:`polar_to_eci_kernel`), :func:`raised_cosine_step`,
 :func:`attitude_law_rate`, :data:`ATTITUDE_LAWS`.
 """
 from __future__ import annotations
@@ -93,6 +93,7 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
+from insfmu.numerics.jit import kernel
 from insfmu.physics.attitude import compose_rates, quat_about_axis, velocity_frame
 from insfmu.physics.earth import MU_EARTH
 from trajectory_fmu.motions import Kinematics, Motion, Shock, per_run, run_times
@@ -129,20 +130,34 @@ def polar_to_eci(p: Polar) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
         r_i = r e_r,  v_i = ṙ e_r + r θ̇ e_θ,
         a_i = (r̈ − r θ̇²) e_r + (r θ̈ + 2 ṙ θ̇) e_θ,
         j_i = (r⃛ − 3 ṙ θ̇² − 3 r θ̇ θ̈) e_r + (r θ⃛ + 3 ṙ θ̈ + 3 r̈ θ̇ − r θ̇³) e_θ.
+
+    cos θ, sin θ and θ̇³ are numpy's; the rest is the kernel :func:`polar_to_eci_kernel`.
     """
-    c, s = np.cos(p.th), np.sin(p.th)
-    zero = np.zeros_like(c)
-    e_r = np.stack([c, s, zero], -1)
-    e_t = np.stack([-s, c, zero], -1)
+    fields = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in p))
+    shape = fields[0].shape
+    th, dth = fields[4], fields[5]
+    flat = [np.ascontiguousarray(x).reshape(-1) for x in (np.cos(th), np.sin(th), dth**3, *fields)]
+    r_i, v_i, a_i, j_i = (np.empty((flat[0].size, 3)) for _ in range(4))
+    polar_to_eci_kernel(*flat, r_i, v_i, a_i, j_i)
+    return tuple(x.reshape(shape + (3,)) for x in (r_i, v_i, a_i, j_i))
 
-    def vector(radial, tangential):
-        return radial[..., None] * e_r + tangential[..., None] * e_t
 
-    return (vector(p.r, zero),
-            vector(p.dr, p.r * p.dth),
-            vector(p.d2r - p.r * p.dth**2, p.r * p.d2th + 2 * p.dr * p.dth),
-            vector(p.d3r - 3 * p.dr * p.dth**2 - 3 * p.r * p.dth * p.d2th,
-                   p.r * p.d3th + 3 * p.dr * p.d2th + 3 * p.d2r * p.dth - p.r * p.dth**3))
+@kernel
+def polar_to_eci_kernel(cos_th, sin_th, dth3, r, dr, d2r, d3r, th, dth, d2th, d3th, r_i, v_i, a_i, j_i):
+    """:func:`polar_to_eci` point by point (flat arrays; ``dth3`` = θ̇³), in numpy's
+    operation order: each vector is radial e_r + tangential e_θ, component by component."""
+    for m in range(r.shape[0]):
+        c, s = cos_th[m], sin_th[m]
+        square = dth[m] * dth[m]
+        for out, radial, tangential in (
+                (r_i, r[m], 0.0),
+                (v_i, dr[m], r[m] * dth[m]),
+                (a_i, d2r[m] - r[m] * square, r[m] * d2th[m] + 2.0 * dr[m] * dth[m]),
+                (j_i, d3r[m] - 3.0 * dr[m] * square - 3.0 * r[m] * dth[m] * d2th[m],
+                 r[m] * d3th[m] + 3.0 * dr[m] * d2th[m] + 3.0 * d2r[m] * dth[m] - r[m] * dth3[m])):
+            out[m, 0] = radial * c + tangential * -s
+            out[m, 1] = radial * s + tangential * c
+            out[m, 2] = radial * 0.0 + tangential * 0.0
 
 
 def fit_power_law(duration, rdot0, rdot_end, dr_total, x, y):

@@ -41,12 +41,13 @@ equal steps with one evaluation of the motion; the block serves the master's ste
 it (the truth has no inputs, so looking ahead is exact).
 
 Public: :class:`RunningIntegrals` (methods ``step``, ``steps``), :func:`gauss_lobatto`,
-:data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`.
+:data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`; kernels :func:`template_sums`, :func:`near_kernel`.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from insfmu.numerics.jit import kernel
 from insfmu.physics.attitude import rotate
 from trajectory_fmu.motions import Kinematics, Motion, specific_force_b
 
@@ -103,6 +104,7 @@ class RunningIntegrals:
         s = self.nodes
         self.graded_nodes = s**SINGULAR_GRADING
         self.graded_weights = self.weights * SINGULAR_GRADING * s ** (SINGULAR_GRADING - 1)
+        self._templates: dict[float, tuple] = {}   # h → the templates of steps (:meth:`_step_templates`)
 
     def _quadrature_points(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
         """Times and weights of the pieces of [t0, t1] (1-D arrays)."""
@@ -151,6 +153,14 @@ class RunningIntegrals:
         weights_inside = np.concatenate([widths * weights[1:-1], np.append(joints, 0.0)[:, None]], axis=1).ravel()[:-1]
         return nodes_inside, weights_inside, float(widths[0, 0] * weights[0]), float(widths[-1, 0] * weights[-1])
 
+    def _step_templates(self, h: float) -> tuple[tuple, tuple | None]:
+        """The templates (:meth:`_template`) of a step of length ``h`` by Gauss-Legendre and
+        by Gauss-Lobatto (None without it), computed once for each ``h``."""
+        if h not in self._templates:
+            self._templates[h] = (self._template(h, self.nodes, self.weights),
+                                  None if self.lobatto is None else self._template(h, *self.lobatto))
+        return self._templates[h]
+
     def steps(self, t0: float, h: float, m: int) -> tuple[np.ndarray, np.ndarray, Kinematics, np.ndarray]:
         """:meth:`step` for the m steps [t0 + k h, t0 + (k+1) h], k = 0 … m−1, at once:
         (Δθ_b, Δν_b) each (N, m, 3), the kinematics and f_b at the m step ends (N, m, …).
@@ -170,11 +180,12 @@ class RunningIntegrals:
             | self._after_singular_knot(starts)
         gauss = ~irregular
         groups = []
-        if self.lobatto is not None:
+        gauss_template, lobatto_template = self._step_templates(h)
+        if lobatto_template is not None:
             regular = gauss & ~(_near(starts, knots) | self._after_singular_knot(starts, SINGULAR_WINDOW * self.max_interval))
             gauss &= ~regular
-            groups.append((np.flatnonzero(regular), self._template(h, *self.lobatto)))
-        groups.insert(0, (np.flatnonzero(gauss), self._template(h, self.nodes, self.weights)))
+            groups.append((np.flatnonzero(regular), lobatto_template))
+        groups.insert(0, (np.flatnonzero(gauss), gauss_template))
         others = [self._quadrature_points(starts[k], ends[k]) for k in np.flatnonzero(irregular)]
         times = np.concatenate([*[(starts[k, None] + h * rule[0]).ravel() for k, rule in groups],
                                 *[t for t, _ in others], ends, [t0]])
@@ -184,13 +195,9 @@ class RunningIntegrals:
         d_theta, d_nu = np.empty((n, m, 3)), np.empty((n, m, 3))
         used = 0
         for k, (nodes, weights, w_start, w_end) in groups:
-            count = len(k) * len(nodes)
             for d, y in ((d_theta, kinematics.omega_ib_b), (d_nu, f_b)):
-                d[:, k] = h * np.einsum("k,nskj->nsj", weights, y[:, used:used + count].reshape(n, len(k), len(nodes), 3))
-                if w_start:  # the end nodes: the previous step's end is the start (step 0's: t0, the last point)
-                    at_start = np.where(k > 0, first_end + k - 1, len(times) - 1)
-                    d[:, k] += h * (w_start * y[:, at_start] + w_end * y[:, first_end + k])
-            used += count
+                template_sums(d, y, k, used, weights, h, w_start, w_end, first_end)
+            used += len(k) * len(nodes)
         for k, (t, w) in zip(np.flatnonzero(irregular), others):
             d_theta[:, k] = np.einsum("k,nkj->nj", w, kinematics.omega_ib_b[:, used:used + len(t)])
             d_nu[:, k] = np.einsum("k,nkj->nj", w, f_b[:, used:used + len(t)])
@@ -222,13 +229,53 @@ class RunningIntegrals:
         return d_theta, d_nu, Kinematics(*(x[:, -1] for x in kinematics)), f_b[:, -1]
 
 
+@kernel
+def template_sums(d, y, steps, first, weights, h, w_start, w_end, first_end):
+    """The quadrature sums of the steps ``steps`` that share one template (:meth:`RunningIntegrals._template`):
+    for the i-th, whose inner nodes are the points first + i q … first + i q + q − 1 of
+    ``y`` (N, points, 3) (q = len(weights)),
+
+        d[:, steps[i]] = h Σ_j w_j y_j  (+ h (w_start y_start + w_end y_end) if w_start ≠ 0),
+
+    the sum from 0 node after node (numpy's ``einsum``), the step's end the point
+    first_end + steps[i] and its start the previous step's end (step 0's: the last point, t0)."""
+    q = weights.shape[0]
+    last = y.shape[1] - 1
+    for n in range(y.shape[0]):
+        for i in range(steps.shape[0]):
+            k = steps[i]
+            end = first_end + k
+            start = end - 1 if k > 0 else last
+            for c in range(3):
+                total = 0.0
+                for j in range(q):
+                    total += weights[j] * y[n, first + i * q + j, c]
+                value = h * total
+                if w_start != 0.0:
+                    value = value + h * (w_start * y[n, start, c] + w_end * y[n, end, c])
+                d[n, k, c] = value
+
+
 def _near(starts: np.ndarray, knots: np.ndarray, window: float = 0.0) -> np.ndarray:
     """Which ``starts`` lie in [knot − tolerance, knot + max(window, tolerance)] of one of
     the ``knots``, the tolerance :data:`KNOT_TOLERANCE` relative (rounding of a time
-    accumulated from steps); strictly before knot + window when ``window`` is positive."""
-    if not len(knots):
-        return np.zeros(starts.shape, dtype=bool)
-    tolerance = (KNOT_TOLERANCE * np.maximum(1.0, np.abs(starts)))[:, None]
-    after = starts[:, None] - knots[None, :]
-    reach = (after < window) if window > 0 else (after <= tolerance)
-    return np.any((after >= -tolerance) & reach, axis=1)
+    accumulated from steps); strictly before knot + window when ``window`` is positive
+    (the kernel :func:`near_kernel`)."""
+    near = np.zeros(starts.shape, dtype=bool)
+    if len(knots):
+        near_kernel(np.ascontiguousarray(starts, dtype=float), np.ascontiguousarray(knots, dtype=float),
+                    float(window), near)
+    return near
+
+
+@kernel
+def near_kernel(starts, knots, window, near):
+    """near[i] ← whether starts[i] is near one of the ``knots`` (:func:`_near`)."""
+    for i in range(starts.shape[0]):
+        tolerance = KNOT_TOLERANCE * max(1.0, abs(starts[i]))
+        for knot in knots:
+            after = starts[i] - knot
+            reach = after < window if window > 0 else after <= tolerance
+            if after >= -tolerance and reach:
+                near[i] = True
+                break

@@ -23,7 +23,8 @@ t = 0 and held fixed in ECI (a hovering laboratory: the accelerometers read −C
 Parameter names are listed in ``trajectory_fmu/aldebaran.ssv``, which holds the defaults.
 
 Public: :class:`Kinematics`, :class:`Shock`, :class:`Motion`, :func:`per_run`,
-:func:`run_times`, :func:`specific_force_b`, and the motion classes above.
+:func:`run_times`, :func:`specific_force_b` (kernel :func:`specific_force_kernel`), and the motion
+classes above.
 """
 from __future__ import annotations
 
@@ -31,10 +32,13 @@ from typing import Mapping, NamedTuple
 
 import numpy as np
 
+from insfmu.numerics.jit import kernel
 from insfmu.physics.attitude import (
-    compose_rates, cross, dcm_to_quat, quat_about_axis, quat_from_rotvec, quat_multiply, rotate, velocity_frame)
+    compose_rates, cross, dcm_to_quat, quat_about_axis, quat_from_rotvec, quat_multiply, rotate, rotate3,
+    velocity_frame)
 from insfmu.physics.earth import (
-    A_WGS84, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, earth_rotation_angle, geodetic_to_ecef, gravity_i)
+    A_WGS84, GRAVITY_ORDERS, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, earth_rotation_angle, geodetic_to_ecef,
+    gravity_point)
 
 
 class Kinematics(NamedTuple):
@@ -86,9 +90,27 @@ def expand(p: np.ndarray, t: np.ndarray) -> np.ndarray:
 def specific_force_b(kinematics: Kinematics, gravity_order: int) -> np.ndarray:
     """f_b = C_bi (a_i − g(r_i)): what an ideal accelerometer triad measures (DESIGN §2).
 
-    At rest on the ground a_i − g points up, so the accelerometers read +g upward.
+    At rest on the ground a_i − g points up, so the accelerometers read +g upward. The
+    arithmetic is the kernel :func:`specific_force_kernel`, point by point.
     """
-    return rotate(kinematics.q_bi, kinematics.a_i - gravity_i(kinematics.r_i, gravity_order))
+    if gravity_order not in GRAVITY_ORDERS:
+        raise ValueError(f"gravity order {gravity_order!r} is not one of {GRAVITY_ORDERS}")
+    lead = np.broadcast_shapes(*(np.shape(x)[:-1] for x in (kinematics.q_bi, kinematics.a_i, kinematics.r_i)))
+    q_bi, a_i, r_i = (np.ascontiguousarray(np.broadcast_to(x, lead + x.shape[-1:]), dtype=float).reshape(-1, x.shape[-1])
+                      for x in (np.asarray(kinematics.q_bi), np.asarray(kinematics.a_i), np.asarray(kinematics.r_i)))
+    f_b = np.empty(a_i.shape)
+    specific_force_kernel(q_bi, a_i, r_i, int(gravity_order), f_b)
+    return f_b.reshape(lead + (3,))
+
+
+@kernel
+def specific_force_kernel(q_bi, a_i, r_i, gravity_order, f_b):
+    """f_b[m] = C_bi (a_i − g(r_i)) for (M, ...) arrays: the operations of
+    :func:`~insfmu.physics.earth.gravity_point` and :func:`~insfmu.physics.attitude.rotate3`."""
+    for m in range(a_i.shape[0]):
+        g0, g1, g2 = gravity_point(r_i[m, 0], r_i[m, 1], r_i[m, 2], gravity_order)
+        f_b[m, 0], f_b[m, 1], f_b[m, 2] = rotate3(q_bi[m, 0], q_bi[m, 1], q_bi[m, 2], q_bi[m, 3],
+                                                  a_i[m, 0] - g0, a_i[m, 1] - g1, a_i[m, 2] - g2)
 
 
 class Motion:

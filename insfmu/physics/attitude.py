@@ -19,7 +19,7 @@ Public functions: :func:`cross`, :func:`quat_multiply`, :func:`quat_conjugate`, 
 :func:`quat_to_dcm`, :func:`dcm_to_quat`, :func:`quat_from_rotvec`,
 :func:`quat_to_rotvec`, :func:`quat_about_axis`, :func:`rotate`, :func:`compose_rates`,
 :func:`velocity_frame`; for kernels, on components: :func:`cross3`, :func:`dot3`,
-:func:`normalised_product`.
+:func:`rotate3`, :func:`normalised_product`.
 """
 from __future__ import annotations
 
@@ -211,6 +211,17 @@ def turn_between(p0, p1, p2, p3, q0, q1, q2, q3):
     sine = math.sqrt((m1 * m1 + m2 * m2) + m3 * m3)
     scale = -2.0 * math.atan2(sine, m0) / sine if sine > 0.0 else -2.0
     return scale * m1, scale * m2, scale * m3
+
+
+@kernel
+def rotate3(q0, q1, q2, q3, v0, v1, v2):
+    """:func:`rotate` of one vector by one unit quaternion, given by components, for kernels:
+    v + q0 t + q × t with t = 2 q × v (q the vector part), the operations of :func:`rotate`
+    in its order."""
+    t0, t1, t2 = cross3(q1, q2, q3, v0, v1, v2)
+    t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
+    x0, x1, x2 = cross3(q1, q2, q3, t0, t1, t2)
+    return (v0 + q0 * t0) + x0, (v1 + q0 * t1) + x1, (v2 + q0 * t2) + x2
 
 
 @kernel
