@@ -180,9 +180,15 @@ def fit_power_law(duration, rdot0, rdot_end, dr_total, x, y):
 
 
 def _power(coefficient, tau, exponent):
-    """coefficient · τ^exponent, zero where the coefficient is zero (even at τ = 0)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(coefficient == 0, 0.0, coefficient * tau**exponent)
+    """coefficient · τ^exponent, zero where the coefficient is zero (even at τ = 0); the
+    per-run ``coefficient`` and ``exponent`` broadcast against τ (call under
+    ``np.errstate(divide="ignore", invalid="ignore")``: 0^x for x < 0).
+
+    The exponent is spread to τ's shape first: numpy's power takes shortcuts for an
+    exponent it sees as one scalar (0.5 as a square root, 2 as a square, …) that do not
+    round as its pow does."""
+    product = coefficient * tau ** np.broadcast_to(exponent, np.shape(tau)).copy()
+    return product if np.all(coefficient != 0) else np.where(coefficient == 0, 0.0, product)
 
 
 class RadialPowerLaw(NamedTuple):
@@ -196,13 +202,14 @@ class RadialPowerLaw(NamedTuple):
     y: np.ndarray
 
     def at(self, tau, k):
-        """(Δr, ṙ, r̈, r⃛) at τ for the runs k (index arrays of the same shape)."""
+        """(Δr, ṙ, r̈, r⃛) at τ for the runs k (an index array broadcasting against τ)."""
         a, b, x, y = self.a[k], self.b[k], self.x[k], self.y[k]
-        dr = (self.rdot0[k] * tau + _power(a / (x + 1), tau, x + 1)
-              + _power(b / (y + 1), tau, y + 1))
-        rdot = self.rdot0[k] + _power(a, tau, x) + _power(b, tau, y)
-        d2r = _power(a * x, tau, x - 1) + _power(b * y, tau, y - 1)
-        d3r = _power(a * x * (x - 1), tau, x - 2) + _power(b * y * (y - 1), tau, y - 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dr = (self.rdot0[k] * tau + _power(a / (x + 1), tau, x + 1)
+                  + _power(b / (y + 1), tau, y + 1))
+            rdot = self.rdot0[k] + _power(a, tau, x) + _power(b, tau, y)
+            d2r = _power(a * x, tau, x - 1) + _power(b * y, tau, y - 1)
+            d3r = _power(a * x * (x - 1), tau, x - 2) + _power(b * y * (y - 1), tau, y - 2)
         return dr, rdot, d2r, d3r
 
 
@@ -216,7 +223,8 @@ class Phase:
         self.start = start
 
     def polar(self, tau: np.ndarray, k: np.ndarray) -> Polar:
-        """Polar state at τ = t − t0 for the runs ``k`` (flat arrays of one shape)."""
+        """Polar state at τ = t − t0 for the runs ``k``, an index array of τ's shape or
+        broadcasting against it (the fields have τ's shape)."""
         raise NotImplementedError
 
 
@@ -350,9 +358,10 @@ class Kepler(Phase):
             if np.all(np.abs(step) < 1e-15 * np.maximum(1.0, np.abs(ecc))):
                 break
         beta = e / (1 + np.sqrt(1 - e**2))
-        nu = ecc + 2 * np.arctan2(beta * np.sin(ecc), 1 - beta * np.cos(ecc))
-        r = a * (1 - e * np.cos(ecc))
-        rdot = np.sqrt(MU_EARTH * a) * e * np.sin(ecc) / r
+        sin_ecc, cos_ecc = np.sin(ecc), np.cos(ecc)
+        nu = ecc + 2 * np.arctan2(beta * sin_ecc, 1 - beta * cos_ecc)
+        r = a * (1 - e * cos_ecc)
+        rdot = np.sqrt(MU_EARTH * a) * e * sin_ecc / r
         d2r = h**2 / r**3 - MU_EARTH / r**2
         return Polar(r, rdot, d2r, (2 * MU_EARTH / r**3 - 3 * h**2 / r**4) * rdot,
                      self.start.th[k] + nu - o.nu0[k], h / r**2, -2 * h * rdot / r**3,
@@ -574,17 +583,16 @@ class AldebaranProfile(Motion):
     def polar(self, t: np.ndarray | float) -> Polar:
         """Polar state of the translation at times ``t`` (scalar, (N,) or (N, K))."""
         t = run_times(t, self.n_runs)
-        runs = np.broadcast_to(np.arange(self.n_runs).reshape((-1,) + (1,) * (t.ndim - 1)), t.shape)
+        runs = np.arange(self.n_runs).reshape((-1,) + (1,) * (t.ndim - 1))  # broadcasts against t
         fields = [np.empty(t.shape) for _ in Polar._fields]
-        lower = np.full(t.shape, -np.inf)
+        lower = -np.inf
         for index, phase in enumerate(self.phases):
-            upper = (self.phases[index + 1].t0[runs] if index + 1 < len(self.phases)
-                     else np.full(t.shape, np.inf))
+            upper = self.phases[index + 1].t0[runs] if index + 1 < len(self.phases) else np.inf
             mask = (t > lower) & (t <= upper)
-            if mask.all():  # one phase holds every time (most calls): no gathering
+            if mask.all():  # one phase holds every time (most calls): its per-run values broadcast
                 return phase.polar(t - phase.t0[runs], runs)
             if np.any(mask):
-                k = runs[mask]
+                k = np.broadcast_to(runs, t.shape)[mask]
                 for field, part in zip(fields, phase.polar(t[mask] - phase.t0[k], k)):
                     field[mask] = part
             lower = upper
