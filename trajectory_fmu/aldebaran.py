@@ -133,7 +133,9 @@ def polar_to_eci(p: Polar) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
 
     cos θ, sin θ and θ̇³ are numpy's; the rest is the kernel :func:`polar_to_eci_kernel`.
     """
-    fields = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in p))
+    fields = [np.asarray(x, dtype=float) for x in p]
+    if any(x.shape != fields[0].shape for x in fields):
+        fields = np.broadcast_arrays(*fields)
     shape = fields[0].shape
     th, dth = fields[4], fields[5]
     flat = [np.ascontiguousarray(x).reshape(-1) for x in (np.cos(th), np.sin(th), dth**3, *fields)]
@@ -584,18 +586,23 @@ class AldebaranProfile(Motion):
         """Polar state of the translation at times ``t`` (scalar, (N,) or (N, K))."""
         t = run_times(t, self.n_runs)
         runs = np.arange(self.n_runs).reshape((-1,) + (1,) * (t.ndim - 1))  # broadcasts against t
+        ends = [phase.t0 for phase in self.phases[1:]] + [np.full(self.n_runs, np.inf)]
+        first = np.min(t.reshape(self.n_runs, -1), axis=1, initial=np.inf)
+        last = np.max(t.reshape(self.n_runs, -1), axis=1, initial=-np.inf)
+        lower = np.full(self.n_runs, -np.inf)
+        for phase, upper in zip(self.phases, ends):
+            if np.all((first > lower) & (last <= upper)):  # one phase holds every time (most calls):
+                return phase.polar(t - phase.t0[runs], runs)  # its per-run values broadcast
+            lower = upper
         fields = [np.empty(t.shape) for _ in Polar._fields]
         lower = -np.inf
-        for index, phase in enumerate(self.phases):
-            upper = self.phases[index + 1].t0[runs] if index + 1 < len(self.phases) else np.inf
-            mask = (t > lower) & (t <= upper)
-            if mask.all():  # one phase holds every time (most calls): its per-run values broadcast
-                return phase.polar(t - phase.t0[runs], runs)
+        for phase, upper in zip(self.phases, ends):
+            mask = (t > lower) & (t <= upper[runs])
             if np.any(mask):
                 k = np.broadcast_to(runs, t.shape)[mask]
                 for field, part in zip(fields, phase.polar(t[mask] - phase.t0[k], k)):
                     field[mask] = part
-            lower = upper
+            lower = upper[runs]
         return Polar(*fields)
 
     def _spin_turn(self, t):

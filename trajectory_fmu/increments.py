@@ -203,6 +203,8 @@ class RunningIntegrals:
             d_nu[:, k] = np.einsum("k,nkj->nj", w, f_b[:, used:used + len(t)])
             used += len(t)
         for shock in self.motion.shocks:
+            if not np.any((shock.t >= starts[0]) & (shock.t < ends[-1])):  # the steps cover [starts[0], ends[-1])
+                continue
             inside = (shock.t[:, None] >= starts) & (shock.t[:, None] < ends)  # (N, m)
             if np.any(inside):
                 dv_b = rotate(self.motion.evaluate(shock.t).q_bi, shock.dv_i)

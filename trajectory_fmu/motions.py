@@ -34,8 +34,8 @@ import numpy as np
 
 from insfmu.numerics.jit import kernel
 from insfmu.physics.attitude import (
-    compose_rates, cross, dcm_to_quat, quat_about_axis, quat_from_rotvec, quat_multiply, rotate, rotate3,
-    velocity_frame)
+    broadcast_flat, compose_rates, cross, dcm_to_quat, quat_about_axis, quat_from_rotvec, quat_multiply, rotate,
+    rotate3, velocity_frame)
 from insfmu.physics.earth import (
     A_WGS84, GRAVITY_ORDERS, MU_EARTH, OMEGA_EARTH, dcm_ie, dcm_ne, earth_rotation_angle, geodetic_to_ecef,
     gravity_point)
@@ -95,9 +95,7 @@ def specific_force_b(kinematics: Kinematics, gravity_order: int) -> np.ndarray:
     """
     if gravity_order not in GRAVITY_ORDERS:
         raise ValueError(f"gravity order {gravity_order!r} is not one of {GRAVITY_ORDERS}")
-    lead = np.broadcast_shapes(*(np.shape(x)[:-1] for x in (kinematics.q_bi, kinematics.a_i, kinematics.r_i)))
-    q_bi, a_i, r_i = (np.ascontiguousarray(np.broadcast_to(x, lead + x.shape[-1:]), dtype=float).reshape(-1, x.shape[-1])
-                      for x in (np.asarray(kinematics.q_bi), np.asarray(kinematics.a_i), np.asarray(kinematics.r_i)))
+    (q_bi, a_i, r_i), lead = broadcast_flat(kinematics.q_bi, kinematics.a_i, kinematics.r_i)
     f_b = np.empty(a_i.shape)
     specific_force_kernel(q_bi, a_i, r_i, int(gravity_order), f_b)
     return f_b.reshape(lead + (3,))

@@ -18,8 +18,8 @@ axis), the vector or quaternion components last.
 Public functions: :func:`cross`, :func:`quat_multiply`, :func:`quat_conjugate`, :func:`quat_normalise`,
 :func:`quat_to_dcm`, :func:`dcm_to_quat`, :func:`quat_from_rotvec`,
 :func:`quat_to_rotvec`, :func:`quat_about_axis`, :func:`rotate`, :func:`compose_rates`,
-:func:`velocity_frame`; for kernels, on components: :func:`cross3`, :func:`dot3`,
-:func:`rotate3`, :func:`normalised_product`.
+:func:`velocity_frame`, :func:`broadcast_flat`; for kernels, on components: :func:`cross3`,
+:func:`dot3`, :func:`rotate3`, :func:`normalised_product`.
 """
 from __future__ import annotations
 
@@ -170,11 +170,21 @@ def velocity_frame(r_i: np.ndarray, v_i: np.ndarray, a_i: np.ndarray, j_i: np.nd
     -------
     q_vi : (..., 4), omega_iv_v : (..., 3), domega_iv_v : (..., 3)
     """
-    flat = [_flat(np.broadcast_to(x, np.broadcast_shapes(*(np.shape(y) for y in (r_i, v_i, a_i, j_i)))), 1)
-            for x in (r_i, v_i, a_i, j_i)]
-    lead = flat[0][1]
-    q, omega, domega = _velocity_frame(*(np.ascontiguousarray(f) for f, _ in flat))
+    vectors, lead = broadcast_flat(r_i, v_i, a_i, j_i)
+    q, omega, domega = _velocity_frame(*vectors)
     return q.reshape(*lead, 4), omega.reshape(*lead, 3), domega.reshape(*lead, 3)
+
+
+def broadcast_flat(*arrays: np.ndarray) -> tuple[list[np.ndarray], tuple[int, ...]]:
+    """The ``arrays`` (..., k) broadcast against each other over their leading axes, each as
+    a C-contiguous float (M, k) array for a kernel, and the common leading shape (no
+    broadcasting, the cost of a few numpy calls, when they have one already)."""
+    arrays = [np.asarray(a, dtype=float) for a in arrays]
+    lead = arrays[0].shape[:-1]
+    if any(a.shape[:-1] != lead for a in arrays):
+        lead = np.broadcast_shapes(*(a.shape[:-1] for a in arrays))
+        arrays = [np.broadcast_to(a, lead + a.shape[-1:]) for a in arrays]
+    return [np.ascontiguousarray(a).reshape(-1, a.shape[-1]) for a in arrays], lead
 
 
 @kernel
