@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from insfmu.physics.attitude import quat_conjugate, quat_multiply, quat_to_rotvec, rotate
 from insfmu.physics.earth import MU_EARTH, gravity_i
-from trajectory_fmu.aldebaran import AldebaranProfile
+from trajectory_fmu.aldebaran import AldebaranProfile, Polar, eccentric_anomaly, polar_to_eci
 from trajectory_fmu.motions import specific_force_b
 from trajectory_fmu.trajectory import TrajectoryBlock, default_parameters
 
@@ -460,6 +460,22 @@ def test_attitude_law_none_is_bit_identical_to_the_default():
             block.step(k * 0.05, 0.05)
     for name in blocks[0].outputs:
         assert np.array_equal(blocks[0].outputs[name], blocks[1].outputs[name]), name
+
+
+def test_kernels_sin_and_cos_are_numpys():
+    """The kernels' sin and cos (the C library's) give numpy's bits (insfmu.numerics.jit,
+    "sin and cos"): the Kepler iteration's sin E, cos E and polar_to_eci's r cos θ, r sin θ."""
+    rng = np.random.default_rng(5)
+    mean = np.concatenate([rng.uniform(-4.0, 10.0, 50_000), rng.uniform(-1e4, 1e4, 10_000)])
+    e = np.full(mean.shape, 0.04)
+    ecc, sin_ecc, cos_ecc = (np.empty(mean.shape) for _ in range(3))
+    eccentric_anomaly(mean, e, ecc, sin_ecc, cos_ecc)
+    assert np.array_equal(sin_ecc.view(np.uint64), np.sin(ecc).view(np.uint64))
+    assert np.array_equal(cos_ecc.view(np.uint64), np.cos(ecc).view(np.uint64))
+    r, th = rng.uniform(6e6, 8e6, mean.size), mean
+    zero = np.zeros_like(r)
+    r_i, *_ = polar_to_eci(Polar(r, zero, zero, zero, th, zero, zero, zero))
+    assert np.array_equal(r_i[:, 0], r * np.cos(th)) and np.array_equal(r_i[:, 1], r * np.sin(th))
 
 
 @pytest.mark.parametrize("change, message", [

@@ -85,10 +85,11 @@ Where this departs from DESIGN §4's table, and why:
 
 Public: :class:`AldebaranProfile`, :class:`Polar`, :class:`KeplerOrbit`,
 :func:`fit_power_law`, :func:`polar_to_eci` (kernel :func:`polar_to_eci_kernel`), :func:`raised_cosine_step`,
-:func:`attitude_law_rate`, :data:`ATTITUDE_LAWS`.
+:func:`attitude_law_rate`, :data:`ATTITUDE_LAWS`; kernel :func:`eccentric_anomaly`.
 """
 from __future__ import annotations
 
+import math
 from typing import Mapping, NamedTuple
 
 import numpy as np
@@ -131,25 +132,25 @@ def polar_to_eci(p: Polar) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
         a_i = (r̈ − r θ̇²) e_r + (r θ̈ + 2 ṙ θ̇) e_θ,
         j_i = (r⃛ − 3 ṙ θ̇² − 3 r θ̇ θ̈) e_r + (r θ⃛ + 3 ṙ θ̈ + 3 r̈ θ̇ − r θ̇³) e_θ.
 
-    cos θ, sin θ and θ̇³ are numpy's; the rest is the kernel :func:`polar_to_eci_kernel`.
+    θ̇³ is numpy's power; the rest is the kernel :func:`polar_to_eci_kernel`.
     """
     fields = [np.asarray(x, dtype=float) for x in p]
     if any(x.shape != fields[0].shape for x in fields):
         fields = np.broadcast_arrays(*fields)
     shape = fields[0].shape
-    th, dth = fields[4], fields[5]
-    flat = [np.ascontiguousarray(x).reshape(-1) for x in (np.cos(th), np.sin(th), dth**3, *fields)]
+    flat = [np.ascontiguousarray(x).reshape(-1) for x in (fields[5] ** 3, *fields)]
     r_i, v_i, a_i, j_i = (np.empty((flat[0].size, 3)) for _ in range(4))
     polar_to_eci_kernel(*flat, r_i, v_i, a_i, j_i)
     return tuple(x.reshape(shape + (3,)) for x in (r_i, v_i, a_i, j_i))
 
 
 @kernel
-def polar_to_eci_kernel(cos_th, sin_th, dth3, r, dr, d2r, d3r, th, dth, d2th, d3th, r_i, v_i, a_i, j_i):
+def polar_to_eci_kernel(dth3, r, dr, d2r, d3r, th, dth, d2th, d3th, r_i, v_i, a_i, j_i):
     """:func:`polar_to_eci` point by point (flat arrays; ``dth3`` = θ̇³), in numpy's
-    operation order: each vector is radial e_r + tangential e_θ, component by component."""
+    operation order: each vector is radial e_r + tangential e_θ, component by component.
+    cos θ and sin θ are the C library's, as numpy's are (:mod:`insfmu.numerics.jit`, "sin and cos")."""
     for m in range(r.shape[0]):
-        c, s = cos_th[m], sin_th[m]
+        c, s = math.cos(th[m]), math.sin(th[m])
         square = dth[m] * dth[m]
         for out, radial, tangential in (
                 (r_i, r[m], 0.0),
@@ -353,14 +354,10 @@ class Kepler(Phase):
         o = self.orbit
         h, e, a, n = o.h[k], o.e[k], o.a[k], o.n[k]
         mean = o.m0[k] + n * tau
-        ecc = mean + e * np.sin(mean)
-        for _ in range(30):
-            step = (ecc - e * np.sin(ecc) - mean) / (1 - e * np.cos(ecc))
-            ecc = ecc - step
-            if np.all(np.abs(step) < 1e-15 * np.maximum(1.0, np.abs(ecc))):
-                break
+        ecc, sin_ecc, cos_ecc = (np.empty(mean.shape) for _ in range(3))
+        eccentric_anomaly(mean.reshape(-1), np.ascontiguousarray(np.broadcast_to(e, mean.shape)).reshape(-1),
+                          ecc.reshape(-1), sin_ecc.reshape(-1), cos_ecc.reshape(-1))
         beta = e / (1 + np.sqrt(1 - e**2))
-        sin_ecc, cos_ecc = np.sin(ecc), np.cos(ecc)
         nu = ecc + 2 * np.arctan2(beta * sin_ecc, 1 - beta * cos_ecc)
         r = a * (1 - e * cos_ecc)
         rdot = np.sqrt(MU_EARTH * a) * e * sin_ecc / r
@@ -368,6 +365,29 @@ class Kepler(Phase):
         return Polar(r, rdot, d2r, (2 * MU_EARTH / r**3 - 3 * h**2 / r**4) * rdot,
                      self.start.th[k] + nu - o.nu0[k], h / r**2, -2 * h * rdot / r**3,
                      -2 * h * (d2r / r**3 - 3 * rdot**2 / r**4))
+
+
+@kernel
+def eccentric_anomaly(mean, e, ecc, sin_ecc, cos_ecc):
+    """E of Kepler's equation E − e sin E = M at every point (flat arrays; M ``mean``):
+    Newton's iterations E ← E − (E − e sin E − M)/(1 − e cos E) from E = M + e sin M,
+    all points together until every step is below 1e-15 max(1, |E|) (at most 30: each
+    point takes as many iterations as the slowest), then sin E and cos E. numpy's
+    arithmetic in its order, sin and cos the C library's as numpy's are
+    (:mod:`insfmu.numerics.jit`, "sin and cos")."""
+    for i in range(mean.shape[0]):
+        ecc[i] = mean[i] + e[i] * math.sin(mean[i])
+    for _ in range(30):
+        converged = True
+        for i in range(mean.shape[0]):
+            step = (ecc[i] - e[i] * math.sin(ecc[i]) - mean[i]) / (1 - e[i] * math.cos(ecc[i]))
+            ecc[i] = ecc[i] - step
+            if not abs(step) < 1e-15 * max(1.0, abs(ecc[i])):
+                converged = False
+        if converged:
+            break
+    for i in range(mean.shape[0]):
+        sin_ecc[i], cos_ecc[i] = math.sin(ecc[i]), math.cos(ecc[i])
 
 
 class ConstantRadius(Phase):

@@ -9,6 +9,11 @@ batch lane run the same machine code.
 * ``error_model="numpy"``: a division by zero gives inf/nan as in numpy, not an exception;
 * no ``fastmath``: IEEE arithmetic, no reassociation or contraction, so a lane's numbers
   do not depend on how many lanes the loop vectorises over;
+* sin and cos: ``math.sin``, ``math.cos`` in a kernel call the C library's (numba without
+  SVML, which needs Intel's ``icc_rt``), as numpy's float64 ``sin`` and ``cos`` do on x86
+  (no SIMD loop for them), so a kernel gives numpy's bits (``tests/test_aldebaran.py``
+  checks it); other transcendental functions (``power``, ``exp``, ``log1p``, ``arctan2``)
+  have SIMD loops in numpy that round otherwise, and stay numpy's where numbers must not move;
 * ``cache=True`` with a cache keyed on the **content** of the source file
   (:class:`ContentCacheLocator`), in ``$INSFMU_CACHE`` or the user's cache folder
   (``~/.cache/insfmu/numba``): numba's own in-tree cache is keyed on the file's folder,
