@@ -41,7 +41,8 @@ equal steps with one evaluation of the motion; the block serves the master's ste
 it (the truth has no inputs, so looking ahead is exact).
 
 Public: :class:`RunningIntegrals` (methods ``step``, ``steps``), :func:`gauss_lobatto`,
-:data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`; kernels :func:`template_sums`, :func:`near_kernel`.
+:data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`; kernels :func:`classify_steps`, :func:`template_sums`,
+:func:`near_kernel`, :func:`near_knot`.
 """
 from __future__ import annotations
 
@@ -175,17 +176,13 @@ class RunningIntegrals:
         n = self.motion.n_runs
         starts = t0 + h * np.arange(m)
         ends = t0 + h * np.arange(1, m + 1)
-        knots = self.motion.knots
-        irregular = (np.searchsorted(knots, starts, "right") < np.searchsorted(knots, ends, "left")) \
-            | self._after_singular_knot(starts)
-        gauss = ~irregular
-        groups = []
+        irregular, regular = np.empty(m, dtype=bool), np.zeros(m, dtype=bool)
+        classify_steps(starts, ends, self.motion.knots, self.motion.singular_knots,
+                       SINGULAR_WINDOW * self.max_interval, self.lobatto is not None, irregular, regular)
         gauss_template, lobatto_template = self._step_templates(h)
+        groups = [(np.flatnonzero(~irregular & ~regular), gauss_template)]
         if lobatto_template is not None:
-            regular = gauss & ~(_near(starts, knots) | self._after_singular_knot(starts, SINGULAR_WINDOW * self.max_interval))
-            gauss &= ~regular
             groups.append((np.flatnonzero(regular), lobatto_template))
-        groups.insert(0, (np.flatnonzero(gauss), gauss_template))
         others = [self._quadrature_points(starts[k], ends[k]) for k in np.flatnonzero(irregular)]
         times = np.concatenate([*[(starts[k, None] + h * rule[0]).ravel() for k, rule in groups],
                                 *[t for t, _ in others], ends, [t0]])
@@ -274,10 +271,32 @@ def _near(starts: np.ndarray, knots: np.ndarray, window: float = 0.0) -> np.ndar
 def near_kernel(starts, knots, window, near):
     """near[i] ← whether starts[i] is near one of the ``knots`` (:func:`_near`)."""
     for i in range(starts.shape[0]):
-        tolerance = KNOT_TOLERANCE * max(1.0, abs(starts[i]))
+        near[i] = near_knot(starts[i], knots, window)
+
+
+@kernel
+def near_knot(start, knots, window):
+    """Whether ``start`` is near one of the ``knots`` (:func:`_near`)."""
+    tolerance = KNOT_TOLERANCE * max(1.0, abs(start))
+    for knot in knots:
+        after = start - knot
+        reach = after < window if window > 0 else after <= tolerance
+        if after >= -tolerance and reach:
+            return True
+    return False
+
+
+@kernel
+def classify_steps(starts, ends, knots, singular_knots, window, lobatto, irregular, regular):
+    """Which steps [starts[i], ends[i]] are irregular (a knot strictly inside, or the start
+    on a singular knot: :meth:`RunningIntegrals._quadrature_points`) and, with ``lobatto``,
+    which of the others are regular (the start neither on a knot nor less than ``window``
+    after a singular knot: Gauss-Lobatto); the ``knots`` sorted. See :meth:`RunningIntegrals.steps`."""
+    for i in range(starts.shape[0]):
+        inside = False
         for knot in knots:
-            after = starts[i] - knot
-            reach = after < window if window > 0 else after <= tolerance
-            if after >= -tolerance and reach:
-                near[i] = True
-                break
+            if starts[i] < knot < ends[i]:
+                inside = True
+        irregular[i] = inside or near_knot(starts[i], singular_knots, 0.0)
+        regular[i] = lobatto and not (irregular[i] or near_knot(starts[i], knots, 0.0)
+                                      or near_knot(starts[i], singular_knots, window))
