@@ -38,7 +38,9 @@ in the step with t0 ≤ t_s < t1; the attitude is continuous at t_s.
 Speed: numpy's cost is per call, not per point (an evaluation of 9 points costs about
 as much as one of 900), so :meth:`RunningIntegrals.steps` integrates m consecutive
 equal steps with one evaluation of the motion; the block serves the master's steps from
-it (the truth has no inputs, so looking ahead is exact).
+it (the truth has no inputs, so looking ahead is exact). What is done per step or per
+point, the steps' classification and their quadrature sums, is in kernels
+(:func:`classify_steps`, :func:`template_sums`), in numpy's order of operations.
 
 Public: :class:`RunningIntegrals` (methods ``step``, ``steps``), :func:`gauss_lobatto`,
 :data:`SINGULAR_GRADING`, :data:`SINGULAR_WINDOW`; kernels :func:`classify_steps`, :func:`template_sums`,
@@ -176,7 +178,7 @@ class RunningIntegrals:
         n = self.motion.n_runs
         starts = t0 + h * np.arange(m)
         ends = t0 + h * np.arange(1, m + 1)
-        irregular, regular = np.empty(m, dtype=bool), np.zeros(m, dtype=bool)
+        irregular, regular = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
         classify_steps(starts, ends, self.motion.knots, self.motion.singular_knots,
                        SINGULAR_WINDOW * self.max_interval, self.lobatto is not None, irregular, regular)
         gauss_template, lobatto_template = self._step_templates(h)
@@ -297,6 +299,7 @@ def classify_steps(starts, ends, knots, singular_knots, window, lobatto, irregul
         for knot in knots:
             if starts[i] < knot < ends[i]:
                 inside = True
+                break
         irregular[i] = inside or near_knot(starts[i], singular_knots, 0.0)
         regular[i] = lobatto and not (irregular[i] or near_knot(starts[i], knots, 0.0)
                                       or near_knot(starts[i], singular_knots, window))
