@@ -190,7 +190,9 @@ def _power(coefficient, tau, exponent):
     The exponent is spread to τ's shape first: numpy's power takes shortcuts for an
     exponent it sees as one scalar (0.5 as a square root, 2 as a square, …) that do not
     round as its pow does."""
-    product = coefficient * tau ** np.broadcast_to(exponent, np.shape(tau)).copy()
+    spread = np.empty(np.shape(tau))
+    spread[...] = exponent
+    product = coefficient * tau**spread
     return product if np.all(coefficient != 0) else np.where(coefficient == 0, 0.0, product)
 
 
