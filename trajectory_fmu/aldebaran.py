@@ -351,14 +351,17 @@ class Kepler(Phase):
         e0 = np.arctan2(np.sqrt(1 - e**2) * np.sin(nu0), e + np.cos(nu0))
         m0 = e0 - e * np.sin(e0)
         self.orbit = KeplerOrbit(h, p, e, a, n, nu0, m0, t0 + (np.pi - m0) / n)
+        # the kernel of Kepler's equation compiles now, with the block, not at the phase's first
+        # evaluation mid-run (insfmu.cosim.warmup compiles what building and starting a block calls)
+        self.polar(np.zeros(len(t0)), np.arange(len(t0)))
 
     def polar(self, tau, k):
         o = self.orbit
         h, e, a, n = o.h[k], o.e[k], o.a[k], o.n[k]
         mean = o.m0[k] + n * tau
-        ecc, sin_ecc, cos_ecc = (np.empty(mean.shape) for _ in range(3))
-        eccentric_anomaly(mean.reshape(-1), np.ascontiguousarray(np.broadcast_to(e, mean.shape)).reshape(-1),
-                          ecc.reshape(-1), sin_ecc.reshape(-1), cos_ecc.reshape(-1))
+        spread, ecc, sin_ecc, cos_ecc = (np.empty(mean.shape) for _ in range(4))
+        spread[...] = e
+        eccentric_anomaly(*(x.reshape(-1) for x in (mean, spread, ecc, sin_ecc, cos_ecc)))
         beta = e / (1 + np.sqrt(1 - e**2))
         nu = ecc + 2 * np.arctan2(beta * sin_ecc, 1 - beta * cos_ecc)
         r = a * (1 - e * cos_ecc)
