@@ -193,7 +193,7 @@ def _power(coefficient, tau, exponent):
     spread = np.empty(np.shape(tau))
     spread[...] = exponent
     product = coefficient * tau**spread
-    return product if np.all(coefficient != 0) else np.where(coefficient == 0, 0.0, product)
+    return product if coefficient.all() else np.where(coefficient == 0, 0.0, product)
 
 
 class RadialPowerLaw(NamedTuple):
@@ -559,6 +559,8 @@ class AldebaranProfile(Motion):
         circular = ConstantRadius(t_apo + duration, end_state(circularisation, t_apo + duration), zero)
 
         self.phases = (free_fall, stage1, stage2, coast, stage3, orbit, circularisation, circular)
+        #: the phases' bounds: phase k covers (bounds[k], bounds[k + 1]] (per-run arrays)
+        self.phase_bounds = (np.full(n_runs, -np.inf), *(phase.t0 for phase in self.phases[1:]), np.full(n_runs, np.inf))
         self.phase_names = ("free fall", "stage 1", "stage 2", "coast", "stage 3", "orbit",
                             "circularisation", "circular orbit")
         self.shocks = tuple(shocks)
@@ -611,17 +613,14 @@ class AldebaranProfile(Motion):
         """Polar state of the translation at times ``t`` (scalar, (N,) or (N, K))."""
         t = run_times(t, self.n_runs)
         runs = np.arange(self.n_runs).reshape((-1,) + (1,) * (t.ndim - 1))  # broadcasts against t
-        ends = [phase.t0 for phase in self.phases[1:]] + [np.full(self.n_runs, np.inf)]
-        first = np.min(t.reshape(self.n_runs, -1), axis=1, initial=np.inf)
-        last = np.max(t.reshape(self.n_runs, -1), axis=1, initial=-np.inf)
-        lower = np.full(self.n_runs, -np.inf)
-        for phase, upper in zip(self.phases, ends):
-            if np.all((first > lower) & (last <= upper)):  # one phase holds every time (most calls):
+        first = t.reshape(self.n_runs, -1).min(axis=1, initial=np.inf)
+        last = t.reshape(self.n_runs, -1).max(axis=1, initial=-np.inf)
+        for phase, lower, upper in zip(self.phases, self.phase_bounds[:-1], self.phase_bounds[1:]):
+            if ((first > lower) & (last <= upper)).all():  # one phase holds every time (most calls):
                 return phase.polar(t - phase.t0[runs], runs)  # its per-run values broadcast
-            lower = upper
         fields = [np.empty(t.shape) for _ in Polar._fields]
         lower = -np.inf
-        for phase, upper in zip(self.phases, ends):
+        for phase, upper in zip(self.phases, self.phase_bounds[1:]):
             mask = (t > lower) & (t <= upper[runs])
             if np.any(mask):
                 k = np.broadcast_to(runs, t.shape)[mask]
@@ -662,7 +661,7 @@ class AldebaranProfile(Motion):
         t = run_times(t, self.n_runs)
         r_i, v_i, a_i, j_i = polar_to_eci(self.polar(t))
         q_vi, omega_iv_v, domega_iv_v = velocity_frame(r_i, v_i, a_i, j_i)
-        if np.all(t <= np.minimum(self.spin[0], self.turn[0]).reshape((-1,) + (1,) * (t.ndim - 1))):
+        if (t <= np.minimum(self.spin[0], self.turn[0]).reshape((-1,) + (1,) * (t.ndim - 1))).all():
             return Kinematics(r_i, v_i, a_i, q_vi, omega_iv_v, domega_iv_v)   # before the spin-up and the turn
         phi, dphi, d2phi, psi, dpsi, d2psi = self._spin_turn(t)
         if not (np.any(dphi) or np.any(dpsi) or np.any(phi) or np.any(psi)):

@@ -202,7 +202,7 @@ class RunningIntegrals:
             d_nu[:, k] = np.einsum("k,nkj->nj", w, f_b[:, used:used + len(t)])
             used += len(t)
         for shock in self.motion.shocks:
-            if not np.any((shock.t >= starts[0]) & (shock.t < ends[-1])):  # the steps cover [starts[0], ends[-1])
+            if not ((shock.t >= starts[0]) & (shock.t < ends[-1])).any():  # the steps cover [starts[0], ends[-1])
                 continue
             inside = (shock.t[:, None] >= starts) & (shock.t[:, None] < ends)  # (N, m)
             if np.any(inside):
