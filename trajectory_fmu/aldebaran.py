@@ -419,9 +419,10 @@ def raised_cosine_step(t, t_start, duration):
     """
     u = np.clip((t - t_start) / duration, 0.0, 1.0)
     value = 0.5 * (1 - np.cos(np.pi * u))
+    sine = np.sin(np.pi * u)
     integral = np.where(t > t_start + duration, t - t_start - 0.5 * duration,
-                        0.5 * duration * (u - np.sin(np.pi * u) / np.pi))
-    return value, integral, 0.5 * np.pi / duration * np.sin(np.pi * u)
+                        0.5 * duration * (u - sine / np.pi))
+    return value, integral, 0.5 * np.pi / duration * sine
 
 
 #: values of the String parameter ``attitude_law``
