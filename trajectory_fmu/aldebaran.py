@@ -561,7 +561,8 @@ class AldebaranProfile(Motion):
 
         self.phases = (free_fall, stage1, stage2, coast, stage3, orbit, circularisation, circular)
         #: the phases' bounds: phase k covers (bounds[k], bounds[k + 1]] (per-run arrays)
-        self.phase_bounds = (np.full(n_runs, -np.inf), *(phase.t0 for phase in self.phases[1:]), np.full(n_runs, np.inf))
+        self.phase_bounds = (np.full(n_runs, -np.inf), *(phase.t0 for phase in self.phases[1:]),
+                             np.full(n_runs, np.inf))
         self.phase_names = ("free fall", "stage 1", "stage 2", "coast", "stage 3", "orbit",
                             "circularisation", "circular orbit")
         self.shocks = tuple(shocks)

@@ -232,9 +232,9 @@ class RunningIntegrals:
 
 @kernel
 def template_sums(d, y, steps, first, weights, h, w_start, w_end, first_end):
-    """The quadrature sums of the steps ``steps`` that share one template (:meth:`RunningIntegrals._template`):
-    for the i-th, whose inner nodes are the points first + i q … first + i q + q − 1 of
-    ``y`` (N, points, 3) (q = len(weights)),
+    """The quadrature sums of the steps ``steps`` that share one template
+    (:meth:`RunningIntegrals._template`): for the i-th, whose inner nodes are the points
+    first + i q … first + i q + q − 1 of ``y`` (N, points, 3) (q = len(weights)),
 
         d[:, steps[i]] = h Σ_j w_j y_j  (+ h (w_start y_start + w_end y_end) if w_start ≠ 0),
 
