@@ -41,17 +41,26 @@ def per_step(block: TrajectoryBlock, t0: float, repeats: int) -> float:
     return 1e6 * float(np.median(spent)) / block.clock[trajectory.C_M]
 
 
-def mission_rows() -> np.ndarray:
-    """Every output row of the block stepped by :data:`STEP` over 0–:data:`MISSION` s."""
+def mission_rows() -> tuple[np.ndarray, float]:
+    """Every output row of the block stepped by :data:`STEP` over 0–:data:`MISSION` s, and
+    the seconds spent integrating ahead (the first call's loading of the kernels included)."""
     block = TrajectoryBlock({})
     block.outputs_at_start(0.0)
+    integrate, spent = block._integrate_ahead, [0.0]
+
+    def timed(h):
+        started = time.perf_counter()
+        integrate(h)
+        spent[0] += time.perf_counter() - started
+
+    block._integrate_ahead = timed
     steps = int(round(MISSION / STEP))
     rows = np.empty((steps + 1, ROW_WIDTH))
     rows[0] = block.row[0]
     for k in range(steps):
         block.step(k * STEP, STEP)
         rows[k + 1] = block.row[0]
-    return rows
+    return rows, spent[0]
 
 
 def main() -> None:
@@ -66,7 +75,8 @@ def main() -> None:
     print("µs per step at t0 = " + ", ".join(f"{t0:g} s: {per_step(block, t0, args.repeats):.3f}"
                                             for t0 in args.at))
     if args.save or args.compare:
-        rows = mission_rows()
+        rows, spent = mission_rows()
+        print(f"the whole mission: {1e6 * spent / (len(rows) - 1):.3f} µs per step integrating ahead")
         if args.save:
             np.save(args.save, rows)
         if args.compare:
