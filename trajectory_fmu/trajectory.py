@@ -74,7 +74,7 @@ C_TIME, C_T0, C_H, C_M, C_K = range(5)
 #: no start yet
 SERVED, OFF_TABLE, NOT_CONTIGUOUS, NOT_STARTED = range(4)
 #: quadrature points integrated ahead in one evaluation of the motion (see increments.py):
-#: the evaluation's fixed cost (some 500 numpy calls) is spread over them (the figures
+#: the evaluation's fixed cost (its numpy and kernel calls) is spread over them (the figures
 #: for 2000 and 8000 points: BENCHMARKS.md, session 4).
 #: Speed only, to the last bits: numpy's vectorised functions may round an element
 #: differently with its place in the array (1.9e-12 relative at most, over 0-400 s of
