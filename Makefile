@@ -42,6 +42,7 @@ bench: fmus
 	$(PY) benchmarks/bench_master.py
 	$(PY) benchmarks/bench_chain.py
 	$(PY) benchmarks/bench_blocks.py
+	$(PY) benchmarks/bench_lookahead.py
 	$(PY) benchmarks/bench_batch.py
 
 clean:
