@@ -65,10 +65,12 @@ class TemperatureProfile:
             np.exp(-0.5 * x * x, out=out)
 
     def bump_factors(self, t: np.ndarray) -> np.ndarray:
-        """:meth:`bump_factor` of a ``shared`` profile at each of the times ``t``: the same
-        numbers, each from the same scalar expression (numpy's exp of a whole array may take
-        another code path than of one value, and round otherwise)."""
-        return np.array([self._shared_factor(x) for x in t.tolist()])
+        """:meth:`bump_factor` of a ``shared`` profile at each of the times ``t``, the same
+        numbers: numpy's exp rounds an element of an array as it rounds one value (one loop
+        whatever the length; the test of the skip checks both)."""
+        x = (t - self._time) / self._width
+        x2 = x * x
+        return np.where(x2 <= UNDERFLOW_X2, np.exp(-0.5 * x2), 0.0)
 
     def _shared_factor(self, t: float) -> float:
         x = (t - self._time) / self._width

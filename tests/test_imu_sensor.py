@@ -175,7 +175,7 @@ def test_temperature_polynomial_at_the_profile():
 def test_temperature_bump_factor_is_numpys_exp_also_where_it_is_skipped():
     """The bump's factor is written as 0 without an exp far from the bump: it must equal
     numpy's exp(−½x²) there too, bit for bit, on both sides of the skip's bound and of
-    the underflow."""
+    the underflow; one time at a time (a step) and all at once (the compiled ticks')."""
     profile = TemperatureProfile(24.0, 5.0, 45.0, 15.0, 1)
     half_width = 15.0 * np.sqrt(np.array([1480.0, 1490.0, 1490.2664, 1490.27, 1500.0, 1510.0, 4000.0]))
     times = np.concatenate([45.0 + half_width, 45.0 - half_width, np.linspace(-2000.0, 3400.0, 54001)])
@@ -187,6 +187,8 @@ def test_temperature_bump_factor_is_numpys_exp_also_where_it_is_skipped():
     expected = np.exp(-0.5 * ((times - 45.0) / 15.0) ** 2)
     assert np.array_equal(np.array(got), expected)
     assert np.count_nonzero(expected) > 0 and np.count_nonzero(expected == 0) > 0
+    # the compiled ticks' factors of the epochs foreseen, all at once: the same bits
+    assert np.array_equal(profile.bump_factors(times).view(np.int64), np.array(got).view(np.int64))
 
 
 def test_temperature_is_measured_at_its_rate_with_a_bounded_error():
