@@ -80,7 +80,7 @@ from insfmu.fmi import units as fmi
 from insfmu.fmi.domains import positive, real
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import layout
-from insfmu.physics.attitude import cross3, normalised_product, turn_between
+from insfmu.physics.attitude import normalised_product, rotate3, turn_between
 from insfmu.physics.earth import MU_EARTH
 from nav_fmu.ekf_reference import SAWTOOTH_SLOPE
 from nav_fmu.hybridisation import ENTRY_COLUMNS, EPOCH_TOLERANCE, ROW, Fix, History, hermite_position
@@ -532,15 +532,6 @@ def positive_definite(P, failed):
 
 
 @kernel
-def _turn(s0, s1, s2, s3, v0, v1, v2):
-    """The vector v turned by the unit quaternion s: s ⊗ v ⊗ s* = v + 2 s0 (w × v) + 2 w × (w × v)."""
-    t0, t1, t2 = cross3(s1, s2, s3, v0, v1, v2)
-    t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
-    e0, e1, e2 = cross3(s1, s2, s3, t0, t1, t2)
-    return v0 + s0 * t0 + e0, v1 + s0 * t1 + e1, v2 + s0 * t2 + e2
-
-
-@kernel
 def correct_kernel(table, slots, dx, valid):
     """The closed-loop reset of every valid run at the entry ``slots[0]`` (reference.corrected_attitude):
     r ← r − δr̂, v ← v − δv̂ there; every entry's attitude from there on q_bi ← q_bi ⊗ q(ψ̂),
@@ -562,7 +553,7 @@ def correct_kernel(table, slots, dx, valid):
                 row[q], row[q + 1], row[q + 2], row[q + 3], m0, m1, m2, m3)
             if j > 0:
                 d = e + ENTRY_COLUMNS.dv
-                row[d], row[d + 1], row[d + 2] = _turn(m0, -m1, -m2, -m3, row[d], row[d + 1], row[d + 2])
+                row[d], row[d + 1], row[d + 2] = rotate3(m0, -m1, -m2, -m3, row[d], row[d + 1], row[d + 2])
 
 
 class ErrorStateFilter:

@@ -104,7 +104,7 @@ from insfmu.fmi.ssv import read_parameter_set
 from insfmu.numerics.jit import kernel
 from insfmu.numerics.layout import check_columns, layout, port_layouts
 from insfmu.numerics.pairwise import pairwise_sum
-from insfmu.physics.attitude import cross3, normalised_product, quat_multiply
+from insfmu.physics.attitude import normalised_product, quat_multiply, rotate3
 from insfmu.physics.earth import GRAVITY_ORDERS, gravity_i, gravity_point
 from nav_fmu.coning import STATE_WIDTH as CONING_WIDTH, ConingSculling, check_order, compensate_run
 from nav_fmu.euler import euler_of_quaternion, euler_zyx
@@ -289,12 +289,8 @@ def _interval(dt, shared, counters):
 @kernel
 def _specific_force_increment_i(q0, q1, q2, q3, b0, b1, b2):
     """Δv_sf,i = C_ib(t_{k−1}) Δv_b = q_ib ⊗ Δv_b ⊗ q_ib*, q_ib = q_bi*, written as
-    v + 2 q0 (q × v) + 2 q × (q × v) (reference.specific_force_increment_i)."""
-    w1, w2, w3 = -q1, -q2, -q3
-    t0, t1, t2 = cross3(w1, w2, w3, b0, b1, b2)
-    t0, t1, t2 = 2.0 * t0, 2.0 * t1, 2.0 * t2
-    e0, e1, e2 = cross3(w1, w2, w3, t0, t1, t2)
-    return b0 + q0 * t0 + e0, b1 + q0 * t1 + e1, b2 + q0 * t2 + e2
+    v + 2 q0 (q × v) + 2 q × (q × v) (reference.specific_force_increment_i; :func:`rotate3`)."""
+    return rotate3(q0, -q1, -q2, -q3, b0, b1, b2)
 
 
 @kernel
