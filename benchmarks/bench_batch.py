@@ -110,7 +110,8 @@ def split_one_run(seconds: Fraction) -> dict[str, float]:
         return module
 
     batch._Block.call = lambda block, *args: timed_call(block, *args)
-    FigureReducer.record = lambda reducer, *args: _Timed(record, spent, "figures of the recorded rows")(reducer, *args)
+    timed_record = _Timed(record, spent, "figures of the recorded rows")
+    FigureReducer.record = lambda reducer, *args: timed_record(reducer, *args)
     compiled_ticks.chain_module = timed_module
     try:
         campaign = run_campaign(scenario(seconds), 1, workers=1)
